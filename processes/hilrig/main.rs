@@ -1,1 +1,326 @@
-fn main() {}
+//! `hilrig`: one command that starts any role of a hardware-in-the-loop rig.
+//!
+//! `hilrig run` starts a whole rig on this machine; `hilrig plant`, `hilrig dyno --unit ID` and
+//! `hilrig log` start one process each, as an operator does on a real rig where each stand's
+//! process runs beside its machines. Every role loads the same config file.
+//!
+//! Exit codes: 0 completed, 1 fault, 2 bad usage or config (nothing started), 3 stopped by a
+//! signal, 4 internal error.
+
+use anyhow::Result;
+use clap::{Parser, Subcommand, ValueEnum};
+use hilrig_config::{Mode, Rig};
+use hilrig_runtime::exit;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "hilrig",
+    version,
+    about = "Hardware-in-the-loop runtime for multi-axle powertrain test rigs",
+    long_about = "Hardware-in-the-loop runtime for multi-axle powertrain test rigs.\n\n\
+        Without a subcommand, runs the built-in default rig (`hilrig run`).\n\n\
+        Exit codes: 0 completed, 1 fault, 2 bad usage or config, 3 stopped by a signal, 4 internal error."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Cmd>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Lockstep,
+    Realtime,
+}
+
+impl From<ModeArg> for Mode {
+    fn from(m: ModeArg) -> Mode {
+        match m {
+            ModeArg::Lockstep => Mode::Lockstep,
+            ModeArg::Realtime => Mode::Realtime,
+        }
+    }
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a whole rig here: plant, one dyno process per unit, and a logger.
+    Run {
+        /// Rig config (TOML path or builtin:NAME); default: the built-in 2-axle AWD car.
+        config: Option<String>,
+        /// Output folder for run.mcap, summary.json and the processes' logs.
+        #[arg(long, default_value = "runs/latest")]
+        out: PathBuf,
+        /// Override the config's [rig] mode.
+        #[arg(long, value_enum)]
+        mode: Option<ModeArg>,
+        /// Do not start a logger.
+        #[arg(long)]
+        no_log: bool,
+    },
+    /// Run the plant (the virtual vehicle) of a rig.
+    Plant {
+        /// Rig config (TOML path or builtin:NAME).
+        config: String,
+        /// Override the config's [rig] mode.
+        #[arg(long, value_enum)]
+        mode: Option<ModeArg>,
+        /// Wait for a logger, and in lockstep never outrun it.
+        #[arg(long)]
+        wait_logger: bool,
+        /// Write the plant's report (JSON) here.
+        #[arg(long)]
+        result: Option<PathBuf>,
+        /// Seconds to wait for every unit's hello.
+        #[arg(long, default_value_t = 30.0)]
+        hello_timeout: f64,
+    },
+    /// Run the dyno process of one unit (one stand).
+    Dyno {
+        /// Rig config (TOML path or builtin:NAME).
+        config: String,
+        /// Unit id, as in the config's [[unit]] id.
+        #[arg(long)]
+        unit: String,
+        /// Seconds to wait for the plant's first command.
+        #[arg(long, default_value_t = 60.0)]
+        start_timeout: f64,
+    },
+    /// Attach to a running rig and record it to MCAP.
+    Log {
+        /// Rig name ([rig] name in its config).
+        #[arg(long)]
+        rig: String,
+        /// Output MCAP file.
+        #[arg(long, default_value = "hilrig.mcap")]
+        out: PathBuf,
+        /// Rig config to store in the recording's metadata (optional).
+        #[arg(long)]
+        config: Option<String>,
+        /// Seconds to wait for the rig's plant to appear.
+        #[arg(long, default_value_t = 60.0)]
+        attach_timeout: f64,
+    },
+    /// Check a rig config and print what it describes; starts nothing.
+    Check {
+        /// Rig config (TOML path or builtin:NAME).
+        config: String,
+    },
+}
+
+fn load(spec: &str) -> Result<Rig, i32> {
+    hilrig_config::load(spec).map_err(|errors| {
+        eprintln!("hilrig: the rig config has errors:");
+        for e in &errors.0 {
+            eprintln!("  {e}");
+        }
+        exit::CONFIG
+    })
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let code = match run(cli.command.unwrap_or(Cmd::Run {
+        config: None,
+        out: PathBuf::from("runs/latest"),
+        mode: None,
+        no_log: false,
+    })) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("hilrig: {e:#}");
+            exit::INTERNAL
+        }
+    };
+    std::process::exit(code);
+}
+
+fn run(command: Cmd) -> Result<i32> {
+    match command {
+        Cmd::Run {
+            config,
+            out,
+            mode,
+            no_log,
+        } => {
+            let spec = config.unwrap_or_else(|| hilrig_config::DEFAULT_RIG.to_string());
+            let rig = match load(&spec) {
+                Ok(r) => r,
+                Err(code) => return Ok(code),
+            };
+            let options = hilrig_launcher::RunOptions {
+                config: spec,
+                out,
+                mode: mode.map(Mode::from),
+                log: !no_log,
+                exe: std::env::current_exe()?,
+            };
+            eprintln!(
+                "hilrig: running rig '{}' ({} axles, {} units, {}) → {}",
+                rig.name,
+                rig.axles.len(),
+                rig.units.len(),
+                options.mode.unwrap_or(rig.mode).name(),
+                options.out.display()
+            );
+            let (summary, code) = hilrig_launcher::run(&rig, &options)?;
+            print!("{}", summary.human());
+            println!("  summary: {}", options.out.join("summary.json").display());
+            Ok(code)
+        }
+        Cmd::Plant {
+            config,
+            mode,
+            wait_logger,
+            result,
+            hello_timeout,
+        } => {
+            let rig = match load(&config) {
+                Ok(r) => r,
+                Err(code) => return Ok(code),
+            };
+            let options = hilrig_plant::PlantOptions {
+                mode: mode.map(Mode::from),
+                wait_logger,
+                hello_timeout_s: hello_timeout,
+            };
+            let mut report = hilrig_plant::run(&rig, &options)?;
+            report.finish();
+            if let Some(path) = result {
+                std::fs::write(&path, serde_json::to_string_pretty(&report)? + "\n")?;
+            }
+            eprintln!(
+                "plant[{}]: {} after {} ticks ({:.2} s simulated, {:.2} s wall): {}",
+                rig.name,
+                report.outcome,
+                report.ticks,
+                report.sim_time_s,
+                report.wall_time_s,
+                report.end_reason
+            );
+            Ok(match report.outcome.as_str() {
+                "completed" => exit::OK,
+                "aborted" => exit::ABORTED,
+                _ => exit::FAULT,
+            })
+        }
+        Cmd::Dyno {
+            config,
+            unit,
+            start_timeout,
+        } => {
+            hilrig_runtime::shutdown::terminate_with_parent();
+            let rig = match load(&config) {
+                Ok(r) => r,
+                Err(code) => return Ok(code),
+            };
+            if rig.unit(&unit).is_none() {
+                let ids: Vec<&str> = rig.units.iter().map(|u| u.id.as_str()).collect();
+                eprintln!(
+                    "hilrig: {}: no unit '{unit}' (units: {})",
+                    rig.source.label,
+                    if ids.is_empty() {
+                        "none".to_string()
+                    } else {
+                        ids.join(", ")
+                    }
+                );
+                return Ok(exit::CONFIG);
+            }
+            let outcome = hilrig_dyno::run(
+                &rig,
+                &hilrig_dyno::DynoOptions {
+                    unit: unit.clone(),
+                    start_timeout_s: start_timeout,
+                },
+            )?;
+            eprintln!("dyno[{}]: unit '{unit}': {}", rig.name, outcome.message);
+            Ok(outcome.exit_code)
+        }
+        Cmd::Log {
+            rig,
+            out,
+            config,
+            attach_timeout,
+        } => {
+            let mut metadata = vec![
+                (
+                    "software_version".to_string(),
+                    format!("hilrig {}", env!("CARGO_PKG_VERSION")),
+                ),
+                (
+                    "schema_version".to_string(),
+                    hilrig_ipc_schema::SCHEMA_VERSION.to_string(),
+                ),
+                ("host".to_string(), hostname()),
+                ("start_time_unix_s".to_string(), unix_time_s()),
+            ];
+            if let Some(spec) = &config {
+                match hilrig_config::load(spec) {
+                    Ok(r) => {
+                        metadata.push(("config".to_string(), r.source.label.clone()));
+                        metadata.push(("config_text".to_string(), r.source.text.clone()));
+                    }
+                    Err(e) => eprintln!("logger: config '{spec}' not stored: {e}"),
+                }
+            }
+            let report = hilrig_logger::run(&hilrig_logger::LoggerOptions {
+                rig: rig.clone(),
+                out: out.clone(),
+                attach_timeout_s: attach_timeout,
+                idle_timeout_s: 10.0,
+                metadata,
+            })?;
+            let written: u64 = report.written.iter().map(|(_, n)| n).sum();
+            let dropped: u64 = report.dropped.iter().map(|(_, n)| n).sum();
+            eprintln!(
+                "logger[{rig}]: {written} messages written to {} ({}); {dropped} samples lost",
+                out.display(),
+                report.end_reason
+            );
+            for (topic, n) in report.dropped.iter().filter(|(_, n)| *n > 0) {
+                eprintln!("logger[{rig}]:   {topic}: {n} samples lost");
+            }
+            Ok(exit::OK)
+        }
+        Cmd::Check { config } => {
+            let rig = match load(&config) {
+                Ok(r) => r,
+                Err(code) => return Ok(code),
+            };
+            println!(
+                "{}: rig '{}' is valid: {} mode at {} Hz, {} kg, {} axle(s), {} unit(s), config hash {:016x}",
+                rig.source.label,
+                rig.name,
+                rig.mode.name(),
+                rig.rate_hz,
+                rig.vehicle.mass_kg,
+                rig.axles.len(),
+                rig.units.len(),
+                rig.source.hash
+            );
+            for axle in &rig.axles {
+                println!(
+                    "  axle {:<8} unit {}",
+                    axle.id,
+                    axle.unit
+                        .map_or("(undriven)".to_string(), |u| rig.units[u].id.clone())
+                );
+            }
+            Ok(exit::OK)
+        }
+    }
+}
+
+fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_default()
+}
+
+fn unix_time_s() -> String {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| format!("{:.3}", d.as_secs_f64()))
+        .unwrap_or_default()
+}

@@ -1,1 +1,290 @@
-//! hilrig run: starts the plant, one dyno per unit and a logger as OS processes, supervises them, writes summary.json.
+//! `hilrig run`: starts the plant, one dyno per unit and a logger as separate OS processes,
+//! supervises them, tears them down, and writes `summary.json`.
+//!
+//! On a real rig each process is started where its machines are; this launcher is the
+//! convenience for one machine (CI, development). It owns no shared memory itself: each child
+//! creates and removes its own iceoryx2 resources, so teardown is the children's normal exit.
+//!
+//! Children run in their own process group (a terminal's Ctrl-C reaches only the launcher, which
+//! then stops the plant first, so the plant can command every unit to its safe state while the
+//! logger still records) and get SIGTERM if the launcher itself dies (`PR_SET_PDEATHSIG`).
+
+mod summary;
+
+pub use summary::{ProcessRecord, Summary};
+
+use anyhow::{Context, Result};
+use hilrig_config::{Mode, Rig};
+use hilrig_runtime::{exit, shutdown};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// How `hilrig run` was asked to run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Config as given (`builtin:NAME` or a path); every child loads the same.
+    pub config: String,
+    /// Output folder for `run.mcap`, `summary.json` and the children's logs.
+    pub out: PathBuf,
+    /// Overrides the config's mode.
+    pub mode: Option<Mode>,
+    /// Start a logger (default yes).
+    pub log: bool,
+    /// The `hilrig` executable to start the children with.
+    pub exe: PathBuf,
+}
+
+/// Time a child gets to exit by itself after the plant ended, before SIGTERM.
+const GRACE_AFTER_PLANT: Duration = Duration::from_secs(3);
+/// Time between SIGTERM and SIGKILL when tearing down.
+const KILL_AFTER_TERM: Duration = Duration::from_millis(700);
+
+struct Proc {
+    role: &'static str,
+    unit: Option<String>,
+    child: Child,
+    exit_code: Option<i32>,
+    log: PathBuf,
+}
+
+impl Proc {
+    fn poll(&mut self) -> bool {
+        if self.exit_code.is_none() {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                self.exit_code = Some(exit_code_of(status));
+            }
+        }
+        self.exit_code.is_some()
+    }
+
+    fn signal(&self, signal: i32) {
+        if self.exit_code.is_none() {
+            // SAFETY: kill() on our own child's pid has no memory effects.
+            unsafe { libc::kill(self.child.id() as i32, signal) };
+        }
+    }
+}
+
+fn exit_code_of(status: std::process::ExitStatus) -> i32 {
+    use std::os::unix::process::ExitStatusExt;
+    status
+        .code()
+        .unwrap_or_else(|| 128 + status.signal().unwrap_or(0))
+}
+
+fn spawn(
+    exe: &Path,
+    role: &'static str,
+    unit: Option<&str>,
+    args: &[String],
+    out: &Path,
+) -> Result<Proc> {
+    let log_name = match unit {
+        Some(u) => format!("{role}-{u}.log"),
+        None => format!("{role}.log"),
+    };
+    let log = out.join(log_name);
+    let file = std::fs::File::create(&log)
+        .with_context(|| format!("cannot create '{}'", log.display()))?;
+    let mut command = Command::new(exe);
+    command
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(file.try_clone()?)
+        .stderr(file);
+    // SAFETY: only async-signal-safe calls (setpgid, prctl) between fork and exec.
+    unsafe {
+        command.pre_exec(|| {
+            libc::setpgid(0, 0);
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        });
+    }
+    let child = command
+        .spawn()
+        .with_context(|| format!("cannot start {} ({role})", exe.display()))?;
+    Ok(Proc {
+        role,
+        unit: unit.map(str::to_string),
+        child,
+        exit_code: None,
+        log,
+    })
+}
+
+/// The last lines of a child's log, for the human summary.
+fn tail(path: &Path, lines: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let all: Vec<&str> = text.lines().collect();
+    all[all.len().saturating_sub(lines)..].join("\n")
+}
+
+/// Runs the rig; returns the summary (already written to `out/summary.json`) and the exit code.
+pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
+    let started = Instant::now();
+    std::fs::create_dir_all(&options.out).with_context(|| {
+        format!(
+            "cannot create the output folder '{}'",
+            options.out.display()
+        )
+    })?;
+    let mcap = options.out.join("run.mcap");
+    let plant_report = options.out.join("plant.json");
+    let _ = std::fs::remove_file(&plant_report);
+    let mode = options.mode.unwrap_or(rig.mode);
+    shutdown::install();
+
+    let mut procs: Vec<Proc> = Vec::new();
+    if options.log {
+        procs.push(spawn(
+            &options.exe,
+            "logger",
+            None,
+            &[
+                "log".into(),
+                "--rig".into(),
+                rig.name.clone(),
+                "--out".into(),
+                mcap.display().to_string(),
+                "--config".into(),
+                options.config.clone(),
+            ],
+            &options.out,
+        )?);
+    }
+    let mut plant_args = vec![
+        "plant".to_string(),
+        options.config.clone(),
+        "--mode".into(),
+        mode.name().into(),
+        "--result".into(),
+        plant_report.display().to_string(),
+    ];
+    if options.log {
+        plant_args.push("--wait-logger".into());
+    }
+    procs.push(spawn(
+        &options.exe,
+        "plant",
+        None,
+        &plant_args,
+        &options.out,
+    )?);
+    for unit in &rig.units {
+        procs.push(spawn(
+            &options.exe,
+            "dyno",
+            Some(&unit.id),
+            &[
+                "dyno".into(),
+                options.config.clone(),
+                "--unit".into(),
+                unit.id.clone(),
+            ],
+            &options.out,
+        )?);
+    }
+    let plant_index = procs.iter().position(|p| p.role == "plant").unwrap_or(0);
+
+    // Supervise.
+    let mut aborted_by: Option<i32> = None;
+    let mut plant_done_at: Option<Instant> = None;
+    let mut term_sent_at: Option<Instant> = None;
+    loop {
+        let all_done = procs.iter_mut().fold(true, |acc, p| p.poll() && acc);
+        if all_done {
+            break;
+        }
+        if aborted_by.is_none() {
+            if let Some(signal) = shutdown::requested() {
+                aborted_by = Some(signal);
+                // The plant first: it commands every unit to its safe state and ends the log.
+                procs[plant_index].signal(libc::SIGTERM);
+                plant_done_at.get_or_insert(Instant::now());
+            }
+        }
+        if plant_done_at.is_none() && procs[plant_index].exit_code.is_some() {
+            plant_done_at = Some(Instant::now());
+        }
+        if let Some(at) = plant_done_at {
+            let grace = if aborted_by.is_some() {
+                Duration::from_millis(250)
+            } else {
+                GRACE_AFTER_PLANT
+            };
+            if term_sent_at.is_none() && at.elapsed() > grace {
+                for p in &procs {
+                    p.signal(libc::SIGTERM);
+                }
+                term_sent_at = Some(Instant::now());
+            }
+        }
+        if let Some(at) = term_sent_at {
+            if at.elapsed() > KILL_AFTER_TERM {
+                for p in &procs {
+                    p.signal(libc::SIGKILL);
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+
+    let processes: Vec<ProcessRecord> = procs
+        .iter()
+        .map(|p| ProcessRecord {
+            role: p.role.to_string(),
+            unit: p.unit.clone(),
+            pid: p.child.id(),
+            exit_code: p.exit_code.unwrap_or(-1),
+        })
+        .collect();
+    let mut summary = Summary::assemble(
+        rig,
+        mode,
+        &plant_report,
+        processes,
+        &mcap,
+        started.elapsed().as_secs_f64(),
+    );
+    if let Some(signal) = aborted_by {
+        if summary.outcome == "completed" {
+            summary.outcome = "aborted".to_string();
+        }
+        summary.end_reason = format!("hilrig run stopped by signal {signal}");
+    }
+    // A child that failed on its own (not when we told it to stop) makes the run a fault.
+    for p in &procs {
+        let code = p.exit_code.unwrap_or(-1);
+        let told_to_stop = aborted_by.is_some() || term_sent_at.is_some();
+        if code != exit::OK
+            && !(told_to_stop && (code == exit::ABORTED || code == 128 + libc::SIGTERM))
+        {
+            let who = match &p.unit {
+                Some(u) => format!("{} '{u}'", p.role),
+                None => p.role.to_string(),
+            };
+            let why = tail(&p.log, 1);
+            summary.add_fault(format!("{who} exited with code {code}: {why}"));
+        }
+    }
+    if let Err(e) = hilrig_runtime::node::remove_idle_domain() {
+        eprintln!("hilrig: {e:#}");
+    }
+    summary.write(&options.out.join("summary.json"))?;
+    let code = match summary.outcome.as_str() {
+        "completed" => exit::OK,
+        "aborted" => exit::ABORTED,
+        _ => exit::FAULT,
+    };
+    for p in &procs {
+        if p.exit_code != Some(exit::OK) && code == exit::FAULT {
+            let t = tail(&p.log, 6);
+            if !t.is_empty() {
+                eprintln!("--- last lines of {} ---\n{t}", p.log.display());
+            }
+        }
+    }
+    Ok((summary, code))
+}

@@ -1,1 +1,312 @@
-//! The logger process: attaches to a running rig and records every sample to MCAP.
+//! The logger process: attaches to a running rig at any time and records every sample to MCAP.
+//!
+//! It learns the rig from the plant itself: the rig description (history 1) lists the axles and
+//! units, so nothing is guessed from a config. Then it subscribes to the vehicle state, each
+//! axle's command and feedback, and the rig status. History 1 on each service gives a late
+//! logger the latest value at once.
+//!
+//! Two threads, joined by a crossbeam channel: the receive thread (this process's main thread,
+//! which owns the iceoryx2 ports) only copies fixed-size samples into the channel; the writer
+//! thread encodes JSON, compresses and writes. The plant never waits for a logger (its
+//! publishers overflow safely), so a slow or stopped logger loses samples instead — and since
+//! every sample carries its tick, the logger counts exactly how many it lost per topic, writes
+//! the counts into the file and prints them on exit.
+//!
+//! A logger that the plant was told to wait for (`hilrig run` in lockstep) also reports its
+//! progress, so the plant never runs further ahead than the logger's buffers hold.
+
+mod records;
+mod writer;
+
+pub use records::Record;
+
+use anyhow::{Result, anyhow, bail};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, Ipc, LoggerProgress, MAX_AXLES, PlantState, RigDescription,
+    RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER, WAKE_EVENT_LOGGER,
+};
+use hilrig_runtime::{clock, shutdown};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use std::path::PathBuf;
+use std::time::Duration;
+use writer::{Sample, Topics};
+
+/// How the logger is started (from the CLI).
+#[derive(Clone, Debug)]
+pub struct LoggerOptions {
+    /// Rig name.
+    pub rig: String,
+    /// Output MCAP file.
+    pub out: PathBuf,
+    /// How long to wait for the rig's plant to appear, s.
+    pub attach_timeout_s: f64,
+    /// Stop when no sample arrived for this long after the first, s.
+    pub idle_timeout_s: f64,
+    /// Metadata written into the file (config text, hash, versions, host, start time).
+    pub metadata: Vec<(String, String)>,
+}
+
+/// What a logger run recorded.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoggerReport {
+    /// Messages written per topic.
+    pub written: Vec<(String, u64)>,
+    /// Samples lost per topic (ticks missing between received samples).
+    pub dropped: Vec<(String, u64)>,
+    /// Why recording ended.
+    pub end_reason: String,
+}
+
+struct Subscriptions {
+    state: Subscriber<Ipc, PlantState, ()>,
+    status: Subscriber<Ipc, RigStatus, ()>,
+    commands: Vec<Subscriber<Ipc, AxleCommand, ()>>,
+    feedback: Vec<(usize, Subscriber<Ipc, AxleFeedback, ()>)>,
+}
+
+/// Highest tick seen per topic, to count gaps.
+#[derive(Clone, Copy, Default)]
+struct GapCounter {
+    last: Option<u64>,
+    dropped: u64,
+}
+
+impl GapCounter {
+    fn see(&mut self, tick: u64) {
+        if let Some(last) = self.last {
+            if tick > last + 1 {
+                self.dropped += tick - last - 1;
+            }
+            if tick <= last {
+                return;
+            }
+        }
+        self.last = Some(tick);
+    }
+}
+
+/// Waits for the rig's description, subscribes, and records until the rig stops, a signal,
+/// or the idle timeout.
+pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
+    let node = hilrig_runtime::node::create(&format!("logger-{}", std::process::id()))?;
+    let services = RigServices::new(&node, &options.rig);
+    let description_sub = services
+        .rig_description()?
+        .subscriber_builder()
+        .buffer_size(2)
+        .create()
+        .map_err(|e| anyhow!("cannot subscribe to the rig description: {e:?}"))?;
+    let progress = services
+        .logger_progress()?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot publish logger progress: {e:?}"))?;
+    let wake = services
+        .plant_wake_event()?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot notify the plant: {e:?}"))?;
+    shutdown::install();
+
+    // 1. the rig, from the plant
+    let started = clock::now_ns();
+    let description: RigDescription = loop {
+        if let Ok(Some(d)) = description_sub.receive() {
+            break *d;
+        }
+        if shutdown::requested().is_some() {
+            bail!("stopped before rig '{}' appeared", options.rig);
+        }
+        if clock::now_ns().saturating_sub(started) as f64 * 1e-9 > options.attach_timeout_s {
+            bail!(
+                "no plant of rig '{}' found within {} s (is it running, with the same {}?)",
+                options.rig,
+                options.attach_timeout_s,
+                hilrig_runtime::node::PREFIX_ENV
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let axle_count = (description.axle_count as usize).min(MAX_AXLES);
+    let lockstep = description.mode == 0;
+
+    // 2. subscribe to everything the rig publishes
+    let subscribe_err =
+        |what: &str, e: &dyn std::fmt::Debug| anyhow!("cannot subscribe to {what}: {e:?}");
+    let mut subs = Subscriptions {
+        state: services
+            .plant_state()?
+            .subscriber_builder()
+            .buffer_size(SUBSCRIBER_BUFFER)
+            .create()
+            .map_err(|e| subscribe_err("plant/state", &e))?,
+        status: services
+            .status()?
+            .subscriber_builder()
+            .buffer_size(64)
+            .create()
+            .map_err(|e| subscribe_err("status", &e))?,
+        commands: Vec::new(),
+        feedback: Vec::new(),
+    };
+    let mut topics = Topics::default();
+    let state_topic = topics.add("/plant/state", writer::Kind::State);
+    let _status_topic = topics.add("/rig/status", writer::Kind::Status);
+    let mut command_topics = Vec::new();
+    let mut feedback_topics = Vec::new();
+    for info in &description.axles[..axle_count] {
+        let axle = info.axle_id.as_str();
+        subs.commands.push(
+            services
+                .axle_command(axle)?
+                .subscriber_builder()
+                .buffer_size(SUBSCRIBER_BUFFER)
+                .create()
+                .map_err(|e| subscribe_err(&format!("axle/{axle}/command"), &e))?,
+        );
+        command_topics.push(topics.add(&format!("/axle/{axle}/command"), writer::Kind::Command));
+    }
+    for (ai, info) in description.axles[..axle_count].iter().enumerate() {
+        if info.unit_id.is_empty() {
+            continue;
+        }
+        let axle = info.axle_id.as_str();
+        subs.feedback.push((
+            ai,
+            services
+                .axle_feedback(axle)?
+                .subscriber_builder()
+                .buffer_size(SUBSCRIBER_BUFFER)
+                .create()
+                .map_err(|e| subscribe_err(&format!("axle/{axle}/feedback"), &e))?,
+        ));
+        feedback_topics.push(topics.add(&format!("/axle/{axle}/feedback"), writer::Kind::Feedback));
+    }
+
+    // 3. the writer thread
+    let mut metadata = options.metadata.clone();
+    metadata.push(("rig".into(), description.rig_name.as_str().to_string()));
+    metadata.push((
+        "config_hash".into(),
+        format!("{:016x}", description.config_hash),
+    ));
+    metadata.push((
+        "plant_schema_version".into(),
+        description.schema_version.to_string(),
+    ));
+    metadata.push((
+        "mode".into(),
+        if lockstep { "lockstep" } else { "realtime" }.into(),
+    ));
+    metadata.push(("rate_hz".into(), description.rate_hz.to_string()));
+    let axles_text: Vec<String> = description.axles[..axle_count]
+        .iter()
+        .map(|a| format!("{}:{}", a.axle_id, a.unit_id))
+        .collect();
+    metadata.push(("axles".into(), axles_text.join(",")));
+    let (tx, rx) = crossbeam::channel::bounded::<Sample>(1 << 16);
+    let writer = writer::spawn(options.out.clone(), topics.clone(), metadata, rx)?;
+
+    // Tell a waiting plant we are here.
+    let _ = progress.send_copy(LoggerProgress {
+        last_tick: u64::MAX,
+        pid: std::process::id(),
+        reserved: 0,
+    });
+    let logger_event = EventId::new(WAKE_EVENT_LOGGER);
+    let _ = wake.notify_with_custom_event_id(logger_event);
+
+    // 4. receive
+    let mut gaps = vec![GapCounter::default(); topics.len()];
+    let mut last_state_tick = u64::MAX;
+    let mut last_sample_ns = clock::now_ns();
+    let mut any_sample = false;
+    let mut ended_at: Option<u64> = None;
+    let end_reason = loop {
+        let mut got = false;
+        while let Ok(Some(s)) = subs.state.receive() {
+            gaps[state_topic].see(s.tick);
+            last_state_tick = s.tick;
+            got = true;
+            send(&tx, Sample::State(*s))?;
+        }
+        for (i, sub) in subs.commands.iter().enumerate() {
+            while let Ok(Some(s)) = sub.receive() {
+                gaps[command_topics[i]].see(s.tick);
+                got = true;
+                send(&tx, Sample::Command(command_topics[i], *s))?;
+            }
+        }
+        for (i, (_, sub)) in subs.feedback.iter().enumerate() {
+            while let Ok(Some(s)) = sub.receive() {
+                gaps[feedback_topics[i]].see(s.tick_echo);
+                got = true;
+                send(&tx, Sample::Feedback(feedback_topics[i], *s))?;
+            }
+        }
+        while let Ok(Some(s)) = subs.status.receive() {
+            got = true;
+            let state = RigState::from_wire(s.state);
+            send(&tx, Sample::Status(*s))?;
+            if state.is_terminal() && ended_at.is_none() {
+                ended_at = Some(clock::now_ns());
+            }
+        }
+        let now = clock::now_ns();
+        if got {
+            any_sample = true;
+            last_sample_ns = now;
+            if last_state_tick != u64::MAX {
+                let _ = progress.send_copy(LoggerProgress {
+                    last_tick: last_state_tick,
+                    pid: std::process::id(),
+                    reserved: 0,
+                });
+                if lockstep {
+                    let _ = wake.notify_with_custom_event_id(logger_event);
+                }
+            }
+        }
+        // After the rig's terminal status, keep draining briefly for the units' last answers.
+        if let Some(at) = ended_at {
+            if !got && now.saturating_sub(at) > 200_000_000 {
+                break "rig stopped".to_string();
+            }
+        }
+        if let Some(signal) = shutdown::requested() {
+            break format!("stopped by signal {signal}");
+        }
+        if any_sample && now.saturating_sub(last_sample_ns) as f64 * 1e-9 > options.idle_timeout_s {
+            break format!(
+                "no sample for {} s: the plant is gone",
+                options.idle_timeout_s
+            );
+        }
+        if !got {
+            std::thread::sleep(Duration::from_micros(if lockstep { 100 } else { 500 }));
+        }
+    };
+
+    let dropped: Vec<(String, u64)> = topics
+        .names()
+        .iter()
+        .zip(&gaps)
+        .map(|(name, g)| (name.clone(), g.dropped))
+        .collect();
+    send(&tx, Sample::End(dropped.clone()))?;
+    drop(tx);
+    let written = writer
+        .join()
+        .map_err(|_| anyhow!("the MCAP writer thread panicked"))??;
+    Ok(LoggerReport {
+        written,
+        dropped,
+        end_reason,
+    })
+}
+
+fn send(tx: &crossbeam::channel::Sender<Sample>, sample: Sample) -> Result<()> {
+    tx.send(sample)
+        .map_err(|_| anyhow!("the MCAP writer stopped (see its error above)"))
+}

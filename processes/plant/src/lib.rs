@@ -1,1 +1,384 @@
-//! The plant process: the hard-timed loop that steps the virtual vehicle against the units' feedback.
+//! The plant process: the hard-timed loop that steps the virtual vehicle against the units.
+//!
+//! One tick k (ARCHITECTURE.md, "One tick"):
+//! 1. pace: lockstep waits until every unit has answered tick k−1; realtime sleeps until
+//!    `t0 + k·Δ` and never waits for anyone (missed periods are counted from the clock);
+//! 2. read each unit's newest feedback and check its tick echo (late answers are counted and
+//!    the last valid torque is reused, until the staleness budget says fault);
+//! 3. driver → pedals; vehicle step by Δ with the measured shaft torques;
+//! 4. publish each axle's command (setpoint, its derivative, pedal, wheel state) and the
+//!    vehicle state; notify the tick event the units wake on.
+//!
+//! Everything the loop touches is created before the first tick: ports, the vehicle, the
+//! driver, the cycle cursor, fixed arrays of per-unit bookkeeping. The loop itself does no
+//! allocation, no locking and no I/O besides iceoryx2's shared memory and event sockets.
+
+mod ports;
+mod report;
+
+pub use report::{PlantReport, SpeedError, UnitEnergy};
+
+use anyhow::{Context, Result, bail};
+use hilrig_config::{CycleSpec, Mode, Rig};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, RigState};
+use hilrig_model::{AxleInput, CycleSample, Driver, Pedals, Road, Vehicle};
+use hilrig_runtime::{clock, shutdown};
+use ports::Ports;
+use std::time::Duration;
+
+/// How the plant is started (from the CLI).
+#[derive(Clone, Debug)]
+pub struct PlantOptions {
+    /// Overrides the config's `[rig] mode`.
+    pub mode: Option<Mode>,
+    /// Wait for a logger to attach before ticking, and (lockstep) never run more than
+    /// [`LOGGER_WINDOW_TICKS`] ahead of it, so its recording holds every tick.
+    pub wait_logger: bool,
+    /// How long to wait for every unit's hello (and the logger), s.
+    pub hello_timeout_s: f64,
+}
+
+impl Default for PlantOptions {
+    fn default() -> Self {
+        Self {
+            mode: None,
+            wait_logger: false,
+            hello_timeout_s: 30.0,
+        }
+    }
+}
+
+/// In lockstep with `wait_logger`, the plant stays at most this many ticks ahead of the logger
+/// (well inside the logger's subscriber buffer, so nothing can overflow).
+pub const LOGGER_WINDOW_TICKS: u64 = 512;
+
+/// Per-unit bookkeeping of the loop (fixed size, no allocation).
+#[derive(Clone, Copy, Debug, Default)]
+struct UnitTrack {
+    /// Last feedback accepted.
+    last: AxleFeedback,
+    /// Has any feedback been accepted yet?
+    seen: bool,
+    /// Consecutive ticks without a fresh answer.
+    stale_ticks: u64,
+    /// Ticks on which this unit's answer was late.
+    late: u64,
+    /// Shaft energy, motoring (≥ 0) and generating (≤ 0), J.
+    energy_pos_j: f64,
+    energy_neg_j: f64,
+}
+
+/// Speed-error accumulators against the cycle (km/h).
+#[derive(Clone, Copy, Debug, Default)]
+struct ErrorAcc {
+    count: u64,
+    sum_abs: f64,
+    sum_sq: f64,
+    max_abs: f64,
+}
+
+impl ErrorAcc {
+    fn add(&mut self, error_kmh: f64) {
+        self.count += 1;
+        self.sum_abs += error_kmh.abs();
+        self.sum_sq += error_kmh * error_kmh;
+        self.max_abs = self.max_abs.max(error_kmh.abs());
+    }
+}
+
+/// Runs the plant of `rig` until the run ends, a fault, or a signal. Returns the report that
+/// `hilrig run` merges into `summary.json`.
+pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
+    let mode = options.mode.unwrap_or(rig.mode);
+    let wall_start = std::time::Instant::now();
+    let node = hilrig_runtime::node::create("plant")?;
+    let mut ports = Ports::open(&node, rig)?;
+    shutdown::install();
+
+    let mut report = PlantReport::new(rig, mode);
+    ports.publish_description(rig, mode)?;
+    ports.set_status(
+        RigState::Idle,
+        0,
+        0.0,
+        "plant started; waiting for every unit's hello",
+    );
+
+    // Handshake: every configured unit, same schema, same config.
+    if let Err(refusal) = ports.await_hellos(rig, options.hello_timeout_s) {
+        report.fault(0.0, &refusal);
+        ports.set_status(RigState::Fault, 0, 0.0, &refusal);
+        ports.publish_terminal(rig, RigState::Fault, 0, 0.0);
+        report.wall_time_s = wall_start.elapsed().as_secs_f64();
+        return Ok(report);
+    }
+    if options.wait_logger {
+        if let Err(refusal) = ports.await_logger(options.hello_timeout_s) {
+            report.fault(0.0, &refusal);
+            ports.set_status(RigState::Fault, 0, 0.0, &refusal);
+            ports.publish_terminal(rig, RigState::Fault, 0, 0.0);
+            report.wall_time_s = wall_start.elapsed().as_secs_f64();
+            return Ok(report);
+        }
+    }
+    ports.set_status(
+        RigState::Armed,
+        0,
+        0.0,
+        "every unit said hello with schema and config matching",
+    );
+
+    let mut vehicle = Vehicle::new(rig.vehicle.clone(), rig.driver.initial_speed_mps)
+        .context("cannot build the vehicle model")?;
+    let mut driver = Driver::new(rig.driver.params.clone());
+    let (mut cycle, cycle_len_s) = match &rig.driver.cycle {
+        CycleSpec::Table { cycle, .. } => (Some(cycle.clone()), cycle.duration_s()),
+        CycleSpec::Coast => (None, 0.0),
+    };
+    let period_s = rig.period_s();
+    let period_ns = (1e9 / rig.rate_hz).round() as u64;
+    let axle_count = rig.axles.len();
+    let unit_count = rig.units.len();
+    if axle_count > MAX_AXLES || unit_count > MAX_UNITS {
+        bail!("the rig has more axles or units than the schema carries");
+    }
+    let mut tracks = [UnitTrack::default(); MAX_UNITS];
+    let mut inputs = [AxleInput::default(); MAX_AXLES];
+    let mut errors = ErrorAcc::default();
+    let stale_budget = rig.stale_feedback_ticks;
+    let lockstep_timeout_ns = (rig.lockstep_timeout_s * 1e9) as u64;
+    let mut deadline_misses: u64 = 0;
+    let mut late_total: u64 = 0;
+    let mut logger_tick: u64 = u64::MAX;
+    let mut end_state = RigState::Stopped;
+    let end_reason: String;
+
+    ports.set_status(RigState::Running, 0, 0.0, "running");
+    let t0_ns = clock::now_ns();
+    let mut next_deadline_ns = t0_ns;
+    let mut tick: u64 = 0;
+
+    // The loop. Tick 0 uses zero torque: no unit has answered yet (one sample of transport
+    // delay, as on any sampled rig).
+    loop {
+        // 1. pace
+        match mode {
+            Mode::Realtime => {
+                clock::sleep_until_ns(next_deadline_ns);
+                let now = clock::now_ns();
+                let behind = now.saturating_sub(next_deadline_ns) / period_ns;
+                if behind > 0 {
+                    // Missed whole periods, counted from the clock; keep the grid, skip them.
+                    deadline_misses += behind;
+                    next_deadline_ns += behind * period_ns;
+                }
+                next_deadline_ns += period_ns;
+            }
+            Mode::Lockstep => {
+                if tick > 0 {
+                    let wait_logger = options.wait_logger;
+                    let result = ports.await_answers(
+                        rig,
+                        tick - 1,
+                        lockstep_timeout_ns,
+                        wait_logger.then_some((&mut logger_tick, tick, LOGGER_WINDOW_TICKS)),
+                    );
+                    if let Err(which) = result {
+                        end_state = RigState::Fault;
+                        end_reason = which;
+                        break;
+                    }
+                }
+            }
+        }
+        if let Some(signal) = shutdown::requested() {
+            end_state = RigState::Stopped;
+            end_reason = format!("stopped by signal {signal}");
+            report.aborted = true;
+            break;
+        }
+
+        // 2. feedback
+        let mut fault: Option<usize> = None;
+        for (ui, unit) in rig.units.iter().enumerate() {
+            let track = &mut tracks[ui];
+            let fresh = ports.read_feedback(ui, &mut track.last);
+            let expected = tick.wrapping_sub(1);
+            if tick > 0 {
+                if fresh && track.last.tick_echo == expected {
+                    track.seen = true;
+                    track.stale_ticks = 0;
+                } else {
+                    track.late += 1;
+                    late_total += 1;
+                    track.stale_ticks += 1;
+                    if track.stale_ticks > stale_budget {
+                        fault = Some(ui);
+                    }
+                }
+            }
+            let torque_nm = if track.seen && track.last.shaft_torque_nm.is_finite() {
+                track.last.shaft_torque_nm
+            } else {
+                0.0
+            };
+            inputs[unit.axle].shaft_torque_nm = torque_nm;
+            if track.seen {
+                let power_w = track.last.shaft_torque_nm * track.last.shaft_speed_radps;
+                if power_w.is_finite() {
+                    if power_w >= 0.0 {
+                        track.energy_pos_j += power_w * period_s;
+                    } else {
+                        track.energy_neg_j += power_w * period_s;
+                    }
+                }
+            }
+        }
+        if let Some(ui) = fault {
+            end_state = RigState::Fault;
+            end_reason = format!(
+                "unit '{}' did not answer for {} ticks (staleness budget {} ticks)",
+                rig.units[ui].id, tracks[ui].stale_ticks, stale_budget
+            );
+            break;
+        }
+
+        // 3. driver and vehicle
+        let time_s = vehicle.state().time_s;
+        let (target, grade) = match cycle.as_mut() {
+            Some(c) => {
+                let s = c.sample(time_s);
+                (Some(s), s.grade)
+            }
+            None => (None, 0.0),
+        };
+        let speed_mps = vehicle.state().speed_mps;
+        let pedals = match target {
+            Some(t) => driver.update(period_s, t, speed_mps),
+            None => Pedals::default(),
+        };
+        if let Some(t) = target {
+            if time_s <= cycle_len_s {
+                errors.add((speed_mps - t.speed_mps) * 3.6);
+            }
+        }
+        let friction_brake = pedals.brake * (1.0 - rig.driver.regen_share);
+        for input in inputs.iter_mut().take(axle_count) {
+            input.brake = friction_brake;
+        }
+        vehicle.step(
+            period_s,
+            Road {
+                grade,
+                friction_scale: 1.0,
+            },
+            &inputs[..axle_count],
+        );
+
+        // 4. publish
+        let state = vehicle.state();
+        let regen = pedals.brake * rig.driver.regen_share;
+        for (ai, axle) in state.axles.iter().take(axle_count).enumerate() {
+            let command = AxleCommand {
+                tick,
+                time_s: state.time_s,
+                rig_state: RigState::Running.to_wire(),
+                axle_index: ai as u32,
+                shaft_speed_setpoint_radps: axle.shaft_speed_radps,
+                shaft_accel_setpoint_radps2: axle.shaft_accel_radps2,
+                pedal: pedals.accel,
+                regen,
+                brake: friction_brake,
+                omega_radps: axle.omega_radps,
+                slip: axle.slip,
+                fx_n: axle.fx_n,
+                fz_n: axle.fz_n,
+                brake_torque_nm: axle.brake_torque_nm,
+                shaft_torque_used_nm: inputs[ai].shaft_torque_nm,
+            };
+            ports.send_command(ai, &command);
+        }
+        ports.send_state(&PlantState {
+            tick,
+            time_s: state.time_s,
+            rig_state: RigState::Running.to_wire(),
+            axle_count: axle_count as u32,
+            speed_mps: state.speed_mps,
+            distance_m: state.distance_m,
+            accel_mps2: state.accel_mps2,
+            grade,
+            pedal: pedals.accel,
+            brake: pedals.brake,
+            target_speed_mps: target.map_or(0.0, |t: CycleSample| t.speed_mps),
+            deadline_misses,
+            late_feedback: late_total,
+        });
+        ports.notify_tick();
+        if tick % 256 == 0 {
+            ports.refresh_late_joiners();
+        }
+        tick += 1;
+
+        // end of run
+        let t = state.time_s;
+        let slow = state.speed_mps.abs() < rig.run.stop_below_mps;
+        let cycle_over = cycle.is_none() || t >= cycle_len_s;
+        if t >= rig.run.duration_s - 0.5 * period_s {
+            end_reason = format!("run duration of {} s reached", rig.run.duration_s);
+            break;
+        }
+        if cycle_over && slow && tick > 1 {
+            end_reason = if cycle.is_none() {
+                format!("coasted below {:.2} km/h", rig.run.stop_below_mps * 3.6)
+            } else {
+                "cycle completed and vehicle stopped".to_string()
+            };
+            break;
+        }
+    }
+
+    // Wind down: every unit is told the terminal state; nothing else is waited for.
+    let final_time_s = vehicle.state().time_s;
+    if end_state == RigState::Fault {
+        report.fault(final_time_s, &end_reason);
+    }
+    ports.set_status(end_state, tick, final_time_s, &end_reason);
+    ports.publish_terminal(rig, end_state, tick, final_time_s);
+
+    report.ticks = tick;
+    report.sim_time_s = final_time_s;
+    report.wall_time_s = wall_start.elapsed().as_secs_f64();
+    report.end_reason = end_reason;
+    report.deadline_misses = deadline_misses;
+    report.late_feedback = late_total;
+    report.final_speed_kmh = vehicle.state().speed_mps * 3.6;
+    report.distance_m = vehicle.state().distance_m;
+    report.speed_error_kmh = SpeedError {
+        mean_abs: if errors.count > 0 {
+            errors.sum_abs / errors.count as f64
+        } else {
+            0.0
+        },
+        rms: if errors.count > 0 {
+            (errors.sum_sq / errors.count as f64).sqrt()
+        } else {
+            0.0
+        },
+        max_abs: errors.max_abs,
+    };
+    report.units = rig
+        .units
+        .iter()
+        .enumerate()
+        .map(|(ui, u)| UnitEnergy {
+            id: u.id.clone(),
+            axle: rig.axles[u.axle].id.clone(),
+            energy_kwh_positive: tracks[ui].energy_pos_j / 3.6e6,
+            energy_kwh_negative: tracks[ui].energy_neg_j / 3.6e6,
+            late_feedback: tracks[ui].late,
+        })
+        .collect();
+    // Give units a moment to read the terminal command before our ports disappear.
+    std::thread::sleep(Duration::from_millis(20));
+    Ok(report)
+}

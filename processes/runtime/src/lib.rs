@@ -1,1 +1,17 @@
-//! Shared process plumbing: iceoryx2 node per rig prefix, absolute-deadline clock, signals, CPU pinning.
+//! Plumbing every hilrig process shares: the iceoryx2 node of a rig, the clock, signals.
+//!
+//! Kept apart from the roles so the plant, the dyno and the logger start up, isolate
+//! themselves and shut down the same way:
+//! - [`node`]: one iceoryx2 node per process under the rig's prefix (`HILRIG_IPC_PREFIX`), with
+//!   an explicit iceoryx2 config so no stray `config/iceoryx2.toml` changes behaviour, and
+//!   dead-node cleanup at start so a run after a crash needs no manual cleanup.
+//! - [`clock`]: the monotonic clock and an absolute-deadline sleep (`clock_nanosleep
+//!   TIMER_ABSTIME`) — iceoryx2's own waits round up to whole milliseconds.
+//! - [`shutdown`]: SIGINT/SIGTERM/SIGHUP set one atomic flag that the hard-timed loops poll for
+//!   free; installed after iceoryx2 has put its own capture-only handlers in place.
+//! - [`exit`]: the exit codes every hilrig command uses.
+
+pub mod clock;
+pub mod exit;
+pub mod node;
+pub mod shutdown;

@@ -1,0 +1,178 @@
+//! The rig file as written: serde structs that mirror the TOML one to one.
+//!
+//! Unknown keys are rejected everywhere (`deny_unknown_fields`): a misspelt key must not silently
+//! fall back to a default on a rig that moves real machines. Every field's doc says its unit and
+//! default; `README.md` carries the same reference.
+
+use serde::Deserialize;
+
+/// The whole file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRig {
+    pub rig: RawRigSection,
+    pub vehicle: RawVehicle,
+    #[serde(default)]
+    pub axle: Vec<RawAxle>,
+    #[serde(default)]
+    pub unit: Vec<RawUnit>,
+    #[serde(default)]
+    pub driver: RawDriver,
+    #[serde(default)]
+    pub run: RawRun,
+}
+
+/// `[rig]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRigSection {
+    /// Rig name: letters, digits, `-`, `_`; names the iceoryx2 services.
+    pub name: String,
+    /// `"lockstep"` (default) or `"realtime"`.
+    pub mode: Option<String>,
+    /// Plant tick rate, Hz (default 1000; 100..=10000).
+    pub rate_hz: Option<f64>,
+    /// Realtime mode: ticks a unit's answer may be missing before the rig faults (default 50).
+    pub stale_feedback_ticks: Option<u64>,
+    /// Lockstep mode: how long the plant waits for a unit's answer before it faults, s (default 2).
+    pub lockstep_timeout_s: Option<f64>,
+}
+
+/// `road_load = { a_n, b_n_per_mps, c_n_per_mps2 }`
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct RawRoadLoad {
+    pub a_n: f64,
+    pub b_n_per_mps: f64,
+    pub c_n_per_mps2: f64,
+}
+
+/// `[vehicle]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawVehicle {
+    /// Vehicle mass, kg.
+    pub mass_kg: f64,
+    /// Centre-of-gravity height, m (default 0.55).
+    pub cg_height_m: Option<f64>,
+    /// Drag area Cd·A, m² (default 0.65).
+    pub cd_a_m2: Option<f64>,
+    /// Air density, kg/m³ (default 1.2).
+    pub air_density_kgpm3: Option<f64>,
+    /// Rolling resistance coefficient (default 0.010).
+    pub rolling_coeff: Option<f64>,
+    /// Head wind, m/s (default 0).
+    pub wind_mps: Option<f64>,
+    /// Coastdown coefficients; when given they replace the aero and rolling terms.
+    pub road_load: Option<RawRoadLoad>,
+}
+
+/// `tyre = "preset"` or `tyre = { mu_max, slip_at_peak }` or a Magic Formula / Burckhardt table.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(untagged)]
+pub enum RawTyre {
+    Preset(String),
+    Table(RawTyreTable),
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RawTyreTable {
+    pub mu_max: Option<f64>,
+    pub slip_at_peak: Option<f64>,
+    pub b: Option<f64>,
+    pub c: Option<f64>,
+    pub d: Option<f64>,
+    pub e: Option<f64>,
+    pub c1: Option<f64>,
+    pub c2: Option<f64>,
+    pub c3: Option<f64>,
+}
+
+/// `[[axle]]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAxle {
+    pub id: String,
+    /// Id of the `[[unit]]` that drives this axle; absent = undriven.
+    pub unit: Option<String>,
+    /// Position from the CG, forward positive, m.
+    pub x_m: Option<f64>,
+    pub wheel_radius_m: f64,
+    /// The axle's virtual rotating inertia at the wheel (both wheels + driveline after the
+    /// shaft sensor), kg·m².
+    pub inertia_kgm2: f64,
+    /// Shaft speed / wheel speed (default 1).
+    pub gear_ratio: Option<f64>,
+    /// Gear efficiency in both directions (default 0.97); the two keys below override it.
+    pub gear_efficiency: Option<f64>,
+    pub gear_efficiency_drive: Option<f64>,
+    pub gear_efficiency_overrun: Option<f64>,
+    /// Friction brake torque at full brake, whole axle, N·m.
+    pub brake_torque_max_nm: Option<f64>,
+    pub tyre: Option<RawTyre>,
+    /// Tyre relaxation length, m (default 0.3).
+    pub relaxation_length_m: Option<f64>,
+    /// Relative suspension stiffness for 3+ axles (default 1).
+    pub stiffness_rel: Option<f64>,
+}
+
+/// `[unit.dyno]`: overrides of the simulated dynamometer (defaults sized from the unit).
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawDyno {
+    pub inertia_kgm2: Option<f64>,
+    pub torque_max_nm: Option<f64>,
+    pub power_max_kw: Option<f64>,
+    pub torque_time_constant_s: Option<f64>,
+    /// Closed-loop bandwidth of the speed controller, rad/s (default 50).
+    pub speed_bandwidth_radps: Option<f64>,
+}
+
+/// `[[unit]]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawUnit {
+    pub id: String,
+    /// `"sim"`: a simulated stand (power unit envelope + shaft + speed-controlled dyno).
+    pub backend: String,
+    pub peak_torque_nm: Option<f64>,
+    pub max_power_kw: Option<f64>,
+    pub max_speed_rpm: Option<f64>,
+    pub torque_time_constant_s: Option<f64>,
+    pub efficiency: Option<f64>,
+    /// Power-unit rotor inertia ahead of the shaft sensor, kg·m².
+    pub inertia_kgm2: Option<f64>,
+    pub regen_torque_max_nm: Option<f64>,
+    /// No fresh command for this long → the unit holds its stand safe by itself, s (default 0.1).
+    pub watchdog_s: Option<f64>,
+    /// Deceleration of the dyno speed setpoint in the safe state, rad/s² (default 200).
+    pub safe_ramp_radps2: Option<f64>,
+    #[serde(default)]
+    pub dyno: RawDyno,
+}
+
+/// `[driver]`
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawDriver {
+    /// `"builtin:NAME"`, a CSV path (relative to the config file), or `"coast"`.
+    pub cycle: Option<String>,
+    /// Vehicle and wheels start rolling at this speed, km/h (default 0).
+    pub initial_speed_kmh: Option<f64>,
+    /// PI gains on the speed error (defaults 0.5 per m/s, 0.05 per m).
+    pub kp_per_mps: Option<f64>,
+    pub ki_per_m: Option<f64>,
+    /// Share of the brake pedal sent to the units as regeneration, 0..1 (default 0).
+    pub regen_share: Option<f64>,
+}
+
+/// `[run]`
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawRun {
+    /// Stop after this much simulated time, s (default: the cycle's length).
+    pub duration_s: Option<f64>,
+    /// After the cycle (or, coasting, at any time) the run ends once the speed is below this, km/h.
+    pub stop_below_kmh: Option<f64>,
+}

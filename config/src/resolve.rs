@@ -1,0 +1,946 @@
+//! Validation of a [`RawRig`] and its resolution into a [`Rig`].
+
+use crate::error::{ConfigError, ConfigErrors};
+use crate::raw::{RawAxle, RawRig, RawTyre, RawUnit};
+use hilrig_model::{
+    AxleParams, Cycle, DriverParams, MAX_AXLES, RoadLoad, TyreCurve, TyreParams, VehicleParams,
+};
+use hilrig_stand::{PowerUnitParams, StandParams};
+use std::path::Path;
+
+/// How the plant paces its ticks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Wait for every unit's answer before the next tick; as fast as the processes allow;
+    /// bit-for-bit repeatable.
+    Lockstep,
+    /// Keep an absolute-time period and never wait; late answers are counted.
+    Realtime,
+}
+
+impl Mode {
+    /// The config word.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+    }
+
+    /// Parses the config word.
+    pub fn parse(word: &str) -> Option<Mode> {
+        match word {
+            "lockstep" => Some(Mode::Lockstep),
+            "realtime" => Some(Mode::Realtime),
+            _ => None,
+        }
+    }
+}
+
+/// Where the config came from, and its identity.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Source {
+    /// The path as given, or `builtin:NAME`.
+    pub label: String,
+    /// The file's text (recorded with the run).
+    pub text: String,
+    /// [`crate::config_hash`] of the text.
+    pub hash: u64,
+}
+
+/// One axle's identity and its unit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axle {
+    /// Axle id (service names use it).
+    pub id: String,
+    /// Index into [`Rig::units`] of the unit driving it.
+    pub unit: Option<usize>,
+}
+
+/// How a unit's stand is realised.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Backend {
+    /// A simulated stand inside the dyno process.
+    Sim(StandParams),
+}
+
+/// One unit: a power unit on its own stand, run by its own dyno process.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unit {
+    /// Unit id (`hilrig dyno --unit ID`).
+    pub id: String,
+    /// Index into [`Rig::axles`] of the axle it drives.
+    pub axle: usize,
+    /// The stand.
+    pub backend: Backend,
+    /// No fresh command for this long → safe state, s.
+    pub watchdog_s: f64,
+    /// Dyno setpoint deceleration in the safe state, rad/s².
+    pub safe_ramp_radps2: f64,
+}
+
+impl Unit {
+    /// Peak shaft torque of the power unit, N·m.
+    pub fn peak_torque_nm(&self) -> f64 {
+        match &self.backend {
+            Backend::Sim(stand) => stand.power_unit.peak_torque_nm,
+        }
+    }
+
+    /// Rotor inertia ahead of the shaft sensor, kg·m².
+    pub fn rotor_inertia_kgm2(&self) -> f64 {
+        match &self.backend {
+            Backend::Sim(stand) => stand.power_unit.inertia_kgm2,
+        }
+    }
+}
+
+/// What the driver follows.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CycleSpec {
+    /// A speed-time table (built-in or CSV).
+    Table {
+        /// `builtin:NAME` or the CSV path as resolved.
+        label: String,
+        /// The table.
+        cycle: Cycle,
+    },
+    /// No pedal, no brake: the vehicle coasts from its initial speed.
+    Coast,
+}
+
+/// The driver model and its cycle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Driver {
+    /// The cycle to follow.
+    pub cycle: CycleSpec,
+    /// Initial speed of vehicle and wheels, m/s.
+    pub initial_speed_mps: f64,
+    /// Driver PI and feed-forward parameters.
+    pub params: DriverParams,
+    /// Share of the brake pedal given to the units as regeneration, 0..1.
+    pub regen_share: f64,
+}
+
+/// When a run ends.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunLimits {
+    /// Simulated time limit, s.
+    pub duration_s: f64,
+    /// After the cycle's end (coasting: at any time), end once slower than this, m/s.
+    pub stop_below_mps: f64,
+}
+
+/// A validated rig: everything every process needs, in the model's and stand's own types.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rig {
+    /// Rig name.
+    pub name: String,
+    /// Pacing.
+    pub mode: Mode,
+    /// Plant tick rate, Hz.
+    pub rate_hz: f64,
+    /// Realtime: ticks of missing answers before a fault.
+    pub stale_feedback_ticks: u64,
+    /// Lockstep: longest wait for an answer before a fault, s.
+    pub lockstep_timeout_s: f64,
+    /// The virtual vehicle; `vehicle.axles[i]` belongs to `axles[i]`.
+    pub vehicle: VehicleParams,
+    /// Axle ids and their units, in config order.
+    pub axles: Vec<Axle>,
+    /// Units, in config order.
+    pub units: Vec<Unit>,
+    /// Driver and cycle.
+    pub driver: Driver,
+    /// End of run.
+    pub run: RunLimits,
+    /// The file this came from.
+    pub source: Source,
+}
+
+impl Rig {
+    /// Tick period, s.
+    pub fn period_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    /// The unit with id `id`.
+    pub fn unit(&self, id: &str) -> Option<(usize, &Unit)> {
+        self.units.iter().enumerate().find(|(_, u)| u.id == id)
+    }
+}
+
+/// Collects problems instead of stopping at the first.
+struct Check<'a> {
+    file: &'a str,
+    errors: Vec<ConfigError>,
+}
+
+impl Check<'_> {
+    fn fail(&mut self, key: &str, reason: impl Into<String>) {
+        self.errors.push(ConfigError::new(self.file, key, reason));
+    }
+
+    /// `value` (default `default`) must be finite and satisfy `ok`; `rule` says what is expected.
+    fn num(
+        &mut self,
+        key: &str,
+        value: Option<f64>,
+        default: f64,
+        unit: &str,
+        rule: &str,
+        ok: impl Fn(f64) -> bool,
+    ) -> f64 {
+        let v = value.unwrap_or(default);
+        if !v.is_finite() || !ok(v) {
+            self.fail(
+                key,
+                format!("must be {rule}, got {v} {unit}")
+                    .trim_end()
+                    .to_string(),
+            );
+            return default;
+        }
+        v
+    }
+
+    fn id(&mut self, key: &str, value: &str) {
+        let ok = !value.is_empty()
+            && value.len() <= 32
+            && value
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        if !ok {
+            self.fail(
+                key,
+                format!(
+                    "'{value}' is not a valid id: use 1 to 32 letters, digits, '-' or '_' \
+                     (it names shared-memory services)"
+                ),
+            );
+        }
+    }
+}
+
+const KMH_PER_MPS: f64 = 3.6;
+
+pub(crate) fn resolve(
+    raw: RawRig,
+    text: &str,
+    file: &str,
+    dir: Option<&Path>,
+) -> Result<Rig, ConfigErrors> {
+    let mut c = Check {
+        file,
+        errors: Vec::new(),
+    };
+
+    // [rig]
+    let name = raw.rig.name.clone();
+    c.id("rig.name", &name);
+    let mode = match raw.rig.mode.as_deref() {
+        None => Mode::Lockstep,
+        Some(word) => Mode::parse(word).unwrap_or_else(|| {
+            c.fail(
+                "rig.mode",
+                format!("'{word}' is not a mode: use \"lockstep\" or \"realtime\""),
+            );
+            Mode::Lockstep
+        }),
+    };
+    let rate_hz = c.num(
+        "rig.rate_hz",
+        raw.rig.rate_hz,
+        1000.0,
+        "Hz",
+        "between 100 and 10000 Hz",
+        |v| (100.0..=10_000.0).contains(&v),
+    );
+    let stale_feedback_ticks = raw.rig.stale_feedback_ticks.unwrap_or(50);
+    if stale_feedback_ticks == 0 {
+        c.fail("rig.stale_feedback_ticks", "must be at least 1 tick, got 0");
+    }
+    let lockstep_timeout_s = c.num(
+        "rig.lockstep_timeout_s",
+        raw.rig.lockstep_timeout_s,
+        2.0,
+        "s",
+        "between 0.01 and 600 s",
+        |v| (0.01..=600.0).contains(&v),
+    );
+
+    // [vehicle]
+    let v = &raw.vehicle;
+    let mass_kg = c.num(
+        "vehicle.mass_kg",
+        Some(v.mass_kg),
+        1000.0,
+        "kg",
+        "a mass > 0 kg",
+        |m| m > 0.0,
+    );
+    let cg_height_m = c.num(
+        "vehicle.cg_height_m",
+        v.cg_height_m,
+        0.55,
+        "m",
+        "≥ 0 m",
+        |h| h >= 0.0,
+    );
+    let road_load = match v.road_load {
+        Some(rl) => {
+            if v.cd_a_m2.is_some()
+                || v.rolling_coeff.is_some()
+                || v.air_density_kgpm3.is_some()
+                || v.wind_mps.is_some()
+            {
+                c.fail(
+                    "vehicle.road_load",
+                    "coastdown coefficients replace the aero and rolling terms: remove cd_a_m2, \
+                     air_density_kgpm3, rolling_coeff and wind_mps, or remove road_load",
+                );
+            }
+            let a_n = c.num(
+                "vehicle.road_load.a_n",
+                Some(rl.a_n),
+                0.0,
+                "N",
+                "≥ 0 N",
+                |x| x >= 0.0,
+            );
+            let b = c.num(
+                "vehicle.road_load.b_n_per_mps",
+                Some(rl.b_n_per_mps),
+                0.0,
+                "N/(m/s)",
+                "≥ 0",
+                |x| x >= 0.0,
+            );
+            let cc = c.num(
+                "vehicle.road_load.c_n_per_mps2",
+                Some(rl.c_n_per_mps2),
+                0.0,
+                "N/(m/s)²",
+                "≥ 0",
+                |x| x >= 0.0,
+            );
+            RoadLoad::Coastdown {
+                a_n,
+                b_n_per_mps: b,
+                c_n_per_mps2: cc,
+            }
+        }
+        None => RoadLoad::Physical {
+            cd_a_m2: c.num(
+                "vehicle.cd_a_m2",
+                v.cd_a_m2,
+                0.65,
+                "m²",
+                "≥ 0 m²",
+                |x| x >= 0.0,
+            ),
+            air_density_kgpm3: c.num(
+                "vehicle.air_density_kgpm3",
+                v.air_density_kgpm3,
+                1.2,
+                "kg/m³",
+                "between 0 and 2 kg/m³",
+                |x| (0.0..=2.0).contains(&x),
+            ),
+            rolling_coeff: c.num(
+                "vehicle.rolling_coeff",
+                v.rolling_coeff,
+                0.010,
+                "",
+                "between 0 and 0.1",
+                |x| (0.0..=0.1).contains(&x),
+            ),
+            wind_mps: c.num(
+                "vehicle.wind_mps",
+                v.wind_mps,
+                0.0,
+                "m/s",
+                "between -50 and 50 m/s",
+                |x| x.abs() <= 50.0,
+            ),
+        },
+    };
+
+    // [[unit]]: ids first, so axles can refer to them.
+    let mut units: Vec<Unit> = Vec::new();
+    for (i, u) in raw.unit.iter().enumerate() {
+        let key = format!("unit[{i}]");
+        c.id(&format!("{key}.id"), &u.id);
+        if raw.unit[..i].iter().any(|o| o.id == u.id) {
+            c.fail(
+                &format!("{key}.id"),
+                format!("unit id '{}' is used twice", u.id),
+            );
+        }
+        if let Some(unit) = resolve_unit(&mut c, &key, u) {
+            units.push(unit);
+        }
+    }
+
+    // [[axle]]
+    if raw.axle.is_empty() || raw.axle.len() > MAX_AXLES {
+        c.fail(
+            "axle",
+            format!(
+                "a rig needs 1 to {MAX_AXLES} [[axle]] tables, got {}",
+                raw.axle.len()
+            ),
+        );
+    }
+    let default_x = default_axle_positions(raw.axle.len());
+    let mut axles = Vec::new();
+    let mut axle_params = Vec::new();
+    for (i, a) in raw.axle.iter().enumerate() {
+        let key = format!("axle[{i}]");
+        c.id(&format!("{key}.id"), &a.id);
+        if raw.axle[..i].iter().any(|o| o.id == a.id) {
+            c.fail(
+                &format!("{key}.id"),
+                format!("axle id '{}' is used twice", a.id),
+            );
+        }
+        let unit = match &a.unit {
+            None => None,
+            Some(uid) => match raw.unit.iter().position(|u| &u.id == uid) {
+                Some(ui) => {
+                    if raw.axle[..i].iter().any(|o| o.unit.as_deref() == Some(uid)) {
+                        c.fail(
+                            &format!("{key}.unit"),
+                            format!("unit '{uid}' already drives another axle: one unit per axle"),
+                        );
+                    }
+                    Some(ui)
+                }
+                None => {
+                    let known: Vec<&str> = raw.unit.iter().map(|u| u.id.as_str()).collect();
+                    c.fail(
+                        &format!("{key}.unit"),
+                        format!(
+                            "names unit '{uid}', but no [[unit]] has that id (units: {})",
+                            if known.is_empty() {
+                                "none".to_string()
+                            } else {
+                                known.join(", ")
+                            }
+                        ),
+                    );
+                    None
+                }
+            },
+        };
+        let rotor_inertia = unit
+            .and_then(|ui| units.get(ui))
+            .map_or(0.0, Unit::rotor_inertia_kgm2);
+        axle_params.push(resolve_axle(
+            &mut c,
+            &key,
+            a,
+            default_x.get(i).copied().unwrap_or(0.0),
+            rotor_inertia,
+        ));
+        axles.push(Axle {
+            id: a.id.clone(),
+            unit,
+        });
+    }
+    for (ui, u) in raw.unit.iter().enumerate() {
+        match axles.iter().position(|a| a.unit == Some(ui)) {
+            Some(ai) => {
+                if let Some(unit) = units.get_mut(ui) {
+                    unit.axle = ai;
+                }
+            }
+            None => c.fail(
+                &format!("unit[{ui}].id"),
+                format!(
+                    "unit '{}' drives no axle: name it in an [[axle]]'s `unit` key, or remove it",
+                    u.id
+                ),
+            ),
+        }
+    }
+
+    let vehicle = VehicleParams {
+        mass_kg,
+        cg_height_m,
+        road_load: road_load.clone(),
+        axles: axle_params,
+        sub_step_max_s: 2.5e-4,
+    };
+    if c.errors.is_empty() {
+        if let Err(e) = vehicle.validate() {
+            c.fail("vehicle", e.to_string());
+        }
+    }
+
+    // [driver]
+    let d = &raw.driver;
+    let cycle = match d.cycle.as_deref().unwrap_or("builtin:hilrig-default") {
+        "coast" => CycleSpec::Coast,
+        word => match word.strip_prefix("builtin:") {
+            Some(cname) => match Cycle::builtin(cname) {
+                Some(cycle) => CycleSpec::Table {
+                    label: word.to_string(),
+                    cycle,
+                },
+                None => {
+                    c.fail(
+                        "driver.cycle",
+                        format!(
+                            "no built-in cycle '{cname}' (built-in: {})",
+                            Cycle::BUILTIN_NAMES.join(", ")
+                        ),
+                    );
+                    CycleSpec::Coast
+                }
+            },
+            None => load_csv_cycle(&mut c, word, dir),
+        },
+    };
+    let initial_speed_mps = c.num(
+        "driver.initial_speed_kmh",
+        d.initial_speed_kmh,
+        0.0,
+        "km/h",
+        "between 0 and 250 km/h",
+        |x| (0.0..=250.0).contains(&x),
+    ) / KMH_PER_MPS;
+    let kp = c.num(
+        "driver.kp_per_mps",
+        d.kp_per_mps,
+        0.5,
+        "1/(m/s)",
+        "≥ 0",
+        |x| x >= 0.0,
+    );
+    let ki = c.num("driver.ki_per_m", d.ki_per_m, 0.05, "1/m", "≥ 0", |x| {
+        x >= 0.0
+    });
+    let regen_share = c.num(
+        "driver.regen_share",
+        d.regen_share,
+        0.0,
+        "",
+        "between 0 and 1",
+        |x| (0.0..=1.0).contains(&x),
+    );
+
+    let mut max_drive_force_n = 0.0;
+    let mut max_brake_force_n = 0.0;
+    for (a, p) in axles.iter().zip(&vehicle.axles) {
+        if let Some(unit) = a.unit.and_then(|ui| units.get(ui)) {
+            max_drive_force_n +=
+                unit.peak_torque_nm() * p.gear_ratio * p.gear_efficiency_drive / p.wheel_radius_m;
+        }
+        max_brake_force_n += p.brake_torque_max_nm / p.wheel_radius_m;
+    }
+    if max_brake_force_n <= 0.0 && c.errors.is_empty() {
+        c.fail(
+            "axle",
+            "no axle has a brake: set brake_torque_max_nm > 0 on at least one axle",
+        );
+    }
+    let driver = Driver {
+        cycle,
+        initial_speed_mps,
+        params: DriverParams {
+            kp_per_mps: kp,
+            ki_per_m: ki,
+            max_drive_force_n,
+            max_brake_force_n,
+            mass_eff_kg: if c.errors.is_empty() {
+                vehicle.effective_mass_kg()
+            } else {
+                mass_kg
+            },
+            road_load,
+            mass_kg,
+        },
+        regen_share,
+    };
+
+    // [run]
+    let cycle_len_s = match &driver.cycle {
+        CycleSpec::Table { cycle, .. } => Some(cycle.duration_s()),
+        CycleSpec::Coast => None,
+    };
+    let duration_s = match (raw.run.duration_s, cycle_len_s) {
+        (Some(t), _) => c.num(
+            "run.duration_s",
+            Some(t),
+            1.0,
+            "s",
+            "between 0 and 86400 s",
+            |x| x > 0.0 && x <= 86_400.0,
+        ),
+        (None, Some(t)) => t,
+        (None, None) => 600.0,
+    };
+    let stop_below_mps = c.num(
+        "run.stop_below_kmh",
+        raw.run.stop_below_kmh,
+        if cycle_len_s.is_some() { 0.5 } else { 1.0 },
+        "km/h",
+        "between 0 and 250 km/h",
+        |x| (0.0..=250.0).contains(&x),
+    ) / KMH_PER_MPS;
+
+    if !c.errors.is_empty() {
+        return Err(ConfigErrors(c.errors));
+    }
+    Ok(Rig {
+        name,
+        mode,
+        rate_hz,
+        stale_feedback_ticks,
+        lockstep_timeout_s,
+        vehicle,
+        axles,
+        units,
+        driver,
+        run: RunLimits {
+            duration_s,
+            stop_below_mps,
+        },
+        source: Source {
+            label: file.to_string(),
+            text: text.to_string(),
+            hash: crate::config_hash(text),
+        },
+    })
+}
+
+/// Axles spread evenly over a 2.8 m wheelbase... for the default only: positions are a vehicle's
+/// geometry and real configs give `x_m`. One axle sits at the CG.
+fn default_axle_positions(n: usize) -> Vec<f64> {
+    match n {
+        0 => vec![],
+        1 => vec![0.0],
+        _ => (0..n)
+            .map(|i| 1.4 - 2.8 * i as f64 / (n - 1) as f64)
+            .collect(),
+    }
+}
+
+fn resolve_tyre(c: &mut Check, key: &str, tyre: Option<&RawTyre>) -> TyreCurve {
+    let fallback = TyreCurve::preset("dry_asphalt").expect("built-in preset");
+    match tyre {
+        None => fallback,
+        Some(RawTyre::Preset(name)) => TyreCurve::preset(name).unwrap_or_else(|| {
+            c.fail(
+                key,
+                format!(
+                    "no tyre preset '{name}' (presets: {})",
+                    TyreCurve::PRESET_NAMES.join(", ")
+                ),
+            );
+            fallback
+        }),
+        Some(RawTyre::Table(t)) => match (t.mu_max, t.slip_at_peak, t.b, t.c1) {
+            (Some(mu), Some(s), None, None) => TyreCurve::from_peak(mu, s).unwrap_or_else(|e| {
+                c.fail(key, e.to_string());
+                fallback
+            }),
+            (None, None, Some(b), None) => match (t.c, t.d, t.e) {
+                (Some(cc), Some(d), Some(e)) => TyreCurve::MagicFormula { b, c: cc, d, e },
+                _ => {
+                    c.fail(key, "a Magic Formula tyre needs all of b, c, d, e");
+                    fallback
+                }
+            },
+            (None, None, None, Some(c1)) => match (t.c2, t.c3) {
+                (Some(c2), Some(c3)) => TyreCurve::Burckhardt { c1, c2, c3 },
+                _ => {
+                    c.fail(key, "a Burckhardt tyre needs all of c1, c2, c3");
+                    fallback
+                }
+            },
+            _ => {
+                c.fail(
+                    key,
+                    "give a preset name, or { mu_max, slip_at_peak }, or Magic Formula \
+                     { b, c, d, e }, or Burckhardt { c1, c2, c3 }",
+                );
+                fallback
+            }
+        },
+    }
+}
+
+fn resolve_axle(
+    c: &mut Check,
+    key: &str,
+    a: &RawAxle,
+    default_x_m: f64,
+    rotor_inertia_kgm2: f64,
+) -> AxleParams {
+    let k = |f: &str| format!("{key}.{f}");
+    let eff = c.num(
+        &k("gear_efficiency"),
+        a.gear_efficiency,
+        0.97,
+        "",
+        "in (0, 1]",
+        |x| x > 0.0 && x <= 1.0,
+    );
+    AxleParams {
+        x_m: c.num(
+            &k("x_m"),
+            a.x_m,
+            default_x_m,
+            "m",
+            "between -20 and 20 m",
+            |x| x.abs() <= 20.0,
+        ),
+        wheel_radius_m: c.num(
+            &k("wheel_radius_m"),
+            Some(a.wheel_radius_m),
+            0.3,
+            "m",
+            "between 0.1 and 2 m",
+            |x| (0.1..=2.0).contains(&x),
+        ),
+        inertia_kgm2: c.num(
+            &k("inertia_kgm2"),
+            Some(a.inertia_kgm2),
+            1.0,
+            "kg·m²",
+            "> 0 kg·m²",
+            |x| x > 0.0,
+        ),
+        gear_ratio: c.num(
+            &k("gear_ratio"),
+            a.gear_ratio,
+            1.0,
+            "",
+            "between 0.1 and 100",
+            |x| (0.1..=100.0).contains(&x),
+        ),
+        gear_efficiency_drive: c.num(
+            &k("gear_efficiency_drive"),
+            a.gear_efficiency_drive,
+            eff,
+            "",
+            "in (0, 1]",
+            |x| x > 0.0 && x <= 1.0,
+        ),
+        gear_efficiency_overrun: c.num(
+            &k("gear_efficiency_overrun"),
+            a.gear_efficiency_overrun,
+            eff,
+            "",
+            "in (0, 1]",
+            |x| x > 0.0 && x <= 1.0,
+        ),
+        brake_torque_max_nm: c.num(
+            &k("brake_torque_max_nm"),
+            a.brake_torque_max_nm,
+            2000.0,
+            "N·m",
+            "≥ 0 N·m",
+            |x| x >= 0.0,
+        ),
+        unit_inertia_kgm2: rotor_inertia_kgm2,
+        tyre: TyreParams {
+            curve: resolve_tyre(c, &k("tyre"), a.tyre.as_ref()),
+            relaxation_length_m: c.num(
+                &k("relaxation_length_m"),
+                a.relaxation_length_m,
+                0.3,
+                "m",
+                "between 0.01 and 2 m",
+                |x| (0.01..=2.0).contains(&x),
+            ),
+        },
+        stiffness_rel: c.num(&k("stiffness_rel"), a.stiffness_rel, 1.0, "", "> 0", |x| {
+            x > 0.0
+        }),
+    }
+}
+
+fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit) -> Option<Unit> {
+    let k = |f: &str| format!("{key}.{f}");
+    if u.backend != "sim" {
+        c.fail(
+            &k("backend"),
+            format!("'{}' is not a backend: use \"sim\"", u.backend),
+        );
+        return None;
+    }
+    let d = PowerUnitParams::car_default();
+    let pu = PowerUnitParams {
+        peak_torque_nm: c.num(
+            &k("peak_torque_nm"),
+            u.peak_torque_nm,
+            d.peak_torque_nm,
+            "N·m",
+            "> 0 N·m",
+            |x| x > 0.0,
+        ),
+        max_power_w: 1e3
+            * c.num(
+                &k("max_power_kw"),
+                u.max_power_kw,
+                d.max_power_w / 1e3,
+                "kW",
+                "> 0 kW",
+                |x| x > 0.0,
+            ),
+        max_speed_radps: c.num(
+            &k("max_speed_rpm"),
+            u.max_speed_rpm,
+            d.max_speed_radps * 30.0 / std::f64::consts::PI,
+            "rpm",
+            "> 0 rpm",
+            |x| x > 0.0,
+        ) * std::f64::consts::PI
+            / 30.0,
+        torque_time_constant_s: c.num(
+            &k("torque_time_constant_s"),
+            u.torque_time_constant_s,
+            d.torque_time_constant_s,
+            "s",
+            "between 0 and 1 s",
+            |x| (0.0..=1.0).contains(&x),
+        ),
+        efficiency: c.num(
+            &k("efficiency"),
+            u.efficiency,
+            d.efficiency,
+            "",
+            "in (0, 1]",
+            |x| x > 0.0 && x <= 1.0,
+        ),
+        inertia_kgm2: c.num(
+            &k("inertia_kgm2"),
+            u.inertia_kgm2,
+            d.inertia_kgm2,
+            "kg·m²",
+            "> 0 kg·m²",
+            |x| x > 0.0,
+        ),
+        regen_torque_max_nm: c.num(
+            &k("regen_torque_max_nm"),
+            u.regen_torque_max_nm,
+            d.regen_torque_max_nm,
+            "N·m",
+            "≥ 0 N·m",
+            |x| x >= 0.0,
+        ),
+    };
+    let mut stand = StandParams::for_power_unit(pu);
+    let dy = &u.dyno;
+    stand.dyno.inertia_kgm2 = c.num(
+        &k("dyno.inertia_kgm2"),
+        dy.inertia_kgm2,
+        stand.dyno.inertia_kgm2,
+        "kg·m²",
+        "> 0 kg·m²",
+        |x| x > 0.0,
+    );
+    stand.dyno.torque_max_nm = c.num(
+        &k("dyno.torque_max_nm"),
+        dy.torque_max_nm,
+        stand.dyno.torque_max_nm,
+        "N·m",
+        "> 0 N·m",
+        |x| x > 0.0,
+    );
+    stand.dyno.power_max_w = 1e3
+        * c.num(
+            &k("dyno.power_max_kw"),
+            dy.power_max_kw,
+            stand.dyno.power_max_w / 1e3,
+            "kW",
+            "> 0 kW",
+            |x| x > 0.0,
+        );
+    stand.dyno.torque_time_constant_s = c.num(
+        &k("dyno.torque_time_constant_s"),
+        dy.torque_time_constant_s,
+        stand.dyno.torque_time_constant_s,
+        "s",
+        "between 0 and 1 s",
+        |x| (0.0..=1.0).contains(&x),
+    );
+    let bandwidth = c.num(
+        &k("dyno.speed_bandwidth_radps"),
+        dy.speed_bandwidth_radps,
+        hilrig_stand::params::DEFAULT_SPEED_LOOP_BANDWIDTH_RADPS,
+        "rad/s",
+        "between 1 and 500 rad/s",
+        |x| (1.0..=500.0).contains(&x),
+    );
+    let total = stand.dyno.inertia_kgm2 + stand.power_unit.inertia_kgm2;
+    stand.dyno.tune_speed_loop(total, bandwidth);
+    // The setpoint rate limit is what the dyno can still impose against the full unit torque,
+    // with 20 % left for the PI (the stand crate's sizing rule), recomputed for any overrides.
+    let headroom_nm = stand.dyno.torque_max_nm - stand.power_unit.peak_torque_nm;
+    if headroom_nm <= 0.0 {
+        c.fail(
+            &k("dyno.torque_max_nm"),
+            format!(
+                "the dyno's {} N·m cannot hold the unit's {} N·m peak torque: a speed-controlled \
+                 dyno needs more torque than the unit it loads",
+                stand.dyno.torque_max_nm, stand.power_unit.peak_torque_nm
+            ),
+        );
+        return None;
+    }
+    stand.dyno.setpoint_rate_limit_radps2 = 0.8 * headroom_nm / total;
+    if let Err(e) = stand.validate() {
+        c.fail(key, e.to_string());
+    }
+    Some(Unit {
+        id: u.id.clone(),
+        axle: usize::MAX,
+        backend: Backend::Sim(stand),
+        watchdog_s: c.num(
+            &k("watchdog_s"),
+            u.watchdog_s,
+            0.1,
+            "s",
+            "between 0.005 and 10 s",
+            |x| (0.005..=10.0).contains(&x),
+        ),
+        safe_ramp_radps2: c.num(
+            &k("safe_ramp_radps2"),
+            u.safe_ramp_radps2,
+            200.0,
+            "rad/s²",
+            "> 0 rad/s²",
+            |x| x > 0.0,
+        ),
+    })
+}
+
+fn load_csv_cycle(c: &mut Check, word: &str, dir: Option<&Path>) -> CycleSpec {
+    let path = match dir {
+        Some(d) if Path::new(word).is_relative() => d.join(word),
+        _ => Path::new(word).to_path_buf(),
+    };
+    match std::fs::read_to_string(&path) {
+        Err(e) => {
+            c.fail(
+                "driver.cycle",
+                format!("cannot read cycle file '{}': {e} (relative paths resolve from the config file's folder)", path.display()),
+            );
+            CycleSpec::Coast
+        }
+        Ok(text) => match Cycle::from_csv_str(&text) {
+            Ok(cycle) => CycleSpec::Table {
+                label: path.display().to_string(),
+                cycle,
+            },
+            Err(e) => {
+                c.fail("driver.cycle", format!("{}: {e}", path.display()));
+                CycleSpec::Coast
+            }
+        },
+    }
+}

@@ -1,0 +1,269 @@
+//! The wire types. Each says who publishes it, who reads it, and why each field exists.
+
+use crate::{FixedStr, ID_LEN, MAX_AXLES, RIG_NAME_LEN};
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Where the rig is in its life. Carried in every command so a unit knows, tick by tick, whether
+/// it may produce torque. Stored as `u32` on the wire ([`RigState::to_wire`]) because an enum
+/// read from shared memory could hold any bit pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RigState {
+    /// Plant up, waiting for every unit's hello.
+    Idle,
+    /// Every unit said hello with the same schema and config; not yet ticking.
+    Armed,
+    /// Ticking: units follow the setpoints and produce torque.
+    Running,
+    /// Controlled stop: torque requests zero, speed setpoints ramp down.
+    Stopping,
+    /// Stopped normally; units go to their safe state and may exit.
+    Stopped,
+    /// Stopped because of a fault; units go to their safe state at once.
+    Fault,
+}
+
+impl RigState {
+    /// The `u32` stored in messages.
+    pub const fn to_wire(self) -> u32 {
+        match self {
+            RigState::Idle => 0,
+            RigState::Armed => 1,
+            RigState::Running => 2,
+            RigState::Stopping => 3,
+            RigState::Stopped => 4,
+            RigState::Fault => 5,
+        }
+    }
+
+    /// Decodes a wire value; unknown values read as [`RigState::Fault`] (the safe reading).
+    pub const fn from_wire(value: u32) -> RigState {
+        match value {
+            0 => RigState::Idle,
+            1 => RigState::Armed,
+            2 => RigState::Running,
+            3 => RigState::Stopping,
+            4 => RigState::Stopped,
+            _ => RigState::Fault,
+        }
+    }
+
+    /// Lower-case name, as printed and recorded.
+    pub const fn name(self) -> &'static str {
+        match self {
+            RigState::Idle => "idle",
+            RigState::Armed => "armed",
+            RigState::Running => "running",
+            RigState::Stopping => "stopping",
+            RigState::Stopped => "stopped",
+            RigState::Fault => "fault",
+        }
+    }
+
+    /// True in the states where a unit must hold its stand safe (no torque, speed ramping down).
+    pub const fn is_terminal(self) -> bool {
+        matches!(self, RigState::Stopped | RigState::Fault)
+    }
+}
+
+/// Plant → one axle's unit, every tick. Service `hilrig/<rig>/axle/<axle>/command`.
+///
+/// Also published for undriven axles (nobody listens but loggers), so every axle's wheel state
+/// is recorded the same way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::AxleCommand/v1")]
+#[repr(C)]
+pub struct AxleCommand {
+    /// Tick this command belongs to; the unit echoes it in its feedback.
+    pub tick: u64,
+    /// Simulated time at the end of this tick's step, s.
+    pub time_s: f64,
+    /// [`RigState::to_wire`].
+    pub rig_state: u32,
+    /// Axle index in the rig description (0-based).
+    pub axle_index: u32,
+    /// Shaft speed the dynamometer must track: gear ratio × wheel speed, rad/s.
+    pub shaft_speed_setpoint_radps: f64,
+    /// Derivative of the setpoint over the last step, rad/s² (dyno inertia feed-forward).
+    pub shaft_accel_setpoint_radps2: f64,
+    /// Accelerator pedal 0..1 from the driver; the unit maps it to a torque request through its
+    /// speed characteristic.
+    pub pedal: f64,
+    /// Regenerative-braking request 0..1 (share of the brake pedal given to the unit).
+    pub regen: f64,
+    /// Friction brake demand 0..1 at this axle (applied inside the plant; informative here).
+    pub brake: f64,
+    /// Wheel angular speed, rad/s.
+    pub omega_radps: f64,
+    /// Tyre longitudinal slip (transient state), dimensionless.
+    pub slip: f64,
+    /// Longitudinal tyre force on the body, whole axle, N.
+    pub fx_n: f64,
+    /// Normal load on the axle, N.
+    pub fz_n: f64,
+    /// Friction brake torque applied at the wheel, N·m (magnitude).
+    pub brake_torque_nm: f64,
+    /// Shaft torque the plant integrated this tick (from the unit's last valid feedback), N·m.
+    pub shaft_torque_used_nm: f64,
+}
+
+/// Bits in [`AxleFeedback::status`].
+pub mod unit_status {
+    /// The unit follows the plant's setpoints.
+    pub const TRACKING: u32 = 1 << 0;
+    /// The unit's watchdog fired: no fresh command within its budget; it holds its stand safe.
+    pub const WATCHDOG: u32 = 1 << 1;
+    /// The unit is in its safe state (torque request 0, dyno speed ramping to 0).
+    pub const SAFE_STATE: u32 = 1 << 2;
+    /// The unit reports a fault of its own (see the unit's log).
+    pub const FAULT: u32 = 1 << 3;
+}
+
+/// One unit → plant, every tick it received a command. Service `hilrig/<rig>/axle/<axle>/feedback`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::AxleFeedback/v1")]
+#[repr(C)]
+pub struct AxleFeedback {
+    /// The command tick this answers (the plant checks freshness with it).
+    pub tick_echo: u64,
+    /// [`unit_status`] bits.
+    pub status: u32,
+    /// Index of the unit in the rig description.
+    pub unit_index: u32,
+    /// Measured shaft speed, rad/s.
+    pub shaft_speed_radps: f64,
+    /// Measured shaft torque at the sensor between power unit and dyno, N·m, positive driving.
+    pub shaft_torque_nm: f64,
+    /// The setpoint the unit tracked (echo), rad/s.
+    pub shaft_speed_setpoint_radps: f64,
+    /// Torque the power unit was asked for, N·m.
+    pub pu_torque_request_nm: f64,
+    /// Torque the power unit delivered (air gap), N·m.
+    pub pu_torque_nm: f64,
+    /// Dynamometer torque, N·m, positive absorbing.
+    pub dyno_torque_nm: f64,
+    /// Energy the dyno absorbed since the unit started, J.
+    pub dyno_energy_absorbed_j: f64,
+    /// Energy the dyno delivered to the shaft since the unit started, J.
+    pub dyno_energy_motoring_j: f64,
+}
+
+/// Plant → loggers, every tick. Service `hilrig/<rig>/plant/state`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::PlantState/v1")]
+#[repr(C)]
+pub struct PlantState {
+    /// Tick number, from 0.
+    pub tick: u64,
+    /// Simulated time at the end of the tick, s.
+    pub time_s: f64,
+    /// [`RigState::to_wire`].
+    pub rig_state: u32,
+    /// Number of axles whose [`AxleCommand`] this tick also carries.
+    pub axle_count: u32,
+    /// Vehicle speed, m/s.
+    pub speed_mps: f64,
+    /// Distance travelled, m.
+    pub distance_m: f64,
+    /// Body acceleration, m/s².
+    pub accel_mps2: f64,
+    /// Road grade (rise/run, 0.18 = 18 %), positive uphill.
+    pub grade: f64,
+    /// Accelerator pedal 0..1.
+    pub pedal: f64,
+    /// Brake pedal 0..1.
+    pub brake: f64,
+    /// Speed the drive cycle asks for, m/s.
+    pub target_speed_mps: f64,
+    /// Periods the plant missed, counted from the clock (realtime mode).
+    pub deadline_misses: u64,
+    /// Unit answers that were not there in time (summed over units).
+    pub late_feedback: u64,
+}
+
+/// A unit → plant, once at start and whenever it (re)starts. Service
+/// `hilrig/<rig>/unit/<unit>/hello`, history 1.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::UnitHello/v1")]
+#[repr(C)]
+pub struct UnitHello {
+    /// The unit's id, as in the config.
+    pub unit_id: FixedStr<ID_LEN>,
+    /// [`crate::SCHEMA_VERSION`] the unit was built with.
+    pub schema_version: u32,
+    /// OS process id of the unit (for the summary and for messages).
+    pub pid: u32,
+    /// Hash of the rig config the unit loaded; must equal the plant's.
+    pub config_hash: u64,
+}
+
+/// One axle as the rig description lists it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct AxleInfo {
+    /// Axle id.
+    pub axle_id: FixedStr<ID_LEN>,
+    /// Id of the unit driving it; empty when undriven.
+    pub unit_id: FixedStr<ID_LEN>,
+    /// Shaft speed / wheel speed.
+    pub gear_ratio: f64,
+    /// Wheel radius, m.
+    pub wheel_radius_m: f64,
+}
+
+/// Plant → anyone, history 1: what this rig is, so a logger attaching later discovers the axles
+/// and units from the plant itself instead of guessing. Service `hilrig/<rig>/rig`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::RigDescription/v1")]
+#[repr(C)]
+pub struct RigDescription {
+    /// Rig name.
+    pub rig_name: FixedStr<RIG_NAME_LEN>,
+    /// [`crate::SCHEMA_VERSION`] of the plant.
+    pub schema_version: u32,
+    /// 0 = lockstep, 1 = realtime.
+    pub mode: u32,
+    /// Hash of the rig config text.
+    pub config_hash: u64,
+    /// Plant tick rate, Hz.
+    pub rate_hz: f64,
+    /// OS process id of the plant.
+    pub plant_pid: u32,
+    /// Valid entries in `axles`.
+    pub axle_count: u32,
+    /// The axles, in config order.
+    pub axles: [AxleInfo; MAX_AXLES],
+}
+
+/// Plant → anyone, on every state change, history 1. Service `hilrig/<rig>/status`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::RigStatus/v1")]
+#[repr(C)]
+pub struct RigStatus {
+    /// [`RigState::to_wire`].
+    pub state: u32,
+    /// Number of faults so far.
+    pub fault_count: u32,
+    /// Tick at which the state was entered.
+    pub tick: u64,
+    /// Simulated time at which the state was entered, s.
+    pub time_s: f64,
+    /// Why the state was entered, for people.
+    pub reason: FixedStr<160>,
+}
+
+/// A logger → plant: how far it has received. Service `hilrig/<rig>/logger/progress`.
+///
+/// Only a logger the plant was told to wait for (`hilrig run` in lockstep mode) limits the plant:
+/// lockstep runs as fast as its processes allow, and a recording of a lockstep run must hold
+/// every tick to be bit-for-bit repeatable. In realtime mode nothing waits for any logger.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::LoggerProgress/v1")]
+#[repr(C)]
+pub struct LoggerProgress {
+    /// Highest plant tick whose state the logger has received, or `u64::MAX` before the first.
+    pub last_tick: u64,
+    /// OS process id of the logger.
+    pub pid: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}

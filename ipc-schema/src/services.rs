@@ -1,0 +1,221 @@
+//! Service names of a rig and the one function per service that opens it.
+//!
+//! iceoryx2 lets the first process that creates a service fix its quality of service; a later
+//! process may only ask for at most what exists. Every process therefore opens every service
+//! through [`RigServices`], so they cannot disagree.
+//!
+//! QoS choices, and why:
+//! - Everything the plant publishes keeps *safe overflow* on: a dead, stopped or slow subscriber
+//!   (a logger under SIGSTOP) loses its oldest samples instead of stalling the plant.
+//! - State-like services keep `history 1`, so a logger attaching at any time gets the latest
+//!   value at once.
+//! - Services with exactly one legitimate publisher (the plant's, or one unit's) allow exactly
+//!   one: a second plant or a duplicate unit id for the same rig fails to create its publisher,
+//!   and the process says so instead of interleaving its samples with the real one's.
+//! - Subscriber buffers are large enough ([`SUBSCRIBER_BUFFER`]) for a logger to drain a couple
+//!   of seconds of 1 kHz data in one go; units ask for a buffer of 2 and read the newest.
+
+use crate::{
+    AxleCommand, AxleFeedback, LoggerProgress, PlantState, RigDescription, RigStatus, UnitHello,
+};
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use std::fmt;
+
+/// The iceoryx2 service flavour every hilrig process uses (inter-process, single-threaded ports).
+pub type Ipc = ipc::Service;
+/// A publish-subscribe service of payload `T`.
+pub type PubSub<T> = publish_subscribe::PortFactory<Ipc, T, ()>;
+/// An event service.
+pub type EventService = event::PortFactory<Ipc>;
+
+/// Largest subscriber buffer a service offers, in samples (≈ 2 s at 1 kHz).
+pub const SUBSCRIBER_BUFFER: usize = 2048;
+/// Most subscribers per service: the plant, units and several loggers.
+pub const MAX_SUBSCRIBERS: usize = 8;
+/// Most nodes (processes) that may use one service.
+pub const MAX_NODES: usize = 32;
+/// Most notifiers/listeners on an event service.
+pub const MAX_EVENT_PORTS: usize = 16;
+
+/// Event id a unit notifies on the plant-wake event: its unit index.
+pub const fn wake_event_unit(unit_index: usize) -> usize {
+    unit_index
+}
+/// Event id a logger notifies on the plant-wake event.
+pub const WAKE_EVENT_LOGGER: usize = 32;
+/// Largest event id used on any hilrig event service.
+pub const MAX_EVENT_ID: usize = 63;
+
+/// Why a service could not be opened, with the service name, for people.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OpenError {
+    /// Full service name.
+    pub service: String,
+    /// What went wrong.
+    pub reason: String,
+}
+
+impl fmt::Display for OpenError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "cannot open iceoryx2 service '{}': {}",
+            self.service, self.reason
+        )
+    }
+}
+
+impl std::error::Error for OpenError {}
+
+fn pubsub_reason(e: &PublishSubscribeOpenOrCreateError) -> String {
+    use PublishSubscribeOpenError as O;
+    match e {
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(O::IncompatibleTypes) => {
+            format!(
+                "the message type differs from this build's (hilrig schema v{}): the other process \
+             was built from another hilrig version",
+                crate::SCHEMA_VERSION
+            )
+        }
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(O::VersionMismatch) => {
+            "another process uses a different iceoryx2 version".to_string()
+        }
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+            O::ExceedsMaxNumberOfNodes | O::DoesNotSupportRequestedAmountOfNodes,
+        ) => "too many processes are attached to this rig".to_string(),
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+            O::ServiceInCorruptedState,
+        )
+        | PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(
+            PublishSubscribeCreateError::ServiceInCorruptedState,
+        ) => {
+            "the service is in a corrupted state (were iceoryx2 files removed by hand?)".to_string()
+        }
+        other => format!("{other:?}"),
+    }
+}
+
+/// Opens the services of one rig on one node. Cheap to construct; holds only the rig name.
+pub struct RigServices<'node> {
+    node: &'node Node<Ipc>,
+    rig: String,
+}
+
+impl<'node> RigServices<'node> {
+    /// The services of rig `rig_name`, opened through `node`.
+    pub fn new(node: &'node Node<Ipc>, rig_name: &str) -> Self {
+        Self {
+            node,
+            rig: rig_name.to_string(),
+        }
+    }
+
+    /// The rig's name.
+    pub fn rig_name(&self) -> &str {
+        &self.rig
+    }
+
+    /// `hilrig/<rig>/<tail>`.
+    pub fn service_name(&self, tail: &str) -> String {
+        format!("hilrig/{}/{}", self.rig, tail)
+    }
+
+    fn pubsub<T: core::fmt::Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        tail: &str,
+        max_publishers: usize,
+    ) -> Result<PubSub<T>, OpenError> {
+        let full = self.service_name(tail);
+        let name: ServiceName = full.as_str().try_into().map_err(|e| OpenError {
+            service: full.clone(),
+            reason: format!("not a valid service name: {e:?}"),
+        })?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .enable_safe_overflow(true)
+            .history_size(1)
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .subscriber_max_borrowed_samples(2)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_publishers(max_publishers)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+            .map_err(|e| OpenError {
+                service: full,
+                reason: pubsub_reason(&e),
+            })
+    }
+
+    fn event(&self, tail: &str) -> Result<EventService, OpenError> {
+        let full = self.service_name(tail);
+        let name: ServiceName = full.as_str().try_into().map_err(|e| OpenError {
+            service: full.clone(),
+            reason: format!("not a valid service name: {e:?}"),
+        })?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(MAX_EVENT_PORTS)
+            .max_listeners(MAX_EVENT_PORTS)
+            .max_nodes(MAX_NODES)
+            .event_id_max_value(MAX_EVENT_ID)
+            .open_or_create()
+            .map_err(|e: EventOpenOrCreateError| OpenError {
+                service: full,
+                reason: format!("{e:?}"),
+            })
+    }
+
+    /// `hilrig/<rig>/plant/state`: the vehicle, every tick. Publisher: the plant.
+    pub fn plant_state(&self) -> Result<PubSub<PlantState>, OpenError> {
+        self.pubsub("plant/state", 1)
+    }
+
+    /// `hilrig/<rig>/axle/<axle>/command`: setpoint and wheel state, every tick. Publisher: the plant.
+    pub fn axle_command(&self, axle_id: &str) -> Result<PubSub<AxleCommand>, OpenError> {
+        self.pubsub(&format!("axle/{axle_id}/command"), 1)
+    }
+
+    /// `hilrig/<rig>/axle/<axle>/feedback`: the stand's answer. Publisher: the axle's unit.
+    pub fn axle_feedback(&self, axle_id: &str) -> Result<PubSub<AxleFeedback>, OpenError> {
+        self.pubsub(&format!("axle/{axle_id}/feedback"), 1)
+    }
+
+    /// `hilrig/<rig>/unit/<unit>/hello`: schema + config hash handshake. Publisher: the unit.
+    pub fn unit_hello(&self, unit_id: &str) -> Result<PubSub<UnitHello>, OpenError> {
+        self.pubsub(&format!("unit/{unit_id}/hello"), 1)
+    }
+
+    /// `hilrig/<rig>/rig`: the rig description. Publisher: the plant.
+    pub fn rig_description(&self) -> Result<PubSub<RigDescription>, OpenError> {
+        self.pubsub("rig", 1)
+    }
+
+    /// `hilrig/<rig>/status`: rig state changes with reasons. Publisher: the plant.
+    pub fn status(&self) -> Result<PubSub<RigStatus>, OpenError> {
+        self.pubsub("status", 1)
+    }
+
+    /// `hilrig/<rig>/logger/progress`: how far each logger has received. Publishers: loggers.
+    pub fn logger_progress(&self) -> Result<PubSub<LoggerProgress>, OpenError> {
+        self.pubsub("logger/progress", MAX_EVENT_PORTS)
+    }
+
+    /// `hilrig/<rig>/tick`: the plant notifies after publishing a tick's commands; units wake on it.
+    pub fn tick_event(&self) -> Result<EventService, OpenError> {
+        self.event("tick")
+    }
+
+    /// `hilrig/<rig>/plant/wake`: units notify after publishing feedback (event id
+    /// [`wake_event_unit`]), loggers after receiving ([`WAKE_EVENT_LOGGER`]). The plant waits on
+    /// it in lockstep mode only.
+    pub fn plant_wake_event(&self) -> Result<EventService, OpenError> {
+        self.event("plant/wake")
+    }
+}

@@ -1,0 +1,174 @@
+//! Road load and road surface.
+//!
+//! Why two road-load forms: a rig either knows the vehicle's physical parameters (drag area,
+//! rolling coefficient) or only a published coastdown (SAE J2263 / WLTP f0, f1, f2). Supporting
+//! the A/B/C form directly lets a rig reproduce a published coastdown exactly.
+//!
+//! Both forms are *smooth* through zero speed: the speed-independent parts (rolling resistance,
+//! coastdown A) use the smooth sign `tanh(v / v_ε)`, [`SMOOTH_SIGN_SPEED_MPS`] = 0.1 m/s, so a
+//! parked vehicle sees no discontinuous force and the integrator does not chatter. The price is
+//! that road load alone cannot hold a vehicle on a grade (the brakes do that, see
+//! [`crate::vehicle`]).
+
+/// Speed scale v_ε of the smooth sign `tanh(v/v_ε)` applied to speed-independent road-load
+/// terms, m/s. 0.1 m/s: small enough that at walking pace the full force acts (tanh(10) ≈ 1),
+/// large enough that the viscous slope near zero (A/v_ε) stays non-stiff at kHz rates.
+pub const SMOOTH_SIGN_SPEED_MPS: f64 = 0.1;
+
+/// Road load on the body (aero + rolling resistance), positive = resisting forward motion.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RoadLoad {
+    /// Aero + rolling from physical parameters:
+    /// F_aero = ½ρ·CdA·(v−v_wind)|v−v_wind|, F_roll = f_r·ΣFz·tanh(v/v_ε).
+    Physical {
+        /// drag coefficient times frontal area, m²
+        cd_a_m2: f64,
+        /// air density, kg/m³ (1.2 at 20 °C sea level)
+        air_density_kgpm3: f64,
+        /// rolling resistance coefficient f_r, dimensionless (≈0.008–0.015 on asphalt)
+        rolling_coeff: f64,
+        /// wind velocity over ground along the vehicle's forward axis, m/s
+        /// (positive = tail wind; a head wind is negative and increases drag)
+        wind_mps: f64,
+    },
+    /// Coastdown coefficients F = a + b·v + c·v² (v in m/s), replacing aero + rolling.
+    /// Applied as `a·tanh(v/v_ε) + b·v + c·v·|v|` so the force is odd in v and the vehicle can
+    /// stand still; for |v| ≫ v_ε this is exactly the published polynomial.
+    Coastdown {
+        /// constant term A, N
+        a_n: f64,
+        /// linear term B, N/(m/s)
+        b_n_per_mps: f64,
+        /// quadratic term C, N/(m/s)²
+        c_n_per_mps2: f64,
+    },
+}
+
+impl RoadLoad {
+    /// Total road-load force, N, positive = resisting forward motion (it has the sign of
+    /// `speed_mps`, up to wind). `normal_load_sum_n` (ΣFz, N) scales the rolling resistance of
+    /// [`RoadLoad::Physical`] and is ignored by [`RoadLoad::Coastdown`].
+    pub fn force_n(&self, speed_mps: f64, normal_load_sum_n: f64) -> f64 {
+        match *self {
+            RoadLoad::Physical { rolling_coeff, .. } => {
+                let smooth_sign = (speed_mps / SMOOTH_SIGN_SPEED_MPS).tanh();
+                self.aero_force_n(speed_mps) + rolling_coeff * normal_load_sum_n * smooth_sign
+            }
+            RoadLoad::Coastdown {
+                a_n, b_n_per_mps, ..
+            } => {
+                let smooth_sign = (speed_mps / SMOOTH_SIGN_SPEED_MPS).tanh();
+                a_n * smooth_sign + b_n_per_mps * speed_mps + self.aero_force_n(speed_mps)
+            }
+        }
+    }
+
+    /// The part of the road load that acts at body height (aerodynamic drag), N; used for the
+    /// pitch moment in the normal-load solve. For [`RoadLoad::Coastdown`] the quadratic term
+    /// c·v|v| is taken as the aero part (A and B are tyre/driveline losses acting at the ground).
+    pub fn aero_force_n(&self, speed_mps: f64) -> f64 {
+        match *self {
+            RoadLoad::Physical {
+                cd_a_m2,
+                air_density_kgpm3,
+                wind_mps,
+                ..
+            } => {
+                let airspeed_mps = speed_mps - wind_mps;
+                0.5 * air_density_kgpm3 * cd_a_m2 * airspeed_mps * airspeed_mps.abs()
+            }
+            RoadLoad::Coastdown { c_n_per_mps2, .. } => c_n_per_mps2 * speed_mps * speed_mps.abs(),
+        }
+    }
+
+    pub(crate) fn validate(&self, prefix: &str) -> Result<(), crate::ModelError> {
+        use crate::error::check;
+        let name = |field: &str| format!("{prefix}.{field}");
+        match *self {
+            RoadLoad::Physical {
+                cd_a_m2,
+                air_density_kgpm3,
+                rolling_coeff,
+                wind_mps,
+            } => {
+                check(
+                    &|| name("cd_a_m2"),
+                    cd_a_m2,
+                    "m²",
+                    cd_a_m2 >= 0.0,
+                    "must be ≥ 0",
+                )?;
+                check(
+                    &|| name("air_density_kgpm3"),
+                    air_density_kgpm3,
+                    "kg/m³",
+                    (0.0..=5.0).contains(&air_density_kgpm3),
+                    "must be in 0..=5",
+                )?;
+                check(
+                    &|| name("rolling_coeff"),
+                    rolling_coeff,
+                    "-",
+                    (0.0..=0.5).contains(&rolling_coeff),
+                    "must be in 0..=0.5",
+                )?;
+                check(&|| name("wind_mps"), wind_mps, "m/s", true, "")?;
+            }
+            RoadLoad::Coastdown {
+                a_n,
+                b_n_per_mps,
+                c_n_per_mps2,
+            } => {
+                // Negative coefficients would make the road *push* the vehicle at some speed,
+                // a perpetual-motion road; published coastdowns are all ≥ 0.
+                check(&|| name("a_n"), a_n, "N", a_n >= 0.0, "must be ≥ 0")?;
+                check(
+                    &|| name("b_n_per_mps"),
+                    b_n_per_mps,
+                    "N/(m/s)",
+                    b_n_per_mps >= 0.0,
+                    "must be ≥ 0",
+                )?;
+                check(
+                    &|| name("c_n_per_mps2"),
+                    c_n_per_mps2,
+                    "N/(m/s)²",
+                    c_n_per_mps2 >= 0.0,
+                    "must be ≥ 0",
+                )?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The road under the vehicle at this instant; the plant gets it from the cycle (grade) and
+/// from the test definition (friction). Both may change every step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Road {
+    /// rise/run (0.18 = 18 %), positive uphill; the slope angle is θ = atan(grade)
+    pub grade: f64,
+    /// multiplies every tyre's μ (1 = the tyre's own curve, 0.5 = half the adhesion)
+    pub friction_scale: f64,
+}
+
+/// Flat road with the tyres' own friction (`friction_scale = 1`): a derived default of 0 would
+/// silently remove all adhesion.
+impl Default for Road {
+    fn default() -> Road {
+        Road {
+            grade: 0.0,
+            friction_scale: 1.0,
+        }
+    }
+}
+
+impl Road {
+    /// A road of the given grade (rise/run) with the tyres' own friction.
+    pub fn with_grade(grade: f64) -> Road {
+        Road {
+            grade,
+            friction_scale: 1.0,
+        }
+    }
+}

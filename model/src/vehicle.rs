@@ -1,0 +1,676 @@
+//! The virtual vehicle: body, wheels, transient tyre slip, brakes, normal loads, energy ledger.
+//!
+//! # Why it looks like this
+//!
+//! The plant steps this model at 1–10 kHz against real power units. Every axle's stand tracks
+//! the shaft speed computed here and sends back the torque it measures at its shaft sensor, so
+//! the model must be stable for *any* torque sequence a real machine can produce, at standstill
+//! as well as at 90 km/h, on ice as well as with the wheel locked, and it must never allocate or
+//! block. The pieces below are each the simplest physically faithful choice that meets that.
+//!
+//! ## Equations (per sub-step, per axle i; whole axle lumped)
+//!
+//! * Body: `m·dv/dt = ΣFx_i − F_road(v) − m·g·sin θ`, θ = atan(grade).
+//! * Wheel: `J_eff·dω/dt = T_wheel − Fx·r − T_brake` with `T_wheel = G·η·T_shaft'` where η is
+//!   `gear_efficiency_drive` when the shaft drives the wheel (shaft power ≥ 0) and
+//!   `1/gear_efficiency_overrun` in overrun: there the wheel drives the shaft and the *shaft*
+//!   receives η_o of the wheel's power, so the wheel must supply T_shaft·G/η_o (a factor η_o
+//!   would create energy). With J_u = 0, T_shaft' = T_shaft and this is thesis eq. 2.1.
+//! * Tyre (transient slip, relaxation length σ): `σ·dκ'/dt + |v|·κ' = ω·r − v`,
+//!   `Fx = Fz·μ(κ')·friction_scale` (+ low-speed damping, below).
+//! * Normal loads with load transfer (PHYSICS §4), using the acceleration of the *previous*
+//!   sub-step: Fz depends on dv/dt, which depends on Fx, which depends on Fz — an algebraic loop.
+//!   Lagging it one sub-step (≤ 0.25 ms) breaks the loop; the loop gain is
+//!   (h/L)·|μ_f − μ_r| < 1, so the lag is a contraction and cannot oscillate.
+//!
+//! ## Inertia compensation of the stands' power units (`unit_inertia_kgm2`, J_u)
+//!
+//! The shaft sensor sits between the power unit and the dyno, so it reads
+//! `T_s = T_u − J_u·α_shaft`: the unit's rotor inertia is *not* in the measured torque, it is
+//! on the physical side. If the model simply used T_s with only the virtual J, the vehicle would
+//! lack the rotor inertia; and because T_s arrives one sample late, adding the rotor would have
+//! to come from the measurement itself, which is unstable: with perfect speed tracking
+//! `J·ω̇_k = G·(T_u − J_u·G·ω̇_(k−1)) − …`, i.e. `ω̇_k = −(G²·J_u/J)·ω̇_(k−1) + …`, a
+//! recursion that diverges (alternating sign) as soon as G²·J_u > J — typical for a slip test
+//! where the virtual inertia is small and the unit is a big motor.
+//!
+//! Instead the model puts the rotor inertia in its own state, `J_eff = J + G²·J_u`, and adds
+//! back what the sensor could not see using the shaft acceleration *it commanded* over the
+//! previous step: `T_shaft' = T_s + J_u·α*_shaft,prev`. With perfect tracking
+//! (α_shaft = α*_shaft,prev) this is exactly T_u, so the model is the vehicle with the rotor
+//! included, `(J + G²·J_u)·ω̇ = G·η·T_u − …`, and there is no feedback of measured acceleration
+//! left to go unstable. (The only approximation: a real gear would see the rotor's inertia
+//! torque through η, giving J + η·G²·J_u; the difference is (1 − η)·G²·J_u.)
+//!
+//! ## Integration: semi-implicit sub-steps
+//!
+//! `step(dt)` uses n = ceil(dt/h_max) equal sub-steps. Each sub-step evaluates tyre forces from
+//! the slip state, advances ω and v (symplectic Euler: the tyre spring is "position", the slip
+//! velocity ω·r − v is "velocity"), then advances the slip with the *new* speeds, implicit in
+//! the |v|·κ' term: `κ'_{n+1} = (κ'_n + (h/σ)(ω_{n+1}·r − v_{n+1})) / (1 + h·|v_{n+1}|/σ)`.
+//! The |v|/σ rate (250 s⁻¹ at 25 m/s with σ = 0.1 m) is thus unconditionally stable, and the
+//! wheel–tyre oscillator, ω_n = r·√(Fz·Cκ/(J_eff·σ)), needs only ω_n·h < 2; the constructor
+//! shortens h so that ω_n·h ≤ 0.5 even at twice the full vehicle weight on one axle.
+//!
+//! ## Low-speed damping
+//!
+//! Linearising at speed v, with u = σ·κ' the tyre deflection and M = J_eff/r² the wheel's
+//! inertia at the road: `M·ü + M·(|v|/σ)·u̇ + k·u = 0`, k = Fz·Cκ·λ/σ. Its damping ratio is
+//! ζ_v = |v|/(2σω_n): 0 at standstill (the undamped ≈ 30 Hz mode PHYSICS §3 warns about). As
+//! MF-Tyre's VXLOW and TMeasy's carcass damping do, we add a Kelvin–Voigt damper on the
+//! deflection rate, `F_damp = c·u̇`, `u̇ = σ·dκ'/dt = (ω·r − v) − |v|·κ'`, with
+//! `c = 2·ζ_low·√(k·M)`, ζ_low = [`LOW_SPEED_DAMPING_RATIO`] = 0.7, faded out with a cosine
+//! between 1 and 4 m/s. M is the mass the tyre spring moves: with the wheel free, the contact
+//! point's velocity v − ω·r couples the wheel (J_eff/r²) and the body's share of the mass
+//! (m·Fz/ΣFz) in series, so M is their reduced mass (≈ J_eff/r²); with the wheel held by its
+//! brake, the wheel moves with the body and M is the body's share — without this a braked car
+//! would rock on its tyres for seconds after stopping (ζ ≈ 0.1). u̇ = 0 in any steady state, so the damper changes no steady slip or
+//! force — only transients at low speed. A braked vehicle on a grade stands on the tyre spring
+//! (deflection F/k ≈ 1–2 mm) instead of creeping, which is what a pure "slip-rate" fix
+//! (σ·dκ'/dt + (|v| + v_low)·κ' = …) would do.
+//!
+//! ## Slip limit
+//!
+//! κ' doubles as the tyre deflection u/σ. Left free, a wheel locked at speed ends at κ' = −1,
+//! i.e. a deflection of σ (25 cm!) that would spring the stopped car backwards. So |κ'| is
+//! clamped to κ_lim(v), which is 1 above 3 m/s (a locked wheel, same bound as
+//! κ = (ωr − v)/max(|v|, |ωr|) for same-sign speeds) and blends smoothly down to the curve's
+//! peak slip at standstill: a sliding tyre's deflection saturates at the peak. The force is
+//! further limited to λ·Fz·μ_peak (the damper must not exceed adhesion).
+//!
+//! ## Brakes: implicit Coulomb friction with a stick phase
+//!
+//! Each sub-step computes the torque needed to stop the wheel now,
+//! `T_req = J_eff·ω/h + (T_wheel − Fx·r)`. If |T_req| ≤ capacity the wheel is held (ω = 0,
+//! applied torque = T_req, `held = true`); else the full capacity acts against the motion that
+//! would occur. This never overshoots through zero, never chatters, and holds a car on 18 %.
+//!
+//! ## Energy ledger
+//!
+//! Every power is integrated with the sub-step's mean speeds (ω_n + ω_{n+1})/2 and
+//! (v_n + v_{n+1})/2. For the scheme above this makes the ledger exact: e.g.
+//! `½J(ω²_{n+1} − ω²_n) = h·ω̄·(T_wheel − Fx·r − T_brake)` identically. Hence
+//! `shaft = ΔKE + ΔPE + aero_roll + brake + tyre_slip + gear_loss` up to rounding, where KE
+//! includes the rotor inertias ([`Vehicle::kinetic_energy_j`]). `tyre_slip_j` = ∫Fx·(ωr − v)
+//! includes the (bounded, ≲ 100 J) elastic energy held in the tyre's deflection.
+
+use nalgebra::{Matrix2, Vector2};
+
+use crate::error::check;
+use crate::{GRAVITY_MPS2, MAX_AXLES, ModelError, Road, TyreCurve, VehicleParams};
+
+/// Damping ratio of the wheel–tyre mode at standstill given by the added low-speed damper.
+pub const LOW_SPEED_DAMPING_RATIO: f64 = 0.7;
+/// Below this speed the low-speed damper acts fully, m/s.
+const DAMPING_FULL_BELOW_MPS: f64 = 1.0;
+/// Above this speed the low-speed damper is gone, m/s.
+const DAMPING_NONE_ABOVE_MPS: f64 = 4.0;
+/// Speed above which the slip clamp is 1 (locked wheel), m/s.
+const SLIP_LIMIT_FULL_ABOVE_MPS: f64 = 3.0;
+/// Stability target ω_n·h for the automatic sub-step limit (symplectic Euler is stable < 2).
+const OMEGA_H_MAX: f64 = 0.5;
+/// Upper bound on sub-steps per call, so a wild dt cannot hang the plant.
+const MAX_SUB_STEPS: f64 = 100_000.0;
+
+/// What a stand sends for its axle each step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AxleInput {
+    /// torque measured at the stand's shaft sensor, N·m, positive = driving the wheel forward
+    pub shaft_torque_nm: f64,
+    /// friction brake demand 0..1 (of `brake_torque_max_nm`)
+    pub brake: f64,
+}
+
+/// Per-axle outputs after a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AxleState {
+    /// wheel angular speed, rad/s, positive = rolling forward
+    pub omega_radps: f64,
+    /// gear_ratio·omega, rad/s: the speed setpoint for the stand
+    pub shaft_speed_radps: f64,
+    /// time derivative of the shaft speed over the last step, rad/s² (for the dyno's inertia
+    /// feed-forward; also what the model uses for inertia compensation in the next step)
+    pub shaft_accel_radps2: f64,
+    /// the transient slip state κ' used for Fx, dimensionless
+    pub slip: f64,
+    /// longitudinal tyre force on the body, whole axle, N, positive = forward
+    pub fx_n: f64,
+    /// normal load, whole axle, N (≥ 0)
+    pub fz_n: f64,
+    /// applied friction brake torque, N·m (≥ 0 magnitude)
+    pub brake_torque_nm: f64,
+    /// brake in stick phase (wheel held at ω = 0)
+    pub held: bool,
+}
+
+/// Energy ledger, all in J, accumulated since construction.
+///
+/// Balance: `shaft_j = ΔKE + grade_j + aero_roll_j + brake_j + tyre_slip_j + gear_loss_j`, with
+/// KE from [`Vehicle::kinetic_energy_j`]; `wheel_drive_j = shaft_j − gear_loss_j`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energy {
+    /// ∫ T_shaft'·ω_shaft dt: energy delivered into the virtual driveline at the shaft (with
+    /// inertia compensation, T_shaft' = T_s + J_u·α*; negative = recovered by the units)
+    pub shaft_j: f64,
+    /// ∫ T_wheel·ω dt: energy delivered to the wheels by the driveline
+    pub wheel_drive_j: f64,
+    /// ∫ F_road·v dt: aerodynamic drag + rolling resistance (or coastdown) losses
+    pub aero_roll_j: f64,
+    /// ∫ m·g·sin θ·v dt: potential energy gained climbing (negative descending)
+    pub grade_j: f64,
+    /// ∫ T_brake·|ω| dt: dissipated by the friction brakes
+    pub brake_j: f64,
+    /// ∫ Fx·(ω·r − v) dt: tyre slip losses (plus the small elastic energy in the deflection)
+    pub tyre_slip_j: f64,
+    /// shaft_j − wheel_drive_j: gear losses (≥ 0)
+    pub gear_loss_j: f64,
+}
+
+/// The whole vehicle after a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VehicleState {
+    /// simulated time since construction, s
+    pub time_s: f64,
+    /// body speed over ground, m/s, positive = forward
+    pub speed_mps: f64,
+    /// travelled distance (signed: reversing reduces it), m
+    pub distance_m: f64,
+    /// mean body acceleration over the last step, m/s²
+    pub accel_mps2: f64,
+    /// number of valid entries in `axles`
+    pub axle_count: usize,
+    /// per-axle state; entries ≥ `axle_count` are zero
+    pub axles: [AxleState; MAX_AXLES],
+    /// energy ledger
+    pub energy: Energy,
+}
+
+/// Per-axle constants derived once in the constructor so `step` does no set-up work.
+#[derive(Clone, Copy, Debug)]
+struct AxleConst {
+    x_m: f64,
+    radius_m: f64,
+    inertia_eff_kgm2: f64,
+    /// J_eff/r², kg: the wheel's inertia seen at the road
+    wheel_mass_kg: f64,
+    gear_ratio: f64,
+    eta_drive: f64,
+    inv_eta_overrun: f64,
+    brake_max_nm: f64,
+    unit_inertia_kgm2: f64,
+    curve: TyreCurve,
+    sigma_m: f64,
+    slip_stiffness: f64,
+    peak_slip: f64,
+    peak_mu: f64,
+    stiffness_rel: f64,
+}
+
+impl AxleConst {
+    fn new(a: &crate::AxleParams) -> AxleConst {
+        let inertia_eff_kgm2 = a.effective_inertia_kgm2();
+        let (peak_slip, peak_mu) = a.tyre.curve.peak();
+        AxleConst {
+            x_m: a.x_m,
+            radius_m: a.wheel_radius_m,
+            inertia_eff_kgm2,
+            wheel_mass_kg: inertia_eff_kgm2 / (a.wheel_radius_m * a.wheel_radius_m),
+            gear_ratio: a.gear_ratio,
+            eta_drive: a.gear_efficiency_drive,
+            inv_eta_overrun: 1.0 / a.gear_efficiency_overrun,
+            brake_max_nm: a.brake_torque_max_nm,
+            unit_inertia_kgm2: a.unit_inertia_kgm2,
+            curve: a.tyre.curve,
+            sigma_m: a.tyre.relaxation_length_m,
+            slip_stiffness: a.tyre.curve.slip_stiffness(),
+            peak_slip,
+            peak_mu,
+            stiffness_rel: a.stiffness_rel,
+        }
+    }
+
+    /// |κ'| bound at speed |v|: peak slip at standstill, 1 above 3 m/s, smoothstep between.
+    fn slip_limit(&self, speed_abs_mps: f64) -> f64 {
+        let x = (speed_abs_mps / SLIP_LIMIT_FULL_ABOVE_MPS).min(1.0);
+        let smooth = x * x * (3.0 - 2.0 * x);
+        let full = self.peak_slip.max(1.0);
+        self.peak_slip + (full - self.peak_slip) * smooth
+    }
+}
+
+/// Weight 1 → 0 of the low-speed damper: 1 below 1 m/s, cosine fade, 0 above 4 m/s.
+fn damping_weight(speed_abs_mps: f64) -> f64 {
+    if speed_abs_mps <= DAMPING_FULL_BELOW_MPS {
+        1.0
+    } else if speed_abs_mps >= DAMPING_NONE_ABOVE_MPS {
+        0.0
+    } else {
+        let x = (speed_abs_mps - DAMPING_FULL_BELOW_MPS)
+            / (DAMPING_NONE_ABOVE_MPS - DAMPING_FULL_BELOW_MPS);
+        0.5 * (1.0 + (std::f64::consts::PI * x).cos())
+    }
+}
+
+/// The virtual vehicle. Construct with [`Vehicle::new`], advance with [`Vehicle::step`].
+#[derive(Clone, Debug)]
+pub struct Vehicle {
+    params: VehicleParams,
+    state: VehicleState,
+    consts: [AxleConst; MAX_AXLES],
+    /// the sub-step limit actually used (≤ params.sub_step_max_s)
+    sub_step_s: f64,
+    /// acceleration of the last sub-step, used for the next sub-step's load transfer
+    accel_for_load_mps2: f64,
+    /// for 2 axles: (index of the front axle, index of the rear axle)
+    front_rear: (usize, usize),
+}
+
+impl Vehicle {
+    /// A vehicle with body and wheels rolling at `initial_speed_mps` (m/s) with zero slip.
+    /// Errors from [`VehicleParams::validate`], or a non-finite initial speed.
+    pub fn new(params: VehicleParams, initial_speed_mps: f64) -> Result<Vehicle, ModelError> {
+        params.validate()?;
+        check(
+            &|| "initial_speed_mps".into(),
+            initial_speed_mps,
+            "m/s",
+            initial_speed_mps.abs() <= 200.0,
+            "must be within ±200",
+        )?;
+        let n = params.axles.len();
+        let consts: [AxleConst; MAX_AXLES] =
+            std::array::from_fn(|i| AxleConst::new(&params.axles[i.min(n - 1)]));
+
+        // Automatic sub-step limit (see module doc): ω_n·h ≤ 0.5 for the wheel–tyre mode at the
+        // worst plausible load (the full weight on this axle, friction_scale up to 2), and
+        // h·(road-load slope)/m ≤ 0.5 for the explicit road load.
+        let weight_n = params.weight_n();
+        let mut sub_step_s = params.sub_step_max_s;
+        for c in consts.iter().take(n) {
+            let k_max = 2.0 * weight_n * c.slip_stiffness / c.sigma_m;
+            let omega_n = (k_max / c.wheel_mass_kg).sqrt();
+            sub_step_s = sub_step_s.min(OMEGA_H_MAX / omega_n);
+        }
+        let road_slope_n_per_mps = match params.road_load {
+            crate::RoadLoad::Physical {
+                cd_a_m2,
+                air_density_kgpm3,
+                rolling_coeff,
+                ..
+            } => {
+                rolling_coeff * weight_n / crate::SMOOTH_SIGN_SPEED_MPS
+                    + air_density_kgpm3 * cd_a_m2 * 100.0
+            }
+            crate::RoadLoad::Coastdown {
+                a_n,
+                b_n_per_mps,
+                c_n_per_mps2,
+            } => a_n / crate::SMOOTH_SIGN_SPEED_MPS + b_n_per_mps + 2.0 * c_n_per_mps2 * 100.0,
+        };
+        if road_slope_n_per_mps > 0.0 {
+            sub_step_s = sub_step_s.min(0.5 * params.mass_kg / road_slope_n_per_mps);
+        }
+
+        let front_rear = if n == 2 {
+            if params.axles[0].x_m >= params.axles[1].x_m {
+                (0, 1)
+            } else {
+                (1, 0)
+            }
+        } else {
+            (0, 0)
+        };
+
+        let mut axles = [AxleState::default(); MAX_AXLES];
+        for (a, c) in axles.iter_mut().zip(consts.iter()).take(n) {
+            a.omega_radps = initial_speed_mps / c.radius_m;
+            a.shaft_speed_radps = c.gear_ratio * a.omega_radps;
+        }
+        let mut vehicle = Vehicle {
+            params,
+            state: VehicleState {
+                time_s: 0.0,
+                speed_mps: initial_speed_mps,
+                distance_m: 0.0,
+                accel_mps2: 0.0,
+                axle_count: n,
+                axles,
+                energy: Energy::default(),
+            },
+            consts,
+            sub_step_s,
+            accel_for_load_mps2: 0.0,
+            front_rear,
+        };
+        let mut fz = [0.0; MAX_AXLES];
+        vehicle.normal_loads_into(0.0, initial_speed_mps, 0.0, &mut fz);
+        for (a, f) in vehicle.state.axles.iter_mut().zip(fz.iter()).take(n) {
+            a.fz_n = *f;
+        }
+        Ok(vehicle)
+    }
+
+    /// The state after the last step.
+    pub fn state(&self) -> &VehicleState {
+        &self.state
+    }
+
+    /// The parameters this vehicle was built with.
+    pub fn params(&self) -> &VehicleParams {
+        &self.params
+    }
+
+    /// The largest sub-step actually used, s: `params.sub_step_max_s`, or shorter when the
+    /// vehicle's stiffest mode needs it (see module doc).
+    pub fn sub_step_s(&self) -> f64 {
+        self.sub_step_s
+    }
+
+    /// Kinetic energy, J: ½·m·v² + Σ½·(J_i + G_i²·J_unit_i)·ω_i² (rotor inertias included, as
+    /// the model carries them).
+    pub fn kinetic_energy_j(&self) -> f64 {
+        let v = self.state.speed_mps;
+        let rot: f64 = self
+            .consts
+            .iter()
+            .zip(self.state.axles.iter())
+            .take(self.state.axle_count)
+            .map(|(c, a)| 0.5 * c.inertia_eff_kgm2 * a.omega_radps * a.omega_radps)
+            .sum();
+        0.5 * self.params.mass_kg * v * v + rot
+    }
+
+    /// Normal loads per axle, N, for body acceleration `accel_mps2`, speed `speed_mps` (for the
+    /// aero pitch moment) and `grade` (rise/run); writes min(out.len(), axle count) entries.
+    ///
+    /// 1 axle carries m·g·cos θ. 2 axles: the exact statics of PHYSICS §4,
+    /// `Fz_f = [m·g·cos θ·l_r − m·(a + g·sin θ)·h − F_aero·h]/L`, `Fz_r = m·g·cos θ − Fz_f`.
+    /// 3+ axles are statically indeterminate: axle i carries k_i·(z − x_i·φ) (suspension heave z,
+    /// pitch φ) and the 2×2 system
+    /// `[Σk, −Σk·x; Σk·x, −Σk·x²]·[z; φ] = [m·g·cos θ; −(m(a + g sin θ)·h + F_aero·h)]`
+    /// (vertical force and pitch-moment balance about the CG) is solved with nalgebra. Negative
+    /// loads (a lifted axle) are set to 0 and the rest scaled to keep Σ Fz = m·g·cos θ.
+    pub fn normal_loads(&self, accel_mps2: f64, speed_mps: f64, grade: f64, out: &mut [f64]) {
+        let mut fz = [0.0; MAX_AXLES];
+        self.normal_loads_into(accel_mps2, speed_mps, grade, &mut fz);
+        for (o, f) in out.iter_mut().zip(fz.iter()).take(self.state.axle_count) {
+            *o = *f;
+        }
+    }
+
+    fn normal_loads_into(
+        &self,
+        accel_mps2: f64,
+        speed_mps: f64,
+        grade: f64,
+        fz: &mut [f64; MAX_AXLES],
+    ) {
+        let p = &self.params;
+        let n = self.state.axle_count;
+        let accel_mps2 = if accel_mps2.is_finite() {
+            accel_mps2
+        } else {
+            0.0
+        };
+        let speed_mps = if speed_mps.is_finite() {
+            speed_mps
+        } else {
+            0.0
+        };
+        let grade = if grade.is_finite() { grade } else { 0.0 };
+        // θ = atan(grade): cos θ = 1/√(1+g²), sin θ = g/√(1+g²).
+        let cos_theta = 1.0 / (1.0 + grade * grade).sqrt();
+        let sin_theta = grade * cos_theta;
+        let m = p.mass_kg;
+        let h = p.cg_height_m;
+        let weight_normal_n = m * GRAVITY_MPS2 * cos_theta;
+        // Pitch moment about the ground under the CG from inertia, the slope component of
+        // gravity and drag (acting at CG height): it unloads the front when positive.
+        let pitch_nm = m * (accel_mps2 + GRAVITY_MPS2 * sin_theta) * h
+            + p.road_load.aero_force_n(speed_mps) * h;
+        fz.iter_mut().for_each(|f| *f = 0.0);
+        match n {
+            1 => fz[0] = weight_normal_n,
+            2 => {
+                let (f, r) = self.front_rear;
+                let lf_m = self.consts[f].x_m;
+                let lr_m = -self.consts[r].x_m;
+                let wheelbase_m = lf_m + lr_m;
+                fz[f] = (weight_normal_n * lr_m - pitch_nm) / wheelbase_m;
+                fz[r] = weight_normal_n - fz[f];
+            }
+            _ => {
+                let (mut sk, mut skx, mut skx2) = (0.0, 0.0, 0.0);
+                for c in self.consts.iter().take(n) {
+                    sk += c.stiffness_rel;
+                    skx += c.stiffness_rel * c.x_m;
+                    skx2 += c.stiffness_rel * c.x_m * c.x_m;
+                }
+                let a = Matrix2::new(sk, -skx, skx, -skx2);
+                let rhs = Vector2::new(weight_normal_n, -pitch_nm);
+                match a.lu().solve(&rhs) {
+                    Some(sol) => {
+                        let (z, phi) = (sol[0], sol[1]);
+                        for (f, c) in fz.iter_mut().zip(self.consts.iter()).take(n) {
+                            *f = c.stiffness_rel * (z - c.x_m * phi);
+                        }
+                    }
+                    None => {
+                        // Unreachable after validation (axle spread ≥ 0.1 m); equal split.
+                        fz.iter_mut()
+                            .take(n)
+                            .for_each(|f| *f = weight_normal_n / n as f64);
+                    }
+                }
+            }
+        }
+        // A lifted axle cannot pull the road: clamp at 0 and renormalise the rest.
+        let positive_sum_n: f64 = fz.iter().take(n).map(|f| f.max(0.0)).sum();
+        if fz.iter().take(n).any(|f| *f < 0.0) {
+            if positive_sum_n > 0.0 {
+                let scale = weight_normal_n / positive_sum_n;
+                fz.iter_mut().take(n).for_each(|f| *f = f.max(0.0) * scale);
+            } else {
+                fz.iter_mut()
+                    .take(n)
+                    .for_each(|f| *f = weight_normal_n / n as f64);
+            }
+        }
+    }
+
+    /// Advances the vehicle by `dt_s` (s) on `road` with one input per axle. Panic-free and
+    /// allocation-free: extra inputs are ignored, missing ones are zero torque and no brake;
+    /// non-finite inputs count as zero (a non-finite friction scale as 1); a non-positive or
+    /// non-finite `dt_s` does nothing. Uses ceil(dt/h_max) equal sub-steps (at most 100 000).
+    pub fn step(&mut self, dt_s: f64, road: Road, inputs: &[AxleInput]) {
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return;
+        }
+        let n = self.state.axle_count;
+        // (1 − 1e-12) so dt = k·h_max gives k sub-steps despite rounding.
+        let sub_steps = ((dt_s / self.sub_step_s) * (1.0 - 1e-12))
+            .ceil()
+            .clamp(1.0, MAX_SUB_STEPS);
+        let h_s = dt_s / sub_steps;
+        let sub_steps = sub_steps as usize;
+        let grade = if road.grade.is_finite() {
+            road.grade
+        } else {
+            0.0
+        };
+        let friction_scale = if road.friction_scale.is_finite() {
+            road.friction_scale.max(0.0)
+        } else {
+            1.0
+        };
+
+        // Per-axle inputs for the whole step. The compensated shaft torque
+        // T_s + J_u·α*_prev uses the shaft acceleration commanded over the previous step.
+        let mut shaft_torque_nm = [0.0; MAX_AXLES];
+        let mut brake_capacity_nm = [0.0; MAX_AXLES];
+        let mut omega_start_radps = [0.0; MAX_AXLES];
+        for i in 0..n {
+            let c = &self.consts[i];
+            let input = inputs.get(i).copied().unwrap_or_default();
+            let t_s = if input.shaft_torque_nm.is_finite() {
+                input.shaft_torque_nm
+            } else {
+                0.0
+            };
+            let brake = if input.brake.is_finite() {
+                input.brake.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            shaft_torque_nm[i] = t_s + c.unit_inertia_kgm2 * self.state.axles[i].shaft_accel_radps2;
+            brake_capacity_nm[i] = brake * c.brake_max_nm;
+            omega_start_radps[i] = self.state.axles[i].omega_radps;
+        }
+        let speed_start_mps = self.state.speed_mps;
+
+        for _ in 0..sub_steps {
+            self.sub_step(
+                h_s,
+                grade,
+                friction_scale,
+                &shaft_torque_nm,
+                &brake_capacity_nm,
+            );
+        }
+
+        for (i, a) in self.state.axles.iter_mut().enumerate().take(n) {
+            let g = self.consts[i].gear_ratio;
+            a.shaft_speed_radps = g * a.omega_radps;
+            a.shaft_accel_radps2 = g * (a.omega_radps - omega_start_radps[i]) / dt_s;
+        }
+        self.state.accel_mps2 = (self.state.speed_mps - speed_start_mps) / dt_s;
+        self.state.time_s += dt_s;
+    }
+
+    fn sub_step(
+        &mut self,
+        h_s: f64,
+        grade: f64,
+        friction_scale: f64,
+        shaft_torque_nm: &[f64; MAX_AXLES],
+        brake_capacity_nm: &[f64; MAX_AXLES],
+    ) {
+        let n = self.state.axle_count;
+        let m = self.params.mass_kg;
+        let cos_theta = 1.0 / (1.0 + grade * grade).sqrt();
+        let sin_theta = grade * cos_theta;
+        let v = self.state.speed_mps;
+        let v_abs = v.abs();
+
+        let mut fz_n = [0.0; MAX_AXLES];
+        self.normal_loads_into(self.accel_for_load_mps2, v, grade, &mut fz_n);
+        let normal_sum_n = m * GRAVITY_MPS2 * cos_theta;
+
+        let damping_w = damping_weight(v_abs);
+        let mut fx_n = [0.0; MAX_AXLES];
+        let mut omega_new = [0.0; MAX_AXLES];
+        let mut energy = self.state.energy;
+
+        for i in 0..n {
+            let c = &self.consts[i];
+            let a = &mut self.state.axles[i];
+            let omega = a.omega_radps;
+            let kappa = a.slip;
+            let r = c.radius_m;
+            let fz = fz_n[i];
+
+            // Tyre force from the slip state.
+            let mut fx = fz * friction_scale * c.curve.mu(kappa);
+            if damping_w > 0.0 && fz > 0.0 {
+                // Kelvin–Voigt damper on the deflection rate u̇ = σ·dκ'/dt (module doc):
+                // k = λ·Fz·Cκ/σ, c = 2ζ√(k·M) with M the mass the tyre spring moves.
+                let k_npm = friction_scale * fz * c.slip_stiffness / c.sigma_m;
+                let body_share_kg = m * fz / normal_sum_n;
+                let mode_mass_kg = if a.held {
+                    body_share_kg
+                } else {
+                    c.wheel_mass_kg * body_share_kg / (c.wheel_mass_kg + body_share_kg)
+                };
+                let damping_nspm =
+                    2.0 * LOW_SPEED_DAMPING_RATIO * damping_w * (k_npm * mode_mass_kg).sqrt();
+                let mut deflection_rate_mps = (omega * r - v) - v_abs * kappa;
+                // At the slip clamp the deflection cannot grow further: no damper force then.
+                if kappa.abs() >= c.slip_limit(v_abs) && deflection_rate_mps * kappa > 0.0 {
+                    deflection_rate_mps = 0.0;
+                }
+                fx += damping_nspm * deflection_rate_mps;
+            }
+            let fx_max = fz * friction_scale * c.peak_mu;
+            // max/min rather than clamp: clamp panics on NaN bounds; step must be panic-free.
+            let fx = fx.max(-fx_max).min(fx_max);
+            fx_n[i] = fx;
+
+            // Wheel torque through the gear; efficiency by the direction of shaft power.
+            let t_shaft = shaft_torque_nm[i];
+            let eta = if t_shaft * omega >= 0.0 {
+                c.eta_drive
+            } else {
+                c.inv_eta_overrun
+            };
+            let t_wheel = c.gear_ratio * eta * t_shaft;
+
+            // Implicit Coulomb brake: ω* is the speed without brake; holding needs
+            // |T_req| = |J·ω*/h| ≤ capacity.
+            let t_other = t_wheel - fx * r;
+            let omega_free = omega + h_s * t_other / c.inertia_eff_kgm2;
+            let capacity = brake_capacity_nm[i];
+            let t_brake_signed;
+            if capacity > 0.0 && omega_free.abs() * c.inertia_eff_kgm2 <= h_s * capacity {
+                omega_new[i] = 0.0;
+                t_brake_signed = omega_free * c.inertia_eff_kgm2 / h_s;
+                a.held = true;
+            } else {
+                let sign = if omega_free >= 0.0 { 1.0 } else { -1.0 };
+                t_brake_signed = sign * capacity;
+                omega_new[i] = omega_free - h_s * t_brake_signed / c.inertia_eff_kgm2;
+                a.held = false;
+            }
+            a.brake_torque_nm = t_brake_signed.abs();
+            a.fx_n = fx;
+            a.fz_n = fz;
+
+            // Ledger with the sub-step's mean wheel speed (exact for this scheme).
+            let omega_mean = 0.5 * (omega + omega_new[i]);
+            let p_shaft_j = h_s * t_shaft * c.gear_ratio * omega_mean;
+            let p_wheel_j = h_s * t_wheel * omega_mean;
+            energy.shaft_j += p_shaft_j;
+            energy.wheel_drive_j += p_wheel_j;
+            energy.gear_loss_j += p_shaft_j - p_wheel_j;
+            energy.brake_j += h_s * t_brake_signed * omega_mean;
+        }
+
+        // Body.
+        let fx_sum_n: f64 = fx_n.iter().take(n).sum();
+        let road_n = self.params.road_load.force_n(v, normal_sum_n);
+        let grade_n = m * GRAVITY_MPS2 * sin_theta;
+        let accel_mps2 = (fx_sum_n - road_n - grade_n) / m;
+        let v_new = v + h_s * accel_mps2;
+        let v_mean = 0.5 * (v + v_new);
+        self.state.speed_mps = v_new;
+        self.state.distance_m += h_s * v_mean;
+        self.accel_for_load_mps2 = accel_mps2;
+        energy.aero_roll_j += h_s * road_n * v_mean;
+        energy.grade_j += h_s * grade_n * v_mean;
+
+        // Slip states with the new speeds, implicit in |v|·κ'.
+        let v_new_abs = v_new.abs();
+        for i in 0..n {
+            let c = &self.consts[i];
+            let a = &mut self.state.axles[i];
+            let omega_mean = 0.5 * (a.omega_radps + omega_new[i]);
+            energy.tyre_slip_j += h_s * fx_n[i] * (omega_mean * c.radius_m - v_mean);
+            a.omega_radps = omega_new[i];
+            let slip_velocity_mps = omega_new[i] * c.radius_m - v_new;
+            let kappa = (a.slip + h_s / c.sigma_m * slip_velocity_mps)
+                / (1.0 + h_s * v_new_abs / c.sigma_m);
+            let limit = c.slip_limit(v_new_abs);
+            a.slip = kappa.max(-limit).min(limit);
+        }
+        self.state.energy = energy;
+    }
+}

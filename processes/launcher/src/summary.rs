@@ -1,0 +1,173 @@
+//! `summary.json`: what happened in a run, for CI and for people.
+//!
+//! Contract fields (other tools rely on them): `rig`, `mode`, `ticks`, `sim_time_s`,
+//! `wall_time_s`, `outcome` (`completed` | `fault` | `aborted`), `faults`, `speed_error_kmh`
+//! {`mean_abs`, `rms`, `max_abs`}, `deadline_misses`, `late_feedback`, `processes` [{`role`,
+//! `unit`, `pid`, `exit_code`}], `units` [{`id`, `axle`, `energy_kwh_positive`,
+//! `energy_kwh_negative`}], `mcap`. More fields may be added, never removed or renamed.
+
+use anyhow::{Context, Result};
+use hilrig_config::{Mode, Rig};
+use hilrig_plant::{PlantReport, SpeedError, UnitEnergy};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One child process of the run.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ProcessRecord {
+    /// `plant`, `dyno` or `logger`.
+    pub role: String,
+    /// Unit id for a dyno, else null.
+    pub unit: Option<String>,
+    /// OS process id.
+    pub pid: u32,
+    /// Exit code (128 + signal when killed by one).
+    pub exit_code: i32,
+}
+
+/// The whole summary.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    pub rig: String,
+    pub mode: String,
+    pub ticks: u64,
+    pub sim_time_s: f64,
+    /// Wall time of the whole run, launcher start to end, s.
+    pub wall_time_s: f64,
+    pub outcome: String,
+    pub faults: Vec<String>,
+    pub speed_error_kmh: SpeedError,
+    pub deadline_misses: u64,
+    pub late_feedback: u64,
+    pub processes: Vec<ProcessRecord>,
+    pub units: Vec<UnitEnergy>,
+    /// Path of the recording.
+    pub mcap: String,
+    /// Why the run ended.
+    pub end_reason: String,
+    /// Config as given and its hash.
+    pub config: String,
+    pub config_hash: String,
+    /// Final speed, km/h, and distance, m.
+    pub final_speed_kmh: f64,
+    pub distance_m: f64,
+    /// Simulated seconds per wall second of the plant loop.
+    pub realtime_factor: f64,
+}
+
+impl Summary {
+    /// Builds the summary from the plant's report (missing report = fault).
+    pub fn assemble(
+        rig: &Rig,
+        mode: Mode,
+        plant_report: &Path,
+        processes: Vec<ProcessRecord>,
+        mcap: &Path,
+        wall_time_s: f64,
+    ) -> Summary {
+        let report: Option<PlantReport> = std::fs::read_to_string(plant_report)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        let mut s = Summary {
+            rig: rig.name.clone(),
+            mode: mode.name().to_string(),
+            ticks: 0,
+            sim_time_s: 0.0,
+            wall_time_s,
+            outcome: "fault".to_string(),
+            faults: Vec::new(),
+            speed_error_kmh: SpeedError::default(),
+            deadline_misses: 0,
+            late_feedback: 0,
+            processes,
+            units: Vec::new(),
+            mcap: mcap.display().to_string(),
+            end_reason: String::new(),
+            config: rig.source.label.clone(),
+            config_hash: format!("{:016x}", rig.source.hash),
+            final_speed_kmh: 0.0,
+            distance_m: 0.0,
+            realtime_factor: 0.0,
+        };
+        match report {
+            Some(r) => {
+                s.ticks = r.ticks;
+                s.sim_time_s = r.sim_time_s;
+                s.outcome = r.outcome;
+                s.faults = r.faults;
+                s.speed_error_kmh = r.speed_error_kmh;
+                s.deadline_misses = r.deadline_misses;
+                s.late_feedback = r.late_feedback;
+                s.units = r.units;
+                s.end_reason = r.end_reason;
+                s.final_speed_kmh = r.final_speed_kmh;
+                s.distance_m = r.distance_m;
+                s.realtime_factor = if r.wall_time_s > 0.0 {
+                    r.sim_time_s / r.wall_time_s
+                } else {
+                    0.0
+                };
+            }
+            None => {
+                s.faults
+                    .push("the plant left no report (it crashed or was killed)".to_string());
+                s.end_reason = "plant failed".to_string();
+            }
+        }
+        s
+    }
+
+    /// Records a fault and makes the outcome `fault`.
+    pub fn add_fault(&mut self, fault: String) {
+        self.outcome = "fault".to_string();
+        self.faults.push(fault);
+    }
+
+    /// Writes pretty JSON.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        std::fs::write(path, text + "\n")
+            .with_context(|| format!("cannot write '{}'", path.display()))
+    }
+
+    /// A few lines for people.
+    pub fn human(&self) -> String {
+        let mut out = format!(
+            "rig {} ({}): {} — {}\n  {} ticks, {:.1} s simulated in {:.1} s wall, {:.2} km travelled, final speed {:.1} km/h\n  speed error vs cycle: mean {:.2} km/h, rms {:.2} km/h, max {:.2} km/h\n  deadline misses {}, late unit answers {}\n",
+            self.rig,
+            self.mode,
+            self.outcome,
+            self.end_reason,
+            self.ticks,
+            self.sim_time_s,
+            self.wall_time_s,
+            self.distance_m / 1000.0,
+            self.final_speed_kmh,
+            self.speed_error_kmh.mean_abs,
+            self.speed_error_kmh.rms,
+            self.speed_error_kmh.max_abs,
+            self.deadline_misses,
+            self.late_feedback,
+        );
+        for u in &self.units {
+            out.push_str(&format!(
+                "  unit {:<8} axle {:<8} +{:.3} kWh / {:.3} kWh\n",
+                u.id, u.axle, u.energy_kwh_positive, u.energy_kwh_negative
+            ));
+        }
+        for p in &self.processes {
+            out.push_str(&format!(
+                "  {:<6} {:<8} pid {:<7} exit {}\n",
+                p.role,
+                p.unit.as_deref().unwrap_or(""),
+                p.pid,
+                p.exit_code
+            ));
+        }
+        for f in &self.faults {
+            out.push_str(&format!("  FAULT: {f}\n"));
+        }
+        out.push_str(&format!("  recording: {}\n", self.mcap));
+        out
+    }
+}

@@ -1,0 +1,217 @@
+//! How each wire type is recorded: a JSON object per sample and a JSON Schema per topic.
+//!
+//! JSON with a JSON Schema is an MCAP encoding the Foxglove app plots and every `mcap` reader
+//! decodes without extra packages. One macro lists each type's fields once, with their units,
+//! and yields both the encoder and the schema, so the two cannot drift apart. Floats print in
+//! Rust's shortest round-trip form (deterministic: equal bits, equal text); non-finite values,
+//! which JSON cannot carry, are written as `null`.
+
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, FixedStr, PlantState, RigStatus};
+use std::fmt::Write;
+
+/// A value that can be written as a JSON field.
+pub trait JsonField {
+    /// JSON Schema type word.
+    const JSON_TYPE: &'static str;
+    /// Appends the value.
+    fn write_json(&self, out: &mut String);
+}
+
+impl JsonField for f64 {
+    const JSON_TYPE: &'static str = "[\"number\", \"null\"]";
+    fn write_json(&self, out: &mut String) {
+        if self.is_finite() {
+            let _ = write!(out, "{self}");
+        } else {
+            out.push_str("null");
+        }
+    }
+}
+
+impl JsonField for u64 {
+    const JSON_TYPE: &'static str = "\"integer\"";
+    fn write_json(&self, out: &mut String) {
+        let _ = write!(out, "{self}");
+    }
+}
+
+impl JsonField for u32 {
+    const JSON_TYPE: &'static str = "\"integer\"";
+    fn write_json(&self, out: &mut String) {
+        let _ = write!(out, "{self}");
+    }
+}
+
+impl<const N: usize> JsonField for FixedStr<N> {
+    const JSON_TYPE: &'static str = "\"string\"";
+    fn write_json(&self, out: &mut String) {
+        out.push('"');
+        for c in self.as_str().chars() {
+            match c {
+                '"' => out.push_str("\\\""),
+                '\\' => out.push_str("\\\\"),
+                c if (c as u32) < 0x20 => {
+                    let _ = write!(out, "\\u{:04x}", c as u32);
+                }
+                c => out.push(c),
+            }
+        }
+        out.push('"');
+    }
+}
+
+/// A recorded type: its schema name, JSON Schema and JSON encoding.
+pub trait Record {
+    /// Schema name in the MCAP file.
+    const SCHEMA_NAME: &'static str;
+    /// JSON Schema text.
+    fn json_schema() -> String;
+    /// Appends the sample as one JSON object.
+    fn write_json(&self, out: &mut String);
+    /// Column names with units, for CSV headers.
+    fn columns() -> Vec<(&'static str, &'static str)>;
+}
+
+macro_rules! record {
+    ($ty:ty, $name:literal, [$($field:ident : $unit:literal),* $(,)?]) => {
+        impl Record for $ty {
+            const SCHEMA_NAME: &'static str = $name;
+            fn json_schema() -> String {
+                let mut s = String::from("{\"type\":\"object\",\"title\":\"");
+                s.push_str($name);
+                s.push_str("\",\"properties\":{");
+                let mut first = true;
+                $(
+                    if !first { s.push(','); }
+                    first = false;
+                    let _ = write!(
+                        s,
+                        "\"{}\":{{\"type\":{},\"description\":\"{}\"}}",
+                        stringify!($field),
+                        json_type_of(&<$ty>::default().$field),
+                        $unit
+                    );
+                )*
+                let _ = first;
+                s.push_str("}}");
+                s
+            }
+            fn write_json(&self, out: &mut String) {
+                out.push('{');
+                let mut first = true;
+                $(
+                    if !first { out.push(','); }
+                    first = false;
+                    out.push('"');
+                    out.push_str(stringify!($field));
+                    out.push_str("\":");
+                    JsonField::write_json(&self.$field, out);
+                )*
+                let _ = first;
+                out.push('}');
+            }
+            fn columns() -> Vec<(&'static str, &'static str)> {
+                vec![$((stringify!($field), $unit)),*]
+            }
+        }
+    };
+}
+
+/// The JSON Schema type of a field, from a value of it (lets the macro name field types).
+fn json_type_of<T: JsonField>(_: &T) -> &'static str {
+    T::JSON_TYPE
+}
+
+record!(PlantState, "hilrig.PlantState", [
+    tick: "plant tick",
+    time_s: "s",
+    rig_state: "0 idle, 1 armed, 2 running, 3 stopping, 4 stopped, 5 fault",
+    axle_count: "",
+    speed_mps: "m/s",
+    distance_m: "m",
+    accel_mps2: "m/s²",
+    grade: "rise/run, positive uphill",
+    pedal: "0..1",
+    brake: "0..1",
+    target_speed_mps: "m/s, from the cycle",
+    deadline_misses: "periods",
+    late_feedback: "unit answers",
+]);
+
+record!(AxleCommand, "hilrig.AxleCommand", [
+    tick: "plant tick",
+    time_s: "s",
+    rig_state: "0 idle, 1 armed, 2 running, 3 stopping, 4 stopped, 5 fault",
+    axle_index: "",
+    shaft_speed_setpoint_radps: "rad/s",
+    shaft_accel_setpoint_radps2: "rad/s²",
+    pedal: "0..1",
+    regen: "0..1",
+    brake: "0..1",
+    omega_radps: "rad/s, wheel",
+    slip: "transient longitudinal slip",
+    fx_n: "N, tyre force on the body, whole axle",
+    fz_n: "N, normal load, whole axle",
+    brake_torque_nm: "N·m",
+    shaft_torque_used_nm: "N·m, torque the plant integrated",
+]);
+
+record!(AxleFeedback, "hilrig.AxleFeedback", [
+    tick_echo: "plant tick answered",
+    status: "bits: 1 tracking, 2 watchdog, 4 safe state, 8 fault",
+    unit_index: "",
+    shaft_speed_radps: "rad/s",
+    shaft_torque_nm: "N·m, positive driving",
+    shaft_speed_setpoint_radps: "rad/s",
+    pu_torque_request_nm: "N·m",
+    pu_torque_nm: "N·m",
+    dyno_torque_nm: "N·m, positive absorbing",
+    dyno_energy_absorbed_j: "J",
+    dyno_energy_motoring_j: "J",
+]);
+
+record!(RigStatus, "hilrig.RigStatus", [
+    state: "0 idle, 1 armed, 2 running, 3 stopping, 4 stopped, 5 fault",
+    fault_count: "",
+    tick: "plant tick",
+    time_s: "s",
+    reason: "",
+]);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_is_valid_and_has_every_field() {
+        let state = PlantState {
+            tick: 7,
+            speed_mps: 1.5,
+            accel_mps2: f64::NAN,
+            ..Default::default()
+        };
+        let mut out = String::new();
+        state.write_json(&mut out);
+        assert!(out.starts_with("{\"tick\":7,"));
+        assert!(out.contains("\"speed_mps\":1.5"));
+        assert!(out.contains("\"accel_mps2\":null"));
+        let schema = PlantState::json_schema();
+        for (name, _) in PlantState::columns() {
+            assert!(
+                schema.contains(&format!("\"{name}\"")),
+                "{name} missing from schema"
+            );
+            assert!(
+                out.contains(&format!("\"{name}\":")),
+                "{name} missing from sample"
+            );
+        }
+    }
+
+    #[test]
+    fn strings_are_escaped() {
+        let mut out = String::new();
+        FixedStr::<16>::new_truncated("a\"b\\c\n").write_json(&mut out);
+        assert_eq!(out, "\"a\\\"b\\\\c\\u000a\"");
+    }
+}

@@ -62,13 +62,22 @@ pub enum CycleError {
 }
 
 /// A drive cycle: time-ordered points, linear interpolation between them.
-#[derive(Clone, Debug, PartialEq)]
+/// Equality compares the points only, not the sampling cursor.
+#[derive(Clone, Debug)]
 pub struct Cycle {
     time_s: Vec<f64>,
     speed_mps: Vec<f64>,
     grade: Vec<f64>,
     /// index of the segment [cursor, cursor+1] used last (sampling cursor)
     cursor: usize,
+}
+
+impl PartialEq for Cycle {
+    fn eq(&self, other: &Cycle) -> bool {
+        self.time_s == other.time_s
+            && self.speed_mps == other.speed_mps
+            && self.grade == other.grade
+    }
 }
 
 /// Built-in cycle tables: (duration of the segment s, speed at its end km/h, grade at its end),
@@ -106,14 +115,14 @@ const ACCEL_BRAKE: SegmentTable = &[
 
 /// "hill-18": a short 18 % climb and descent at 20 km/h, 42 s.
 const HILL_18: SegmentTable = &[
-    (2.0, 0.0, 0.0),
+    (2.0, 0.0, 0.0),    // standstill
     (4.0, 20.0, 0.0),   // launch
-    (6.0, 20.0, 0.18),  // grade ramps up
-    (8.0, 20.0, 0.18),  // climb
-    (4.0, 20.0, 0.0),   // crest
-    (4.0, 20.0, -0.18), // over the top
-    (6.0, 20.0, -0.18), // descend
-    (3.0, 20.0, 0.0),   // back to the flat
+    (6.0, 20.0, 0.18),  // grade ramps up (3 %/s)
+    (4.0, 20.0, 0.18),  // climb
+    (6.0, 20.0, 0.0),   // crest
+    (6.0, 20.0, -0.18), // over the top
+    (3.0, 20.0, -0.18), // descend
+    (6.0, 20.0, 0.0),   // back to the flat
     (3.0, 0.0, 0.0),    // stop
     (2.0, 0.0, 0.0),    // standstill
 ];

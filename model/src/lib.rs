@@ -28,6 +28,8 @@
 //! The reference physics is the project's design note (PHYSICS.md); the equations used are
 //! restated beside the code so this crate stands on its own.
 
+#![warn(missing_docs)]
+
 pub mod cycle;
 pub mod driver;
 pub mod error;

@@ -172,3 +172,43 @@ impl Road {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coastdown_is_the_polynomial_above_walking_pace_and_smooth_at_zero() {
+        let rl = RoadLoad::Coastdown {
+            a_n: 150.0,
+            b_n_per_mps: 2.0,
+            c_n_per_mps2: 0.4,
+        };
+        let v = 20.0;
+        assert!((rl.force_n(v, 0.0) - (150.0 + 2.0 * v + 0.4 * v * v)).abs() < 1e-9);
+        assert_eq!(rl.force_n(0.0, 0.0), 0.0);
+        assert_eq!(rl.force_n(-v, 0.0), -rl.force_n(v, 0.0));
+        assert!(rl.force_n(0.01, 0.0) < 20.0);
+    }
+
+    #[test]
+    fn physical_aero_and_rolling() {
+        let rl = RoadLoad::Physical {
+            cd_a_m2: 0.6,
+            air_density_kgpm3: 1.2,
+            rolling_coeff: 0.01,
+            wind_mps: -5.0, // head wind
+        };
+        let f = rl.force_n(20.0, 15_000.0);
+        let expected = 0.5 * 1.2 * 0.6 * 25.0 * 25.0 + 0.01 * 15_000.0;
+        assert!((f - expected).abs() < 1e-6);
+        // Standing in a head wind, the wind pushes the car backwards.
+        assert!(rl.aero_force_n(0.0) > 0.0);
+    }
+
+    #[test]
+    fn default_road_keeps_the_tyres_friction() {
+        assert_eq!(Road::default().friction_scale, 1.0);
+        assert_eq!(Road::with_grade(0.18).grade, 0.18);
+    }
+}

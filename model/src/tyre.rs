@@ -295,3 +295,101 @@ impl TyreParams {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_have_the_published_peaks() {
+        // (name, μ_max, slip at peak) from the Burckhardt table and the MF notes.
+        for (name, mu_max, slip) in [
+            ("dry_asphalt", 1.17, 0.17),
+            ("wet_asphalt", 0.80, 0.13),
+            ("dry_concrete", 1.09, 0.16),
+            ("cobblestone_dry", 1.00, 0.40),
+            ("cobblestone_wet", 0.38, 0.14),
+            ("snow", 0.19, 0.06),
+            ("mf_dry", 1.0, 0.18),
+            ("mf_wet", 0.82, 0.09),
+            ("mf_snow", 0.3, 0.31),
+            ("mf_ice", 0.1, 0.39),
+        ] {
+            let curve = TyreCurve::preset(name).unwrap();
+            let (k, mu) = curve.peak();
+            assert!((mu - mu_max).abs() < 0.015, "{name}: μ {mu}");
+            assert!((k - slip).abs() < 0.015, "{name}: κ {k}");
+            curve.validate(name).unwrap();
+        }
+        let ice = TyreCurve::preset("ice").unwrap();
+        assert!((ice.mu(1.0) - 0.05).abs() < 1e-9);
+        assert_eq!(TyreCurve::preset("gravel"), None);
+        for name in TyreCurve::PRESET_NAMES {
+            assert!(TyreCurve::preset(name).is_some());
+        }
+    }
+
+    #[test]
+    fn mu_is_odd_and_slope_is_slip_stiffness() {
+        for name in TyreCurve::PRESET_NAMES {
+            let c = TyreCurve::preset(name).unwrap();
+            for k in [0.001, 0.05, 0.2, 0.7, 1.0, 3.0] {
+                assert_eq!(c.mu(-k), -c.mu(k), "{name}");
+            }
+            assert_eq!(c.mu(0.0), 0.0);
+            let h = 1e-7;
+            let slope = (c.mu(h) - c.mu(-h)) / (2.0 * h);
+            let cs = c.slip_stiffness();
+            assert!((slope - cs).abs() < 1e-3 * cs, "{name}: {slope} vs {cs}");
+        }
+    }
+
+    #[test]
+    fn from_peak_hits_the_requested_peak() {
+        for (mu, k) in [(1.0, 0.18), (0.8, 0.1), (0.3, 0.3), (0.1, 0.4), (1.2, 0.05)] {
+            let c = TyreCurve::from_peak(mu, k).unwrap();
+            let (kp, mup) = c.peak();
+            assert!((mup - mu).abs() < 1e-6, "{mup} vs {mu}");
+            assert!((kp - k).abs() < 1e-4, "{kp} vs {k}");
+        }
+        // The dry preset's B is recovered from its own peak.
+        if let TyreCurve::MagicFormula { b, .. } = TyreCurve::from_peak(1.0, 0.18).unwrap() {
+            assert!((b - 10.1).abs() < 0.2, "B = {b}");
+        }
+        assert!(TyreCurve::from_peak(0.0, 0.1).is_err());
+        assert!(TyreCurve::from_peak(1.0, 2.0).is_err());
+        assert!(TyreCurve::from_peak(f64::NAN, 0.1).is_err());
+    }
+
+    #[test]
+    fn slip_for_mu_inverts_the_rising_branch() {
+        let c = TyreCurve::preset("mf_wet").unwrap();
+        for mu in [0.0, 0.1, 0.4, 0.8, -0.5] {
+            let k = c.slip_for_mu(mu).unwrap();
+            assert!((c.mu(k) - mu).abs() < 1e-9);
+        }
+        assert!(c.slip_for_mu(0.9).is_none());
+    }
+
+    #[test]
+    fn invalid_curves_are_rejected_with_the_parameter_name() {
+        let bad = TyreCurve::Burckhardt {
+            c1: 0.5,
+            c2: 10.0,
+            c3: 2.0,
+        };
+        match bad.validate("axles[0].tyre.curve") {
+            Err(ModelError::InvalidParameter { parameter, .. }) => {
+                assert_eq!(parameter, "axles[0].tyre.curve.c3")
+            }
+            other => panic!("{other:?}"),
+        }
+        let negative_mf = TyreCurve::MagicFormula {
+            b: 10.0,
+            c: 2.8,
+            d: 1.0,
+            e: -2.0,
+        };
+        assert!(negative_mf.validate("t").is_err());
+    }
+}

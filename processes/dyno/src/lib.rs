@@ -354,7 +354,13 @@ fn publish_final(
     let m = stand.map(Stand::measurement).unwrap_or_default();
     let _ = feedback.send_copy(to_feedback(tick.unwrap_or(0), unit_index, status, 0.0, &m));
     let _ = wake.notify_with_custom_event_id(wake_id);
+    // Samples still queued for a subscriber go with their publisher: stay a moment so the
+    // plant and the loggers read this last answer before the port disappears.
+    std::thread::sleep(FINAL_LINGER);
 }
+
+/// How long a unit keeps its ports after its last answer.
+const FINAL_LINGER: Duration = Duration::from_millis(100);
 
 /// Unused marker so the description type stays linked for readers of this module.
 #[allow(dead_code)]

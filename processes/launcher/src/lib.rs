@@ -130,7 +130,12 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
             options.out.display()
         )
     })?;
-    let mcap = options.out.join("run.mcap");
+    // Absolute, so summary.json's `mcap` path works from any folder.
+    let out_dir = options
+        .out
+        .canonicalize()
+        .unwrap_or_else(|_| options.out.clone());
+    let mcap = out_dir.join("run.mcap");
     let plant_report = options.out.join("plant.json");
     let _ = std::fs::remove_file(&plant_report);
     let mode = options.mode.unwrap_or(rig.mode);

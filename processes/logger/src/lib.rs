@@ -206,7 +206,13 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         .collect();
     metadata.push(("axles".into(), axles_text.join(",")));
     let (tx, rx) = crossbeam::channel::bounded::<Sample>(1 << 16);
-    let writer = writer::spawn(options.out.clone(), topics.clone(), metadata, rx)?;
+    let writer = writer::spawn(
+        options.out.clone(),
+        topics.clone(),
+        metadata,
+        description.rate_hz,
+        rx,
+    )?;
 
     // Tell a waiting plant we are here.
     let _ = progress.send_copy(LoggerProgress {

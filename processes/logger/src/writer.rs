@@ -65,6 +65,7 @@ pub(crate) fn spawn(
     path: PathBuf,
     topics: Topics,
     metadata: Vec<(String, String)>,
+    rate_hz: f64,
     rx: crossbeam::channel::Receiver<Sample>,
 ) -> Result<JoinHandle<Result<Vec<(String, u64)>>>> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -112,21 +113,15 @@ pub(crate) fn spawn(
             let mut counts = vec![0u64; channels.len()];
             let mut sequence = vec![0u32; channels.len()];
             let mut text = String::with_capacity(1024);
-            // Feedback carries a tick, not a time: use the time of the command it answers.
-            let mut period_ns: Option<u64> = None;
-            let mut last_state: Option<(u64, u64)> = None;
+            // Feedback carries a tick, not a time: it is logged at the end of the tick it
+            // answers, (tick + 1)·Δ, like the command of that tick.
+            let period_ns = 1e9 / rate_hz;
             let mut drops = Vec::new();
             for sample in rx {
                 text.clear();
                 let (topic, time) = match &sample {
                     Sample::State(s) => {
                         s.write_json(&mut text);
-                        if let Some((tick, t)) = last_state {
-                            if s.tick > tick {
-                                period_ns.get_or_insert((ns(s.time_s) - t) / (s.tick - tick));
-                            }
-                        }
-                        last_state = Some((s.tick, ns(s.time_s)));
                         (0, ns(s.time_s))
                     }
                     Sample::Status(s) => {
@@ -139,14 +134,10 @@ pub(crate) fn spawn(
                     }
                     Sample::Feedback(topic, f) => {
                         f.write_json(&mut text);
-                        let t = match (last_state, period_ns) {
-                            (Some((tick, t)), Some(p)) => {
-                                (t as i128 + (f.tick_echo as i128 - tick as i128) * p as i128)
-                                    .max(0) as u64
-                            }
-                            _ => 0,
-                        };
-                        (*topic, t)
+                        (
+                            *topic,
+                            ((f.tick_echo as f64 + 1.0) * period_ns).round() as u64,
+                        )
                     }
                     Sample::End(d) => {
                         drops = d.clone();

@@ -337,7 +337,17 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         }
     }
 
-    // Wind down: every unit is told the terminal state; nothing else is waited for.
+    // Wind down. Lockstep first collects the answers to the last tick, so every run records
+    // the same samples; then every unit is told the terminal state.
+    if mode == Mode::Lockstep && end_state != RigState::Fault && !report.aborted && tick > 0 {
+        let wait_logger = options.wait_logger;
+        let _ = ports.await_answers(
+            rig,
+            tick - 1,
+            lockstep_timeout_ns,
+            wait_logger.then_some((&mut logger_tick, tick, 1)),
+        );
+    }
     let final_time_s = vehicle.state().time_s;
     if end_state == RigState::Fault {
         report.fault(final_time_s, &end_reason);
@@ -378,7 +388,8 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             late_feedback: tracks[ui].late,
         })
         .collect();
-    // Give units a moment to read the terminal command before our ports disappear.
-    std::thread::sleep(Duration::from_millis(20));
+    // Samples still queued for a subscriber go with their publisher: give units and loggers a
+    // moment to read the terminal command and state before our ports disappear.
+    std::thread::sleep(Duration::from_millis(100));
     Ok(report)
 }

@@ -1,0 +1,167 @@
+//! The plant's contract: `step` allocates nothing, is deterministic (bit-identical), tolerates
+//! wrong input lengths, and parameter errors name the parameter, value and unit.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use hilrig_model::{AxleInput, Cycle, ModelError, Road, Vehicle, VehicleParams};
+
+/// Counts allocations made by this thread's test while `COUNTING` is set.
+struct CountingAllocator;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn program(k: usize) -> (AxleInput, Road) {
+    let t = k as f64 * 1e-3;
+    let torque = 150.0 * (0.7 * t).sin();
+    let brake = if torque < -100.0 { 0.5 } else { 0.0 };
+    (
+        AxleInput {
+            shaft_torque_nm: torque,
+            brake,
+        },
+        Road {
+            grade: 0.1 * (0.2 * t).sin(),
+            friction_scale: 0.6 + 0.4 * (0.3 * t).cos(),
+        },
+    )
+}
+
+#[test]
+fn step_and_sample_do_not_allocate() {
+    let mut params = VehicleParams::example_car();
+    params
+        .axles
+        .push(hilrig_model::AxleParams::example_car_axle(-0.5)); // 3 axles: nalgebra path
+    for a in &mut params.axles {
+        a.unit_inertia_kgm2 = 0.02;
+    }
+    let mut v = Vehicle::new(params, 5.0).unwrap();
+    let mut cycle = Cycle::builtin("hilrig-default").unwrap();
+    let mut loads = [0.0; 3];
+    ALLOCATIONS.store(0, Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
+    for k in 0..5000 {
+        let (input, road) = program(k);
+        v.step(1e-3, road, &[input; 3]);
+        let _ = cycle.sample(k as f64 * 0.04);
+        v.normal_loads(1.0, 10.0, 0.05, &mut loads);
+    }
+    COUNTING.with(|c| c.set(false));
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0);
+}
+
+#[test]
+fn deterministic_bit_identical() {
+    let run = || {
+        let mut v = Vehicle::new(VehicleParams::example_car(), 0.0).unwrap();
+        for k in 0..20_000 {
+            let (input, road) = program(k);
+            v.step(1e-3, road, &[input; 2]);
+        }
+        *v.state()
+    };
+    let (a, b) = (run(), run());
+    assert_eq!(a, b);
+    assert_eq!(a.speed_mps.to_bits(), b.speed_mps.to_bits());
+    assert_eq!(a.energy.shaft_j.to_bits(), b.energy.shaft_j.to_bits());
+}
+
+#[test]
+fn input_length_mismatch_is_tolerated() {
+    let mut v = Vehicle::new(VehicleParams::example_car(), 10.0).unwrap();
+    let drive = AxleInput {
+        shaft_torque_nm: 100.0,
+        brake: 0.0,
+    };
+    v.step(1e-3, Road::default(), &[]);
+    v.step(1e-3, Road::default(), &[drive]);
+    v.step(1e-3, Road::default(), &[drive; 5]);
+    assert!(v.state().speed_mps.is_finite());
+    // Entries beyond the axle count stay zero.
+    assert_eq!(v.state().axles[2], hilrig_model::AxleState::default());
+    assert_eq!(v.state().axle_count, 2);
+    // Non-positive dt: nothing happens.
+    let before = *v.state();
+    v.step(0.0, Road::default(), &[drive; 2]);
+    v.step(-1.0, Road::default(), &[drive; 2]);
+    assert_eq!(before, *v.state());
+}
+
+#[test]
+fn state_after_construction_and_setpoints() {
+    let v = Vehicle::new(VehicleParams::example_car(), 10.0).unwrap();
+    let s = v.state();
+    assert_eq!(s.speed_mps, 10.0);
+    assert!((s.axles[0].omega_radps - 10.0 / 0.32).abs() < 1e-12);
+    assert!((s.axles[0].shaft_speed_radps - 9.0 * 10.0 / 0.32).abs() < 1e-9);
+    assert!(s.axles[0].fz_n > 0.0 && s.axles[1].fz_n > 0.0);
+    assert!(v.sub_step_s() <= 2.5e-4);
+}
+
+#[test]
+fn validation_names_parameter_value_and_unit() {
+    let mut p = VehicleParams::example_car();
+    p.axles[1].wheel_radius_m = -0.3;
+    let e = Vehicle::new(p, 0.0).unwrap_err();
+    assert_eq!(
+        e,
+        ModelError::InvalidParameter {
+            parameter: "axles[1].wheel_radius_m".into(),
+            value: -0.3,
+            unit: "m",
+            reason: "must be in [0.05, 3]",
+        }
+    );
+    assert!(
+        e.to_string().contains("axles[1].wheel_radius_m = -0.3 m"),
+        "{e}"
+    );
+
+    let mut p = VehicleParams::example_car();
+    p.axles.clear();
+    assert!(matches!(
+        p.validate(),
+        Err(ModelError::AxleCount { count: 0, .. })
+    ));
+    let mut p = VehicleParams::example_car();
+    p.axles = (0..9)
+        .map(|i| hilrig_model::AxleParams::example_car_axle(1.0 - i as f64 * 0.3))
+        .collect();
+    assert!(matches!(
+        p.validate(),
+        Err(ModelError::AxleCount { count: 9, .. })
+    ));
+    let mut p = VehicleParams::example_car();
+    p.mass_kg = f64::NAN;
+    assert!(p.validate().unwrap_err().to_string().contains("mass_kg"));
+    let mut p = VehicleParams::example_car();
+    p.axles[0].x_m = -2.0; // both axles behind the CG
+    assert!(p.validate().is_err());
+    let mut p = VehicleParams::example_car();
+    p.axles[0].tyre.relaxation_length_m = 0.0;
+    assert!(
+        p.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("axles[0].tyre.relaxation_length_m")
+    );
+    assert!(Vehicle::new(VehicleParams::example_car(), f64::INFINITY).is_err());
+}

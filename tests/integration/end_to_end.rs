@@ -1,0 +1,252 @@
+//! The whole rig runs: plant, a dyno per unit and a logger as separate processes over iceoryx2.
+
+use crate::harness::*;
+use std::time::Duration;
+
+#[test]
+fn car_rig_runs_end_to_end_in_separate_processes() {
+    let sb = Sandbox::new("e2e-car");
+    let config = sb.write(
+        "car.toml",
+        &car_config("lockstep", "builtin:accel-brake", 6.0),
+    );
+    let out = sb.run(
+        &["run", config.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+
+    let summary = read_json(&sb.dir.join("out/summary.json"));
+    assert_eq!(summary["rig"], "awd-car");
+    assert_eq!(summary["mode"], "lockstep");
+    assert_eq!(summary["outcome"], "completed", "{summary:#}");
+    assert_eq!(summary["ticks"], 6000);
+    assert!((summary["sim_time_s"].as_f64().unwrap() - 6.0).abs() < 1e-6);
+    assert!(summary["wall_time_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(summary["faults"].as_array().unwrap().len(), 0);
+    assert_eq!(summary["deadline_misses"], 0);
+    assert_eq!(
+        summary["late_feedback"], 0,
+        "lockstep never reads a late answer"
+    );
+    for key in ["mean_abs", "rms", "max_abs"] {
+        let v = summary["speed_error_kmh"][key].as_f64().unwrap();
+        assert!(
+            v.is_finite() && v >= 0.0 && v < 5.0,
+            "speed_error_kmh.{key} = {v}"
+        );
+    }
+
+    // One process per role and unit, each its own OS process, all exited cleanly.
+    let procs = summary["processes"].as_array().unwrap();
+    let mut pids: Vec<u64> = procs.iter().map(|p| p["pid"].as_u64().unwrap()).collect();
+    let roles: Vec<(&str, Option<&str>)> = procs
+        .iter()
+        .map(|p| (p["role"].as_str().unwrap(), p["unit"].as_str()))
+        .collect();
+    assert!(roles.contains(&("plant", None)));
+    assert!(roles.contains(&("logger", None)));
+    assert!(roles.contains(&("dyno", Some("front"))));
+    assert!(roles.contains(&("dyno", Some("rear"))));
+    pids.sort();
+    pids.dedup();
+    assert_eq!(pids.len(), 4, "distinct PIDs: {procs:?}");
+    assert!(procs.iter().all(|p| p["exit_code"] == 0), "{procs:?}");
+
+    // Both units delivered energy while the car accelerated, and took some back braking only if
+    // regeneration was asked for (it is not, in this config).
+    let units = summary["units"].as_array().unwrap();
+    assert_eq!(units.len(), 2);
+    for u in units {
+        assert!(u["energy_kwh_positive"].as_f64().unwrap() > 0.001, "{u}");
+        assert!(u["energy_kwh_negative"].as_f64().unwrap() <= 0.0, "{u}");
+    }
+
+    // The recording holds every tick of every topic, with the contract's fields.
+    let mcap = summary["mcap"].as_str().unwrap();
+    let messages = mcap_messages(std::path::Path::new(mcap));
+    let topics = by_topic(&messages);
+    assert_eq!(topics["/plant/state"].len(), 6000);
+    for axle in ["front", "rear"] {
+        assert!(topics[&format!("/axle/{axle}/command")].len() >= 6000);
+        assert!(topics[&format!("/axle/{axle}/feedback")].len() >= 6000);
+    }
+    let state: serde_json::Value = serde_json::from_slice(&topics["/plant/state"][3000]).unwrap();
+    for field in [
+        "time_s",
+        "speed_mps",
+        "distance_m",
+        "accel_mps2",
+        "grade",
+        "pedal",
+        "brake",
+    ] {
+        assert!(
+            state[field].is_number(),
+            "/plant/state lacks {field}: {state}"
+        );
+    }
+    let command: serde_json::Value =
+        serde_json::from_slice(&topics["/axle/front/command"][3000]).unwrap();
+    for field in [
+        "omega_radps",
+        "slip",
+        "fx_n",
+        "fz_n",
+        "shaft_speed_setpoint_radps",
+    ] {
+        assert!(
+            command[field].is_number(),
+            "command lacks {field}: {command}"
+        );
+    }
+    let feedback: serde_json::Value =
+        serde_json::from_slice(&topics["/axle/front/feedback"][3000]).unwrap();
+    for field in [
+        "shaft_torque_nm",
+        "shaft_speed_radps",
+        "shaft_speed_setpoint_radps",
+    ] {
+        assert!(
+            feedback[field].is_number(),
+            "feedback lacks {field}: {feedback}"
+        );
+    }
+    // Physics across the process boundary: the stand tracks the setpoint it was sent.
+    let sent = command["shaft_speed_setpoint_radps"].as_f64().unwrap();
+    let measured = feedback["shaft_speed_radps"].as_f64().unwrap();
+    assert!(
+        (sent - measured).abs() < 0.05 * sent.abs().max(10.0),
+        "sent {sent}, measured {measured}"
+    );
+    sb.assert_no_ipc_leftovers();
+}
+
+#[test]
+fn truck_rig_with_three_units_runs() {
+    let sb = Sandbox::new("e2e-truck");
+    let config = sb.write(
+        "truck.toml",
+        &truck_config("lockstep", "builtin:hill-18", 4.0),
+    );
+    let out = sb.run(
+        &["run", config.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    let summary = read_json(&sb.dir.join("out/summary.json"));
+    assert_eq!(summary["outcome"], "completed");
+    assert_eq!(summary["units"].as_array().unwrap().len(), 3);
+    assert_eq!(summary["processes"].as_array().unwrap().len(), 5);
+    sb.assert_no_ipc_leftovers();
+}
+
+#[test]
+fn realtime_mode_keeps_its_period_and_completes() {
+    let sb = Sandbox::new("e2e-realtime");
+    let config = sb.write(
+        "car.toml",
+        &car_config("realtime", "builtin:accel-brake", 2.0),
+    );
+    let out = sb.run(
+        &["run", config.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    let summary = read_json(&sb.dir.join("out/summary.json"));
+    assert_eq!(summary["mode"], "realtime");
+    assert_eq!(summary["outcome"], "completed");
+    assert_eq!(summary["ticks"], 2000);
+    // Realtime paces the wall clock: 2 s simulated cannot take much less than 2 s of wall time.
+    let wall = summary["wall_time_s"].as_f64().unwrap();
+    assert!(wall >= 1.9, "realtime run took only {wall} s");
+    // Late answers and missed periods are counted, not hidden: the counters exist and are sane.
+    assert!(summary["late_feedback"].as_u64().unwrap() <= 2 * 2000);
+    assert!(summary["deadline_misses"].is_u64());
+    sb.assert_no_ipc_leftovers();
+}
+
+#[test]
+fn python_mcap_reads_every_message() {
+    let have_python = std::process::Command::new("python3")
+        .args(["-c", "import mcap"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have_python {
+        if std::env::var_os("HILRIG_REQUIRE_PYTHON_MCAP").is_some() {
+            panic!("python3 with the `mcap` package is required here (pip install mcap)");
+        }
+        eprintln!(
+            "SKIPPED python_mcap_reads_every_message: python3 -c 'import mcap' failed (pip install mcap)"
+        );
+        return;
+    }
+    let sb = Sandbox::new("e2e-python");
+    let config = sb.write(
+        "car.toml",
+        &car_config("lockstep", "builtin:accel-brake", 2.0),
+    );
+    let out = sb.run(
+        &["run", config.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+counts, fields = {}, {}
+with open(sys.argv[1], "rb") as f:
+    for schema, channel, message in make_reader(f).iter_messages():
+        payload = json.loads(message.data)
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        fields.setdefault(channel.topic, set()).update(payload.keys())
+print(json.dumps({"counts": counts, "fields": {k: sorted(v) for k, v in fields.items()}}))
+"#;
+    let py = std::process::Command::new("python3")
+        .args(["-c", script, sb.dir.join("out/run.mcap").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(py.status.success(), "{}", describe(&py));
+    let result: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
+    let rust_count = mcap_messages(&sb.dir.join("out/run.mcap")).len() as u64;
+    let py_count: u64 = result["counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(
+        py_count, rust_count,
+        "Python reads every message the file holds"
+    );
+    let state_fields = result["fields"]["/plant/state"].as_array().unwrap();
+    for f in [
+        "time_s",
+        "speed_mps",
+        "distance_m",
+        "accel_mps2",
+        "grade",
+        "pedal",
+        "brake",
+    ] {
+        assert!(
+            state_fields.iter().any(|x| x == f),
+            "{f} not decoded by Python"
+        );
+    }
+    let cmd_fields = result["fields"]["/axle/front/command"].as_array().unwrap();
+    let fb_fields = result["fields"]["/axle/front/feedback"].as_array().unwrap();
+    for f in [
+        "omega_radps",
+        "slip",
+        "fx_n",
+        "fz_n",
+        "shaft_speed_setpoint_radps",
+    ] {
+        assert!(
+            cmd_fields.iter().any(|x| x == f),
+            "{f} not in /axle/front/command"
+        );
+    }
+    assert!(fb_fields.iter().any(|x| x == "shaft_torque_nm"));
+}

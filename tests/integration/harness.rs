@@ -1,0 +1,219 @@
+//! Test sandbox: own iceoryx2 prefix, own folder, the `hilrig` binary, rich failure output.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+static NEXT: AtomicUsize = AtomicUsize::new(0);
+
+/// The `hilrig` binary cargo built for these tests.
+pub fn hilrig_exe() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_hilrig"))
+}
+
+/// One test's private world.
+pub struct Sandbox {
+    pub dir: PathBuf,
+    pub prefix: String,
+}
+
+impl Sandbox {
+    pub fn new(name: &str) -> Sandbox {
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let prefix = format!("ht{}x{n}_", std::process::id());
+        let dir =
+            std::env::temp_dir().join(format!("hilrig-test-{}-{n}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Sandbox { dir, prefix }
+    }
+
+    /// Writes a file into the sandbox and returns its path.
+    pub fn write(&self, name: &str, text: &str) -> PathBuf {
+        let path = self.dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    /// A `hilrig` command with this sandbox's prefix, run in its folder.
+    pub fn command(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(hilrig_exe());
+        c.args(args)
+            .current_dir(&self.dir)
+            .env("HILRIG_IPC_PREFIX", &self.prefix)
+            .stdin(Stdio::null());
+        c
+    }
+
+    /// Runs `hilrig ARGS` to completion (with a watchdog) and returns its output.
+    pub fn run(&self, args: &[&str], timeout: Duration) -> Output {
+        let child = self
+            .command(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start hilrig");
+        wait_output(child, timeout, &format!("hilrig {}", args.join(" ")))
+    }
+
+    /// Starts `hilrig ARGS` in the background.
+    pub fn spawn(&self, args: &[&str]) -> Child {
+        self.command(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start hilrig")
+    }
+
+    /// Every iceoryx2 file of this sandbox's prefix still on disk.
+    pub fn ipc_leftovers(&self) -> Vec<PathBuf> {
+        let mut found = Vec::new();
+        for root in [Path::new("/dev/shm"), Path::new("/tmp/iceoryx2")] {
+            collect_with_prefix(root, &self.prefix, &mut found);
+        }
+        found
+    }
+
+    /// Asserts that the prefix left nothing behind (waits briefly for exiting processes).
+    pub fn assert_no_ipc_leftovers(&self) {
+        let start = Instant::now();
+        loop {
+            let left = self.ipc_leftovers();
+            if left.is_empty() {
+                return;
+            }
+            if start.elapsed() > Duration::from_secs(3) {
+                panic!(
+                    "shared-memory files left behind by prefix {}: {left:#?}",
+                    self.prefix
+                );
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for Sandbox {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+fn collect_with_prefix(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        if entry.file_name().to_string_lossy().starts_with(prefix) {
+            out.push(path.clone());
+        }
+        if path.is_dir() {
+            collect_with_prefix(&path, prefix, out);
+        }
+    }
+}
+
+/// Waits for a child with a watchdog (a hung rig fails the test instead of hanging CI).
+pub fn wait_output(mut child: Child, timeout: Duration, what: &str) -> Output {
+    let start = Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if start.elapsed() > timeout {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "{what} did not finish within {timeout:?}\n{}",
+                describe(&out)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Status, stdout and stderr, for failure messages.
+pub fn describe(out: &Output) -> String {
+    format!(
+        "status: {}\n--- stdout ---\n{}\n--- stderr ---\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// Reads a JSON file.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    let text =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("parse {}: {e}", path.display()))
+}
+
+/// Every message of an MCAP file as (topic, log_time, payload), in file order.
+pub fn mcap_messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
+    mcap::MessageStream::new(&bytes)
+        .expect("valid MCAP")
+        .map(|m| {
+            let m = m.expect("readable message");
+            (m.channel.topic.clone(), m.log_time, m.data.into_owned())
+        })
+        .collect()
+}
+
+/// Messages grouped by topic, each topic's in order.
+pub fn by_topic(
+    messages: &[(String, u64, Vec<u8>)],
+) -> std::collections::BTreeMap<String, Vec<Vec<u8>>> {
+    let mut map: std::collections::BTreeMap<String, Vec<Vec<u8>>> = Default::default();
+    for (topic, _, data) in messages {
+        map.entry(topic.clone()).or_default().push(data.clone());
+    }
+    map
+}
+
+/// A short variant of the built-in AWD car: same vehicle, `cycle`, `duration_s`, `mode`.
+pub fn car_config(mode: &str, cycle: &str, duration_s: f64) -> String {
+    let base = include_str!("../../config/rigs/awd-car.toml");
+    base.replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""))
+        .replace(
+            "cycle = \"builtin:hilrig-default\"",
+            &format!("cycle = \"{cycle}\""),
+        )
+        .replace("[run]\n", &format!("[run]\nduration_s = {duration_s}\n"))
+}
+
+/// A short variant of the built-in 6x6 truck.
+pub fn truck_config(mode: &str, cycle: &str, duration_s: f64) -> String {
+    let base = include_str!("../../config/rigs/truck-6x6.toml");
+    base.replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""))
+        .replace(
+            "cycle = \"builtin:hilrig-default\"",
+            &format!("cycle = \"{cycle}\""),
+        )
+        .replace("[run]\n", &format!("[run]\nduration_s = {duration_s}\n"))
+}
+
+/// Pids of live processes whose command line mentions `needle`.
+pub fn live_pids_with(needle: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+        let stat = std::fs::read_to_string(entry.path().join("stat")).unwrap_or_default();
+        let zombie = stat.split(") ").nth(1).is_some_and(|s| s.starts_with('Z'));
+        if cmd.contains(needle) && !zombie {
+            pids.push(pid);
+        }
+    }
+    pids
+}

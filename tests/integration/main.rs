@@ -1,0 +1,12 @@
+//! Multi-process integration tests: real `hilrig` processes talking over real iceoryx2.
+//!
+//! One test binary (so cargo builds and links it once), one module per concern. Every test
+//! runs its rig under its own iceoryx2 prefix and temporary folder ([`harness::Sandbox`]), so
+//! tests in parallel cannot see each other, and checks that it leaves no shared memory behind.
+
+mod harness;
+
+mod config_errors;
+mod determinism;
+mod end_to_end;
+mod shutdown;

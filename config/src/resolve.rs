@@ -472,10 +472,10 @@ pub(crate) fn resolve(
         axles: axle_params,
         sub_step_max_s: 2.5e-4,
     };
-    if c.errors.is_empty() {
-        if let Err(e) = vehicle.validate() {
-            c.fail("vehicle", e.to_string());
-        }
+    if c.errors.is_empty()
+        && let Err(e) = vehicle.validate()
+    {
+        c.fail("vehicle", e.to_string());
     }
 
     // [driver]

@@ -31,10 +31,7 @@ fn car_rig_runs_end_to_end_in_separate_processes() {
     );
     for key in ["mean_abs", "rms", "max_abs"] {
         let v = summary["speed_error_kmh"][key].as_f64().unwrap();
-        assert!(
-            v.is_finite() && v >= 0.0 && v < 5.0,
-            "speed_error_kmh.{key} = {v}"
-        );
+        assert!((0.0..5.0).contains(&v), "speed_error_kmh.{key} = {v}");
     }
 
     // One process per role and unit, each its own OS process, all exited cleanly.

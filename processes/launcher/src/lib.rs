@@ -51,10 +51,10 @@ struct Proc {
 
 impl Proc {
     fn poll(&mut self) -> bool {
-        if self.exit_code.is_none() {
-            if let Ok(Some(status)) = self.child.try_wait() {
-                self.exit_code = Some(exit_code_of(status));
-            }
+        if self.exit_code.is_none()
+            && let Ok(Some(status)) = self.child.try_wait()
+        {
+            self.exit_code = Some(exit_code_of(status));
         }
         self.exit_code.is_some()
     }
@@ -198,17 +198,21 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     let mut plant_done_at: Option<Instant> = None;
     let mut term_sent_at: Option<Instant> = None;
     loop {
-        let all_done = procs.iter_mut().fold(true, |acc, p| p.poll() && acc);
+        // Poll every child (no short-circuit): each exit must be reaped and recorded.
+        let mut all_done = true;
+        for p in &mut procs {
+            all_done &= p.poll();
+        }
         if all_done {
             break;
         }
-        if aborted_by.is_none() {
-            if let Some(signal) = shutdown::requested() {
-                aborted_by = Some(signal);
-                // The plant first: it commands every unit to its safe state and ends the log.
-                procs[plant_index].signal(libc::SIGTERM);
-                plant_done_at.get_or_insert(Instant::now());
-            }
+        if aborted_by.is_none()
+            && let Some(signal) = shutdown::requested()
+        {
+            aborted_by = Some(signal);
+            // The plant first: it commands every unit to its safe state and ends the log.
+            procs[plant_index].signal(libc::SIGTERM);
+            plant_done_at.get_or_insert(Instant::now());
         }
         if plant_done_at.is_none() && procs[plant_index].exit_code.is_some() {
             plant_done_at = Some(Instant::now());
@@ -226,11 +230,11 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
                 term_sent_at = Some(Instant::now());
             }
         }
-        if let Some(at) = term_sent_at {
-            if at.elapsed() > KILL_AFTER_TERM {
-                for p in &procs {
-                    p.signal(libc::SIGKILL);
-                }
+        if let Some(at) = term_sent_at
+            && at.elapsed() > KILL_AFTER_TERM
+        {
+            for p in &procs {
+                p.signal(libc::SIGKILL);
             }
         }
         std::thread::sleep(Duration::from_millis(5));

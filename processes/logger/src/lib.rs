@@ -275,10 +275,11 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
             }
         }
         // After the rig's terminal status, keep draining briefly for the units' last answers.
-        if let Some(at) = ended_at {
-            if !got && now.saturating_sub(at) > 200_000_000 {
-                break "rig stopped".to_string();
-            }
+        if let Some(at) = ended_at
+            && !got
+            && now.saturating_sub(at) > 200_000_000
+        {
+            break "rig stopped".to_string();
         }
         if let Some(signal) = shutdown::requested() {
             break format!("stopped by signal {signal}");

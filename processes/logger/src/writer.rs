@@ -60,6 +60,9 @@ fn ns(time_s: f64) -> u64 {
     }
 }
 
+/// Messages per topic, in topic order.
+pub(crate) type TopicCounts = Vec<(String, u64)>;
+
 /// Starts the writer; the handle yields messages written per topic.
 pub(crate) fn spawn(
     path: PathBuf,
@@ -67,7 +70,7 @@ pub(crate) fn spawn(
     metadata: Vec<(String, String)>,
     rate_hz: f64,
     rx: crossbeam::channel::Receiver<Sample>,
-) -> Result<JoinHandle<Result<Vec<(String, u64)>>>> {
+) -> Result<JoinHandle<Result<TopicCounts>>> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create '{}'", dir.display()))?;
@@ -109,7 +112,7 @@ pub(crate) fn spawn(
 
     let handle = std::thread::Builder::new()
         .name("mcap-writer".into())
-        .spawn(move || -> Result<Vec<(String, u64)>> {
+        .spawn(move || -> Result<TopicCounts> {
             let mut counts = vec![0u64; channels.len()];
             let mut sequence = vec![0u32; channels.len()];
             let mut text = String::with_capacity(1024);

@@ -104,22 +104,23 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         "plant started; waiting for every unit's hello",
     );
 
-    // Handshake: every configured unit, same schema, same config.
-    if let Err(refusal) = ports.await_hellos(rig, options.hello_timeout_s) {
+    // Handshake: every configured unit with the same schema and config (and the logger, when
+    // asked); a refusal ends the run as a fault before anything moves.
+    let handshake = ports
+        .await_hellos(rig, options.hello_timeout_s)
+        .and_then(|()| {
+            if options.wait_logger {
+                ports.await_logger(options.hello_timeout_s)
+            } else {
+                Ok(())
+            }
+        });
+    if let Err(refusal) = handshake {
         report.fault(0.0, &refusal);
         ports.set_status(RigState::Fault, 0, 0.0, &refusal);
         ports.publish_terminal(rig, RigState::Fault, 0, 0.0);
         report.wall_time_s = wall_start.elapsed().as_secs_f64();
         return Ok(report);
-    }
-    if options.wait_logger {
-        if let Err(refusal) = ports.await_logger(options.hello_timeout_s) {
-            report.fault(0.0, &refusal);
-            ports.set_status(RigState::Fault, 0, 0.0, &refusal);
-            ports.publish_terminal(rig, RigState::Fault, 0, 0.0);
-            report.wall_time_s = wall_start.elapsed().as_secs_f64();
-            return Ok(report);
-        }
     }
     ports.set_status(
         RigState::Armed,
@@ -257,10 +258,10 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             Some(t) => driver.update(period_s, t, speed_mps),
             None => Pedals::default(),
         };
-        if let Some(t) = target {
-            if time_s <= cycle_len_s {
-                errors.add((speed_mps - t.speed_mps) * 3.6);
-            }
+        if let Some(t) = target
+            && time_s <= cycle_len_s
+        {
+            errors.add((speed_mps - t.speed_mps) * 3.6);
         }
         let friction_brake = pedals.brake * (1.0 - rig.driver.regen_share);
         for input in inputs.iter_mut().take(axle_count) {
@@ -314,7 +315,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             late_feedback: late_total,
         });
         ports.notify_tick();
-        if tick % 256 == 0 {
+        if tick.is_multiple_of(256) {
             ports.refresh_late_joiners();
         }
         tick += 1;

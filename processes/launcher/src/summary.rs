@@ -142,7 +142,7 @@ impl Summary {
             self.sim_time_s,
             self.wall_time_s,
             self.distance_m / 1000.0,
-            self.final_speed_kmh,
+            self.final_speed_kmh + 0.0,
             self.speed_error_kmh.mean_abs,
             self.speed_error_kmh.rms,
             self.speed_error_kmh.max_abs,

@@ -324,16 +324,16 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         let t = state.time_s;
         let slow = state.speed_mps.abs() < rig.run.stop_below_mps;
         let cycle_over = cycle.is_none() || t >= cycle_len_s;
-        if t >= rig.run.duration_s - 0.5 * period_s {
-            end_reason = format!("run duration of {} s reached", rig.run.duration_s);
-            break;
-        }
         if cycle_over && slow && tick > 1 {
             end_reason = if cycle.is_none() {
                 format!("coasted below {:.2} km/h", rig.run.stop_below_mps * 3.6)
             } else {
                 "cycle completed and vehicle stopped".to_string()
             };
+            break;
+        }
+        if t >= rig.run.duration_s - 0.5 * period_s {
+            end_reason = format!("run duration of {} s reached", rig.run.duration_s);
             break;
         }
     }

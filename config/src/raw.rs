@@ -16,6 +16,12 @@ pub struct RawRig {
     pub axle: Vec<RawAxle>,
     #[serde(default)]
     pub unit: Vec<RawUnit>,
+    /// `[[bogie]]`: load-equalising tandem bogies.
+    #[serde(default)]
+    pub bogie: Vec<RawBogie>,
+    /// `[road]`: grade profile and friction zones along the route.
+    #[serde(default)]
+    pub road: RawRoad,
     #[serde(default)]
     pub driver: RawDriver,
     #[serde(default)]
@@ -47,6 +53,60 @@ pub struct RawRoadLoad {
     pub c_n_per_mps2: f64,
 }
 
+/// `road_load_epa = { a_lbf, b_lbf_per_mph, c_lbf_per_mph2 }`: EPA target coefficients,
+/// F [lbf] = A + B·v + C·v² with v in mph.
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct RawRoadLoadEpa {
+    pub a_lbf: f64,
+    pub b_lbf_per_mph: f64,
+    pub c_lbf_per_mph2: f64,
+}
+
+/// `road_load_wltp = { f0_n, f1_n_per_kmh, f2_n_per_kmh2 }`: WLTP road-load coefficients,
+/// F [N] = f0 + f1·v + f2·v² with v in km/h.
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct RawRoadLoadWltp {
+    pub f0_n: f64,
+    pub f1_n_per_kmh: f64,
+    pub f2_n_per_kmh2: f64,
+}
+
+/// `[[bogie]]`: `axles = ["middle", "rear"]`, two neighbouring axle ids.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBogie {
+    pub axles: Vec<String>,
+}
+
+/// `[road]`
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawRoad {
+    /// `[[distance_m, grade], ...]` (grade as rise/run) or a CSV path (relative to the config
+    /// file) with a distance and a grade column. Replaces the cycle's grade.
+    pub grade_profile: Option<toml::Value>,
+    /// `[[road.friction]]` zones.
+    #[serde(default)]
+    pub friction: Vec<RawFrictionZone>,
+}
+
+/// `[[road.friction]]`: `from_m`, `to_m` and either `scale` or `surface`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFrictionZone {
+    /// Route distance where the zone starts, m.
+    pub from_m: f64,
+    /// Route distance where the zone ends, m (> from_m).
+    pub to_m: f64,
+    /// Multiplies every tyre's μ inside the zone, 0..=2.
+    pub scale: Option<f64>,
+    /// A tyre preset name standing for the surface: each tyre's μ is scaled so its peak is the
+    /// preset's peak.
+    pub surface: Option<String>,
+}
+
 /// `[vehicle]`
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -65,6 +125,10 @@ pub struct RawVehicle {
     pub wind_mps: Option<f64>,
     /// Coastdown coefficients; when given they replace the aero and rolling terms.
     pub road_load: Option<RawRoadLoad>,
+    /// Coastdown coefficients in EPA units (lbf, lbf/mph, lbf/mph²); as `road_load`.
+    pub road_load_epa: Option<RawRoadLoadEpa>,
+    /// WLTP road-load coefficients (N, N/(km/h), N/(km/h)²); as `road_load`.
+    pub road_load_wltp: Option<RawRoadLoadWltp>,
 }
 
 /// `tyre = "preset"` or `tyre = { mu_max, slip_at_peak }` or a Magic Formula / Burckhardt table.
@@ -158,6 +222,9 @@ pub struct RawUnit {
 pub struct RawDriver {
     /// `"builtin:NAME"`, a CSV path (relative to the config file), or `"coast"`.
     pub cycle: Option<String>,
+    /// Open-loop pedals instead of a cycle: a CSV path (time_s, pedal, brake) or an inline
+    /// table `[[time_s, pedal, brake], ...]`.
+    pub pedal_profile: Option<toml::Value>,
     /// Vehicle and wheels start rolling at this speed, km/h (default 0).
     pub initial_speed_kmh: Option<f64>,
     /// PI gains on the speed error (defaults 0.5 per m/s, 0.05 per m).

@@ -1,9 +1,10 @@
 //! Validation of a [`RawRig`] and its resolution into a [`Rig`].
 
 use crate::error::{ConfigError, ConfigErrors};
-use crate::raw::{RawAxle, RawRig, RawTyre, RawUnit};
+use crate::raw::{RawAxle, RawFrictionZone, RawRig, RawTyre, RawUnit};
 use hilrig_model::{
-    AxleParams, Cycle, DriverParams, MAX_AXLES, RoadLoad, TyreCurve, TyreParams, VehicleParams,
+    AxleParams, Cycle, DriverParams, FrictionZone, MAX_AXLES, ModelError, PedalProfile, RoadLoad,
+    Route, TandemBogie, TyreCurve, TyreParams, VehicleParams, ZoneFriction,
 };
 use hilrig_stand::{PowerUnitParams, StandParams};
 use std::path::Path;
@@ -109,11 +110,25 @@ pub enum CycleSpec {
     Coast,
 }
 
+/// An open-loop pedal profile (`[driver] pedal_profile`): the plant applies these pedals
+/// instead of the driver model's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PedalSpec {
+    /// The CSV path as resolved, or `inline`.
+    pub label: String,
+    /// The profile (sample it with the plant's time).
+    pub profile: PedalProfile,
+}
+
 /// The driver model and its cycle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Driver {
-    /// The cycle to follow.
+    /// The cycle to follow. [`CycleSpec::Coast`] when `pedal_profile` is given.
     pub cycle: CycleSpec,
+    /// Open-loop pedals that replace the driver model (then `cycle` is `Coast`: no speed
+    /// target). A separate field rather than a `CycleSpec` variant so that code matching on
+    /// `CycleSpec` keeps compiling; a plant that does not know it would coast.
+    pub pedal_profile: Option<PedalSpec>,
     /// Initial speed of vehicle and wheels, m/s.
     pub initial_speed_mps: f64,
     /// Driver PI and feed-forward parameters.
@@ -146,6 +161,10 @@ pub struct Rig {
     pub lockstep_timeout_s: f64,
     /// The virtual vehicle; `vehicle.axles[i]` belongs to `axles[i]`.
     pub vehicle: VehicleParams,
+    /// Grade profile and friction zones (`[road]`); step the vehicle with
+    /// `Vehicle::step_on_route(dt, &rig.route, cycle_grade, inputs)`. Without a `[road]`
+    /// section it is [`Route::flat`] and the cycle's grade applies.
+    pub route: Route,
     /// Axle ids and their units, in config order.
     pub axles: Vec<Axle>,
     /// Units, in config order.
@@ -287,19 +306,77 @@ pub(crate) fn resolve(
         "≥ 0 m",
         |h| h >= 0.0,
     );
-    let road_load = match v.road_load {
-        Some(rl) => {
-            if v.cd_a_m2.is_some()
-                || v.rolling_coeff.is_some()
-                || v.air_density_kgpm3.is_some()
-                || v.wind_mps.is_some()
-            {
-                c.fail(
-                    "vehicle.road_load",
-                    "coastdown coefficients replace the aero and rolling terms: remove cd_a_m2, \
-                     air_density_kgpm3, rolling_coeff and wind_mps, or remove road_load",
-                );
-            }
+    // Coastdown forms: at most one of road_load (SI), road_load_epa, road_load_wltp, and none
+    // with the physical keys.
+    let coastdown_forms: Vec<&str> = [
+        ("road_load", v.road_load.is_some()),
+        ("road_load_epa", v.road_load_epa.is_some()),
+        ("road_load_wltp", v.road_load_wltp.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(k, given)| given.then_some(k))
+    .collect();
+    for extra in coastdown_forms.iter().skip(1) {
+        c.fail(
+            &format!("vehicle.{extra}"),
+            format!(
+                "give the coastdown coefficients once: {} are all given; keep one of \
+                 road_load (SI), road_load_epa (lbf, mph) or road_load_wltp (N, km/h)",
+                coastdown_forms.join(", ")
+            ),
+        );
+    }
+    if let Some(form) = coastdown_forms.first()
+        && (v.cd_a_m2.is_some()
+            || v.rolling_coeff.is_some()
+            || v.air_density_kgpm3.is_some()
+            || v.wind_mps.is_some())
+    {
+        c.fail(
+            &format!("vehicle.{form}"),
+            format!(
+                "coastdown coefficients replace the aero and rolling terms: remove cd_a_m2, \
+                 air_density_kgpm3, rolling_coeff and wind_mps, or remove {form}"
+            ),
+        );
+    }
+    let epa = v.road_load_epa.map(|rl| {
+        let mut coef = |key: &str, value: f64, unit: &str| {
+            c.num(
+                &format!("vehicle.road_load_epa.{key}"),
+                Some(value),
+                0.0,
+                unit,
+                "≥ 0",
+                |x| x >= 0.0,
+            )
+        };
+        RoadLoad::from_epa(
+            coef("a_lbf", rl.a_lbf, "lbf"),
+            coef("b_lbf_per_mph", rl.b_lbf_per_mph, "lbf/mph"),
+            coef("c_lbf_per_mph2", rl.c_lbf_per_mph2, "lbf/mph²"),
+        )
+    });
+    let wltp = v.road_load_wltp.map(|rl| {
+        let mut coef = |key: &str, value: f64, unit: &str| {
+            c.num(
+                &format!("vehicle.road_load_wltp.{key}"),
+                Some(value),
+                0.0,
+                unit,
+                "≥ 0",
+                |x| x >= 0.0,
+            )
+        };
+        RoadLoad::from_wltp(
+            coef("f0_n", rl.f0_n, "N"),
+            coef("f1_n_per_kmh", rl.f1_n_per_kmh, "N/(km/h)"),
+            coef("f2_n_per_kmh2", rl.f2_n_per_kmh2, "N/(km/h)²"),
+        )
+    });
+    let road_load = match (v.road_load, epa.or(wltp)) {
+        (None, Some(converted)) => converted,
+        (Some(rl), _) => {
             let a_n = c.num(
                 "vehicle.road_load.a_n",
                 Some(rl.a_n),
@@ -330,7 +407,7 @@ pub(crate) fn resolve(
                 c_n_per_mps2: cc,
             }
         }
-        None => RoadLoad::Physical {
+        (None, None) => RoadLoad::Physical {
             cd_a_m2: c.num(
                 "vehicle.cd_a_m2",
                 v.cd_a_m2,
@@ -465,22 +542,93 @@ pub(crate) fn resolve(
         }
     }
 
+    // [[bogie]]
+    let mut bogies = Vec::new();
+    for (b, raw_bogie) in raw.bogie.iter().enumerate() {
+        let key = format!("bogie[{b}].axles");
+        let ids = &raw_bogie.axles;
+        if ids.len() != 2 {
+            c.fail(
+                &key,
+                format!(
+                    "a tandem bogie joins exactly 2 axles, got {} (e.g. axles = [\"middle\", \"rear\"])",
+                    ids.len()
+                ),
+            );
+            continue;
+        }
+        let mut idx = [0usize; 2];
+        let mut ok = true;
+        for (slot, id) in idx.iter_mut().zip(ids) {
+            match raw.axle.iter().position(|a| &a.id == id) {
+                Some(i) => *slot = i,
+                None => {
+                    let known: Vec<&str> = raw.axle.iter().map(|a| a.id.as_str()).collect();
+                    c.fail(
+                        &key,
+                        format!(
+                            "names axle '{id}', but no [[axle]] has that id (axles: {})",
+                            known.join(", ")
+                        ),
+                    );
+                    ok = false;
+                }
+            }
+        }
+        if ok && idx[0] == idx[1] {
+            c.fail(&key, format!("names axle '{}' twice", ids[0]));
+            ok = false;
+        }
+        if ok {
+            bogies.push(TandemBogie { axles: idx });
+        }
+    }
+
     let vehicle = VehicleParams {
         mass_kg,
         cg_height_m,
         road_load: road_load.clone(),
         axles: axle_params,
         sub_step_max_s: 2.5e-4,
+        bogies,
     };
     if c.errors.is_empty()
         && let Err(e) = vehicle.validate()
     {
-        c.fail("vehicle", e.to_string());
+        // Bogie problems are reported at the [[bogie]] key (the model says `bogies[i]`).
+        let key = match &e {
+            ModelError::InvalidParameter { parameter, .. } if parameter.starts_with("bogies") => {
+                let bogie_key = parameter.replacen("bogies", "bogie", 1);
+                if bogie_key == "bogie" {
+                    "bogie".to_string()
+                } else {
+                    bogie_key
+                }
+            }
+            _ => "vehicle".to_string(),
+        };
+        c.fail(&key, e.to_string());
     }
 
     // [driver]
     let d = &raw.driver;
-    let cycle = match d.cycle.as_deref().unwrap_or("builtin:hilrig-default") {
+    let pedal_profile = d
+        .pedal_profile
+        .as_ref()
+        .and_then(|value| resolve_pedal_profile(&mut c, value, dir));
+    if d.pedal_profile.is_some() && d.cycle.is_some() {
+        c.fail(
+            "driver.pedal_profile",
+            "give either driver.cycle (a speed target for the driver model) or \
+             driver.pedal_profile (open-loop pedals), not both",
+        );
+    }
+    let cycle_word = if d.pedal_profile.is_some() {
+        "coast"
+    } else {
+        d.cycle.as_deref().unwrap_or("builtin:hilrig-default")
+    };
+    let cycle = match cycle_word {
         "coast" => CycleSpec::Coast,
         word => match word.strip_prefix("builtin:") {
             Some(cname) => match Cycle::builtin(cname) {
@@ -545,8 +693,12 @@ pub(crate) fn resolve(
             "no axle has a brake: set brake_torque_max_nm > 0 on at least one axle",
         );
     }
+    // [road]: needs the cycle, to refuse two grade sources.
+    let route = resolve_route(&mut c, &raw.road, &cycle, dir);
+
     let driver = Driver {
         cycle,
+        pedal_profile,
         initial_speed_mps,
         params: DriverParams {
             kp_per_mps: kp,
@@ -565,9 +717,10 @@ pub(crate) fn resolve(
     };
 
     // [run]
-    let cycle_len_s = match &driver.cycle {
-        CycleSpec::Table { cycle, .. } => Some(cycle.duration_s()),
-        CycleSpec::Coast => None,
+    let cycle_len_s = match (&driver.cycle, &driver.pedal_profile) {
+        (_, Some(pedals)) => Some(pedals.profile.duration_s()),
+        (CycleSpec::Table { cycle, .. }, None) => Some(cycle.duration_s()),
+        (CycleSpec::Coast, None) => None,
     };
     let duration_s = match (raw.run.duration_s, cycle_len_s) {
         (Some(t), _) => c.num(
@@ -600,6 +753,7 @@ pub(crate) fn resolve(
         stale_feedback_ticks,
         lockstep_timeout_s,
         vehicle,
+        route,
         axles,
         units,
         driver,
@@ -943,4 +1097,231 @@ fn load_csv_cycle(c: &mut Check, word: &str, dir: Option<&Path>) -> CycleSpec {
             }
         },
     }
+}
+
+/// A path from the config: relative paths resolve from the config file's folder.
+fn config_path(word: &str, dir: Option<&Path>) -> std::path::PathBuf {
+    match dir {
+        Some(d) if Path::new(word).is_relative() => d.join(word),
+        _ => Path::new(word).to_path_buf(),
+    }
+}
+
+/// A TOML number (integer or float) as f64.
+fn toml_number(value: &toml::Value) -> Option<f64> {
+    match value {
+        toml::Value::Integer(i) => Some(*i as f64),
+        toml::Value::Float(f) => Some(*f),
+        _ => None,
+    }
+}
+
+/// An inline table of rows of `width` numbers, e.g. `[[0, 0], [100, 0.05]]`; errors name
+/// `key[row]` and say what a row must hold (`row_doc`).
+fn inline_rows(
+    c: &mut Check,
+    key: &str,
+    rows: &[toml::Value],
+    width: usize,
+    row_doc: &str,
+) -> Option<Vec<Vec<f64>>> {
+    let mut out = Vec::with_capacity(rows.len());
+    for (i, row) in rows.iter().enumerate() {
+        let numbers: Option<Vec<f64>> = match row {
+            toml::Value::Array(items) if items.len() == width => {
+                items.iter().map(toml_number).collect()
+            }
+            _ => None,
+        };
+        match numbers {
+            Some(n) => out.push(n),
+            None => {
+                c.fail(
+                    &format!("{key}[{i}]"),
+                    format!("each row must be {row_doc}, got {row}"),
+                );
+                return None;
+            }
+        }
+    }
+    Some(out)
+}
+
+/// Reads a text file named by config key `key`; the error names the key and the resolved path.
+fn read_config_file(
+    c: &mut Check,
+    key: &str,
+    word: &str,
+    dir: Option<&Path>,
+) -> Option<(String, String)> {
+    let path = config_path(word, dir);
+    match std::fs::read_to_string(&path) {
+        Ok(text) => Some((path.display().to_string(), text)),
+        Err(e) => {
+            c.fail(
+                key,
+                format!(
+                    "cannot read '{}': {e} (relative paths resolve from the config file's folder)",
+                    path.display()
+                ),
+            );
+            None
+        }
+    }
+}
+
+/// `[driver] pedal_profile`: a CSV path or `[[time_s, pedal, brake], ...]`.
+fn resolve_pedal_profile(
+    c: &mut Check,
+    value: &toml::Value,
+    dir: Option<&Path>,
+) -> Option<PedalSpec> {
+    const KEY: &str = "driver.pedal_profile";
+    let (label, result) = match value {
+        toml::Value::String(word) => {
+            let (label, text) = read_config_file(c, KEY, word, dir)?;
+            let result = PedalProfile::from_csv_str(&text).map_err(|e| format!("{label}: {e}"));
+            (label, result)
+        }
+        toml::Value::Array(rows) => {
+            let rows = inline_rows(c, KEY, rows, 3, "[time_s, pedal, brake] (pedals 0..1)")?;
+            let points = rows.iter().map(|r| (r[0], r[1], r[2])).collect();
+            let result = PedalProfile::from_points(points).map_err(|e| e.to_string());
+            ("inline".to_string(), result)
+        }
+        other => {
+            c.fail(
+                KEY,
+                format!("must be a CSV path or a table [[time_s, pedal, brake], ...], got {other}"),
+            );
+            return None;
+        }
+    };
+    match result {
+        Ok(profile) => Some(PedalSpec { label, profile }),
+        Err(reason) => {
+            c.fail(KEY, reason);
+            None
+        }
+    }
+}
+
+/// `[road]`: the grade profile (inline or CSV) and the friction zones, as a [`Route`].
+fn resolve_route(
+    c: &mut Check,
+    road: &crate::raw::RawRoad,
+    cycle: &CycleSpec,
+    dir: Option<&Path>,
+) -> Route {
+    const GRADE_KEY: &str = "road.grade_profile";
+    let errors_before = c.errors.len();
+    let grade_points: Vec<(f64, f64)> = match &road.grade_profile {
+        None => Vec::new(),
+        Some(toml::Value::String(word)) => match read_config_file(c, GRADE_KEY, word, dir) {
+            Some((label, text)) => match hilrig_model::grade_profile_from_csv_str(&text) {
+                Ok(points) => points,
+                Err(e) => {
+                    c.fail(GRADE_KEY, format!("{label}: {e}"));
+                    Vec::new()
+                }
+            },
+            None => Vec::new(),
+        },
+        Some(toml::Value::Array(rows)) => {
+            if rows.is_empty() {
+                c.fail(GRADE_KEY, "needs at least one [distance_m, grade] row");
+            }
+            inline_rows(
+                c,
+                GRADE_KEY,
+                rows,
+                2,
+                "[distance_m, grade] (grade as rise/run)",
+            )
+            .map(|rows| rows.iter().map(|r| (r[0], r[1])).collect())
+            .unwrap_or_default()
+        }
+        Some(other) => {
+            c.fail(
+                GRADE_KEY,
+                format!("must be a CSV path or a table [[distance_m, grade], ...], got {other}"),
+            );
+            Vec::new()
+        }
+    };
+    // Two grade sources would be a silent choice: refuse a cycle with its own grade.
+    if road.grade_profile.is_some()
+        && let CycleSpec::Table { label, cycle } = cycle
+        && cycle.points().any(|(_, _, g)| g != 0.0)
+    {
+        c.fail(
+            GRADE_KEY,
+            format!(
+                "the cycle '{label}' has its own (non-zero) grade; a grade profile replaces it: \
+                 use a cycle without a grade column, or remove road.grade_profile"
+            ),
+        );
+    }
+    let mut zones = Vec::with_capacity(road.friction.len());
+    for (i, z) in road.friction.iter().enumerate() {
+        if let Some(zone) = resolve_zone(c, i, z) {
+            zones.push(zone);
+        }
+    }
+    if c.errors.len() > errors_before {
+        return Route::flat();
+    }
+    match Route::new(grade_points, zones) {
+        Ok(route) => route,
+        Err(e) => {
+            let key = match &e {
+                ModelError::InvalidParameter { parameter, .. } => {
+                    // `grade_profile[3].grade` → `road.grade_profile[3]`; `friction[1].to_m` as is.
+                    match parameter.strip_prefix("grade_profile") {
+                        Some(rest) => format!(
+                            "road.grade_profile{}",
+                            rest.split('.').next().unwrap_or_default()
+                        ),
+                        None => format!("road.{parameter}"),
+                    }
+                }
+                ModelError::AxleCount { .. } => "road".to_string(),
+            };
+            c.fail(&key, e.to_string());
+            Route::flat()
+        }
+    }
+}
+
+fn resolve_zone(c: &mut Check, i: usize, z: &RawFrictionZone) -> Option<FrictionZone> {
+    let key = format!("road.friction[{i}]");
+    let friction = match (z.scale, &z.surface) {
+        (Some(scale), None) => ZoneFriction::Scale(scale),
+        (None, Some(name)) => match ZoneFriction::surface(name) {
+            Some(f) => f,
+            None => {
+                c.fail(
+                    &format!("{key}.surface"),
+                    format!(
+                        "no surface '{name}': use a tyre preset name ({})",
+                        TyreCurve::PRESET_NAMES.join(", ")
+                    ),
+                );
+                return None;
+            }
+        },
+        _ => {
+            c.fail(
+                &key,
+                "give exactly one of scale (a μ multiplier, e.g. 0.3) or surface (a tyre preset \
+                 name, e.g. \"ice\")",
+            );
+            return None;
+        }
+    };
+    Some(FrictionZone {
+        from_m: z.from_m,
+        to_m: z.to_m,
+        friction,
+    })
 }

@@ -145,6 +145,9 @@ pub struct AxleFeedback {
     pub dyno_energy_absorbed_j: f64,
     /// Energy the dyno delivered to the shaft since the unit started, J.
     pub dyno_energy_motoring_j: f64,
+    /// `CLOCK_MONOTONIC` when the unit published this answer, ns (same clock as the plant's on
+    /// one machine: the plant's loop round-trip measurement).
+    pub answered_ns: u64,
 }
 
 /// Plant → loggers, every tick. Service `hilrig/<rig>/plant/state`.
@@ -266,4 +269,27 @@ pub struct LoggerProgress {
     pub pid: u32,
     /// Reserved, zero.
     pub reserved: u32,
+}
+
+/// Plant → loggers, ten times a second: live timing counters. Service `hilrig/<rig>/plant/timing`.
+/// Percentiles are computed at the end of the run (they walk the histogram); this carries the
+/// counters and the maxima so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::PlantTiming/v1")]
+#[repr(C)]
+pub struct PlantTiming {
+    /// Tick at which these counters were taken.
+    pub tick: u64,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Periods missed so far, counted from the clock.
+    pub deadline_misses: u64,
+    /// Late answers so far, per unit index.
+    pub late_feedback: [u64; MAX_AXLES],
+    /// Largest wake lateness so far, ns.
+    pub wake_lateness_max_ns: u64,
+    /// Largest compute time so far, ns.
+    pub compute_max_ns: u64,
+    /// Largest loop round trip so far, ns.
+    pub round_trip_max_ns: u64,
 }

@@ -16,7 +16,8 @@
 //!   of seconds of 1 kHz data in one go; units ask for a buffer of 2 and read the newest.
 
 use crate::{
-    AxleCommand, AxleFeedback, LoggerProgress, PlantState, RigDescription, RigStatus, UnitHello,
+    AxleCommand, AxleFeedback, LoggerProgress, PlantState, PlantTiming, RigDescription, RigStatus,
+    UnitHello,
 };
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::EventOpenOrCreateError;
@@ -175,6 +176,11 @@ impl<'node> RigServices<'node> {
     /// `hilrig/<rig>/plant/state`: the vehicle, every tick. Publisher: the plant.
     pub fn plant_state(&self) -> Result<PubSub<PlantState>, OpenError> {
         self.pubsub("plant/state", 1)
+    }
+
+    /// `hilrig/<rig>/plant/timing`: live timing counters, 10 Hz. Publisher: the plant.
+    pub fn plant_timing(&self) -> Result<PubSub<PlantTiming>, OpenError> {
+        self.pubsub("plant/timing", 1)
     }
 
     /// `hilrig/<rig>/axle/<axle>/command`: setpoint and wheel state, every tick. Publisher: the plant.

@@ -323,7 +323,7 @@ fn check_point(t: f64, v: f64, g: f64, previous_time_s: Option<f64>) -> Option<S
     None
 }
 
-fn clean_field(field: &str) -> &str {
+pub(crate) fn clean_field(field: &str) -> &str {
     field.trim().trim_matches('"').trim()
 }
 
@@ -407,7 +407,7 @@ impl Columns {
 }
 
 /// "speed [km/h]" → ("speed", "km/h"); "time (s)" → ("time", "s"); "t" → ("t", "").
-fn split_unit(name: &str) -> (String, String) {
+pub(crate) fn split_unit(name: &str) -> (String, String) {
     if let Some(open) = name.find(['[', '(']) {
         let close = name[open..]
             .find([']', ')'])

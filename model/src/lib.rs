@@ -18,7 +18,9 @@
 //! * [`vehicle`] – the body, wheels, transient tyre slip, brakes with a stick phase, normal loads,
 //!   inertia compensation of the stands' power units and the energy ledger;
 //! * [`driver`] – a PI + feed-forward driver that turns a cycle into pedals;
-//! * [`cycle`] – drive cycles (CSV, built-in segment tables, O(1) sampling).
+//! * [`cycle`] – drive cycles (CSV, built-in segment tables, O(1) sampling);
+//! * [`pedal`] – open-loop pedal profiles (accelerator/brake over time, no driver);
+//! * [`route`] – grade as a function of distance and friction zones (e.g. an ice patch).
 //!
 //! ## Sign conventions (all modules)
 //! Forward is positive: speeds, accelerations, longitudinal forces on the body and torques that
@@ -34,15 +36,21 @@ pub mod cycle;
 pub mod driver;
 pub mod error;
 pub mod params;
+pub mod pedal;
 pub mod road;
+pub mod route;
 pub mod tyre;
 pub mod vehicle;
 
 pub use cycle::{Cycle, CycleError, CycleSample};
 pub use driver::{Driver, DriverParams, Pedals};
 pub use error::ModelError;
-pub use params::{AxleParams, DEFAULT_SUB_STEP_MAX_S, VehicleParams};
+pub use params::{AxleParams, DEFAULT_SUB_STEP_MAX_S, TandemBogie, VehicleParams};
+pub use pedal::PedalProfile;
 pub use road::{Road, RoadLoad, SMOOTH_SIGN_SPEED_MPS};
+pub use route::{
+    FrictionZone, MAX_FRICTION_SCALE, Route, ZoneFriction, grade_profile_from_csv_str,
+};
 pub use tyre::{TyreCurve, TyreParams};
 pub use vehicle::{AxleInput, AxleState, Energy, Vehicle, VehicleState};
 

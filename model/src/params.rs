@@ -151,6 +151,21 @@ impl AxleParams {
     }
 }
 
+/// A load-equalising tandem bogie joining two adjacent axles (3+ axles only).
+///
+/// Why: the two rear axles of a truck usually hang on one walking beam or leaf-spring pair that
+/// pivots at the bogie centre, so they share their load equally whatever the body's pitch. In
+/// the stiffness solve (see [`crate::Vehicle::normal_loads`]) the bogie is *one* support at the
+/// mid-point of its axles, with stiffness k_a + k_b (their `stiffness_rel` summed), and its load
+/// is split 50/50. A 3-axle vehicle with one bogie is thus statically determinate (two
+/// supports) and its loads are the 2-axle formula with the bogie centre as the rear axle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TandemBogie {
+    /// indices into [`VehicleParams::axles`] of the two axles (any order); they must be
+    /// neighbours by position (no other axle between them)
+    pub axles: [usize; 2],
+}
+
 /// The whole virtual vehicle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VehicleParams {
@@ -165,6 +180,8 @@ pub struct VehicleParams {
     /// Largest internal integration step, s; `step(dt)` uses ceil(dt/max) equal sub-steps.
     /// [`DEFAULT_SUB_STEP_MAX_S`] = 2.5e-4 s explains the choice.
     pub sub_step_max_s: f64,
+    /// Load-equalising tandem bogies (empty: every axle is its own support).
+    pub bogies: Vec<TandemBogie>,
 }
 
 impl VehicleParams {
@@ -185,6 +202,7 @@ impl VehicleParams {
                 AxleParams::example_car_axle(-1.5),
             ],
             sub_step_max_s: DEFAULT_SUB_STEP_MAX_S,
+            bogies: Vec::new(),
         }
     }
 
@@ -255,7 +273,110 @@ impl VehicleParams {
                 ));
             }
         }
+        self.validate_bogies()
+    }
+
+    /// Bogies: 3+ axles, valid distinct indices, each axle in at most one bogie, the two axles
+    /// neighbours by position, and the supports (bogie centres and free axles) still spread
+    /// ≥ 0.1 m around the CG so the pitch balance has a solution.
+    fn validate_bogies(&self) -> Result<(), ModelError> {
+        let n = self.axles.len();
+        let mut used = [false; MAX_AXLES];
+        for (b, bogie) in self.bogies.iter().enumerate() {
+            let name = format!("bogies[{b}].axles");
+            if n < 3 {
+                return Err(ModelError::invalid(
+                    name,
+                    n as f64,
+                    "axles",
+                    "a tandem bogie needs a vehicle with 3 or more axles",
+                ));
+            }
+            let [i, j] = bogie.axles;
+            for k in [i, j] {
+                if k >= n {
+                    return Err(ModelError::invalid(
+                        name,
+                        k as f64,
+                        "index",
+                        "names an axle that does not exist",
+                    ));
+                }
+                if used[k] {
+                    return Err(ModelError::invalid(
+                        name,
+                        k as f64,
+                        "index",
+                        "this axle is already in another bogie (or named twice)",
+                    ));
+                }
+                used[k] = true;
+            }
+            let (lo, hi) = {
+                let (a, c) = (self.axles[i].x_m, self.axles[j].x_m);
+                (a.min(c), a.max(c))
+            };
+            if self
+                .axles
+                .iter()
+                .enumerate()
+                .any(|(k, a)| k != i && k != j && a.x_m >= lo && a.x_m <= hi)
+            {
+                return Err(ModelError::invalid(
+                    name,
+                    hi - lo,
+                    "m",
+                    "the two axles of a bogie must be neighbours: another axle lies between them",
+                ));
+            }
+        }
+        if self.bogies.is_empty() {
+            return Ok(());
+        }
+        let supports = self.supports();
+        let x_min = supports.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
+        let x_max = supports
+            .iter()
+            .map(|s| s.0)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if x_max - x_min < 0.1 || x_min > 0.0 || x_max < 0.0 {
+            return Err(ModelError::invalid(
+                "bogies",
+                x_max - x_min,
+                "m",
+                "with the bogies joined, the supports must spread ≥ 0.1 m and the CG (x = 0) \
+                 must lie between the rearmost and the foremost",
+            ));
+        }
         Ok(())
+    }
+
+    /// The vertical supports of the body: `(x_m, stiffness_rel, first axle, second axle)`; a
+    /// free axle is its own support (second = None), a bogie one support at the mid-point of
+    /// its axles with their stiffnesses summed. Call on validated parameters.
+    pub(crate) fn supports(&self) -> Vec<(f64, f64, usize, Option<usize>)> {
+        let mut out = Vec::with_capacity(self.axles.len());
+        for (i, a) in self.axles.iter().enumerate() {
+            match self.bogies.iter().find(|b| b.axles.contains(&i)) {
+                None => out.push((a.x_m, a.stiffness_rel, i, None)),
+                Some(b) if b.axles[0].min(b.axles[1]) == i => {
+                    let other = if b.axles[0] == i {
+                        b.axles[1]
+                    } else {
+                        b.axles[0]
+                    };
+                    let o = &self.axles[other];
+                    out.push((
+                        0.5 * (a.x_m + o.x_m),
+                        a.stiffness_rel + o.stiffness_rel,
+                        i,
+                        Some(other),
+                    ));
+                }
+                Some(_) => {} // the bogie is listed at its lower index
+            }
+        }
+        out
     }
 
     /// Effective translational mass, kg: m_eff = m + Σ(J_i + G_i²·J_unit_i)/r_i² — the body

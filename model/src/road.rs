@@ -44,7 +44,36 @@ pub enum RoadLoad {
     },
 }
 
+/// 1 lbf in N (exact: 0.45359237 kg · 9.80665 m/s²).
+pub const N_PER_LBF: f64 = 4.448_221_615_260_5;
+/// 1 mph in m/s (exact: 1609.344 m / 3600 s).
+pub const MPS_PER_MPH: f64 = 0.447_04;
+/// km/h per m/s (exact).
+pub const KMH_PER_MPS: f64 = 3.6;
+
 impl RoadLoad {
+    /// Coastdown coefficients as EPA publishes them (target coefficients A, B, C for
+    /// F = A + B·v + C·v² with F in lbf and v in mph), converted exactly to SI:
+    /// `a_n = A·N_PER_LBF`, `b = B·N_PER_LBF/MPS_PER_MPH` (N per m/s),
+    /// `c = C·N_PER_LBF/MPS_PER_MPH²` (N per (m/s)²): the same force at the same speed.
+    pub fn from_epa(a_lbf: f64, b_lbf_per_mph: f64, c_lbf_per_mph2: f64) -> RoadLoad {
+        RoadLoad::Coastdown {
+            a_n: a_lbf * N_PER_LBF,
+            b_n_per_mps: b_lbf_per_mph * N_PER_LBF / MPS_PER_MPH,
+            c_n_per_mps2: c_lbf_per_mph2 * N_PER_LBF / (MPS_PER_MPH * MPS_PER_MPH),
+        }
+    }
+
+    /// WLTP road-load coefficients f0 (N), f1 (N per km/h), f2 (N per (km/h)²) converted to SI:
+    /// `b = f1·3.6`, `c = f2·3.6²` (v in km/h = 3.6·v in m/s).
+    pub fn from_wltp(f0_n: f64, f1_n_per_kmh: f64, f2_n_per_kmh2: f64) -> RoadLoad {
+        RoadLoad::Coastdown {
+            a_n: f0_n,
+            b_n_per_mps: f1_n_per_kmh * KMH_PER_MPS,
+            c_n_per_mps2: f2_n_per_kmh2 * KMH_PER_MPS * KMH_PER_MPS,
+        }
+    }
+
     /// Total road-load force, N, positive = resisting forward motion (it has the sign of
     /// `speed_mps`, up to wind). `normal_load_sum_n` (ΣFz, N) scales the rolling resistance of
     /// [`RoadLoad::Physical`] and is ignored by [`RoadLoad::Coastdown`].
@@ -204,6 +233,20 @@ mod tests {
         assert!((f - expected).abs() < 1e-6);
         // Standing in a head wind, the wind pushes the car backwards.
         assert!(rl.aero_force_n(0.0) > 0.0);
+    }
+
+    #[test]
+    fn epa_and_wltp_convert_to_the_same_force() {
+        // 30 lbf + 0.5 lbf/mph·v + 0.02 lbf/mph²·v² at 50 mph, in N, against the SI form.
+        let si = RoadLoad::from_epa(30.0, 0.5, 0.02);
+        let v_mph = 50.0;
+        let f_lbf = 30.0 + 0.5 * v_mph + 0.02 * v_mph * v_mph;
+        let f_n = si.force_n(v_mph * 0.44704, 0.0);
+        assert!((f_n - f_lbf * 4.4482216152605).abs() < 1e-9 * f_n);
+        let w = RoadLoad::from_wltp(150.0, 1.2, 0.035);
+        let v_kmh = 100.0;
+        let f = w.force_n(v_kmh / 3.6, 0.0);
+        assert!((f - (150.0 + 1.2 * v_kmh + 0.035 * v_kmh * v_kmh)).abs() < 1e-9 * f);
     }
 
     #[test]

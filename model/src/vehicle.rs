@@ -74,8 +74,11 @@
 //! κ' doubles as the tyre deflection u/σ. Left free, a wheel locked at speed ends at κ' = −1,
 //! i.e. a deflection of σ (25 cm!) that would spring the stopped car backwards. So |κ'| is
 //! clamped to κ_lim(v), which is 1 above 3 m/s (a locked wheel, same bound as
-//! κ = (ωr − v)/max(|v|, |ωr|) for same-sign speeds) and blends smoothly down to the curve's
-//! peak slip at standstill: a sliding tyre's deflection saturates at the peak. The force is
+//! κ = (ωr − v)/max(|v|, |ωr|) for same-sign speeds) and blends smoothly down to the
+//! *saturation slip* at standstill — the smallest slip where μ reaches 99 % of its peak: a
+//! sliding tyre's deflection saturates where its force does. (The arg-max of μ fails for
+//! curves that flatten out: Burckhardt ice peaks at κ = 1, and a car stopped on ice kept a
+//! 3 cm deflection that pushed it backwards at 1 cm/s for seconds.) The force is
 //! further limited to λ·Fz·μ_peak (the damper must not exceed adhesion).
 //!
 //! ## Brakes: implicit Coulomb friction with a stick phase
@@ -94,10 +97,10 @@
 //! includes the rotor inertias ([`Vehicle::kinetic_energy_j`]). `tyre_slip_j` = ∫Fx·(ωr − v)
 //! includes the (bounded, ≲ 100 J) elastic energy held in the tyre's deflection.
 
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::Matrix2;
 
 use crate::error::check;
-use crate::{GRAVITY_MPS2, MAX_AXLES, ModelError, Road, TyreCurve, VehicleParams};
+use crate::{GRAVITY_MPS2, MAX_AXLES, ModelError, Road, Route, TyreCurve, VehicleParams};
 
 /// Damping ratio of the wheel–tyre mode at standstill given by the added low-speed damper.
 pub const LOW_SPEED_DAMPING_RATIO: f64 = 0.7;
@@ -109,6 +112,8 @@ const DAMPING_NONE_ABOVE_MPS: f64 = 4.0;
 const SLIP_LIMIT_FULL_ABOVE_MPS: f64 = 3.0;
 /// Stability target ω_n·h for the automatic sub-step limit (symplectic Euler is stable < 2).
 const OMEGA_H_MAX: f64 = 0.5;
+/// Fraction of the peak μ at which the tyre force counts as saturated (standstill slip limit).
+const SATURATION_FRACTION: f64 = 0.99;
 /// Upper bound on sub-steps per call, so a wild dt cannot hang the plant.
 const MAX_SUB_STEPS: f64 = 100_000.0;
 
@@ -141,6 +146,8 @@ pub struct AxleState {
     pub brake_torque_nm: f64,
     /// brake in stick phase (wheel held at ω = 0)
     pub held: bool,
+    /// road friction scale under this axle in the last sub-step (1 = the tyre's own μ)
+    pub friction_scale: f64,
 }
 
 /// Energy ledger, all in J, accumulated since construction.
@@ -201,15 +208,24 @@ struct AxleConst {
     curve: TyreCurve,
     sigma_m: f64,
     slip_stiffness: f64,
-    peak_slip: f64,
+    /// |κ'| bound at standstill: where μ first reaches 99 % of its peak (see the module doc)
+    standstill_slip: f64,
     peak_mu: f64,
-    stiffness_rel: f64,
 }
 
 impl AxleConst {
     fn new(a: &crate::AxleParams) -> AxleConst {
         let inertia_eff_kgm2 = a.effective_inertia_kgm2();
         let (peak_slip, peak_mu) = a.tyre.curve.peak();
+        // For a curve with a sharp peak this is just below κ*; for one that flattens out
+        // (Burckhardt ice: max at κ = 1) it is where the force has saturated (κ ≈ 0.015), so
+        // a stopped sliding tyre is not left with a σ-sized deflection to spring back from.
+        let standstill_slip = a
+            .tyre
+            .curve
+            .slip_for_mu(SATURATION_FRACTION * peak_mu)
+            .unwrap_or(peak_slip)
+            .min(peak_slip);
         AxleConst {
             x_m: a.x_m,
             radius_m: a.wheel_radius_m,
@@ -223,18 +239,18 @@ impl AxleConst {
             curve: a.tyre.curve,
             sigma_m: a.tyre.relaxation_length_m,
             slip_stiffness: a.tyre.curve.slip_stiffness(),
-            peak_slip,
+            standstill_slip,
             peak_mu,
-            stiffness_rel: a.stiffness_rel,
         }
     }
 
-    /// |κ'| bound at speed |v|: peak slip at standstill, 1 above 3 m/s, smoothstep between.
+    /// |κ'| bound at speed |v|: the saturation slip at standstill, 1 above 3 m/s, smoothstep
+    /// between.
     fn slip_limit(&self, speed_abs_mps: f64) -> f64 {
         let x = (speed_abs_mps / SLIP_LIMIT_FULL_ABOVE_MPS).min(1.0);
         let smooth = x * x * (3.0 - 2.0 * x);
-        let full = self.peak_slip.max(1.0);
-        self.peak_slip + (full - self.peak_slip) * smooth
+        let full = self.standstill_slip.max(1.0);
+        self.standstill_slip + (full - self.standstill_slip) * smooth
     }
 }
 
@@ -263,6 +279,35 @@ pub struct Vehicle {
     accel_for_load_mps2: f64,
     /// for 2 axles: (index of the front axle, index of the rear axle)
     front_rear: (usize, usize),
+    /// for 3+ axles: Fz_i = load_coeff[i].0·m·g·cos θ + load_coeff[i].1·M_pitch, precomputed
+    /// from the stiffness solve (see [`Vehicle::normal_loads`])
+    load_coeff: [(f64, f64); MAX_AXLES],
+}
+
+/// Where a step takes its road from.
+#[derive(Clone, Copy)]
+enum RoadSource<'a> {
+    /// one grade, a friction scale per axle, for the whole step
+    Fixed {
+        grade: f64,
+        friction_scale: [f64; MAX_AXLES],
+    },
+    /// looked up every sub-step at the CG (grade) and at each axle (friction)
+    Route { route: &'a Route, cycle_grade: f64 },
+}
+
+/// A finite grade, else 0.
+fn sane_grade(grade: f64) -> f64 {
+    if grade.is_finite() { grade } else { 0.0 }
+}
+
+/// A finite, non-negative friction scale; non-finite counts as 1 (the tyre's own μ).
+fn sane_friction(scale: f64) -> f64 {
+    if scale.is_finite() {
+        scale.max(0.0)
+    } else {
+        1.0
+    }
 }
 
 impl Vehicle {
@@ -321,10 +366,13 @@ impl Vehicle {
             (0, 0)
         };
 
+        let load_coeff = Self::load_coefficients(&params);
+
         let mut axles = [AxleState::default(); MAX_AXLES];
         for (a, c) in axles.iter_mut().zip(consts.iter()).take(n) {
             a.omega_radps = initial_speed_mps / c.radius_m;
             a.shaft_speed_radps = c.gear_ratio * a.omega_radps;
+            a.friction_scale = 1.0;
         }
         let mut vehicle = Vehicle {
             params,
@@ -341,6 +389,7 @@ impl Vehicle {
             sub_step_s,
             accel_for_load_mps2: 0.0,
             front_rear,
+            load_coeff,
         };
         let mut fz = [0.0; MAX_AXLES];
         vehicle.normal_loads_into(0.0, initial_speed_mps, 0.0, &mut fz);
@@ -348,6 +397,50 @@ impl Vehicle {
             a.fz_n = *f;
         }
         Ok(vehicle)
+    }
+
+    /// The stiffness solve of PHYSICS §4 for 3+ axles, done once: support j (a free axle, or a
+    /// bogie centre, see [`crate::TandemBogie`]) at x_j with stiffness k_j carries
+    /// F_j = k_j·(z − x_j·φ), where
+    /// `A·[z; φ] = [W; −M]`, `A = [Σk, −Σk·x; Σk·x, −Σk·x²]`, W = m·g·cos θ, M the pitch moment.
+    /// With B = A⁻¹ (nalgebra, once): z = B00·W − B01·M, φ = B10·W − B11·M, so
+    /// `F_j = k_j·(B00 − x_j·B10)·W + k_j·(x_j·B11 − B01)·M`: two coefficients per support,
+    /// halved for each axle of a bogie. `step` then needs no solve at all.
+    fn load_coefficients(params: &VehicleParams) -> [(f64, f64); MAX_AXLES] {
+        let mut coeff = [(0.0, 0.0); MAX_AXLES];
+        if params.axles.len() < 3 {
+            return coeff;
+        }
+        let supports = params.supports();
+        let (mut sk, mut skx, mut skx2) = (0.0, 0.0, 0.0);
+        for &(x, k, _, _) in &supports {
+            sk += k;
+            skx += k * x;
+            skx2 += k * x * x;
+        }
+        let a = Matrix2::new(sk, -skx, skx, -skx2);
+        match a.try_inverse() {
+            Some(b) => {
+                for &(x, k, first, second) in &supports {
+                    let share = if second.is_some() { 0.5 } else { 1.0 };
+                    let cw = share * k * (b[(0, 0)] - x * b[(1, 0)]);
+                    let cm = share * k * (x * b[(1, 1)] - b[(0, 1)]);
+                    coeff[first] = (cw, cm);
+                    if let Some(j) = second {
+                        coeff[j] = (cw, cm);
+                    }
+                }
+            }
+            None => {
+                // Unreachable after validation (support spread ≥ 0.1 m): equal split.
+                let n = params.axles.len();
+                coeff
+                    .iter_mut()
+                    .take(n)
+                    .for_each(|c| *c = (1.0 / n as f64, 0.0));
+            }
+        }
+        coeff
     }
 
     /// The state after the last step.
@@ -388,8 +481,10 @@ impl Vehicle {
     /// 3+ axles are statically indeterminate: axle i carries k_i·(z − x_i·φ) (suspension heave z,
     /// pitch φ) and the 2×2 system
     /// `[Σk, −Σk·x; Σk·x, −Σk·x²]·[z; φ] = [m·g·cos θ; −(m(a + g sin θ)·h + F_aero·h)]`
-    /// (vertical force and pitch-moment balance about the CG) is solved with nalgebra. Negative
-    /// loads (a lifted axle) are set to 0 and the rest scaled to keep Σ Fz = m·g·cos θ.
+    /// (vertical force and pitch-moment balance about the CG) is solved with nalgebra (its
+    /// inverse once, at construction). A tandem bogie is one support at its centre with the
+    /// summed stiffness, its load split 50/50 ([`crate::TandemBogie`]). Negative loads (a
+    /// lifted axle) are set to 0 and the rest scaled to keep Σ Fz = m·g·cos θ.
     pub fn normal_loads(&self, accel_mps2: f64, speed_mps: f64, grade: f64, out: &mut [f64]) {
         let mut fz = [0.0; MAX_AXLES];
         self.normal_loads_into(accel_mps2, speed_mps, grade, &mut fz);
@@ -440,27 +535,8 @@ impl Vehicle {
                 fz[r] = weight_normal_n - fz[f];
             }
             _ => {
-                let (mut sk, mut skx, mut skx2) = (0.0, 0.0, 0.0);
-                for c in self.consts.iter().take(n) {
-                    sk += c.stiffness_rel;
-                    skx += c.stiffness_rel * c.x_m;
-                    skx2 += c.stiffness_rel * c.x_m * c.x_m;
-                }
-                let a = Matrix2::new(sk, -skx, skx, -skx2);
-                let rhs = Vector2::new(weight_normal_n, -pitch_nm);
-                match a.lu().solve(&rhs) {
-                    Some(sol) => {
-                        let (z, phi) = (sol[0], sol[1]);
-                        for (f, c) in fz.iter_mut().zip(self.consts.iter()).take(n) {
-                            *f = c.stiffness_rel * (z - c.x_m * phi);
-                        }
-                    }
-                    None => {
-                        // Unreachable after validation (axle spread ≥ 0.1 m); equal split.
-                        fz.iter_mut()
-                            .take(n)
-                            .for_each(|f| *f = weight_normal_n / n as f64);
-                    }
+                for (f, &(cw, cm)) in fz.iter_mut().zip(self.load_coeff.iter()).take(n) {
+                    *f = cw * weight_normal_n + cm * pitch_nm;
                 }
             }
         }
@@ -483,6 +559,70 @@ impl Vehicle {
     /// non-finite inputs count as zero (a non-finite friction scale as 1); a non-positive or
     /// non-finite `dt_s` does nothing. Uses ceil(dt/h_max) equal sub-steps (at most 100 000).
     pub fn step(&mut self, dt_s: f64, road: Road, inputs: &[AxleInput]) {
+        let friction_scale = [sane_friction(road.friction_scale); MAX_AXLES];
+        self.step_from(
+            dt_s,
+            RoadSource::Fixed {
+                grade: sane_grade(road.grade),
+                friction_scale,
+            },
+            inputs,
+        );
+    }
+
+    /// As [`Vehicle::step`], with a friction scale per axle (`friction_scale[i]` multiplies axle
+    /// i's μ; missing entries are 1, non-finite ones 1, negative ones 0) and one `grade`
+    /// (rise/run) for the body — for a plant that works out the road under each axle itself.
+    pub fn step_with_axle_friction(
+        &mut self,
+        dt_s: f64,
+        grade: f64,
+        friction_scale: &[f64],
+        inputs: &[AxleInput],
+    ) {
+        let mut scales = [1.0; MAX_AXLES];
+        for (s, f) in scales.iter_mut().zip(friction_scale) {
+            *s = sane_friction(*f);
+        }
+        self.step_from(
+            dt_s,
+            RoadSource::Fixed {
+                grade: sane_grade(grade),
+                friction_scale: scales,
+            },
+            inputs,
+        );
+    }
+
+    /// As [`Vehicle::step`], on a [`Route`]: every sub-step takes the grade at the CG's route
+    /// distance ([`VehicleState::distance_m`]; the route's profile if it has one, else
+    /// `cycle_grade`, rise/run) and each axle's friction scale at the axle's own position
+    /// `distance_m + x_m`, for that axle's tyre (so the front axle enters an ice patch first).
+    /// Allocation-free: the route lookups are binary searches.
+    pub fn step_on_route(
+        &mut self,
+        dt_s: f64,
+        route: &Route,
+        cycle_grade: f64,
+        inputs: &[AxleInput],
+    ) {
+        self.step_from(
+            dt_s,
+            RoadSource::Route {
+                route,
+                cycle_grade: sane_grade(cycle_grade),
+            },
+            inputs,
+        );
+    }
+
+    /// Route position of axle `index` (m): the CG's distance plus the axle's `x_m`; `None` for
+    /// an index beyond the axle count.
+    pub fn axle_position_m(&self, index: usize) -> Option<f64> {
+        (index < self.state.axle_count).then(|| self.state.distance_m + self.consts[index].x_m)
+    }
+
+    fn step_from(&mut self, dt_s: f64, road: RoadSource, inputs: &[AxleInput]) {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return;
         }
@@ -493,16 +633,6 @@ impl Vehicle {
             .clamp(1.0, MAX_SUB_STEPS);
         let h_s = dt_s / sub_steps;
         let sub_steps = sub_steps as usize;
-        let grade = if road.grade.is_finite() {
-            road.grade
-        } else {
-            0.0
-        };
-        let friction_scale = if road.friction_scale.is_finite() {
-            road.friction_scale.max(0.0)
-        } else {
-            1.0
-        };
 
         // Per-axle inputs for the whole step. The compensated shaft torque
         // T_s + J_u·α*_prev uses the shaft acceleration commanded over the previous step.
@@ -529,10 +659,25 @@ impl Vehicle {
         let speed_start_mps = self.state.speed_mps;
 
         for _ in 0..sub_steps {
+            let (grade, friction_scale) = match road {
+                RoadSource::Fixed {
+                    grade,
+                    friction_scale,
+                } => (grade, friction_scale),
+                RoadSource::Route { route, cycle_grade } => {
+                    let x_m = self.state.distance_m;
+                    let grade = sane_grade(route.grade_at(x_m).unwrap_or(cycle_grade));
+                    let mut scales = [1.0; MAX_AXLES];
+                    for (s, c) in scales.iter_mut().zip(self.consts.iter()).take(n) {
+                        *s = sane_friction(route.friction_scale_at(x_m + c.x_m, c.peak_mu));
+                    }
+                    (grade, scales)
+                }
+            };
             self.sub_step(
                 h_s,
                 grade,
-                friction_scale,
+                &friction_scale,
                 &shaft_torque_nm,
                 &brake_capacity_nm,
             );
@@ -551,7 +696,7 @@ impl Vehicle {
         &mut self,
         h_s: f64,
         grade: f64,
-        friction_scale: f64,
+        friction_scale: &[f64; MAX_AXLES],
         shaft_torque_nm: &[f64; MAX_AXLES],
         brake_capacity_nm: &[f64; MAX_AXLES],
     ) {
@@ -578,6 +723,8 @@ impl Vehicle {
             let kappa = a.slip;
             let r = c.radius_m;
             let fz = fz_n[i];
+            let friction_scale = friction_scale[i];
+            a.friction_scale = friction_scale;
 
             // Tyre force from the slip state.
             let mut fx = fz * friction_scale * c.curve.mu(kappa);

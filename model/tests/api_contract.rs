@@ -69,6 +69,50 @@ fn step_and_sample_do_not_allocate() {
 }
 
 #[test]
+fn route_steps_and_pedal_profiles_do_not_allocate() {
+    use hilrig_model::{FrictionZone, PedalProfile, Route, TandemBogie, ZoneFriction};
+    let mut params = VehicleParams::example_car();
+    params
+        .axles
+        .push(hilrig_model::AxleParams::example_car_axle(-0.5));
+    params.bogies = vec![TandemBogie { axles: [1, 2] }];
+    let mut v = Vehicle::new(params, 5.0).unwrap();
+    let route = Route::new(
+        (0..50)
+            .map(|k| (k as f64 * 10.0, 0.002 * k as f64))
+            .collect(),
+        (0..20)
+            .map(|k| FrictionZone {
+                from_m: 5.0 + 20.0 * k as f64,
+                to_m: 15.0 + 20.0 * k as f64,
+                friction: if k % 2 == 0 {
+                    ZoneFriction::Scale(0.3)
+                } else {
+                    ZoneFriction::surface("ice").unwrap()
+                },
+            })
+            .collect(),
+    )
+    .unwrap();
+    let mut pedals =
+        PedalProfile::from_points(vec![(0.0, 0.0, 0.0), (2.0, 1.0, 0.0), (4.0, 0.0, 0.5)]).unwrap();
+    ALLOCATIONS.store(0, Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
+    for k in 0..5000 {
+        let p = pedals.sample(k as f64 * 1e-3);
+        let input = AxleInput {
+            shaft_torque_nm: 200.0 * p.accel,
+            brake: p.brake,
+        };
+        v.step_on_route(1e-3, &route, 0.01, &[input; 3]);
+        v.step_with_axle_friction(1e-3, 0.02, &[1.0, 0.5, 0.5], &[input; 3]);
+    }
+    COUNTING.with(|c| c.set(false));
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0);
+    assert!(v.state().speed_mps.is_finite());
+}
+
+#[test]
 fn deterministic_bit_identical() {
     let run = || {
         let mut v = Vehicle::new(VehicleParams::example_car(), 0.0).unwrap();

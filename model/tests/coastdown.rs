@@ -78,3 +78,79 @@ fn coastdown_matches_closed_form() {
     );
     assert!(err.abs() < 0.005, "error {err}");
 }
+
+#[test]
+fn coastdown_from_115_kmh_matches_closed_form() {
+    let (a, b, c) = (150.0, 2.0, 0.4);
+    let mut params = VehicleParams::example_car();
+    params.road_load = RoadLoad::Coastdown {
+        a_n: a,
+        b_n_per_mps: b,
+        c_n_per_mps2: c,
+    };
+    let m_eff = params.effective_mass_kg();
+    let (v1, v0) = (115.0 / 3.6, 15.0 / 3.6);
+    let expected = coastdown_time_s(m_eff, a, b, c, v1, v0);
+    for dt in [1e-3, 1e-4] {
+        let simulated = simulate_coastdown(params.clone(), dt, v1, v0);
+        let err = (simulated - expected) / expected;
+        println!(
+            "coastdown 115→15 km/h dt {dt}: expected {expected:.3} s, simulated {simulated:.3} s, error {:.4} %",
+            err * 100.0
+        );
+        assert!(err.abs() < 0.005, "error {err}");
+    }
+}
+
+/// EPA target coefficients (lbf, lbf/mph, lbf/mph²) of a mid-size car. The closed form is
+/// evaluated here entirely in EPA units — force in lbf, speed in mph, mass in lbf per (mph/s)
+/// — so it checks the model's unit conversion independently.
+#[test]
+fn epa_coefficients_give_the_same_coastdown_as_si() {
+    let (a_lbf, b_lbf_per_mph, c_lbf_per_mph2) = (30.0, 0.25, 0.019);
+    let mut params = VehicleParams::example_car();
+    params.road_load = RoadLoad::from_epa(a_lbf, b_lbf_per_mph, c_lbf_per_mph2);
+    let m_eff_kg = params.effective_mass_kg();
+    // F = m·a: m in lbf/(mph/s) = m_kg · (0.44704 m/s² per mph/s) / (4.4482216152605 N/lbf).
+    let m_eff_epa = m_eff_kg * 0.44704 / 4.4482216152605;
+    let (v1_mph, v0_mph) = (115.0 / 1.609344, 15.0 / 1.609344);
+    let expected = coastdown_time_s(
+        m_eff_epa,
+        a_lbf,
+        b_lbf_per_mph,
+        c_lbf_per_mph2,
+        v1_mph,
+        v0_mph,
+    );
+    // The same coefficients converted by hand to SI give the same closed-form time.
+    let si_expected = coastdown_time_s(
+        m_eff_kg,
+        a_lbf * 4.4482216152605,
+        b_lbf_per_mph * 4.4482216152605 / 0.44704,
+        c_lbf_per_mph2 * 4.4482216152605 / (0.44704 * 0.44704),
+        115.0 / 3.6,
+        15.0 / 3.6,
+    );
+    assert!((expected - si_expected).abs() < 1e-9 * expected);
+    let simulated = simulate_coastdown(params, 1e-3, 115.0 / 3.6, 15.0 / 3.6);
+    let err = (simulated - expected) / expected;
+    println!(
+        "EPA coastdown 115→15 km/h: expected {expected:.3} s, simulated {simulated:.3} s, error {:.4} %",
+        err * 100.0
+    );
+    assert!(err.abs() < 0.005, "error {err}");
+
+    // WLTP f0, f1, f2 (N, N/(km/h), N/(km/h)²): the closed form in km/h units.
+    let (f0, f1, f2) = (140.0, 0.9, 0.032);
+    let mut params = VehicleParams::example_car();
+    params.road_load = RoadLoad::from_wltp(f0, f1, f2);
+    // m in N/((km/h)/s) = m_kg / 3.6.
+    let expected = coastdown_time_s(params.effective_mass_kg() / 3.6, f0, f1, f2, 115.0, 15.0);
+    let simulated = simulate_coastdown(params, 1e-3, 115.0 / 3.6, 15.0 / 3.6);
+    let err = (simulated - expected) / expected;
+    println!(
+        "WLTP coastdown 115→15 km/h: expected {expected:.3} s, simulated {simulated:.3} s, error {:.4} %",
+        err * 100.0
+    );
+    assert!(err.abs() < 0.005, "error {err}");
+}

@@ -92,6 +92,7 @@ fn vehicle_params() -> impl Strategy<Value = VehicleParams> {
             road_load,
             axles,
             sub_step_max_s: 2.5e-4,
+            bogies: Vec::new(),
         })
 }
 

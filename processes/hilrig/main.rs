@@ -11,6 +11,11 @@ use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use hilrig_config::{Mode, Rig};
 use hilrig_runtime::exit;
+
+/// Every allocation is counted: the plant and the dyno report how many happened on their
+/// hard-timed paths (the tests require none).
+#[global_allocator]
+static ALLOCATOR: hilrig_runtime::alloc::Counting = hilrig_runtime::alloc::Counting;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -39,6 +44,53 @@ impl From<ModeArg> for Mode {
             ModeArg::Lockstep => Mode::Lockstep,
             ModeArg::Realtime => Mode::Realtime,
         }
+    }
+}
+
+/// Real-time requests shared by the hard-timed roles.
+#[derive(clap::Args, Clone, Debug, Default)]
+struct RealtimeArgs {
+    /// Pin the loop thread to this CPU.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Run the loop thread under SCHED_FIFO at this priority (1-99).
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+    fifo: Option<i32>,
+    /// Lock all memory (mlockall) so the loop never page-faults.
+    #[arg(long)]
+    mlock: bool,
+}
+
+impl RealtimeArgs {
+    fn request(&self) -> hilrig_runtime::realtime::RealtimeRequest {
+        hilrig_runtime::realtime::RealtimeRequest {
+            cpu: self.cpu,
+            fifo_priority: self.fifo,
+            lock_memory: self.mlock,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum WakeArg {
+    /// Block on the tick event.
+    Event,
+    /// Spin on the command subscriber (isolated cores only).
+    BusyPoll,
+}
+
+/// `count`, `consecutive:N` or `budget:N`.
+fn parse_policy(text: &str) -> Result<hilrig_plant::OverrunPolicy, String> {
+    use hilrig_plant::OverrunPolicy as P;
+    let number = |n: &str| {
+        n.parse::<u64>()
+            .map_err(|e| format!("'{n}' is not a count: {e}"))
+    };
+    match text.split_once(':') {
+        None if text == "count" => Ok(P::CountOnly),
+        Some(("consecutive", n)) => Ok(P::FaultAfterConsecutive(number(n)?.max(1))),
+        Some(("budget", n)) => Ok(P::FaultAfterBudget(number(n)?)),
+        _ => Err(format!("'{text}': use count, consecutive:N or budget:N")),
     }
 }
 
@@ -74,6 +126,14 @@ enum Cmd {
         /// Seconds to wait for every unit's hello.
         #[arg(long, default_value_t = 30.0)]
         hello_timeout: f64,
+        /// When missed periods fault the rig: count, consecutive:N or budget:N.
+        #[arg(long, default_value = "count", value_parser = parse_policy)]
+        overrun_policy: hilrig_plant::OverrunPolicy,
+        /// Busy-wait this many µs before each deadline instead of sleeping to it.
+        #[arg(long, default_value_t = 0)]
+        spin_us: u64,
+        #[command(flatten)]
+        realtime: RealtimeArgs,
     },
     /// Run the dyno process of one unit (one stand).
     Dyno {
@@ -85,6 +145,14 @@ enum Cmd {
         /// Seconds to wait for the plant's first command.
         #[arg(long, default_value_t = 60.0)]
         start_timeout: f64,
+        /// How to wait for the plant's commands.
+        #[arg(long, value_enum, default_value = "event")]
+        wake: WakeArg,
+        /// Write the unit's report (JSON) here.
+        #[arg(long)]
+        result: Option<PathBuf>,
+        #[command(flatten)]
+        realtime: RealtimeArgs,
     },
     /// Attach to a running rig and record it to MCAP.
     Log {
@@ -174,6 +242,9 @@ fn run(command: Cmd) -> Result<i32> {
             wait_logger,
             result,
             hello_timeout,
+            overrun_policy,
+            spin_us,
+            realtime,
         } => {
             let rig = match load(&config) {
                 Ok(r) => r,
@@ -183,6 +254,11 @@ fn run(command: Cmd) -> Result<i32> {
                 mode: mode.map(Mode::from),
                 wait_logger,
                 hello_timeout_s: hello_timeout,
+                timing: hilrig_plant::TimingOptions {
+                    policy: overrun_policy,
+                    spin_ns: spin_us * 1000,
+                },
+                realtime: realtime.request(),
             };
             let mut report = hilrig_plant::run(&rig, &options)?;
             report.finish();
@@ -208,6 +284,9 @@ fn run(command: Cmd) -> Result<i32> {
             config,
             unit,
             start_timeout,
+            wake,
+            result,
+            realtime,
         } => {
             hilrig_runtime::shutdown::terminate_with_parent();
             let rig = match load(&config) {
@@ -232,8 +311,16 @@ fn run(command: Cmd) -> Result<i32> {
                 &hilrig_dyno::DynoOptions {
                     unit: unit.clone(),
                     start_timeout_s: start_timeout,
+                    wake: match wake {
+                        WakeArg::Event => hilrig_dyno::Wake::Event,
+                        WakeArg::BusyPoll => hilrig_dyno::Wake::BusyPoll,
+                    },
+                    realtime: realtime.request(),
                 },
             )?;
+            if let Some(path) = result {
+                std::fs::write(&path, serde_json::to_string_pretty(&outcome)? + "\n")?;
+            }
             eprintln!("dyno[{}]: unit '{unit}': {}", rig.name, outcome.message);
             Ok(outcome.exit_code)
         }

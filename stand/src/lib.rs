@@ -13,8 +13,11 @@
 //! - rigid coupling (thesis assumption): `(J_pu + J_dyno)·dω/dt = T_pu − T_dyno − T_friction`,
 //!   sensor `T_s = T_pu − T_f,pu − J_pu·dω/dt`; optionally a torsional spring-damper between
 //!   two inertias, in which case the sensor reads the spring + damper torque;
-//! - power unit: speed characteristic `T_max(ω) = min(T_peak, P_max/|ω|)` with a fade to
-//!   `max_speed`, pedal → `p·T_max(ω)`, regen opposing rotation, first-order torque lag;
+//! - power unit ([`PowerUnitModel`]): by default the envelope — speed characteristic `T_max(ω) = min(T_peak, P_max/|ω|)` with a fade to
+//!   `max_speed`, pedal → `p·T_max(ω)`, regen opposing rotation, first-order torque lag; or
+//!   [`induction`]: the thesis's 170 kW induction machine in dq form under rotor-flux-oriented
+//!   control at 20 kHz, optionally sensorless with an MRAS speed observer
+//!   ([`StandParams::thesis_induction`]);
 //! - dyno: speed PI + inertia feed-forward (the controller accelerates the stand's own inertia
 //!   rather than relying on a flywheel), torque/power limits, torque-loop lag, anti-windup;
 //! - sensor: delay line, noise from a seeded xorshift, quantisation.
@@ -42,10 +45,14 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod induction;
 pub mod params;
 mod sensor;
 pub mod stand;
 
 pub use error::StandError;
-pub use params::{DynoParams, PowerUnitParams, SensorParams, ShaftParams, StandParams};
+pub use induction::{InductionDiagnostics, InductionParams, SpeedFeedback};
+pub use params::{
+    DynoParams, PowerUnitModel, PowerUnitParams, SensorParams, ShaftParams, StandParams,
+};
 pub use stand::{Stand, StandCommand, StandMeasurement};

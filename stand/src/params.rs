@@ -12,6 +12,7 @@
 //! [`DynoParams::sized_for`] and [`DynoParams::tune_speed_loop`].
 
 use crate::error::StandError;
+use crate::induction::InductionParams;
 
 /// Speed below which regenerative torque fades out, rad/s.
 ///
@@ -86,6 +87,34 @@ impl PowerUnitParams {
             efficiency: 0.92,
             inertia_kgm2: 0.05,
             regen_torque_max_nm: 250.0,
+        }
+    }
+
+    /// The speed characteristic of the thesis's 170 kW induction unit (used by
+    /// [`StandParams::thesis_induction`] to map the pedal to a torque request, and for the
+    /// rotor inertia).
+    ///
+    /// - Base speed = synchronous speed at 43 Hz with 3 pole pairs, 90.06 rad/s (860 rpm);
+    ///   peak torque = 170 kW / 90.06 rad/s = 1888 N·m.
+    /// - Maximum speed 190 rad/s (1814 rpm): constant power holds to 180.5 rad/s (where the 5 %
+    ///   fade starts), i.e. a 1:2 field-weakening range. Beyond ≈ 2.1× base speed the machine's
+    ///   breakdown torque under the 433 V limit falls below `P/ω` (steady-state calculation with
+    ///   σLs = 1.125 mH), so a wider range would not be honoured by the machine.
+    /// - Regeneration up to the full peak torque (the machine is symmetric).
+    /// - 3 kg·m² rotor: a 6-pole 170 kW machine of ≈ 1 t.
+    /// - `torque_time_constant_s` and `efficiency` are not used by the induction model (its
+    ///   response and losses come from the machine equations); they describe an envelope stand
+    ///   approximating it (≈ 3 ms response, η ≈ 0.94).
+    pub fn thesis_170kw() -> PowerUnitParams {
+        let base_radps = 2.0 * std::f64::consts::PI * 43.0 / 3.0;
+        PowerUnitParams {
+            peak_torque_nm: 170e3 / base_radps,
+            max_power_w: 170e3,
+            max_speed_radps: 190.0,
+            torque_time_constant_s: 3e-3,
+            efficiency: 0.94,
+            inertia_kgm2: 3.0,
+            regen_torque_max_nm: 170e3 / base_radps,
         }
     }
 
@@ -274,11 +303,30 @@ pub struct SensorParams {
     pub seed: u64,
 }
 
+/// Which model produces the power unit's torque.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum PowerUnitModel {
+    /// Torque-speed envelope with a first-order lag ([`PowerUnitParams`]): fast, and all a
+    /// plant-side test needs.
+    #[default]
+    Envelope,
+    /// A dq induction machine under rotor-flux-oriented control, stepped at its own electrical
+    /// rate inside each sub-step ([`crate::induction`]). The pedal still maps to a torque
+    /// request through [`PowerUnitParams::torque_request_nm`] (at the speed the controller
+    /// knows: encoder or MRAS estimate); `power_unit.inertia_kgm2` is the rotor inertia;
+    /// `torque_time_constant_s` and `efficiency` are not used (the machine equations give both).
+    Induction(Box<InductionParams>),
+}
+
 /// Everything that defines one simulated stand.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StandParams {
-    /// The unit under test.
+    /// The unit under test: its speed characteristic (pedal → torque request), limits and rotor
+    /// inertia — for every [`PowerUnitModel`].
     pub power_unit: PowerUnitParams,
+    /// How the unit's torque is produced: [`PowerUnitModel::Envelope`] (default) or
+    /// [`PowerUnitModel::Induction`].
+    pub power_unit_model: PowerUnitModel,
     /// The load machine and its speed controller.
     pub dyno: DynoParams,
     /// Coupling and losses.
@@ -309,6 +357,7 @@ impl StandParams {
         let dyno = DynoParams::sized_for(&power_unit);
         StandParams {
             power_unit,
+            power_unit_model: PowerUnitModel::Envelope,
             dyno,
             shaft: ShaftParams {
                 stiffness_nm_per_rad: 0.0,
@@ -322,6 +371,44 @@ impl StandParams {
                 seed: 0x5EED_5EED_5EED_5EED,
             },
             sub_step_s: 1e-4,
+        }
+    }
+
+    /// The thesis's stand: the 170 kW induction unit ([`InductionParams::thesis_170kw`], encoder
+    /// speed feedback; switch `speed_feedback` to [`crate::induction::SpeedFeedback::Mras`] for
+    /// the sensorless drive) on a dyno sized for it.
+    ///
+    /// - Speed characteristic and 3 kg·m² rotor: [`PowerUnitParams::thesis_170kw`].
+    /// - Dyno: 4 kg·m² (a 250 kW load machine), 2·T_peak = 3775 N·m, 1.5·P = 255 kW, 2 ms torque
+    ///   loop (larger machine than the car dyno); speed loop at 50 rad/s on 7 kg·m²
+    ///   (kp = 700 N·m/(rad/s), ki = 17 500 N·m/rad); rate limit `0.8·T_peak/J` = 216 rad/s².
+    /// - Bearings/windage 10 N·m; sensor 5 kN·m class: 0.5 N·m noise, 0.1 N·m resolution,
+    ///   0.5 ms delay.
+    pub fn thesis_induction() -> StandParams {
+        let power_unit = PowerUnitParams::thesis_170kw();
+        let mut p = StandParams::for_power_unit(power_unit);
+        p.power_unit_model = PowerUnitModel::Induction(Box::new(InductionParams::thesis_170kw()));
+        let pu = &p.power_unit;
+        p.dyno.inertia_kgm2 = 4.0;
+        p.dyno.torque_max_nm = 2.0 * pu.peak_torque_nm;
+        p.dyno.power_max_w = 1.5 * pu.max_power_w;
+        p.dyno.torque_time_constant_s = 2e-3;
+        let total_inertia_kgm2 = p.dyno.inertia_kgm2 + pu.inertia_kgm2;
+        p.dyno
+            .tune_speed_loop(total_inertia_kgm2, DEFAULT_SPEED_LOOP_BANDWIDTH_RADPS);
+        p.dyno.setpoint_rate_limit_radps2 =
+            0.8 * (p.dyno.torque_max_nm - pu.peak_torque_nm) / total_inertia_kgm2;
+        p.shaft.friction_nm = 10.0;
+        p.sensor.noise_std_nm = 0.5;
+        p.sensor.quantum_nm = 0.1;
+        p
+    }
+
+    /// The induction parameters if that model is selected.
+    pub fn induction(&self) -> Option<&InductionParams> {
+        match &self.power_unit_model {
+            PowerUnitModel::Envelope => None,
+            PowerUnitModel::Induction(p) => Some(p),
         }
     }
 
@@ -424,6 +511,10 @@ impl StandParams {
             ));
         }
 
+        if let Some(ind) = self.induction() {
+            ind.validate()?;
+        }
+
         positive("sub_step_s", self.sub_step_s, "s")?;
         if self.sub_step_s > 1e-2 {
             return Err(StandError::invalid(
@@ -474,7 +565,11 @@ impl StandParams {
     }
 }
 
-fn positive(parameter: &'static str, value: f64, unit: &'static str) -> Result<(), StandError> {
+pub(crate) fn positive(
+    parameter: &'static str,
+    value: f64,
+    unit: &'static str,
+) -> Result<(), StandError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
@@ -487,7 +582,11 @@ fn positive(parameter: &'static str, value: f64, unit: &'static str) -> Result<(
     }
 }
 
-fn non_negative(parameter: &'static str, value: f64, unit: &'static str) -> Result<(), StandError> {
+pub(crate) fn non_negative(
+    parameter: &'static str,
+    value: f64,
+    unit: &'static str,
+) -> Result<(), StandError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {

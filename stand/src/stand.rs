@@ -7,8 +7,10 @@
 //! 2. dyno speed PI + inertia feed-forward on the dyno's encoder speed, clamped to the drive's
 //!    torque/power limits, back-calculation anti-windup;
 //! 3. dyno torque: first-order lag (exact discretisation `1 − e^(−h/τ)`) of the command, clamped;
-//! 4. power unit: request from pedal/regen through the speed characteristic, same lag, clamped
-//!    to the envelope;
+//! 4. power unit: request from pedal/regen through the speed characteristic; then either the
+//!    envelope model (same lag, clamped to the envelope) or the induction model, which runs its
+//!    own electrical steps (20 kHz by default) over the sub-step at the sub-step's starting
+//!    speed and returns its mean air-gap torque;
 //! 5. mechanics with all torques held over the sub-step (zero-order hold, as a real drive's
 //!    current loop holds its reference between updates):
 //!    - rigid: `(J_pu + J_dy)·α = T_pu − T_dy − T_f`, forward Euler — exact for held torques;
@@ -23,6 +25,7 @@
 //! inputs give bit-identical outputs.
 
 use crate::error::StandError;
+use crate::induction::{InductionDiagnostics, InductionDrive};
 use crate::params::{FRICTION_SMOOTH_SPEED_RADPS, PU_FRICTION_SHARE, StandParams, clamp_unit};
 use crate::sensor::TorqueSensor;
 
@@ -97,6 +100,9 @@ pub struct Stand {
     integral_nm: f64,
     setpoint_radps: f64,
 
+    // Induction power unit (None for the envelope model).
+    induction: Option<InductionDrive>,
+
     // Sensor.
     sensor: TorqueSensor,
     shaft_torque_true_nm: f64,
@@ -144,7 +150,20 @@ impl Stand {
             shaft_torque_nm / params.shaft.stiffness_nm_per_rad
         };
         let sensor = TorqueSensor::new(&params.sensor, shaft_torque_nm);
+        // The observer's estimate is clamped to twice the unit's maximum speed: far outside
+        // any real operating point, but it keeps a diverging estimate finite.
+        let induction = params.induction().map(|ind| {
+            InductionDrive::new(
+                ind,
+                initial_speed_radps,
+                2.0 * params
+                    .power_unit
+                    .max_speed_radps
+                    .max(initial_speed_radps.abs()),
+            )
+        });
         Ok(Stand {
+            induction,
             pu_speed_radps: initial_speed_radps,
             dyno_speed_radps: initial_speed_radps,
             twist_rad,
@@ -297,14 +316,37 @@ impl Stand {
         self.damping_energy_j
     }
 
-    /// Electrical energy the PU drew while motoring, `∫ max(0, P_mech)/η dt`, J.
+    /// Electrical energy the PU drew while motoring, J: envelope model `∫ max(0, P_mech)/η dt`;
+    /// induction model `∫ max(0, 1.5·Re(us·conj(is))) dt` from the machine equations.
     pub fn pu_electrical_energy_drawn_j(&self) -> f64 {
-        self.pu_electrical_drawn_j
+        match &self.induction {
+            Some(d) => d.electrical_drawn_j(),
+            None => self.pu_electrical_drawn_j,
+        }
     }
 
-    /// Electrical energy the PU returned while generating, `∫ max(0, −P_mech)·η dt`, J.
+    /// Electrical energy the PU returned while generating, J: envelope model
+    /// `∫ max(0, −P_mech)·η dt`; induction model `∫ max(0, −1.5·Re(us·conj(is))) dt`.
     pub fn pu_electrical_energy_returned_j(&self) -> f64 {
-        self.pu_electrical_returned_j
+        match &self.induction {
+            Some(d) => d.electrical_returned_j(),
+            None => self.pu_electrical_returned_j,
+        }
+    }
+
+    /// Internals of the induction unit (currents, fluxes, voltages, speed estimate, energy
+    /// books); `None` for the envelope model.
+    pub fn induction_diagnostics(&self) -> Option<InductionDiagnostics> {
+        self.induction.as_ref().map(|d| d.diagnostics())
+    }
+
+    /// Air-gap torque of the power unit right now, N·m: for the induction model the value at
+    /// the end of the last electrical step (the measurement reports the sub-step's mean).
+    pub fn pu_torque_now_nm(&self) -> f64 {
+        match &self.induction {
+            Some(d) => d.torque_nm(),
+            None => self.pu_torque_nm,
+        }
     }
 
     /// One sub-step of length `h`; see the module documentation for the order of operations.
@@ -364,10 +406,17 @@ impl Stand {
         self.dyno_torque_nm = self.dyno_torque_nm.clamp(-dyno_limit_nm, dyno_limit_nm);
 
         // 4. Power unit.
-        self.pu_torque_request_nm = pu.torque_request_nm(pedal, regen, self.pu_speed_radps);
-        self.pu_torque_nm += pu_lag * (self.pu_torque_request_nm - self.pu_torque_nm);
-        let pu_limit_nm = pu.delivered_torque_limit_nm(self.pu_speed_radps);
-        self.pu_torque_nm = self.pu_torque_nm.clamp(-pu_limit_nm, pu_limit_nm);
+        if let Some(drive) = self.induction.as_mut() {
+            // The inverter maps the pedal through the characteristic at the speed it knows.
+            let speed_known_radps = drive.controller_speed_radps(self.pu_speed_radps);
+            self.pu_torque_request_nm = pu.torque_request_nm(pedal, regen, speed_known_radps);
+            self.pu_torque_nm = drive.step(h, self.pu_torque_request_nm, self.pu_speed_radps);
+        } else {
+            self.pu_torque_request_nm = pu.torque_request_nm(pedal, regen, self.pu_speed_radps);
+            self.pu_torque_nm += pu_lag * (self.pu_torque_request_nm - self.pu_torque_nm);
+            let pu_limit_nm = pu.delivered_torque_limit_nm(self.pu_speed_radps);
+            self.pu_torque_nm = self.pu_torque_nm.clamp(-pu_limit_nm, pu_limit_nm);
+        }
 
         // 5. Mechanics with held torques.
         let t_pu = self.pu_torque_nm;

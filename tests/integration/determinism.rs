@@ -19,8 +19,14 @@ fn two_lockstep_runs_are_identical() {
         );
         assert!(out.status.success(), "{}", describe(&out));
         let mut s = read_json(&sb.dir.join(run).join("summary.json"));
-        // What may differ between runs: process ids, wall time, paths.
-        for key in ["processes", "wall_time_s", "mcap", "realtime_factor"] {
+        // What may differ between runs: process ids, wall-clock timing, paths.
+        for key in [
+            "processes",
+            "wall_time_s",
+            "mcap",
+            "realtime_factor",
+            "timing",
+        ] {
             s.as_object_mut().unwrap().remove(key);
         }
         summaries.push(s);

@@ -116,7 +116,38 @@ fn car_rig_runs_end_to_end_in_separate_processes() {
         (sent - measured).abs() < 0.05 * sent.abs().max(10.0),
         "sent {sent}, measured {measured}"
     );
+    assert_hot_paths_allocate_nothing(&summary, 2);
     sb.assert_no_ipc_leftovers();
+}
+
+/// The plant's loop and every dyno's loop allocated nothing of their own after start-up
+/// (counted by the binary's global allocator, in the real processes, over every tick). The only
+/// allocations are inside iceoryx2 0.10's send (an `Arc` per loaned sample), counted apart:
+/// one allocation anywhere else in our loops fails this.
+fn assert_hot_paths_allocate_nothing(summary: &serde_json::Value, units: usize) {
+    let timing = &summary["timing"];
+    let total = timing["hot_path_allocations"].as_u64().unwrap();
+    let in_send = timing["ipc_send_allocations"].as_u64().unwrap();
+    assert!(timing["ipc_loans"].as_u64().unwrap() > 0, "{timing:#}");
+    assert_eq!(
+        total, in_send,
+        "the plant loop allocated outside iceoryx2's send: {timing:#}"
+    );
+    let per_unit = timing["unit_hot_path_allocations"].as_object().unwrap();
+    assert_eq!(per_unit.len(), units, "every unit reports: {timing:#}");
+    for (unit, n) in per_unit {
+        assert_eq!(
+            n, &timing["unit_ipc_send_allocations"][unit],
+            "dyno {unit} allocated outside iceoryx2's send: {timing:#}"
+        );
+    }
+    assert!(timing["compute_us"]["count"].as_u64().unwrap() > 0);
+    assert!(
+        timing["realtime"]
+            .as_str()
+            .unwrap()
+            .starts_with("real-time:")
+    );
 }
 
 #[test]
@@ -160,6 +191,18 @@ fn realtime_mode_keeps_its_period_and_completes() {
     // Late answers and missed periods are counted, not hidden: the counters exist and are sane.
     assert!(summary["late_feedback"].as_u64().unwrap() <= 2 * 2000);
     assert!(summary["deadline_misses"].is_u64());
+    // Timing evidence is there and self-consistent.
+    let t = &summary["timing"];
+    let wake = &t["wake_lateness_us"];
+    assert_eq!(wake["count"], 2000, "one wake-up per tick: {t:#}");
+    assert!(wake["p50"].as_f64().unwrap() <= wake["p99"].as_f64().unwrap());
+    assert!(wake["p99"].as_f64().unwrap() <= wake["max"].as_f64().unwrap());
+    assert!(
+        t["loop_round_trip_us"]["count"].as_u64().unwrap() > 1000,
+        "{t:#}"
+    );
+    assert_eq!(t["deadline_misses"], summary["deadline_misses"]);
+    assert_hot_paths_allocate_nothing(&summary, 2);
     sb.assert_no_ipc_leftovers();
 }
 

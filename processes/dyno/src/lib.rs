@@ -16,14 +16,26 @@
 use anyhow::{Context, Result, anyhow, bail};
 use hilrig_config::{Backend, Mode, Rig, Unit};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, FixedStr, Ipc, RigDescription, RigServices, RigState,
-    SCHEMA_VERSION, UnitHello, unit_status, wake_event_unit,
+    AxleCommand, AxleFeedback, FixedStr, Ipc, RigServices, RigState, SCHEMA_VERSION, UnitHello,
+    unit_status, wake_event_unit,
 };
-use hilrig_runtime::{clock, exit, shutdown};
+use hilrig_runtime::realtime::{self, RealtimeRequest};
+use hilrig_runtime::{alloc, clock, exit, shutdown};
 use hilrig_stand::{Stand, StandCommand, StandMeasurement};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use serde::Serialize;
 use std::time::Duration;
+
+/// How a unit waits for the plant's next command.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Wake {
+    /// Block on the tick event (default): no CPU while waiting, one wake-up latency per tick.
+    #[default]
+    Event,
+    /// Spin on the command subscriber: lowest latency, one core at 100 % — for isolated cores.
+    BusyPoll,
+}
 
 /// How the dyno is started (from the CLI).
 #[derive(Clone, Debug)]
@@ -32,15 +44,32 @@ pub struct DynoOptions {
     pub unit: String,
     /// Give up when no plant has sent a first command within this time, s.
     pub start_timeout_s: f64,
+    /// How to wait for commands.
+    pub wake: Wake,
+    /// CPU pinning, SCHED_FIFO, mlockall.
+    pub realtime: RealtimeRequest,
 }
 
 /// How a dyno run ended.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DynoOutcome {
+    /// Unit id.
+    pub unit: String,
     /// Exit code for the process ([`hilrig_runtime::exit`]).
     pub exit_code: i32,
     /// For people.
     pub message: String,
+    /// Commands answered.
+    pub ticks: u64,
+    /// Heap allocations between the first and the last answered command.
+    pub hot_path_allocations: u64,
+    /// iceoryx2 samples loaned in that span.
+    pub ipc_loans: u64,
+    /// Of `hot_path_allocations`, those inside iceoryx2's send (0.10 allocates an `Arc` per
+    /// loan); the rest, which must be 0, are ours.
+    pub ipc_send_allocations: u64,
+    /// What real-time scheduling was granted.
+    pub realtime: String,
 }
 
 /// Speed below which the stand counts as stopped in its safe state, rad/s.
@@ -78,6 +107,7 @@ fn to_feedback(
         dyno_torque_nm: m.dyno_torque_nm,
         dyno_energy_absorbed_j: m.dyno_energy_absorbed_j,
         dyno_energy_motoring_j: m.dyno_energy_motoring_j,
+        answered_ns: clock::now_ns(),
     }
 }
 
@@ -181,6 +211,12 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
         .create()
         .map_err(|e| anyhow!("cannot notify the plant: {e:?}"))?;
     shutdown::install();
+    let grant = realtime::apply(&options.realtime);
+    let mut counters = Counters {
+        unit: unit.id.clone(),
+        realtime: grant.line(),
+        ..Counters::default()
+    };
 
     hello
         .send_copy(UnitHello {
@@ -220,12 +256,12 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 unit_status::SAFE_STATE,
                 stand.as_ref(),
             );
-            return Ok(DynoOutcome {
-                exit_code: exit::ABORTED,
-                message: format!(
+            return Ok(counters.outcome(
+                exit::ABORTED,
+                format!(
                     "stopped by signal {signal}: stand in safe state (simulated ramp-down {took:.2} s)"
                 ),
-            });
+            ));
         }
         let slice_ns = if last_tick.is_some() {
             watchdog_ns
@@ -234,7 +270,18 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
         } else {
             10_000_000
         };
-        let _ = tick.timed_wait(|_| {}, Duration::from_nanos(slice_ns.max(100_000)));
+        match options.wake {
+            Wake::Event => {
+                let _ = tick.timed_wait(|_| {}, Duration::from_nanos(slice_ns.max(100_000)));
+            }
+            Wake::BusyPoll => {
+                // Drain the tick event's socket now and then so it cannot fill up.
+                if (last_tick.unwrap_or(0) & 0xff) == 0 {
+                    let _ = tick.try_wait(|_| {});
+                }
+                core::hint::spin_loop();
+            }
+        }
         while let Ok(Some(sample)) = commands.receive() {
             newest = Some(*sample);
         }
@@ -261,15 +308,15 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                         unit_status::WATCHDOG | unit_status::SAFE_STATE,
                         stand.as_ref(),
                     );
-                    return Ok(DynoOutcome {
-                        exit_code: exit::FAULT,
-                        message: format!(
+                    return Ok(counters.outcome(
+                        exit::FAULT,
+                        format!(
                             "watchdog: no fresh command for {:.3} s (budget {:.3} s); stand brought \
                              to its safe state (torque request 0, dyno ramped to 0 in {took:.2} s)",
                             now.saturating_sub(last_fresh_ns) as f64 * 1e-9,
                             watchdog_ns as f64 * 1e-9
                         ),
-                    });
+                    ));
                 }
                 if last_tick.is_none() {
                     let _ = hello.update_connections();
@@ -319,16 +366,17 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 unit_status::SAFE_STATE,
                 Some(stand),
             );
-            return Ok(DynoOutcome {
-                exit_code: exit::OK,
-                message: format!(
+            return Ok(counters.outcome(
+                exit::OK,
+                format!(
                     "rig {} at tick {}: stand in safe state (ramp-down {took:.2} s simulated)",
                     rig_state.name(),
                     command.tick
                 ),
-            });
+            ));
         }
         let m = stand.step(period_s, &to_stand_command(&command));
+        let before_send = alloc::allocations();
         let _ = feedback.send_copy(to_feedback(
             command.tick,
             unit_index,
@@ -336,9 +384,11 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             command.shaft_speed_setpoint_radps,
             &m,
         ));
+        let send_allocations = alloc::allocations() - before_send;
         let _ = wake.notify_with_custom_event_id(wake_id);
         last_tick = Some(command.tick);
         last_fresh_ns = now;
+        counters.answered(send_allocations);
     }
 }
 
@@ -362,9 +412,46 @@ fn publish_final(
 /// How long a unit keeps its ports after its last answer.
 const FINAL_LINGER: Duration = Duration::from_millis(100);
 
-/// Unused marker so the description type stays linked for readers of this module.
-#[allow(dead_code)]
-type Description = RigDescription;
+/// Ticks answered and the allocation evidence.
+#[derive(Default)]
+struct Counters {
+    unit: String,
+    realtime: String,
+    ticks: u64,
+    allocations_after_first: Option<u64>,
+    allocations_after_last: u64,
+    /// Allocations inside iceoryx2's send after the first answer.
+    send_allocations: u64,
+}
+
+impl Counters {
+    /// After each answer: the hard-timed path is everything between the first and the last.
+    fn answered(&mut self, send_allocations: u64) {
+        self.ticks += 1;
+        let now = alloc::allocations();
+        if self.allocations_after_first.is_some() {
+            self.send_allocations += send_allocations;
+        }
+        self.allocations_after_first.get_or_insert(now);
+        self.allocations_after_last = now;
+    }
+
+    fn outcome(&self, exit_code: i32, message: String) -> DynoOutcome {
+        DynoOutcome {
+            unit: self.unit.clone(),
+            exit_code,
+            message,
+            ticks: self.ticks,
+            hot_path_allocations: self.allocations_after_last.saturating_sub(
+                self.allocations_after_first
+                    .unwrap_or(self.allocations_after_last),
+            ),
+            ipc_loans: self.ticks.saturating_sub(1),
+            ipc_send_allocations: self.send_allocations,
+            realtime: self.realtime.clone(),
+        }
+    }
+}
 
 /// The unit's config, for callers that only need to check it exists.
 pub fn find_unit<'r>(rig: &'r Rig, id: &str) -> Option<&'r Unit> {

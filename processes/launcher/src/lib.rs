@@ -138,6 +138,9 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     let mcap = out_dir.join("run.mcap");
     let plant_report = options.out.join("plant.json");
     let _ = std::fs::remove_file(&plant_report);
+    for unit in &rig.units {
+        let _ = std::fs::remove_file(out_dir.join(format!("dyno-{}.json", unit.id)));
+    }
     let mode = options.mode.unwrap_or(rig.mode);
     shutdown::install();
 
@@ -187,6 +190,11 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
                 options.config.clone(),
                 "--unit".into(),
                 unit.id.clone(),
+                "--result".into(),
+                out_dir
+                    .join(format!("dyno-{}.json", unit.id))
+                    .display()
+                    .to_string(),
             ],
             &options.out,
         )?);
@@ -257,6 +265,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         &mcap,
         started.elapsed().as_secs_f64(),
     );
+    summary.add_unit_reports(&out_dir);
     if let Some(signal) = aborted_by {
         if summary.outcome == "completed" {
             summary.outcome = "aborted".to_string();

@@ -8,7 +8,7 @@
 
 use anyhow::{Context, Result};
 use hilrig_config::{Mode, Rig};
-use hilrig_plant::{PlantReport, SpeedError, UnitEnergy};
+use hilrig_plant::{PlantReport, SpeedError, TimingReport, UnitEnergy};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -53,6 +53,26 @@ pub struct Summary {
     pub distance_m: f64,
     /// Simulated seconds per wall second of the plant loop.
     pub realtime_factor: f64,
+    /// Loop timing: wake lateness, round trip, compute time percentiles (µs), misses, policy,
+    /// real-time grant, hot-path allocations; plus each unit's late answers.
+    pub timing: Timing,
+}
+
+/// The `timing` section.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Timing {
+    #[serde(flatten)]
+    pub plant: TimingReport,
+    /// Late answers per unit id.
+    pub late_per_unit: std::collections::BTreeMap<String, u64>,
+    /// Heap allocations on each unit's hard-timed path, per unit id.
+    pub unit_hot_path_allocations: std::collections::BTreeMap<String, u64>,
+    /// iceoryx2 loans on each unit's hard-timed path, per unit id.
+    pub unit_ipc_loans: std::collections::BTreeMap<String, u64>,
+    /// Of each unit's hot-path allocations, those inside iceoryx2's send, per unit id.
+    pub unit_ipc_send_allocations: std::collections::BTreeMap<String, u64>,
+    /// Real-time grant per unit id.
+    pub unit_realtime: std::collections::BTreeMap<String, String>,
 }
 
 impl Summary {
@@ -88,6 +108,7 @@ impl Summary {
             final_speed_kmh: 0.0,
             distance_m: 0.0,
             realtime_factor: 0.0,
+            timing: Timing::default(),
         };
         match report {
             Some(r) => {
@@ -98,6 +119,12 @@ impl Summary {
                 s.speed_error_kmh = r.speed_error_kmh;
                 s.deadline_misses = r.deadline_misses;
                 s.late_feedback = r.late_feedback;
+                s.timing.plant = r.timing;
+                s.timing.late_per_unit = r
+                    .units
+                    .iter()
+                    .map(|u| (u.id.clone(), u.late_feedback))
+                    .collect();
                 s.units = r.units;
                 s.end_reason = r.end_reason;
                 s.final_speed_kmh = r.final_speed_kmh;
@@ -115,6 +142,37 @@ impl Summary {
             }
         }
         s
+    }
+
+    /// Adds each unit's own report (`dyno-<id>.json`: hot-path allocations, real-time grant).
+    pub fn add_unit_reports(&mut self, dir: &Path) {
+        for u in &self.units {
+            let path = dir.join(format!("dyno-{}.json", u.id));
+            let Some(v) = std::fs::read_to_string(&path)
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            else {
+                continue;
+            };
+            if let Some(n) = v["hot_path_allocations"].as_u64() {
+                self.timing
+                    .unit_hot_path_allocations
+                    .insert(u.id.clone(), n);
+            }
+            if let Some(n) = v["ipc_send_allocations"].as_u64() {
+                self.timing
+                    .unit_ipc_send_allocations
+                    .insert(u.id.clone(), n);
+            }
+            if let Some(n) = v["ipc_loans"].as_u64() {
+                self.timing.unit_ipc_loans.insert(u.id.clone(), n);
+            }
+            if let Some(r) = v["realtime"].as_str() {
+                self.timing
+                    .unit_realtime
+                    .insert(u.id.clone(), r.to_string());
+            }
+        }
     }
 
     /// Records a fault and makes the outcome `fault`.

@@ -22,8 +22,8 @@ pub use records::Record;
 
 use anyhow::{Result, anyhow, bail};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, Ipc, LoggerProgress, MAX_AXLES, PlantState, RigDescription,
-    RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER, WAKE_EVENT_LOGGER,
+    AxleCommand, AxleFeedback, Ipc, LoggerProgress, MAX_AXLES, PlantState, PlantTiming,
+    RigDescription, RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER, WAKE_EVENT_LOGGER,
 };
 use hilrig_runtime::{clock, shutdown};
 use iceoryx2::port::subscriber::Subscriber;
@@ -60,6 +60,7 @@ pub struct LoggerReport {
 
 struct Subscriptions {
     state: Subscriber<Ipc, PlantState, ()>,
+    timing: Subscriber<Ipc, PlantTiming, ()>,
     status: Subscriber<Ipc, RigStatus, ()>,
     commands: Vec<Subscriber<Ipc, AxleCommand, ()>>,
     feedback: Vec<(usize, Subscriber<Ipc, AxleFeedback, ()>)>,
@@ -141,6 +142,12 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
             .buffer_size(SUBSCRIBER_BUFFER)
             .create()
             .map_err(|e| subscribe_err("plant/state", &e))?,
+        timing: services
+            .plant_timing()?
+            .subscriber_builder()
+            .buffer_size(256)
+            .create()
+            .map_err(|e| subscribe_err("plant/timing", &e))?,
         status: services
             .status()?
             .subscriber_builder()
@@ -153,6 +160,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
     let mut topics = Topics::default();
     let state_topic = topics.add("/plant/state", writer::Kind::State);
     let _status_topic = topics.add("/rig/status", writer::Kind::Status);
+    let timing_topic = topics.add("/plant/timing", writer::Kind::Timing);
     let mut command_topics = Vec::new();
     let mut feedback_topics = Vec::new();
     for info in &description.axles[..axle_count] {
@@ -250,6 +258,10 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
                 got = true;
                 send(&tx, Sample::Feedback(feedback_topics[i], *s))?;
             }
+        }
+        while let Ok(Some(s)) = subs.timing.receive() {
+            got = true;
+            send(&tx, Sample::Timing(timing_topic, *s))?;
         }
         while let Ok(Some(s)) = subs.status.receive() {
             got = true;

@@ -6,7 +6,7 @@
 //! Rust's shortest round-trip form (deterministic: equal bits, equal text); non-finite values,
 //! which JSON cannot carry, are written as `null`.
 
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, FixedStr, PlantState, RigStatus};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, FixedStr, PlantState, PlantTiming, RigStatus};
 use std::fmt::Write;
 
 /// A value that can be written as a JSON field.
@@ -39,6 +39,20 @@ impl JsonField for u32 {
     const JSON_TYPE: &'static str = "\"integer\"";
     fn write_json(&self, out: &mut String) {
         let _ = write!(out, "{self}");
+    }
+}
+
+impl<const N: usize> JsonField for [u64; N] {
+    const JSON_TYPE: &'static str = "\"array\"";
+    fn write_json(&self, out: &mut String) {
+        out.push('[');
+        for (i, v) in self.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            let _ = write!(out, "{v}");
+        }
+        out.push(']');
     }
 }
 
@@ -168,6 +182,16 @@ record!(AxleFeedback, "hilrig.AxleFeedback", [
     dyno_torque_nm: "N·m, positive absorbing",
     dyno_energy_absorbed_j: "J",
     dyno_energy_motoring_j: "J",
+]);
+
+record!(PlantTiming, "hilrig.PlantTiming", [
+    tick: "plant tick",
+    time_s: "s",
+    deadline_misses: "periods missed so far",
+    late_feedback: "late answers so far, per unit index",
+    wake_lateness_max_ns: "ns",
+    compute_max_ns: "ns",
+    round_trip_max_ns: "ns",
 ]);
 
 record!(RigStatus, "hilrig.RigStatus", [

@@ -6,7 +6,7 @@
 
 use crate::records::Record;
 use anyhow::{Context, Result, anyhow};
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantState, RigStatus};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantState, PlantTiming, RigStatus};
 use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -19,6 +19,7 @@ pub(crate) enum Kind {
     Status,
     Command,
     Feedback,
+    Timing,
 }
 
 /// The topics of one recording, in channel order.
@@ -48,6 +49,8 @@ pub(crate) enum Sample {
     Command(usize, AxleCommand),
     /// Topic index and the feedback.
     Feedback(usize, AxleFeedback),
+    /// Topic index and the live timing counters.
+    Timing(usize, PlantTiming),
     /// End of recording, with the samples lost per topic (in topic order).
     End(Vec<(String, u64)>),
 }
@@ -91,6 +94,7 @@ pub(crate) fn spawn(
         (RigStatus::SCHEMA_NAME, RigStatus::json_schema()),
         (AxleCommand::SCHEMA_NAME, AxleCommand::json_schema()),
         (AxleFeedback::SCHEMA_NAME, AxleFeedback::json_schema()),
+        (PlantTiming::SCHEMA_NAME, PlantTiming::json_schema()),
     ] {
         let id = out.add_schema(name, "jsonschema", schema.as_bytes())?;
         schema_ids.insert(name, id);
@@ -102,6 +106,7 @@ pub(crate) fn spawn(
             Kind::Status => RigStatus::SCHEMA_NAME,
             Kind::Command => AxleCommand::SCHEMA_NAME,
             Kind::Feedback => AxleFeedback::SCHEMA_NAME,
+            Kind::Timing => PlantTiming::SCHEMA_NAME,
         };
         channels.push(out.add_channel(schema_ids[schema], topic, "json", &BTreeMap::new())?);
     }
@@ -141,6 +146,10 @@ pub(crate) fn spawn(
                             *topic,
                             ((f.tick_echo as f64 + 1.0) * period_ns).round() as u64,
                         )
+                    }
+                    Sample::Timing(topic, t) => {
+                        t.write_json(&mut text);
+                        (*topic, ns(t.time_s))
                     }
                     Sample::End(d) => {
                         drops = d.clone();

@@ -15,16 +15,22 @@
 
 mod ports;
 mod report;
+mod timing;
 
 pub use report::{PlantReport, SpeedError, UnitEnergy};
+pub use timing::{OverrunPolicy, TimingOptions, TimingReport};
 
 use anyhow::{Context, Result, bail};
 use hilrig_config::{CycleSpec, Mode, Rig};
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, RigState};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, PlantTiming, RigState,
+};
 use hilrig_model::{AxleInput, CycleSample, Driver, Pedals, Road, Vehicle};
-use hilrig_runtime::{clock, shutdown};
+use hilrig_runtime::realtime::{self, RealtimeRequest};
+use hilrig_runtime::{alloc, clock, shutdown};
 use ports::Ports;
 use std::time::Duration;
+use timing::{LoopTiming, Notice, Reporter};
 
 /// How the plant is started (from the CLI).
 #[derive(Clone, Debug)]
@@ -36,6 +42,10 @@ pub struct PlantOptions {
     pub wait_logger: bool,
     /// How long to wait for every unit's hello (and the logger), s.
     pub hello_timeout_s: f64,
+    /// Overrun policy and deadline spin.
+    pub timing: TimingOptions,
+    /// CPU pinning, SCHED_FIFO, mlockall for the loop thread.
+    pub realtime: RealtimeRequest,
 }
 
 impl Default for PlantOptions {
@@ -44,6 +54,8 @@ impl Default for PlantOptions {
             mode: None,
             wait_logger: false,
             hello_timeout_s: 30.0,
+            timing: TimingOptions::default(),
+            realtime: RealtimeRequest::default(),
         }
     }
 }
@@ -137,7 +149,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         CycleSpec::Coast => (None, 0.0),
     };
     let period_s = rig.period_s();
-    let period_ns = (1e9 / rig.rate_hz).round() as u64;
     let axle_count = rig.axles.len();
     let unit_count = rig.units.len();
     if axle_count > MAX_AXLES || unit_count > MAX_UNITS {
@@ -148,33 +159,44 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     let mut errors = ErrorAcc::default();
     let stale_budget = rig.stale_feedback_ticks;
     let lockstep_timeout_ns = (rig.lockstep_timeout_s * 1e9) as u64;
-    let mut deadline_misses: u64 = 0;
     let mut late_total: u64 = 0;
     let mut logger_tick: u64 = u64::MAX;
     let mut end_state = RigState::Stopped;
     let end_reason: String;
 
+    let grant = realtime::apply(&options.realtime);
+    eprintln!("plant[{}]: {}", rig.name, grant.line());
+    let reporter = Reporter::start(&rig.name);
+    let mut timing = LoopTiming::new(options.timing, rig.rate_hz);
+    let timing_every_ticks = ((rig.rate_hz / 10.0).round() as u64).max(1);
     ports.set_status(RigState::Running, 0, 0.0, "running");
-    let t0_ns = clock::now_ns();
-    let mut next_deadline_ns = t0_ns;
     let mut tick: u64 = 0;
+    let allocations_at_start = alloc::allocations();
+    let loans_at_start = ports.loans;
+    let send_allocations_at_start = ports.send_allocations;
+    let mut allocations_at_tick_end = allocations_at_start;
+    let mut loans_at_tick_end = loans_at_start;
+    let mut send_allocations_at_tick_end = send_allocations_at_start;
+    timing.start();
 
     // The loop. Tick 0 uses zero torque: no unit has answered yet (one sample of transport
     // delay, as on any sampled rig).
     loop {
         // 1. pace
         match mode {
-            Mode::Realtime => {
-                clock::sleep_until_ns(next_deadline_ns);
-                let now = clock::now_ns();
-                let behind = now.saturating_sub(next_deadline_ns) / period_ns;
-                if behind > 0 {
-                    // Missed whole periods, counted from the clock; keep the grid, skip them.
-                    deadline_misses += behind;
-                    next_deadline_ns += behind * period_ns;
+            Mode::Realtime => match timing.wait_deadline() {
+                Ok(0) => {}
+                Ok(missed) => reporter.notice(Notice::Missed {
+                    tick,
+                    missed,
+                    total: timing.deadline_misses,
+                }),
+                Err(why) => {
+                    end_state = RigState::Fault;
+                    end_reason = format!("{why}: {} periods missed", timing.deadline_misses);
+                    break;
                 }
-                next_deadline_ns += period_ns;
-            }
+            },
             Mode::Lockstep => {
                 if tick > 0 {
                     let wait_logger = options.wait_logger;
@@ -189,7 +211,9 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                         end_reason = which;
                         break;
                     }
+                    timing.round_trip_until(clock::now_ns());
                 }
+                timing.tick_started();
             }
         }
         if let Some(signal) = shutdown::requested() {
@@ -201,6 +225,8 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
 
         // 2. feedback
         let mut fault: Option<usize> = None;
+        let mut answered_ns: u64 = 0;
+        let mut all_answered = tick > 0;
         for (ui, unit) in rig.units.iter().enumerate() {
             let track = &mut tracks[ui];
             let fresh = ports.read_feedback(ui, &mut track.last);
@@ -209,7 +235,9 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 if fresh && track.last.tick_echo == expected {
                     track.seen = true;
                     track.stale_ticks = 0;
+                    answered_ns = answered_ns.max(track.last.answered_ns);
                 } else {
+                    all_answered = false;
                     track.late += 1;
                     late_total += 1;
                     track.stale_ticks += 1;
@@ -234,6 +262,9 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                     }
                 }
             }
+        }
+        if mode == Mode::Realtime && all_answered && unit_count > 0 {
+            timing.round_trip_until(answered_ns);
         }
         if let Some(ui) = fault {
             end_state = RigState::Fault;
@@ -311,14 +342,36 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             pedal: pedals.accel,
             brake: pedals.brake,
             target_speed_mps: target.map_or(0.0, |t: CycleSample| t.speed_mps),
-            deadline_misses,
+            deadline_misses: timing.deadline_misses,
             late_feedback: late_total,
         });
         ports.notify_tick();
+        timing.commands_sent();
         if tick.is_multiple_of(256) {
             ports.refresh_late_joiners();
         }
+        // Live timing is wall-clock evidence: realtime only, so lockstep recordings stay
+        // bit-for-bit repeatable.
+        if mode == Mode::Realtime && tick.is_multiple_of(timing_every_ticks) {
+            let (wake_max, compute_max, rtt_max) = timing.maxima_ns();
+            let mut late = [0u64; MAX_AXLES];
+            for (ui, t) in tracks.iter().enumerate().take(unit_count) {
+                late[ui] = t.late;
+            }
+            ports.send_timing(&PlantTiming {
+                tick,
+                time_s: state.time_s,
+                deadline_misses: timing.deadline_misses,
+                late_feedback: late,
+                wake_lateness_max_ns: wake_max,
+                compute_max_ns: compute_max,
+                round_trip_max_ns: rtt_max,
+            });
+        }
         tick += 1;
+        allocations_at_tick_end = alloc::allocations();
+        loans_at_tick_end = ports.loans;
+        send_allocations_at_tick_end = ports.send_allocations;
 
         // end of run
         let t = state.time_s;
@@ -360,7 +413,14 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     report.sim_time_s = final_time_s;
     report.wall_time_s = wall_start.elapsed().as_secs_f64();
     report.end_reason = end_reason;
-    report.deadline_misses = deadline_misses;
+    report.deadline_misses = timing.deadline_misses;
+    report.timing = timing.report(
+        grant.line(),
+        allocations_at_tick_end - allocations_at_start,
+        loans_at_tick_end - loans_at_start,
+        send_allocations_at_tick_end - send_allocations_at_start,
+    );
+    drop(reporter);
     report.late_feedback = late_total;
     report.final_speed_kmh = vehicle.state().speed_mps * 3.6;
     report.distance_m = vehicle.state().distance_m;

@@ -4,9 +4,10 @@ use anyhow::{Context, Result, anyhow};
 use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, AxleInfo, FixedStr, Ipc, LoggerProgress, MAX_AXLES, MAX_UNITS,
-    PlantState, RigDescription, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello,
+    PlantState, PlantTiming, RigDescription, RigServices, RigState, RigStatus, SCHEMA_VERSION,
+    UnitHello,
 };
-use hilrig_runtime::{clock, shutdown};
+use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -20,6 +21,7 @@ pub(crate) struct Ports {
     description: Publisher<Ipc, RigDescription, ()>,
     status: Publisher<Ipc, RigStatus, ()>,
     state: Publisher<Ipc, PlantState, ()>,
+    timing: Publisher<Ipc, PlantTiming, ()>,
     commands: Vec<Publisher<Ipc, AxleCommand, ()>>,
     feedback: Vec<Subscriber<Ipc, AxleFeedback, ()>>,
     hellos: Vec<Subscriber<Ipc, UnitHello, ()>>,
@@ -32,6 +34,12 @@ pub(crate) struct Ports {
     /// Last command per axle (for the terminal command).
     last_commands: [AxleCommand; MAX_AXLES],
     fault_count: u32,
+    /// Samples loaned from iceoryx2 publishers so far.
+    pub(crate) loans: u64,
+    /// Heap allocations made inside iceoryx2's send calls so far (0.10 allocates an `Arc` per
+    /// loaned sample, and now and then more); counted so the loop can prove that it allocates
+    /// nothing itself.
+    pub(crate) send_allocations: u64,
 }
 
 fn publisher_error(rig: &str, service: &str, e: impl std::fmt::Debug) -> anyhow::Error {
@@ -73,6 +81,11 @@ impl Ports {
             .publisher_builder()
             .create()
             .map_err(|e| publisher_error(&rig.name, &name("plant/state"), e))?;
+        let timing = services
+            .plant_timing()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| publisher_error(&rig.name, &name("plant/timing"), e))?;
         let mut feedback = Vec::with_capacity(rig.units.len());
         let mut hellos = Vec::with_capacity(rig.units.len());
         for unit in &rig.units {
@@ -119,6 +132,7 @@ impl Ports {
             description,
             status,
             state,
+            timing,
             commands,
             feedback,
             hellos,
@@ -129,6 +143,8 @@ impl Ports {
             fresh: [false; MAX_UNITS],
             last_commands: [AxleCommand::default(); MAX_AXLES],
             fault_count: 0,
+            loans: 0,
+            send_allocations: 0,
         })
     }
 
@@ -348,11 +364,24 @@ impl Ports {
 
     pub(crate) fn send_command(&mut self, axle: usize, command: &AxleCommand) {
         self.last_commands[axle] = *command;
+        self.loans += 1;
+        let before = alloc::allocations();
         let _ = self.commands[axle].send_copy(*command);
+        self.send_allocations += alloc::allocations() - before;
     }
 
-    pub(crate) fn send_state(&self, state: &PlantState) {
+    pub(crate) fn send_state(&mut self, state: &PlantState) {
+        self.loans += 1;
+        let before = alloc::allocations();
         let _ = self.state.send_copy(*state);
+        self.send_allocations += alloc::allocations() - before;
+    }
+
+    pub(crate) fn send_timing(&mut self, timing: &PlantTiming) {
+        self.loans += 1;
+        let before = alloc::allocations();
+        let _ = self.timing.send_copy(*timing);
+        self.send_allocations += alloc::allocations() - before;
     }
 
     pub(crate) fn notify_tick(&self) {

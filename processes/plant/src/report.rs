@@ -62,6 +62,8 @@ pub struct PlantReport {
     pub distance_m: f64,
     /// Config hash (hex).
     pub config_hash: String,
+    /// Loop timing evidence.
+    pub timing: crate::TimingReport,
     /// Set when a signal stopped the run.
     #[serde(skip)]
     pub aborted: bool,

@@ -10,8 +10,14 @@
 //! - [`shutdown`]: SIGINT/SIGTERM/SIGHUP set one atomic flag that the hard-timed loops poll for
 //!   free; installed after iceoryx2 has put its own capture-only handlers in place.
 //! - [`exit`]: the exit codes every hilrig command uses.
+//! - [`alloc`]: a counting global allocator, the evidence that hard-timed loops allocate nothing.
+//! - [`histogram`]: latency histograms that record without allocating.
+//! - [`realtime`]: CPU pinning, SCHED_FIFO and mlockall, requested and reported.
 
+pub mod alloc;
 pub mod clock;
 pub mod exit;
+pub mod histogram;
 pub mod node;
+pub mod realtime;
 pub mod shutdown;

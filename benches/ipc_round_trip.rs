@@ -1,0 +1,364 @@
+//! Round trip plant → dyno → plant, side by side: iceoryx2 (event-driven and busy-poll), UDP on
+//! loopback and a Unix domain socket — same payloads (the real `AxleCommand` out, `AxleFeedback`
+//! back), same process layout (this process is the plant; a child process, this same binary,
+//! is the dyno), same pacing (one round trip per 1 ms tick, as the plant does at 1 kHz).
+//!
+//! `cargo bench --bench ipc_round_trip` prints p50/p99/p99.9/max per transport.
+//! `HILRIG_BENCH_SAMPLES` sets the round trips per transport (default 5000).
+
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, RigServices};
+use hilrig_runtime::clock;
+use hilrig_runtime::histogram::{LatencyHistogram, Percentiles};
+use std::net::UdpSocket;
+use std::os::unix::net::UnixDatagram;
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::time::Duration;
+
+const ROLE_ENV: &str = "HILRIG_BENCH_ECHO";
+const RIG: &str = "bench";
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Transport {
+    IceoryxEvent,
+    IceoryxBusyPoll,
+    Udp,
+    UnixSocket,
+}
+
+impl Transport {
+    const ALL: [Transport; 4] = [
+        Transport::IceoryxEvent,
+        Transport::IceoryxBusyPoll,
+        Transport::Udp,
+        Transport::UnixSocket,
+    ];
+    fn name(self) -> &'static str {
+        match self {
+            Transport::IceoryxEvent => "iceoryx2, event-driven",
+            Transport::IceoryxBusyPoll => "iceoryx2, busy-poll",
+            Transport::Udp => "UDP loopback",
+            Transport::UnixSocket => "Unix domain socket",
+        }
+    }
+    fn key(self) -> &'static str {
+        match self {
+            Transport::IceoryxEvent => "iox-event",
+            Transport::IceoryxBusyPoll => "iox-poll",
+            Transport::Udp => "udp",
+            Transport::UnixSocket => "uds",
+        }
+    }
+    fn from_key(key: &str) -> Option<Transport> {
+        Transport::ALL.into_iter().find(|t| t.key() == key)
+    }
+}
+
+fn as_bytes<T: Copy>(value: &T) -> &[u8] {
+    // SAFETY: T is a plain #[repr(C)] Copy struct of numbers; reading its bytes is defined.
+    unsafe { std::slice::from_raw_parts((value as *const T).cast::<u8>(), size_of::<T>()) }
+}
+
+fn from_bytes<T: Copy + Default>(bytes: &[u8]) -> T {
+    let mut value = T::default();
+    let n = bytes.len().min(size_of::<T>());
+    // SAFETY: T is a plain #[repr(C)] struct of numbers; any byte pattern is a valid value.
+    unsafe {
+        std::ptr::copy_nonoverlapping(bytes.as_ptr(), (&mut value as *mut T).cast::<u8>(), n)
+    };
+    value
+}
+
+fn answer(command: &AxleCommand) -> AxleFeedback {
+    AxleFeedback {
+        tick_echo: command.tick,
+        shaft_speed_radps: command.shaft_speed_setpoint_radps,
+        answered_ns: clock::now_ns(),
+        ..Default::default()
+    }
+}
+
+fn socket_dir() -> PathBuf {
+    std::env::temp_dir().join(format!("hilrig-bench-{}", std::process::id()))
+}
+
+// ---- the dyno side (child process) ----
+
+fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
+    match transport {
+        Transport::IceoryxEvent | Transport::IceoryxBusyPoll => {
+            let node = hilrig_runtime::node::create("bench-dyno").unwrap();
+            let s = RigServices::new(&node, RIG);
+            let commands = s
+                .axle_command("a")
+                .unwrap()
+                .subscriber_builder()
+                .buffer_size(4)
+                .create()
+                .unwrap();
+            let feedback = s
+                .axle_feedback("a")
+                .unwrap()
+                .publisher_builder()
+                .create()
+                .unwrap();
+            let tick = s.tick_event().unwrap().listener_builder().create().unwrap();
+            let wake = s
+                .plant_wake_event()
+                .unwrap()
+                .notifier_builder()
+                .create()
+                .unwrap();
+            let ready = s
+                .unit_hello("a")
+                .unwrap()
+                .publisher_builder()
+                .create()
+                .unwrap();
+            let _ = ready.send_copy(Default::default());
+            let mut answered = 0;
+            let start = clock::now_ns();
+            while answered < samples && clock::now_ns() - start < 120_000_000_000 {
+                if transport == Transport::IceoryxEvent {
+                    let _ = tick.timed_wait(|_| {}, Duration::from_millis(100));
+                }
+                while let Ok(Some(c)) = commands.receive() {
+                    let _ = feedback.send_copy(answer(&c));
+                    if transport == Transport::IceoryxEvent {
+                        let _ = wake.notify();
+                    }
+                    answered += 1;
+                }
+                if transport == Transport::IceoryxBusyPoll {
+                    core::hint::spin_loop();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Transport::Udp => {
+            let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+            std::fs::write(
+                parent_dir.join("udp-port"),
+                socket.local_addr().unwrap().port().to_string(),
+            )
+            .unwrap();
+            let mut buf = [0u8; 512];
+            for _ in 0..samples {
+                let (n, from) = socket.recv_from(&mut buf).unwrap();
+                let c: AxleCommand = from_bytes(&buf[..n]);
+                socket.send_to(as_bytes(&answer(&c)), from).unwrap();
+            }
+        }
+        Transport::UnixSocket => {
+            let path = parent_dir.join("dyno.sock");
+            let socket = UnixDatagram::bind(&path).unwrap();
+            let mut buf = [0u8; 512];
+            for _ in 0..samples {
+                let (n, from) = socket.recv_from(&mut buf).unwrap();
+                let c: AxleCommand = from_bytes(&buf[..n]);
+                let to = from.as_pathname().unwrap().to_path_buf();
+                socket.send_to(as_bytes(&answer(&c)), to).unwrap();
+            }
+        }
+    }
+}
+
+// ---- the plant side (this process) ----
+
+fn spawn_echo(transport: Transport, samples: u64, dir: &std::path::Path, prefix: &str) -> Child {
+    Command::new(std::env::current_exe().unwrap())
+        .env(
+            ROLE_ENV,
+            format!("{}:{samples}:{}", transport.key(), dir.display()),
+        )
+        .env(hilrig_runtime::node::PREFIX_ENV, prefix)
+        .spawn()
+        .unwrap()
+}
+
+fn wait_for_file(path: &std::path::Path) {
+    for _ in 0..2000 {
+        if path.exists() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    panic!("{} never appeared", path.display());
+}
+
+fn measure(transport: Transport, samples: u64) -> Percentiles {
+    let dir = socket_dir();
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let prefix = format!("hb{}_", std::process::id());
+    // SAFETY: setting our own environment before starting threads of our own.
+    unsafe { std::env::set_var(hilrig_runtime::node::PREFIX_ENV, &prefix) };
+    let warmup = 200;
+    let mut child = spawn_echo(transport, samples + warmup, &dir, &prefix);
+    let mut histogram = LatencyHistogram::new();
+    let period_ns = 1_000_000;
+    let mut command = AxleCommand {
+        shaft_speed_setpoint_radps: 100.0,
+        ..Default::default()
+    };
+    match transport {
+        Transport::IceoryxEvent | Transport::IceoryxBusyPoll => {
+            let node = hilrig_runtime::node::create("bench-plant").unwrap();
+            let s = RigServices::new(&node, RIG);
+            let commands = s
+                .axle_command("a")
+                .unwrap()
+                .publisher_builder()
+                .create()
+                .unwrap();
+            let feedback = s
+                .axle_feedback("a")
+                .unwrap()
+                .subscriber_builder()
+                .buffer_size(4)
+                .create()
+                .unwrap();
+            let tick = s.tick_event().unwrap().notifier_builder().create().unwrap();
+            let wake = s
+                .plant_wake_event()
+                .unwrap()
+                .listener_builder()
+                .create()
+                .unwrap();
+            let ready = s
+                .unit_hello("a")
+                .unwrap()
+                .subscriber_builder()
+                .create()
+                .unwrap();
+            while ready.receive().ok().flatten().is_none() {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            let mut next = clock::now_ns();
+            for k in 0..samples + warmup {
+                next += period_ns;
+                clock::sleep_until_ns(next);
+                command.tick = k;
+                let sent = clock::now_ns();
+                commands.send_copy(command).unwrap();
+                if transport == Transport::IceoryxEvent {
+                    let _ = tick.notify();
+                }
+                loop {
+                    if let Ok(Some(f)) = feedback.receive()
+                        && f.tick_echo == k
+                    {
+                        break;
+                    }
+                    if transport == Transport::IceoryxEvent {
+                        let _ = wake.timed_wait(|_| {}, Duration::from_millis(100));
+                    } else {
+                        core::hint::spin_loop();
+                    }
+                }
+                if k >= warmup {
+                    histogram.record_ns(clock::now_ns() - sent);
+                }
+            }
+        }
+        Transport::Udp => {
+            wait_for_file(&dir.join("udp-port"));
+            let port: u16 = std::fs::read_to_string(dir.join("udp-port"))
+                .unwrap()
+                .trim()
+                .parse()
+                .unwrap();
+            let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+            socket.connect(("127.0.0.1", port)).unwrap();
+            let mut buf = [0u8; 512];
+            let mut next = clock::now_ns();
+            for k in 0..samples + warmup {
+                next += period_ns;
+                clock::sleep_until_ns(next);
+                command.tick = k;
+                let sent = clock::now_ns();
+                socket.send(as_bytes(&command)).unwrap();
+                let n = socket.recv(&mut buf).unwrap();
+                let f: AxleFeedback = from_bytes(&buf[..n]);
+                assert_eq!(f.tick_echo, k);
+                if k >= warmup {
+                    histogram.record_ns(clock::now_ns() - sent);
+                }
+            }
+        }
+        Transport::UnixSocket => {
+            let server = dir.join("dyno.sock");
+            wait_for_file(&server);
+            let socket = UnixDatagram::bind(dir.join("plant.sock")).unwrap();
+            socket.connect(&server).unwrap();
+            let mut buf = [0u8; 512];
+            let mut next = clock::now_ns();
+            for k in 0..samples + warmup {
+                next += period_ns;
+                clock::sleep_until_ns(next);
+                command.tick = k;
+                let sent = clock::now_ns();
+                socket.send(as_bytes(&command)).unwrap();
+                let n = socket.recv(&mut buf).unwrap();
+                let f: AxleFeedback = from_bytes(&buf[..n]);
+                assert_eq!(f.tick_echo, k);
+                if k >= warmup {
+                    histogram.record_ns(clock::now_ns() - sent);
+                }
+            }
+        }
+    }
+    let _ = child.wait();
+    let _ = std::fs::remove_dir_all(&dir);
+    histogram.percentiles_us()
+}
+
+fn main() {
+    if let Ok(role) = std::env::var(ROLE_ENV) {
+        let mut parts = role.splitn(3, ':');
+        let transport = Transport::from_key(parts.next().unwrap()).unwrap();
+        let samples: u64 = parts.next().unwrap().parse().unwrap();
+        echo(transport, samples, PathBuf::from(parts.next().unwrap()));
+        return;
+    }
+    // `cargo bench` passes `--bench`; `cargo test --benches` passes nothing: run a smoke pass.
+    let benching = std::env::args().any(|a| a == "--bench");
+    let samples: u64 = std::env::var("HILRIG_BENCH_SAMPLES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(if benching { 5000 } else { 50 });
+    println!(
+        "round trip plant → dyno → plant, {samples} round trips per transport at 1 kHz, payload {} B out / {} B back",
+        size_of::<AxleCommand>(),
+        size_of::<AxleFeedback>()
+    );
+    println!("| transport | p50 µs | p99 µs | p99.9 µs | max µs |");
+    println!("|---|---|---|---|---|");
+    let mut results = Vec::new();
+    for t in Transport::ALL {
+        let p = measure(t, samples);
+        println!(
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            t.name(),
+            p.p50,
+            p.p99,
+            p.p999,
+            p.max
+        );
+        results.push((t, p));
+    }
+    let udp = results
+        .iter()
+        .find(|(t, _)| *t == Transport::Udp)
+        .map(|(_, p)| p.p99)
+        .unwrap_or(0.0);
+    for (t, p) in &results {
+        if matches!(t, Transport::IceoryxEvent | Transport::IceoryxBusyPoll) && p.p99 > 0.0 {
+            println!(
+                "{}: p99 {:.1}× lower than UDP loopback",
+                t.name(),
+                udp / p.p99
+            );
+        }
+    }
+}

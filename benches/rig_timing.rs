@@ -1,0 +1,179 @@
+//! Whole-rig timing, multi-process, with a logger attached (real `hilrig run`):
+//! 1. realtime loop quality at 1, 5 and 10 kHz with 2 and 4 simulated units: missed periods,
+//!    wake lateness and loop round-trip percentiles;
+//! 2. lockstep throughput: simulated seconds per wall second for the 2-axle car and the 3-axle
+//!    truck on a long cycle.
+//!
+//! `cargo bench --bench rig_timing` prints the README's tables. `HILRIG_BENCH_SECONDS` sets the
+//! realtime run length (default 60 s), `HILRIG_BENCH_LOCKSTEP_S` the lockstep cycle length
+//! (default 1800 s). Under `cargo test --benches` it runs a short smoke pass.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const CAR: &str = include_str!("../config/rigs/awd-car.toml");
+const TRUCK: &str = include_str!("../config/rigs/truck-6x6.toml");
+
+fn env_f64(name: &str, default: f64) -> f64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// A 4-axle, 4-unit rig: the truck with a fourth driven axle.
+fn four_axle() -> String {
+    TRUCK
+        .replace("name = \"truck-6x6\"", "name = \"truck-8x8\"")
+        .replace("x_m = 2.6", "x_m = 3.0")
+        + r#"
+[[axle]]
+id = "second"
+unit = "second"
+x_m = 1.6
+wheel_radius_m = 0.53
+inertia_kgm2 = 35.0
+gear_ratio = 5.0
+brake_torque_max_nm = 18000.0
+
+[[unit]]
+id = "second"
+backend = "sim"
+peak_torque_nm = 1900.0
+max_power_kw = 170.0
+max_speed_rpm = 2600.0
+inertia_kgm2 = 1.5
+[unit.dyno]
+inertia_kgm2 = 3.0
+torque_max_nm = 4000.0
+power_max_kw = 260.0
+"#
+}
+
+fn with(base: &str, mode: &str, rate_hz: u32, cycle: &str, duration_s: f64) -> String {
+    base.replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""))
+        .replace("rate_hz = 1000", &format!("rate_hz = {rate_hz}"))
+        .replace(
+            "cycle = \"builtin:hilrig-default\"",
+            &format!("cycle = \"{cycle}\""),
+        )
+        .replace("[run]\n", &format!("[run]\nduration_s = {duration_s}\n"))
+}
+
+/// A cycle of `length_s` seconds: the default cycle's speed trace repeated (flat road).
+fn long_cycle_csv(length_s: f64) -> String {
+    let mut cycle = hilrig_model::Cycle::builtin("hilrig-default").expect("built-in cycle");
+    let period_s = cycle.duration_s();
+    let mut out = String::from("time_s,speed_mps\n");
+    let mut t: f64 = 0.0;
+    while t <= length_s {
+        let s = cycle.sample(t % period_s);
+        out.push_str(&format!("{t},{}\n", s.speed_mps));
+        t += 0.5;
+    }
+    out
+}
+
+fn run_rig(dir: &Path, name: &str, config: &str) -> serde_json::Value {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, config).unwrap();
+    let out = dir.join(name);
+    let status = Command::new(env!("CARGO_BIN_EXE_hilrig"))
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("HILRIG_IPC_PREFIX", format!("hbr{}_", std::process::id()))
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(status.success(), "{name}: {}", summary["faults"]);
+    summary
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .unwrap_or_default()
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split(':').nth(1))
+        .unwrap_or("unknown CPU")
+        .trim()
+        .to_string();
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    format!(
+        "{} × {cpu}, Linux {}",
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        kernel.trim()
+    )
+}
+
+fn main() {
+    let benching = std::env::args().any(|a| a == "--bench");
+    let realtime_s = env_f64("HILRIG_BENCH_SECONDS", if benching { 60.0 } else { 1.0 });
+    let lockstep_s = env_f64(
+        "HILRIG_BENCH_LOCKSTEP_S",
+        if benching { 1800.0 } else { 5.0 },
+    );
+    let dir: PathBuf =
+        std::env::temp_dir().join(format!("hilrig-rig-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    println!("machine: {}", machine());
+
+    println!("\nrealtime, logger attached, {realtime_s} s per run");
+    println!(
+        "| units | rate | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | round trip p50/p99/p99.9 µs | late answers |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    let rigs = [("2", CAR.to_string()), ("4", four_axle())];
+    for (units, base) in &rigs {
+        for rate in [1000u32, 5000, 10000] {
+            let name = format!("rt-{units}-{rate}");
+            let s = run_rig(
+                &dir,
+                &name,
+                &with(base, "realtime", rate, "builtin:hilrig-default", realtime_s),
+            );
+            let t = &s["timing"];
+            let w = &t["wake_lateness_us"];
+            let r = &t["loop_round_trip_us"];
+            let ticks = s["ticks"].as_u64().unwrap_or(0);
+            let missed = s["deadline_misses"].as_u64().unwrap_or(0);
+            println!(
+                "| {units} | {} kHz | {ticks} | {missed} ({:.3} %) | {:.0} / {:.0} / {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {} |",
+                rate / 1000,
+                100.0 * missed as f64 / (ticks + missed).max(1) as f64,
+                w["p50"].as_f64().unwrap_or(0.0),
+                w["p99"].as_f64().unwrap_or(0.0),
+                w["p99_9"].as_f64().unwrap_or(0.0),
+                w["max"].as_f64().unwrap_or(0.0),
+                r["p50"].as_f64().unwrap_or(0.0),
+                r["p99"].as_f64().unwrap_or(0.0),
+                r["p99_9"].as_f64().unwrap_or(0.0),
+                s["late_feedback"],
+            );
+        }
+    }
+
+    println!(
+        "\nlockstep throughput, logger attached, {lockstep_s} s cycle (the default cycle repeated)"
+    );
+    println!("| rig | simulated s | wall s | × real time |");
+    println!("|---|---|---|---|");
+    std::fs::write(dir.join("long.csv"), long_cycle_csv(lockstep_s)).unwrap();
+    for (name, base) in [("awd-car", CAR), ("truck-6x6", TRUCK)] {
+        let s = run_rig(
+            &dir,
+            &format!("ls-{name}"),
+            &with(base, "lockstep", 1000, "long.csv", lockstep_s),
+        );
+        let sim = s["sim_time_s"].as_f64().unwrap_or(0.0);
+        let wall = s["wall_time_s"].as_f64().unwrap_or(f64::NAN);
+        println!("| {name} | {sim:.0} | {wall:.1} | {:.1} |", sim / wall);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -7,6 +7,7 @@
 mod harness;
 
 mod config_errors;
+mod coupling;
 mod determinism;
 mod end_to_end;
 mod shutdown;

@@ -9,7 +9,8 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use hilrig_model::{
-    AxleInput, AxleParams, Cycle, Driver, DriverParams, MAX_AXLES, Road, Vehicle, VehicleParams,
+    AxleInput, AxleParams, Cycle, Driver, DriverParams, FrictionZone, MAX_AXLES, Road, Route,
+    Vehicle, VehicleParams, ZoneFriction,
 };
 
 /// Shaft torque at full accelerator, per driven axle, N·m.
@@ -59,6 +60,30 @@ struct Plant {
     n: usize,
     time_s: f64,
     duration_s: f64,
+    /// `Some`: step on this route (grade profile + friction zones looked up every sub-step)
+    route: Option<Route>,
+}
+
+/// A 5 km route with a grade point every 25 m and a wet/half-friction zone every 100 m: a
+/// worst case for the per-sub-step look-ups (binary searches over 200 points and 50 zones).
+fn busy_route() -> Route {
+    Route::new(
+        (0..200)
+            .map(|k| (25.0 * k as f64, 0.05 * (0.1 * k as f64).sin()))
+            .collect(),
+        (0..50)
+            .map(|k| FrictionZone {
+                from_m: 100.0 * k as f64,
+                to_m: 100.0 * k as f64 + 30.0,
+                friction: if k % 2 == 0 {
+                    ZoneFriction::surface("wet_asphalt").unwrap()
+                } else {
+                    ZoneFriction::Scale(0.5)
+                },
+            })
+            .collect(),
+    )
+    .unwrap()
 }
 
 impl Plant {
@@ -75,6 +100,7 @@ impl Plant {
             n,
             time_s: 0.0,
             duration_s,
+            route: None,
         }
     }
 
@@ -93,8 +119,15 @@ impl Plant {
             input.shaft_torque_nm = pedals.accel * PEAK_TORQUE_NM;
             input.brake = pedals.brake;
         }
-        self.vehicle
-            .step(dt_s, Road::with_grade(target.grade), &self.inputs[..self.n]);
+        let inputs = &self.inputs[..self.n];
+        match &self.route {
+            None => self
+                .vehicle
+                .step(dt_s, Road::with_grade(target.grade), inputs),
+            Some(route) => self
+                .vehicle
+                .step_on_route(dt_s, route, target.grade, inputs),
+        }
     }
 }
 
@@ -113,6 +146,17 @@ fn bench_tick(c: &mut Criterion) {
         }
         group.finish();
     }
+    // The 4-axle 1 kHz tick on a route: grade from the route's profile, friction per axle.
+    let mut group = c.benchmark_group("tick_1khz_route");
+    let mut plant = Plant::new(4);
+    plant.route = Some(busy_route());
+    for _ in 0..40_000 {
+        plant.tick(1e-3);
+    }
+    group.bench_function(BenchmarkId::new("axles", 4), |b| {
+        b.iter(|| plant.tick(black_box(1e-3)))
+    });
+    group.finish();
 }
 
 criterion_group!(benches, bench_tick);

@@ -54,7 +54,7 @@ pub struct RawRoadLoad {
 }
 
 /// `road_load_epa = { a_lbf, b_lbf_per_mph, c_lbf_per_mph2 }`: EPA target coefficients,
-/// F [lbf] = A + B·v + C·v² with v in mph.
+/// F = A + B·v + C·v², F in lbf and v in mph.
 #[derive(Debug, Deserialize, Clone, Copy)]
 #[serde(deny_unknown_fields)]
 pub struct RawRoadLoadEpa {
@@ -64,7 +64,7 @@ pub struct RawRoadLoadEpa {
 }
 
 /// `road_load_wltp = { f0_n, f1_n_per_kmh, f2_n_per_kmh2 }`: WLTP road-load coefficients,
-/// F [N] = f0 + f1·v + f2·v² with v in km/h.
+/// F = f0 + f1·v + f2·v², F in N and v in km/h.
 #[derive(Debug, Deserialize, Clone, Copy)]
 #[serde(deny_unknown_fields)]
 pub struct RawRoadLoadWltp {

@@ -133,6 +133,9 @@ pub struct AxleFeedback {
     pub shaft_speed_radps: f64,
     /// Measured shaft torque at the sensor between power unit and dyno, N·m, positive driving.
     pub shaft_torque_nm: f64,
+    /// Measured shaft acceleration over the tick, rad/s². With the rotor inertia J_u ahead of
+    /// the sensor, `T_s + J_u·α` is the unit's own (air-gap) torque: what the plant integrates.
+    pub shaft_accel_radps2: f64,
     /// The setpoint the unit tracked (echo), rad/s.
     pub shaft_speed_setpoint_radps: f64,
     /// Torque the power unit was asked for, N·m.

@@ -17,9 +17,14 @@
 //!   receives η_o of the wheel's power, so the wheel must supply T_shaft·G/η_o (a factor η_o
 //!   would create energy). With J_u = 0, T_shaft' = T_shaft and this is thesis eq. 2.1.
 //! * Tyre (transient slip, relaxation length σ): `σ·dκ'/dt + |v|·κ' = ω·r − v`,
-//!   `Fx = Fz·μ(κ')·friction_scale` (+ low-speed damping, below).
-//! * Normal loads with load transfer (PHYSICS §4), using the acceleration of the *previous*
-//!   sub-step: Fz depends on dv/dt, which depends on Fx, which depends on Fz — an algebraic loop.
+//!   `Fx = Fz·μ(κ')·λ_i` (+ low-speed damping, below), λ_i the road friction scale under axle
+//!   i: one value for all axles ([`Vehicle::step`]), one per axle
+//!   ([`Vehicle::step_with_axle_friction`]), or looked up every sub-step on a [`Route`] at the
+//!   axle's own position `distance_m + x_m` ([`Vehicle::step_on_route`], which also takes the
+//!   grade from the route's profile at the CG).
+//! * Normal loads with load transfer (PHYSICS §4; 3+ axles by stiffness, tandem bogies as one
+//!   support split 50/50, see [`Vehicle::normal_loads`]), using the acceleration of the
+//!   *previous* sub-step: Fz depends on dv/dt, which depends on Fx, which depends on Fz — an algebraic loop.
 //!   Lagging it one sub-step (≤ 0.25 ms) breaks the loop; the loop gain is
 //!   (h/L)·|μ_f − μ_r| < 1, so the lag is a contraction and cannot oscillate.
 //!
@@ -35,11 +40,14 @@
 //! where the virtual inertia is small and the unit is a big motor.
 //!
 //! Instead the model puts the rotor inertia in its own state, `J_eff = J + G²·J_u`, and adds
-//! back what the sensor could not see using the shaft acceleration *it commanded* over the
-//! previous step: `T_shaft' = T_s + J_u·α*_shaft,prev`. With perfect tracking
-//! (α_shaft = α*_shaft,prev) this is exactly T_u, so the model is the vehicle with the rotor
-//! included, `(J + G²·J_u)·ω̇ = G·η·T_u − …`, and there is no feedback of measured acceleration
-//! left to go unstable. (The only approximation: a real gear would see the rotor's inertia
+//! back what the sensor could not see using the shaft acceleration *the stand measured* over
+//! the same sample: `T_shaft' = T_s + J_u·α_measured = T_u`, the unit's own (air-gap) torque,
+//! whatever the stand's tracking. The model is then the vehicle with the rotor included,
+//! `(J + G²·J_u)·ω̇ = G·η·T_u − …`, and its input no longer depends on how the stand moved:
+//! the delayed inertia loop above is gone. (An earlier version used the acceleration the model
+//! *commanded*; that equals T_u only while the stand tracks perfectly, and when a dyno falls
+//! behind — wheel spin beyond its torque — the difference J_u·(α* − α) fed back positively and
+//! the virtual wheel ran away.) (The only approximation: a real gear would see the rotor's inertia
 //! torque through η, giving J + η·G²·J_u; the difference is (1 − η)·G²·J_u.)
 //!
 //! ## Integration: semi-implicit sub-steps
@@ -122,6 +130,9 @@ const MAX_SUB_STEPS: f64 = 100_000.0;
 pub struct AxleInput {
     /// torque measured at the stand's shaft sensor, N·m, positive = driving the wheel forward
     pub shaft_torque_nm: f64,
+    /// shaft acceleration the stand measured over the same sample, rad/s² (0 for a torque
+    /// source without a rotor ahead of a sensor); see "Inertia compensation" in the module doc
+    pub shaft_accel_radps2: f64,
     /// friction brake demand 0..1 (of `brake_torque_max_nm`)
     pub brake: f64,
 }
@@ -134,7 +145,7 @@ pub struct AxleState {
     /// gear_ratio·omega, rad/s: the speed setpoint for the stand
     pub shaft_speed_radps: f64,
     /// time derivative of the shaft speed over the last step, rad/s² (for the dyno's inertia
-    /// feed-forward; also what the model uses for inertia compensation in the next step)
+    /// feed-forward)
     pub shaft_accel_radps2: f64,
     /// the transient slip state κ' used for Fx, dimensionless
     pub slip: f64,
@@ -157,7 +168,7 @@ pub struct AxleState {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Energy {
     /// ∫ T_shaft'·ω_shaft dt: energy delivered into the virtual driveline at the shaft (with
-    /// inertia compensation, T_shaft' = T_s + J_u·α*; negative = recovered by the units)
+    /// inertia compensation, T_shaft' = T_s + J_u·α; negative = recovered by the units)
     pub shaft_j: f64,
     /// ∫ T_wheel·ω dt: energy delivered to the wheels by the driveline
     pub wheel_drive_j: f64,
@@ -634,8 +645,8 @@ impl Vehicle {
         let h_s = dt_s / sub_steps;
         let sub_steps = sub_steps as usize;
 
-        // Per-axle inputs for the whole step. The compensated shaft torque
-        // T_s + J_u·α*_prev uses the shaft acceleration commanded over the previous step.
+        // Per-axle inputs for the whole step. The compensated shaft torque T_s + J_u·α is the
+        // unit's own torque (α measured by the stand over the same sample).
         let mut shaft_torque_nm = [0.0; MAX_AXLES];
         let mut brake_capacity_nm = [0.0; MAX_AXLES];
         let mut omega_start_radps = [0.0; MAX_AXLES];
@@ -652,7 +663,12 @@ impl Vehicle {
             } else {
                 0.0
             };
-            shaft_torque_nm[i] = t_s + c.unit_inertia_kgm2 * self.state.axles[i].shaft_accel_radps2;
+            let accel_radps2 = if input.shaft_accel_radps2.is_finite() {
+                input.shaft_accel_radps2
+            } else {
+                0.0
+            };
+            shaft_torque_nm[i] = t_s + c.unit_inertia_kgm2 * accel_radps2;
             brake_capacity_nm[i] = brake * c.brake_max_nm;
             omega_start_radps[i] = self.state.axles[i].omega_radps;
         }

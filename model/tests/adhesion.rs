@@ -58,6 +58,7 @@ fn launch(p: VehicleParams, drive: Drive, torque_nm: f64, dt_s: f64) -> (f64, f6
     let inputs = [front, rear].map(|t| AxleInput {
         shaft_torque_nm: t,
         brake: 0.0,
+        ..Default::default()
     });
     let mut v = Vehicle::new(p, 0.0).unwrap();
     let mut a_max = f64::NEG_INFINITY;

@@ -36,6 +36,7 @@ fn program(k: usize) -> (AxleInput, Road) {
         AxleInput {
             shaft_torque_nm: torque,
             brake,
+            ..Default::default()
         },
         Road {
             grade: 0.1 * (0.2 * t).sin(),
@@ -103,6 +104,7 @@ fn route_steps_and_pedal_profiles_do_not_allocate() {
         let input = AxleInput {
             shaft_torque_nm: 200.0 * p.accel,
             brake: p.brake,
+            ..Default::default()
         };
         v.step_on_route(1e-3, &route, 0.01, &[input; 3]);
         v.step_with_axle_friction(1e-3, 0.02, &[1.0, 0.5, 0.5], &[input; 3]);
@@ -134,6 +136,7 @@ fn input_length_mismatch_is_tolerated() {
     let drive = AxleInput {
         shaft_torque_nm: 100.0,
         brake: 0.0,
+        ..Default::default()
     };
     v.step(1e-3, Road::default(), &[]);
     v.step(1e-3, Road::default(), &[drive]);

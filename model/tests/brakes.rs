@@ -13,6 +13,7 @@ fn brake_holds_on_18_percent_for_60_s_and_release_rolls_back() {
         let hold = [AxleInput {
             shaft_torque_nm: 0.0,
             brake: 1.0,
+            ..Default::default()
         }; 2];
         let steps = (60.0 / dt_s).round() as usize;
         let mut settled_x = 0.0;
@@ -71,6 +72,7 @@ fn partial_brake_too_weak_slips_against_motion() {
     let weak = [AxleInput {
         shaft_torque_nm: 0.0,
         brake: 0.05,
+        ..Default::default()
     }; 2];
     for _ in 0..2000 {
         v.step(1e-3, Road::with_grade(0.18), &weak);
@@ -88,6 +90,7 @@ fn braking_to_a_stop_on_the_flat_stays_stopped() {
     let brake = [AxleInput {
         shaft_torque_nm: 0.0,
         brake: 0.5,
+        ..Default::default()
     }; 2];
     let mut x = Vec::new();
     for _ in 0..10_000 {

@@ -47,6 +47,7 @@ fn follow(cycle_name: &str, dt_s: f64) -> Run {
         let input = AxleInput {
             shaft_torque_nm: pedals.accel * SHAFT_TORQUE_MAX_NM,
             brake: pedals.brake,
+            ..Default::default()
         };
         vehicle.step(dt_s, Road::with_grade(target.grade), &[input; 2]);
         let err =

@@ -50,6 +50,7 @@ fn run_energy_check(params: VehicleParams, dt_s: f64) {
             &[AxleInput {
                 shaft_torque_nm: torque,
                 brake,
+                ..Default::default()
             }; 2],
         );
         let s = v.state();

@@ -86,6 +86,7 @@ fn drive_cycle(dt_s: f64) -> Totals {
         let input = AxleInput {
             shaft_torque_nm: torque_nm,
             brake: pedals.brake * (1.0 - REGEN_SHARE),
+            ..Default::default()
         };
         v.step(dt_s, Road::with_grade(target.grade), &[input; 2]);
         let s = v.state();

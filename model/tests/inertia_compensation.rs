@@ -2,7 +2,8 @@
 //!
 //! The stand is simulated here: its rotor (J_u) follows the commanded shaft speed with a
 //! first-order lag τ (a speed-controlled dyno), the unit produces T_u, and the sensor between
-//! rotor and dyno reads T_s = T_u − J_u·α_rotor, which reaches the model one step late.
+//! rotor and dyno reads T_s = T_u − J_u·α_rotor, which reaches the model one step late together
+//! with the rotor acceleration the stand measured over the same step.
 
 use hilrig_model::{AxleInput, Road, Vehicle, VehicleParams};
 
@@ -95,6 +96,7 @@ fn run_with_stands(
                 v.state().axles[i].shaft_speed_radps,
                 unit_torque_nm(t),
             );
+            inputs[i].shaft_accel_radps2 = stand.rotor_accel_radps2;
         }
         speeds.push(v.state().speed_mps);
     }
@@ -115,6 +117,7 @@ fn run_reference(dt_s: f64, duration_s: f64) -> Vec<f64> {
         let input = AxleInput {
             shaft_torque_nm: unit_torque_nm(t),
             brake: 0.0,
+            ..Default::default()
         };
         v.step(dt_s, Road::default(), &[input; 2]);
         speeds.push(v.state().speed_mps);

@@ -147,6 +147,7 @@ fn step_reports_loads_with_transfer() {
     let inputs = [hilrig_model::AxleInput {
         shaft_torque_nm: 0.0,
         brake: 0.6,
+        ..Default::default()
     }; 2];
     for _ in 0..300 {
         v.step(1e-3, hilrig_model::Road::default(), &inputs);

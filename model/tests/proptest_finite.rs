@@ -128,6 +128,7 @@ proptest! {
                     shaft_torque_nm: torque * torque_scale[i]
                         - unit_inertia[i] * v.state().axles[i].shaft_accel_radps2,
                     brake: if torque > 0.0 { 0.0 } else { brake },
+                    ..Default::default()
                 };
             }
             let shaft_before = v.state().energy.shaft_j;
@@ -161,7 +162,7 @@ proptest! {
         count in 0usize..12,
     ) {
         let mut v = Vehicle::new(VehicleParams::example_car(), 10.0).unwrap();
-        let inputs = vec![AxleInput { shaft_torque_nm: torque, brake }; count];
+        let inputs = vec![AxleInput { shaft_torque_nm: torque, brake, ..Default::default() }; count];
         v.step(dt, Road { grade, friction_scale: friction }, &inputs);
         // Torques beyond any machine (|T| ≫ 1e6 N·m) are not required to stay finite; sane ones are.
         if torque.abs() < 1e5 && (dt.is_nan() || dt < 1.0) {

@@ -111,6 +111,7 @@ fn four_axles_with_bogies_split_evenly_and_balance() {
             &[AxleInput {
                 shaft_torque_nm: 200.0,
                 brake: 0.0,
+                ..Default::default()
             }; 4],
         );
     }
@@ -174,6 +175,7 @@ fn friction_zone_acts_per_axle_only_inside_the_zone() {
     let drive = [AxleInput {
         shaft_torque_nm: 250.0,
         brake: 0.0,
+        ..Default::default()
     }; 2];
     let mut on_route = Vehicle::new(p.clone(), 0.0).unwrap();
     let mut flat = Vehicle::new(p, 0.0).unwrap();
@@ -276,6 +278,7 @@ fn grade_profile_interpolates_and_replaces_the_cycle_grade() {
     let input = [AxleInput {
         shaft_torque_nm: 80.0,
         brake: 0.0,
+        ..Default::default()
     }; 2];
     for _ in 0..2000 {
         a.step_on_route(1e-3, &constant, 0.0, &input);
@@ -288,6 +291,7 @@ fn grade_profile_interpolates_and_replaces_the_cycle_grade() {
     let drive = [AxleInput {
         shaft_torque_nm: 150.0,
         brake: 0.0,
+        ..Default::default()
     }; 2];
     while v.state().distance_m < 280.0 {
         v.step_on_route(1e-3, &route, 0.0, &drive);

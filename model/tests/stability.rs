@@ -55,6 +55,7 @@ fn launch_on_dry_is_smooth_and_dt_independent() {
     let torque = AxleInput {
         shaft_torque_nm: 100.0,
         brake: 0.0,
+        ..Default::default()
     };
     let mut final_speeds = vec![];
     for dt in DTS_S {
@@ -100,6 +101,7 @@ fn launch_on_ice_spins_but_stays_bounded() {
         let input = AxleInput {
             shaft_torque_nm: torque_nm,
             brake: 0.0,
+            ..Default::default()
         };
         let curve = TyreCurve::preset(tyre).unwrap();
         let (_, mu_peak) = curve.peak();
@@ -148,6 +150,7 @@ fn full_lock_up_on_wet_stops_and_stays() {
     let input = AxleInput {
         shaft_torque_nm: 0.0,
         brake: 1.0,
+        ..Default::default()
     };
     let curve = TyreCurve::preset("mf_wet").unwrap();
     let (_, mu_peak) = curve.peak();

@@ -88,6 +88,7 @@ fn run(preset: &str, rate_hz: f64) -> Run {
     let brake = [AxleInput {
         shaft_torque_nm: 0.0,
         brake: 1.0,
+        ..Default::default()
     }; 2];
     let mut stopped_at = None;
     let (mut locked_steps, mut sliding_steps) = (0usize, 0usize);

@@ -31,6 +31,7 @@ fn steady_state_check(tyre: &str, friction_scale: f64, grade: f64, torque_split:
     let inputs = torques.map(|t| AxleInput {
         shaft_torque_nm: t,
         brake: 0.0,
+        ..Default::default()
     });
     let steps = (12.0 * 1850.0 / b / 1e-3) as usize;
     for _ in 0..steps {

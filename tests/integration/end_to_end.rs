@@ -122,23 +122,23 @@ fn car_rig_runs_end_to_end_in_separate_processes() {
 
 /// The plant's loop and every dyno's loop allocated nothing of their own after start-up
 /// (counted by the binary's global allocator, in the real processes, over every tick). The only
-/// allocations are inside iceoryx2 0.10's send (an `Arc` per loaned sample), counted apart:
+/// allocations are inside iceoryx2 0.10's send and notify (an `Arc` per loaned sample, more when connections change), counted apart:
 /// one allocation anywhere else in our loops fails this.
 fn assert_hot_paths_allocate_nothing(summary: &serde_json::Value, units: usize) {
     let timing = &summary["timing"];
     let total = timing["hot_path_allocations"].as_u64().unwrap();
-    let in_send = timing["ipc_send_allocations"].as_u64().unwrap();
+    let in_send = timing["ipc_allocations"].as_u64().unwrap();
     assert!(timing["ipc_loans"].as_u64().unwrap() > 0, "{timing:#}");
     assert_eq!(
         total, in_send,
-        "the plant loop allocated outside iceoryx2's send: {timing:#}"
+        "the plant loop allocated outside iceoryx2's send/notify: {timing:#}"
     );
     let per_unit = timing["unit_hot_path_allocations"].as_object().unwrap();
     assert_eq!(per_unit.len(), units, "every unit reports: {timing:#}");
     for (unit, n) in per_unit {
         assert_eq!(
-            n, &timing["unit_ipc_send_allocations"][unit],
-            "dyno {unit} allocated outside iceoryx2's send: {timing:#}"
+            n, &timing["unit_ipc_allocations"][unit],
+            "dyno {unit} allocated outside iceoryx2's send/notify: {timing:#}"
         );
     }
     assert!(timing["compute_us"]["count"].as_u64().unwrap() > 0);

@@ -65,9 +65,9 @@ pub struct DynoOutcome {
     pub hot_path_allocations: u64,
     /// iceoryx2 samples loaned in that span.
     pub ipc_loans: u64,
-    /// Of `hot_path_allocations`, those inside iceoryx2's send (0.10 allocates an `Arc` per
-    /// loan); the rest, which must be 0, are ours.
-    pub ipc_send_allocations: u64,
+    /// Of `hot_path_allocations`, those inside iceoryx2's send and notify (0.10 allocates an
+    /// `Arc` per loan, and occasionally more); the rest, which must be 0, are ours.
+    pub ipc_allocations: u64,
     /// What real-time scheduling was granted.
     pub realtime: String,
 }
@@ -93,6 +93,7 @@ fn to_feedback(
     unit_index: usize,
     status: u32,
     setpoint_radps: f64,
+    accel_radps2: f64,
     m: &StandMeasurement,
 ) -> AxleFeedback {
     AxleFeedback {
@@ -101,6 +102,7 @@ fn to_feedback(
         unit_index: unit_index as u32,
         shaft_speed_radps: m.shaft_speed_radps,
         shaft_torque_nm: m.shaft_torque_nm,
+        shaft_accel_radps2: accel_radps2,
         shaft_speed_setpoint_radps: setpoint_radps,
         pu_torque_request_nm: m.pu_torque_request_nm,
         pu_torque_nm: m.pu_torque_nm,
@@ -375,20 +377,23 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 ),
             ));
         }
+        let speed_before_radps = stand.measurement().shaft_speed_radps;
         let m = stand.step(period_s, &to_stand_command(&command));
+        let accel_radps2 = (m.shaft_speed_radps - speed_before_radps) / period_s;
         let before_send = alloc::allocations();
         let _ = feedback.send_copy(to_feedback(
             command.tick,
             unit_index,
             unit_status::TRACKING,
             command.shaft_speed_setpoint_radps,
+            accel_radps2,
             &m,
         ));
-        let send_allocations = alloc::allocations() - before_send;
         let _ = wake.notify_with_custom_event_id(wake_id);
+        let ipc_allocations = alloc::allocations() - before_send;
         last_tick = Some(command.tick);
         last_fresh_ns = now;
-        counters.answered(send_allocations);
+        counters.answered(ipc_allocations);
     }
 }
 
@@ -402,7 +407,14 @@ fn publish_final(
     stand: Option<&Stand>,
 ) {
     let m = stand.map(Stand::measurement).unwrap_or_default();
-    let _ = feedback.send_copy(to_feedback(tick.unwrap_or(0), unit_index, status, 0.0, &m));
+    let _ = feedback.send_copy(to_feedback(
+        tick.unwrap_or(0),
+        unit_index,
+        status,
+        0.0,
+        0.0,
+        &m,
+    ));
     let _ = wake.notify_with_custom_event_id(wake_id);
     // Samples still queued for a subscriber go with their publisher: stay a moment so the
     // plant and the loggers read this last answer before the port disappears.
@@ -420,17 +432,17 @@ struct Counters {
     ticks: u64,
     allocations_after_first: Option<u64>,
     allocations_after_last: u64,
-    /// Allocations inside iceoryx2's send after the first answer.
-    send_allocations: u64,
+    /// Allocations inside iceoryx2's send and notify after the first answer.
+    ipc_allocations: u64,
 }
 
 impl Counters {
     /// After each answer: the hard-timed path is everything between the first and the last.
-    fn answered(&mut self, send_allocations: u64) {
+    fn answered(&mut self, ipc_allocations: u64) {
         self.ticks += 1;
         let now = alloc::allocations();
         if self.allocations_after_first.is_some() {
-            self.send_allocations += send_allocations;
+            self.ipc_allocations += ipc_allocations;
         }
         self.allocations_after_first.get_or_insert(now);
         self.allocations_after_last = now;
@@ -447,7 +459,7 @@ impl Counters {
                     .unwrap_or(self.allocations_after_last),
             ),
             ipc_loans: self.ticks.saturating_sub(1),
-            ipc_send_allocations: self.send_allocations,
+            ipc_allocations: self.ipc_allocations,
             realtime: self.realtime.clone(),
         }
     }

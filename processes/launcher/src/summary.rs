@@ -69,8 +69,8 @@ pub struct Timing {
     pub unit_hot_path_allocations: std::collections::BTreeMap<String, u64>,
     /// iceoryx2 loans on each unit's hard-timed path, per unit id.
     pub unit_ipc_loans: std::collections::BTreeMap<String, u64>,
-    /// Of each unit's hot-path allocations, those inside iceoryx2's send, per unit id.
-    pub unit_ipc_send_allocations: std::collections::BTreeMap<String, u64>,
+    /// Of each unit's hot-path allocations, those inside iceoryx2's send and notify, per unit id.
+    pub unit_ipc_allocations: std::collections::BTreeMap<String, u64>,
     /// Real-time grant per unit id.
     pub unit_realtime: std::collections::BTreeMap<String, String>,
 }
@@ -159,10 +159,8 @@ impl Summary {
                     .unit_hot_path_allocations
                     .insert(u.id.clone(), n);
             }
-            if let Some(n) = v["ipc_send_allocations"].as_u64() {
-                self.timing
-                    .unit_ipc_send_allocations
-                    .insert(u.id.clone(), n);
+            if let Some(n) = v["ipc_allocations"].as_u64() {
+                self.timing.unit_ipc_allocations.insert(u.id.clone(), n);
             }
             if let Some(n) = v["ipc_loans"].as_u64() {
                 self.timing.unit_ipc_loans.insert(u.id.clone(), n);

@@ -176,6 +176,7 @@ record!(AxleFeedback, "hilrig.AxleFeedback", [
     unit_index: "",
     shaft_speed_radps: "rad/s",
     shaft_torque_nm: "N·m, positive driving",
+    shaft_accel_radps2: "rad/s², measured over the tick",
     shaft_speed_setpoint_radps: "rad/s",
     pu_torque_request_nm: "N·m",
     pu_torque_nm: "N·m",

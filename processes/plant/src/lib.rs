@@ -25,7 +25,7 @@ use hilrig_config::{CycleSpec, Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, PlantTiming, RigState,
 };
-use hilrig_model::{AxleInput, CycleSample, Driver, Pedals, Road, Vehicle};
+use hilrig_model::{AxleInput, CycleSample, Driver, Pedals, Vehicle};
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, shutdown};
 use ports::Ports;
@@ -148,6 +148,8 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         CycleSpec::Table { cycle, .. } => (Some(cycle.clone()), cycle.duration_s()),
         CycleSpec::Coast => (None, 0.0),
     };
+    // Open-loop pedals replace the driver when the config gives them (then there is no cycle).
+    let mut pedal_profile = rig.driver.pedal_profile.as_ref().map(|p| p.profile.clone());
     let period_s = rig.period_s();
     let axle_count = rig.axles.len();
     let unit_count = rig.units.len();
@@ -173,10 +175,10 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     let mut tick: u64 = 0;
     let allocations_at_start = alloc::allocations();
     let loans_at_start = ports.loans;
-    let send_allocations_at_start = ports.send_allocations;
+    let ipc_allocations_at_start = ports.ipc_allocations;
     let mut allocations_at_tick_end = allocations_at_start;
     let mut loans_at_tick_end = loans_at_start;
-    let mut send_allocations_at_tick_end = send_allocations_at_start;
+    let mut ipc_allocations_at_tick_end = ipc_allocations_at_start;
     timing.start();
 
     // The loop. Tick 0 uses zero torque: no unit has answered yet (one sample of transport
@@ -252,6 +254,12 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 0.0
             };
             inputs[unit.axle].shaft_torque_nm = torque_nm;
+            inputs[unit.axle].shaft_accel_radps2 =
+                if track.seen && track.last.shaft_accel_radps2.is_finite() {
+                    track.last.shaft_accel_radps2
+                } else {
+                    0.0
+                };
             if track.seen {
                 let power_w = track.last.shaft_torque_nm * track.last.shaft_speed_radps;
                 if power_w.is_finite() {
@@ -277,7 +285,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
 
         // 3. driver and vehicle
         let time_s = vehicle.state().time_s;
-        let (target, grade) = match cycle.as_mut() {
+        let (target, cycle_grade) = match cycle.as_mut() {
             Some(c) => {
                 let s = c.sample(time_s);
                 (Some(s), s.grade)
@@ -285,10 +293,15 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             None => (None, 0.0),
         };
         let speed_mps = vehicle.state().speed_mps;
-        let pedals = match target {
-            Some(t) => driver.update(period_s, t, speed_mps),
-            None => Pedals::default(),
+        let pedals = match (target, pedal_profile.as_mut()) {
+            (Some(t), _) => driver.update(period_s, t, speed_mps),
+            (None, Some(profile)) => profile.sample(time_s),
+            (None, None) => Pedals::default(),
         };
+        let grade = rig
+            .route
+            .grade_at(vehicle.state().distance_m)
+            .unwrap_or(cycle_grade);
         if let Some(t) = target
             && time_s <= cycle_len_s
         {
@@ -298,14 +311,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         for input in inputs.iter_mut().take(axle_count) {
             input.brake = friction_brake;
         }
-        vehicle.step(
-            period_s,
-            Road {
-                grade,
-                friction_scale: 1.0,
-            },
-            &inputs[..axle_count],
-        );
+        vehicle.step_on_route(period_s, &rig.route, cycle_grade, &inputs[..axle_count]);
 
         // 4. publish
         let state = vehicle.state();
@@ -371,12 +377,13 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         tick += 1;
         allocations_at_tick_end = alloc::allocations();
         loans_at_tick_end = ports.loans;
-        send_allocations_at_tick_end = ports.send_allocations;
+        ipc_allocations_at_tick_end = ports.ipc_allocations;
 
         // end of run
         let t = state.time_s;
         let slow = state.speed_mps.abs() < rig.run.stop_below_mps;
-        let cycle_over = cycle.is_none() || t >= cycle_len_s;
+        // An open-loop pedal profile ends only with the run's duration.
+        let cycle_over = pedal_profile.is_none() && (cycle.is_none() || t >= cycle_len_s);
         if cycle_over && slow && tick > 1 {
             end_reason = if cycle.is_none() {
                 format!("coasted below {:.2} km/h", rig.run.stop_below_mps * 3.6)
@@ -418,7 +425,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         grant.line(),
         allocations_at_tick_end - allocations_at_start,
         loans_at_tick_end - loans_at_start,
-        send_allocations_at_tick_end - send_allocations_at_start,
+        ipc_allocations_at_tick_end - ipc_allocations_at_start,
     );
     drop(reporter);
     report.late_feedback = late_total;

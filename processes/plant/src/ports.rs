@@ -36,10 +36,10 @@ pub(crate) struct Ports {
     fault_count: u32,
     /// Samples loaned from iceoryx2 publishers so far.
     pub(crate) loans: u64,
-    /// Heap allocations made inside iceoryx2's send calls so far (0.10 allocates an `Arc` per
-    /// loaned sample, and now and then more); counted so the loop can prove that it allocates
-    /// nothing itself.
-    pub(crate) send_allocations: u64,
+    /// Heap allocations made inside iceoryx2's send and notify calls so far (0.10 allocates an
+    /// `Arc` per loaned sample, and now and then more when connections change); counted so the
+    /// loop can prove that it allocates nothing itself.
+    pub(crate) ipc_allocations: u64,
 }
 
 fn publisher_error(rig: &str, service: &str, e: impl std::fmt::Debug) -> anyhow::Error {
@@ -144,7 +144,7 @@ impl Ports {
             last_commands: [AxleCommand::default(); MAX_AXLES],
             fault_count: 0,
             loans: 0,
-            send_allocations: 0,
+            ipc_allocations: 0,
         })
     }
 
@@ -367,25 +367,27 @@ impl Ports {
         self.loans += 1;
         let before = alloc::allocations();
         let _ = self.commands[axle].send_copy(*command);
-        self.send_allocations += alloc::allocations() - before;
+        self.ipc_allocations += alloc::allocations() - before;
     }
 
     pub(crate) fn send_state(&mut self, state: &PlantState) {
         self.loans += 1;
         let before = alloc::allocations();
         let _ = self.state.send_copy(*state);
-        self.send_allocations += alloc::allocations() - before;
+        self.ipc_allocations += alloc::allocations() - before;
     }
 
     pub(crate) fn send_timing(&mut self, timing: &PlantTiming) {
         self.loans += 1;
         let before = alloc::allocations();
         let _ = self.timing.send_copy(*timing);
-        self.send_allocations += alloc::allocations() - before;
+        self.ipc_allocations += alloc::allocations() - before;
     }
 
-    pub(crate) fn notify_tick(&self) {
+    pub(crate) fn notify_tick(&mut self) {
+        let before = alloc::allocations();
         let _ = self.tick.notify();
+        self.ipc_allocations += alloc::allocations() - before;
     }
 
     /// Delivers history to subscribers that joined since the last call (late loggers).

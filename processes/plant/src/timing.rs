@@ -79,9 +79,10 @@ pub struct TimingReport {
     pub hot_path_allocations: u64,
     /// iceoryx2 samples loaned (published) in the loop.
     pub ipc_loans: u64,
-    /// Of `hot_path_allocations`, those made inside iceoryx2's send calls (0.10 allocates a
-    /// small shared-state `Arc` per loaned sample). The rest — which must be 0 — are ours.
-    pub ipc_send_allocations: u64,
+    /// Of `hot_path_allocations`, those made inside iceoryx2's send and notify calls (0.10
+    /// allocates a small shared-state `Arc` per loaned sample, and occasionally more when
+    /// connections change). The rest — which must be 0 — are ours.
+    pub ipc_allocations: u64,
 }
 
 /// What the reporter thread is told (fixed size, `Copy`).
@@ -255,7 +256,7 @@ impl LoopTiming {
         realtime: String,
         hot_path_allocations: u64,
         ipc_loans: u64,
-        ipc_send_allocations: u64,
+        ipc_allocations: u64,
     ) -> TimingReport {
         TimingReport {
             wake_lateness_us: self.wake.percentiles_us(),
@@ -266,7 +267,7 @@ impl LoopTiming {
             realtime,
             hot_path_allocations,
             ipc_loans,
-            ipc_send_allocations,
+            ipc_allocations,
         }
     }
 }

@@ -50,7 +50,16 @@ power_max_kw = 260.0
 "#
 }
 
+/// `base` in `mode` at `rate_hz` on `cycle` for `duration_s`. Realtime runs ask for what a
+/// rig would: SCHED_FIFO for the plant (80) and every unit (70), locked memory (granted here,
+/// as root; the summary's `timing.realtime` line says what was granted).
 fn with(base: &str, mode: &str, rate_hz: u32, cycle: &str, duration_s: f64) -> String {
+    let base = if mode == "realtime" {
+        base.replace("backend = \"sim\"", "backend = \"sim\"\nfifo_priority = 70")
+            + "\n[timing]\nplant_fifo_priority = 80\nlock_memory = true\n"
+    } else {
+        base.to_string()
+    };
     base.replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""))
         .replace("rate_hz = 1000", &format!("rate_hz = {rate_hz}"))
         .replace(
@@ -87,6 +96,7 @@ fn run_rig(dir: &Path, name: &str, config: &str) -> serde_json::Value {
         ])
         .env("HILRIG_IPC_PREFIX", format!("hbr{}_", std::process::id()))
         .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
         .status()
         .unwrap();
     let summary: serde_json::Value =
@@ -123,6 +133,9 @@ fn main() {
         std::env::temp_dir().join(format!("hilrig-rig-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     println!("machine: {}", machine());
+    println!(
+        "(`cargo bench --bench rig_timing`; realtime runs: plant SCHED_FIFO 80, units 70, mlockall, timer slack 1 ns)"
+    );
 
     println!("\nrealtime, logger attached, {realtime_s} s per run");
     println!(
@@ -141,6 +154,9 @@ fn main() {
             let t = &s["timing"];
             let w = &t["wake_lateness_us"];
             let r = &t["loop_round_trip_us"];
+            if name == "rt-2-1000" {
+                println!("<!-- grant: {} -->", t["realtime"]);
+            }
             let ticks = s["ticks"].as_u64().unwrap_or(0);
             let missed = s["deadline_misses"].as_u64().unwrap_or(0);
             println!(

@@ -28,6 +28,10 @@ use std::path::Path;
 pub const BUILTIN_RIGS: &[(&str, &str)] = &[
     ("awd-car", include_str!("../rigs/awd-car.toml")),
     ("truck-6x6", include_str!("../rigs/truck-6x6.toml")),
+    (
+        "awd-car-induction",
+        include_str!("../rigs/awd-car-induction.toml"),
+    ),
 ];
 
 /// The rig `hilrig run` uses without a config: the 2-axle AWD car on the default cycle.

@@ -26,6 +26,27 @@ pub struct RawRig {
     pub driver: RawDriver,
     #[serde(default)]
     pub run: RawRun,
+    /// `[timing]`: overrun policy and real-time scheduling of the plant.
+    #[serde(default)]
+    pub timing: RawTiming,
+}
+
+/// `[timing]`
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawTiming {
+    /// `"count"` (default), `"fault_after_consecutive"` or `"fault_after_budget"`.
+    pub overrun_policy: Option<String>,
+    /// N for the two fault policies: consecutive ticks with a miss, or total missed periods.
+    pub overrun_limit: Option<u64>,
+    /// Busy-wait this long before each deadline instead of sleeping to it, µs (default 0).
+    pub spin_us: Option<u64>,
+    /// Pin the plant's loop to this CPU.
+    pub plant_cpu: Option<usize>,
+    /// SCHED_FIFO priority 1..=99 for the plant's loop.
+    pub plant_fifo_priority: Option<i32>,
+    /// mlockall in the plant and every unit (default false).
+    pub lock_memory: Option<bool>,
 }
 
 /// `[rig]`
@@ -200,6 +221,20 @@ pub struct RawUnit {
     pub id: String,
     /// `"sim"`: a simulated stand (power unit envelope + shaft + speed-controlled dyno).
     pub backend: String,
+    /// Simulated power unit: `"envelope"` (default: torque-speed envelope, first-order lag) or
+    /// `"induction"` (the thesis's 170 kW dq induction machine under rotor-flux-oriented
+    /// control, stepping at 20 kHz inside the unit).
+    pub model: Option<String>,
+    /// Induction model: replace the speed sensor by the MRAS speed observer (default false).
+    pub sensorless: Option<bool>,
+    /// Induction model: magnetising inductance, H (default 0.015).
+    pub magnetising_inductance_h: Option<f64>,
+    /// How the unit waits for commands: `"event"` (default) or `"busy_poll"` (isolated cores).
+    pub wake: Option<String>,
+    /// Pin the unit's loop to this CPU.
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority 1..=99 for the unit's loop.
+    pub fifo_priority: Option<i32>,
     pub peak_torque_nm: Option<f64>,
     pub max_power_kw: Option<f64>,
     pub max_speed_rpm: Option<f64>,

@@ -65,6 +65,50 @@ pub enum Backend {
     Sim(StandParams),
 }
 
+/// Real-time scheduling a process asks for (granted or refused at start-up, and reported).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Realtime {
+    /// Pin the loop thread to this CPU.
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority 1..=99.
+    pub fifo_priority: Option<i32>,
+    /// mlockall.
+    pub lock_memory: bool,
+}
+
+/// How a unit waits for the plant's commands.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum UnitWake {
+    /// Block on the tick event.
+    #[default]
+    Event,
+    /// Spin on the command subscriber (for isolated cores).
+    BusyPoll,
+}
+
+/// When missed periods fault the rig.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OverrunPolicy {
+    /// Count and report only.
+    #[default]
+    Count,
+    /// Fault after this many consecutive ticks with a miss.
+    FaultAfterConsecutive(u64),
+    /// Fault when the total of missed periods exceeds this.
+    FaultAfterBudget(u64),
+}
+
+/// `[timing]`, resolved.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Timing {
+    /// Overrun policy.
+    pub overrun_policy: OverrunPolicy,
+    /// Deadline spin, µs.
+    pub spin_us: u64,
+    /// The plant's real-time requests.
+    pub plant: Realtime,
+}
+
 /// One unit: a power unit on its own stand, run by its own dyno process.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Unit {
@@ -78,6 +122,10 @@ pub struct Unit {
     pub watchdog_s: f64,
     /// Dyno setpoint deceleration in the safe state, rad/s².
     pub safe_ramp_radps2: f64,
+    /// How the unit waits for commands.
+    pub wake: UnitWake,
+    /// The unit's real-time requests.
+    pub realtime: Realtime,
 }
 
 impl Unit {
@@ -173,6 +221,8 @@ pub struct Rig {
     pub driver: Driver,
     /// End of run.
     pub run: RunLimits,
+    /// Overrun policy and the plant's real-time requests.
+    pub timing: Timing,
     /// The file this came from.
     pub source: Source,
 }
@@ -454,7 +504,7 @@ pub(crate) fn resolve(
                 format!("unit id '{}' is used twice", u.id),
             );
         }
-        if let Some(unit) = resolve_unit(&mut c, &key, u) {
+        if let Some(unit) = resolve_unit(&mut c, &key, u, raw.timing.lock_memory.unwrap_or(false)) {
             units.push(unit);
         }
     }
@@ -743,6 +793,7 @@ pub(crate) fn resolve(
         |x| (0.0..=250.0).contains(&x),
     ) / KMH_PER_MPS;
 
+    let timing = resolve_timing(&mut c, &raw.timing);
     if !c.errors.is_empty() {
         return Err(ConfigErrors(c.errors));
     }
@@ -761,6 +812,7 @@ pub(crate) fn resolve(
             duration_s,
             stop_below_mps,
         },
+        timing,
         source: Source {
             label: file.to_string(),
             text: text.to_string(),
@@ -917,7 +969,7 @@ fn resolve_axle(
     }
 }
 
-fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit) -> Option<Unit> {
+fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, lock_memory: bool) -> Option<Unit> {
     let k = |f: &str| format!("{key}.{f}");
     if u.backend != "sim" {
         c.fail(
@@ -926,7 +978,47 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit) -> Option<Unit> {
         );
         return None;
     }
-    let d = PowerUnitParams::car_default();
+    let induction = match u.model.as_deref() {
+        None | Some("envelope") => false,
+        Some("induction") => true,
+        Some(other) => {
+            c.fail(
+                &k("model"),
+                format!("'{other}' is not a power-unit model: use \"envelope\" or \"induction\""),
+            );
+            false
+        }
+    };
+    if induction {
+        for (given, key) in [
+            (u.peak_torque_nm.is_some(), "peak_torque_nm"),
+            (u.max_power_kw.is_some(), "max_power_kw"),
+            (u.max_speed_rpm.is_some(), "max_speed_rpm"),
+            (u.torque_time_constant_s.is_some(), "torque_time_constant_s"),
+            (u.efficiency.is_some(), "efficiency"),
+            (u.inertia_kgm2.is_some(), "inertia_kgm2"),
+            (u.regen_torque_max_nm.is_some(), "regen_torque_max_nm"),
+        ] {
+            if given {
+                c.fail(
+                    &k(key),
+                    "the induction model is the thesis's 170 kW machine: its characteristic and \
+                     rotor come from the machine equations; remove this key (or use model = \
+                     \"envelope\")",
+                );
+            }
+        }
+    } else if u.sensorless.is_some() || u.magnetising_inductance_h.is_some() {
+        c.fail(
+            &k("sensorless"),
+            "`sensorless` and `magnetising_inductance_h` belong to model = \"induction\"",
+        );
+    }
+    let d = if induction {
+        PowerUnitParams::thesis_170kw()
+    } else {
+        PowerUnitParams::car_default()
+    };
     let pu = PowerUnitParams {
         peak_torque_nm: c.num(
             &k("peak_torque_nm"),
@@ -987,7 +1079,27 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit) -> Option<Unit> {
             |x| x >= 0.0,
         ),
     };
-    let mut stand = StandParams::for_power_unit(pu);
+    let mut stand = if induction {
+        let mut stand = StandParams::thesis_induction();
+        if let hilrig_stand::PowerUnitModel::Induction(machine) = &mut stand.power_unit_model {
+            if u.sensorless == Some(true) {
+                machine.speed_feedback = hilrig_stand::SpeedFeedback::Mras(
+                    hilrig_stand::induction::MrasParams::default_tuning(),
+                );
+            }
+            machine.machine.magnetising_inductance_h = c.num(
+                &k("magnetising_inductance_h"),
+                u.magnetising_inductance_h,
+                machine.machine.magnetising_inductance_h,
+                "H",
+                "between 0.001 and 0.1 H",
+                |x| (0.001..=0.1).contains(&x),
+            );
+        }
+        stand
+    } else {
+        StandParams::for_power_unit(pu)
+    };
     let dy = &u.dyno;
     stand.dyno.inertia_kgm2 = c.num(
         &k("dyno.inertia_kgm2"),
@@ -1070,7 +1182,67 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit) -> Option<Unit> {
             "> 0 rad/s²",
             |x| x > 0.0,
         ),
+        wake: match u.wake.as_deref() {
+            None | Some("event") => UnitWake::Event,
+            Some("busy_poll") => UnitWake::BusyPoll,
+            Some(other) => {
+                c.fail(
+                    &k("wake"),
+                    format!("'{other}' is not a wake mode: use \"event\" or \"busy_poll\""),
+                );
+                UnitWake::Event
+            }
+        },
+        realtime: Realtime {
+            cpu: u.cpu,
+            fifo_priority: fifo_priority(c, &k("fifo_priority"), u.fifo_priority),
+            lock_memory,
+        },
     })
+}
+
+fn fifo_priority(c: &mut Check, key: &str, value: Option<i32>) -> Option<i32> {
+    match value {
+        Some(p) if !(1..=99).contains(&p) => {
+            c.fail(key, format!("SCHED_FIFO priorities are 1 to 99, got {p}"));
+            None
+        }
+        other => other,
+    }
+}
+
+fn resolve_timing(c: &mut Check, t: &crate::raw::RawTiming) -> Timing {
+    let limit = |c: &mut Check| match t.overrun_limit {
+        Some(n) if n > 0 => n,
+        _ => {
+            c.fail(
+                "timing.overrun_limit",
+                "the fault policies need overrun_limit ≥ 1",
+            );
+            1
+        }
+    };
+    let overrun_policy = match t.overrun_policy.as_deref() {
+        None | Some("count") => OverrunPolicy::Count,
+        Some("fault_after_consecutive") => OverrunPolicy::FaultAfterConsecutive(limit(c)),
+        Some("fault_after_budget") => OverrunPolicy::FaultAfterBudget(limit(c)),
+        Some(other) => {
+            c.fail(
+                "timing.overrun_policy",
+                format!("'{other}': use \"count\", \"fault_after_consecutive\" or \"fault_after_budget\""),
+            );
+            OverrunPolicy::Count
+        }
+    };
+    Timing {
+        overrun_policy,
+        spin_us: t.spin_us.unwrap_or(0),
+        plant: Realtime {
+            cpu: t.plant_cpu,
+            fifo_priority: fifo_priority(c, "timing.plant_fifo_priority", t.plant_fifo_priority),
+            lock_memory: t.lock_memory.unwrap_or(false),
+        },
+    }
 }
 
 fn load_csv_cycle(c: &mut Check, word: &str, dir: Option<&Path>) -> CycleSpec {

@@ -62,11 +62,27 @@ struct RealtimeArgs {
 }
 
 impl RealtimeArgs {
-    fn request(&self) -> hilrig_runtime::realtime::RealtimeRequest {
+    /// The config's requests, each overridden by the flag when given.
+    fn request(
+        &self,
+        config: &hilrig_config::Realtime,
+    ) -> hilrig_runtime::realtime::RealtimeRequest {
         hilrig_runtime::realtime::RealtimeRequest {
-            cpu: self.cpu,
-            fifo_priority: self.fifo,
-            lock_memory: self.mlock,
+            cpu: self.cpu.or(config.cpu),
+            fifo_priority: self.fifo.or(config.fifo_priority),
+            lock_memory: self.mlock || config.lock_memory,
+        }
+    }
+}
+
+fn policy_from_config(p: hilrig_config::OverrunPolicy) -> hilrig_plant::OverrunPolicy {
+    match p {
+        hilrig_config::OverrunPolicy::Count => hilrig_plant::OverrunPolicy::CountOnly,
+        hilrig_config::OverrunPolicy::FaultAfterConsecutive(n) => {
+            hilrig_plant::OverrunPolicy::FaultAfterConsecutive(n)
+        }
+        hilrig_config::OverrunPolicy::FaultAfterBudget(n) => {
+            hilrig_plant::OverrunPolicy::FaultAfterBudget(n)
         }
     }
 }
@@ -126,12 +142,14 @@ enum Cmd {
         /// Seconds to wait for every unit's hello.
         #[arg(long, default_value_t = 30.0)]
         hello_timeout: f64,
-        /// When missed periods fault the rig: count, consecutive:N or budget:N.
-        #[arg(long, default_value = "count", value_parser = parse_policy)]
-        overrun_policy: hilrig_plant::OverrunPolicy,
-        /// Busy-wait this many µs before each deadline instead of sleeping to it.
-        #[arg(long, default_value_t = 0)]
-        spin_us: u64,
+        /// When missed periods fault the rig: count, consecutive:N or budget:N (default: the
+        /// config's [timing] overrun_policy).
+        #[arg(long, value_parser = parse_policy)]
+        overrun_policy: Option<hilrig_plant::OverrunPolicy>,
+        /// Busy-wait this many µs before each deadline instead of sleeping to it (default: the
+        /// config's [timing] spin_us).
+        #[arg(long)]
+        spin_us: Option<u64>,
         #[command(flatten)]
         realtime: RealtimeArgs,
     },
@@ -145,9 +163,9 @@ enum Cmd {
         /// Seconds to wait for the plant's first command.
         #[arg(long, default_value_t = 60.0)]
         start_timeout: f64,
-        /// How to wait for the plant's commands.
-        #[arg(long, value_enum, default_value = "event")]
-        wake: WakeArg,
+        /// How to wait for the plant's commands (default: the unit's `wake` in the config).
+        #[arg(long, value_enum)]
+        wake: Option<WakeArg>,
         /// Write the unit's report (JSON) here.
         #[arg(long)]
         result: Option<PathBuf>,
@@ -255,10 +273,11 @@ fn run(command: Cmd) -> Result<i32> {
                 wait_logger,
                 hello_timeout_s: hello_timeout,
                 timing: hilrig_plant::TimingOptions {
-                    policy: overrun_policy,
-                    spin_ns: spin_us * 1000,
+                    policy: overrun_policy
+                        .unwrap_or_else(|| policy_from_config(rig.timing.overrun_policy)),
+                    spin_ns: spin_us.unwrap_or(rig.timing.spin_us) * 1000,
                 },
-                realtime: realtime.request(),
+                realtime: realtime.request(&rig.timing.plant),
             };
             let mut report = hilrig_plant::run(&rig, &options)?;
             report.finish();
@@ -293,7 +312,7 @@ fn run(command: Cmd) -> Result<i32> {
                 Ok(r) => r,
                 Err(code) => return Ok(code),
             };
-            if rig.unit(&unit).is_none() {
+            let Some((_, unit_config)) = rig.unit(&unit) else {
                 let ids: Vec<&str> = rig.units.iter().map(|u| u.id.as_str()).collect();
                 eprintln!(
                     "hilrig: {}: no unit '{unit}' (units: {})",
@@ -305,17 +324,21 @@ fn run(command: Cmd) -> Result<i32> {
                     }
                 );
                 return Ok(exit::CONFIG);
-            }
+            };
             let outcome = hilrig_dyno::run(
                 &rig,
                 &hilrig_dyno::DynoOptions {
                     unit: unit.clone(),
                     start_timeout_s: start_timeout,
                     wake: match wake {
-                        WakeArg::Event => hilrig_dyno::Wake::Event,
-                        WakeArg::BusyPoll => hilrig_dyno::Wake::BusyPoll,
+                        Some(WakeArg::Event) => hilrig_dyno::Wake::Event,
+                        Some(WakeArg::BusyPoll) => hilrig_dyno::Wake::BusyPoll,
+                        None => match unit_config.wake {
+                            hilrig_config::UnitWake::Event => hilrig_dyno::Wake::Event,
+                            hilrig_config::UnitWake::BusyPoll => hilrig_dyno::Wake::BusyPoll,
+                        },
                     },
-                    realtime: realtime.request(),
+                    realtime: realtime.request(&unit_config.realtime),
                 },
             )?;
             if let Some(path) = result {

@@ -290,3 +290,37 @@ print(json.dumps({"counts": counts, "fields": {k: sorted(v) for k, v in fields.i
     }
     assert!(fb_fields.iter().any(|x| x == "shaft_torque_nm"));
 }
+
+/// Every example rig, full default cycle (accelerate to 90 km/h, 18 % up and down, brake to a
+/// stop): completes, follows the cycle like a driver, and every process exits cleanly.
+fn full_cycle(rig: &str, max_error_kmh: f64) {
+    let sb = Sandbox::new(&format!("full-{rig}"));
+    let spec = format!("builtin:{rig}");
+    let out = sb.run(&["run", &spec, "--out", "out"], Duration::from_secs(600));
+    assert!(out.status.success(), "{}", describe(&out));
+    let summary = read_json(&sb.dir.join("out/summary.json"));
+    assert_eq!(summary["outcome"], "completed", "{summary:#}");
+    assert_eq!(summary["end_reason"], "cycle completed and vehicle stopped");
+    let e = &summary["speed_error_kmh"];
+    assert!(e["mean_abs"].as_f64().unwrap() < 1.0, "{e}");
+    assert!(e["max_abs"].as_f64().unwrap() < max_error_kmh, "{e}");
+    assert!(summary["final_speed_kmh"].as_f64().unwrap().abs() < 0.5);
+    sb.assert_no_ipc_leftovers();
+}
+
+#[test]
+fn full_cycle_awd_car() {
+    full_cycle("awd-car", 2.0);
+}
+
+#[test]
+fn full_cycle_truck_6x6() {
+    // 3 × 170 kW for 24 t: the car cycle's 0–90 km/h acceleration needs ≈ 1.5 MW, so the truck
+    // falls behind there by physics (measured ≈ 6 km/h), while the mean stays small.
+    full_cycle("truck-6x6", 10.0);
+}
+
+#[test]
+fn full_cycle_awd_car_with_induction_units() {
+    full_cycle("awd-car-induction", 2.0);
+}

@@ -51,6 +51,16 @@ fn errno_text() -> String {
 /// Applies `request` to the calling thread/process; never fails, reports instead.
 pub fn apply(request: &RealtimeRequest) -> RealtimeGrant {
     let mut grant = RealtimeGrant::default();
+    // Linux delays SCHED_OTHER timer wake-ups by up to the thread's timer slack (50 µs by
+    // default) to batch them; a hard-timed loop wants its deadline, always.
+    // SAFETY: prctl(PR_SET_TIMERSLACK) takes a value in ns and has no memory effects.
+    if unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong) } == 0 {
+        grant.granted.push("timer slack 1 ns".to_string());
+    } else {
+        grant
+            .refused
+            .push(format!("timer slack 1 ns ({})", errno_text()));
+    }
     if let Some(cpu) = request.cpu {
         let ids = core_affinity::get_core_ids().unwrap_or_default();
         match ids.iter().find(|c| c.id == cpu) {

@@ -101,7 +101,9 @@ fn run_rig(dir: &Path, name: &str, config: &str) -> serde_json::Value {
         .unwrap();
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert!(status.success(), "{name}: {}", summary["faults"]);
+    if !status.success() {
+        eprintln!("{name}: {} {}", summary["outcome"], summary["faults"]);
+    }
     summary
 }
 
@@ -139,9 +141,9 @@ fn main() {
 
     println!("\nrealtime, logger attached, {realtime_s} s per run");
     println!(
-        "| units | rate | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | round trip p50/p99/p99.9 µs | late answers |"
+        "| units | rate | outcome | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | round trip p50/p99/p99.9 µs | late answers |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     let rigs = [("2", CAR.to_string()), ("4", four_axle())];
     for (units, base) in &rigs {
         for rate in [1000u32, 5000, 10000] {
@@ -160,8 +162,9 @@ fn main() {
             let ticks = s["ticks"].as_u64().unwrap_or(0);
             let missed = s["deadline_misses"].as_u64().unwrap_or(0);
             println!(
-                "| {units} | {} kHz | {ticks} | {missed} ({:.3} %) | {:.0} / {:.0} / {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {} |",
+                "| {units} | {} kHz | {} | {ticks} | {missed} ({:.3} %) | {:.0} / {:.0} / {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {} |",
                 rate / 1000,
+                s["outcome"].as_str().unwrap_or("?"),
                 100.0 * missed as f64 / (ticks + missed).max(1) as f64,
                 w["p50"].as_f64().unwrap_or(0.0),
                 w["p99"].as_f64().unwrap_or(0.0),

@@ -59,7 +59,7 @@ pub struct RawRigSection {
     pub mode: Option<String>,
     /// Plant tick rate, Hz (default 1000; 100..=10000).
     pub rate_hz: Option<f64>,
-    /// Realtime mode: ticks a unit's answer may be missing before the rig faults (default 50).
+    /// Realtime mode: ticks a unit's answer may be missing before the rig faults (default: 50 ms of ticks, at least 50).
     pub stale_feedback_ticks: Option<u64>,
     /// Lockstep mode: how long the plant waits for a unit's answer before it faults, s (default 2).
     pub lockstep_timeout_s: Option<f64>,

@@ -325,7 +325,12 @@ pub(crate) fn resolve(
         "between 100 and 10000 Hz",
         |v| (100.0..=10_000.0).contains(&v),
     );
-    let stale_feedback_ticks = raw.rig.stale_feedback_ticks.unwrap_or(50);
+    // Default staleness budget: 50 ms of ticks (at least 50), so it means the same time at 1 kHz
+    // and at 10 kHz.
+    let stale_feedback_ticks = raw
+        .rig
+        .stale_feedback_ticks
+        .unwrap_or_else(|| ((0.05 * raw.rig.rate_hz.unwrap_or(1000.0)).round() as u64).max(50));
     if stale_feedback_ticks == 0 {
         c.fail("rig.stale_feedback_ticks", "must be at least 1 tick, got 0");
     }

@@ -324,3 +324,32 @@ fn full_cycle_truck_6x6() {
 fn full_cycle_awd_car_with_induction_units() {
     full_cycle("awd-car-induction", 2.0);
 }
+
+/// An open-loop pedal profile replaces the driver: the car accelerates while the pedal is down,
+/// then brakes to a stop, and the recorded pedal follows the profile.
+#[test]
+fn open_loop_pedal_profile_drives_the_rig() {
+    let sb = Sandbox::new("pedal-profile");
+    let text = car_config("lockstep", "builtin:accel-brake", 6.0).replace(
+        "cycle = \"builtin:accel-brake\"",
+        "pedal_profile = [[0, 0, 0], [0.5, 0.6, 0], [3, 0.6, 0], [3.5, 0, 0.8], [6, 0, 0.8]]",
+    );
+    let config = sb.write("pedals.toml", &text);
+    let out = sb.run(
+        &["run", config.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    let summary = read_json(&sb.dir.join("out/summary.json"));
+    assert_eq!(summary["outcome"], "completed", "{summary:#}");
+    assert!(summary["distance_m"].as_f64().unwrap() > 5.0, "{summary:#}");
+    assert!(
+        summary["final_speed_kmh"].as_f64().unwrap().abs() < 0.5,
+        "{summary:#}"
+    );
+    let messages = mcap_messages(&sb.dir.join("out/run.mcap"));
+    let states = &by_topic(&messages)["/plant/state"];
+    let at = |i: usize| serde_json::from_slice::<serde_json::Value>(&states[i]).unwrap();
+    assert!((at(2000)["pedal"].as_f64().unwrap() - 0.6).abs() < 1e-9);
+    assert!((at(5000)["brake"].as_f64().unwrap() - 0.8).abs() < 1e-9);
+}

@@ -321,7 +321,11 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                     ));
                 }
                 if last_tick.is_none() {
+                    // Waiting for the plant: keep every connection set up, so the first
+                    // answer does not pay for mapping the peers' memory.
                     let _ = hello.update_connections();
+                    let _ = feedback.update_connections();
+                    let _ = commands.update_connections();
                     if now.saturating_sub(started_ns) as f64 * 1e-9 > options.start_timeout_s {
                         bail!(
                             "no command from a plant of rig '{}' within {} s: is `hilrig plant` running with the same prefix?",

@@ -179,6 +179,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     let mut allocations_at_tick_end = allocations_at_start;
     let mut loans_at_tick_end = loans_at_start;
     let mut ipc_allocations_at_tick_end = ipc_allocations_at_start;
+    ports.prime();
     timing.start();
 
     // The loop. Tick 0 uses zero torque: no unit has answered yet (one sample of transport

@@ -390,6 +390,22 @@ impl Ports {
         self.ipc_allocations += alloc::allocations() - before;
     }
 
+    /// Sets up every connection now (maps the peers' data segments, delivers history), so the
+    /// first ticks do not pay for it: called after the handshake, before the clock starts.
+    pub(crate) fn prime(&self) {
+        for p in &self.commands {
+            let _ = p.update_connections();
+        }
+        let _ = self.state.update_connections();
+        let _ = self.timing.update_connections();
+        let _ = self.description.update_connections();
+        let _ = self.status.update_connections();
+        for s in &self.feedback {
+            let _ = s.update_connections();
+        }
+        let _ = self.progress.update_connections();
+    }
+
     /// Delivers history to subscribers that joined since the last call (late loggers).
     pub(crate) fn refresh_late_joiners(&self) {
         let _ = self.description.update_connections();

@@ -123,3 +123,68 @@ fn a_run_after_a_sigkilled_run_works_without_cleanup() {
     );
     sb.assert_no_ipc_leftovers();
 }
+
+/// The unit-side watchdog, seen from outside: freeze the plant (SIGSTOP) in a realtime run;
+/// each unit must notice within its `watchdog_s` budget (0.1 s), bring its stand to its safe
+/// state by itself and say so; when the plant resumes it finds the units gone and faults.
+#[test]
+fn units_reach_their_safe_state_when_the_plant_freezes() {
+    let sb = Sandbox::new("watchdog");
+    let config = sb.write(
+        "car.toml",
+        &car_config("realtime", "builtin:hilrig-default", 60.0),
+    );
+    let child = sb.spawn(&["run", config.to_str().unwrap(), "--out", "out"]);
+    wait_for_line(
+        &sb.dir.join("out/plant.log"),
+        "running",
+        Duration::from_secs(30),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let plant = live_pids_with(sb.dir.to_str().unwrap())
+        .into_iter()
+        .find(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).split('\0').nth(1) == Some("plant"))
+        })
+        .expect("plant process");
+    // SAFETY: signalling a process this test started.
+    unsafe { libc::kill(plant as i32, libc::SIGSTOP) };
+    for unit in ["front", "rear"] {
+        wait_for_line(
+            &sb.dir.join(format!("out/dyno-{unit}.log")),
+            "watchdog",
+            Duration::from_secs(10),
+        );
+    }
+    // SAFETY: as above.
+    unsafe { libc::kill(plant as i32, libc::SIGCONT) };
+    let out = wait_output(child, Duration::from_secs(30), "hilrig run");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "a run whose units left is a fault: {}",
+        describe(&out)
+    );
+    for unit in ["front", "rear"] {
+        let log = std::fs::read_to_string(sb.dir.join(format!("out/dyno-{unit}.log"))).unwrap();
+        // "watchdog: no fresh command for 0.1xx s (budget 0.100 s); stand brought to its safe state …"
+        let line = log
+            .lines()
+            .find(|l| l.contains("watchdog:"))
+            .expect("watchdog line");
+        let seconds: f64 = line
+            .split("no fresh command for ")
+            .nth(1)
+            .and_then(|rest| rest.split(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("cannot read the time from: {line}"));
+        eprintln!("watchdog {unit}: fired after {seconds} s without a command (budget 0.1 s)");
+        assert!(seconds >= 0.1, "fired before its budget: {line}");
+        assert!(seconds < 0.3, "fired far after its budget: {line}");
+        assert!(line.contains("safe state"), "{line}");
+    }
+    let summary = read_json(&sb.dir.join("out/summary.json"));
+    assert_eq!(summary["outcome"], "fault", "{summary:#}");
+    sb.assert_no_ipc_leftovers();
+}

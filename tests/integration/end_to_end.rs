@@ -6,17 +6,11 @@ use std::time::Duration;
 #[test]
 fn car_rig_runs_end_to_end_in_separate_processes() {
     let sb = Sandbox::new("e2e-car");
-    let config = sb.write(
+    let summary = sb.run_ok(
         "car.toml",
         &car_config("lockstep", "builtin:accel-brake", 6.0),
-    );
-    let out = sb.run(
-        &["run", config.to_str().unwrap(), "--out", "out"],
         Duration::from_secs(120),
     );
-    assert!(out.status.success(), "{}", describe(&out));
-
-    let summary = read_json(&sb.dir.join("out/summary.json"));
     assert_eq!(summary["rig"], "awd-car");
     assert_eq!(summary["mode"], "lockstep");
     assert_eq!(summary["outcome"], "completed", "{summary:#}");
@@ -153,16 +147,11 @@ fn assert_hot_paths_allocate_nothing(summary: &serde_json::Value, units: usize) 
 #[test]
 fn truck_rig_with_three_units_runs() {
     let sb = Sandbox::new("e2e-truck");
-    let config = sb.write(
+    let summary = sb.run_ok(
         "truck.toml",
         &truck_config("lockstep", "builtin:hill-18", 4.0),
-    );
-    let out = sb.run(
-        &["run", config.to_str().unwrap(), "--out", "out"],
         Duration::from_secs(120),
     );
-    assert!(out.status.success(), "{}", describe(&out));
-    let summary = read_json(&sb.dir.join("out/summary.json"));
     assert_eq!(summary["outcome"], "completed");
     assert_eq!(summary["units"].as_array().unwrap().len(), 3);
     assert_eq!(summary["processes"].as_array().unwrap().len(), 5);
@@ -172,16 +161,11 @@ fn truck_rig_with_three_units_runs() {
 #[test]
 fn realtime_mode_keeps_its_period_and_completes() {
     let sb = Sandbox::new("e2e-realtime");
-    let config = sb.write(
+    let summary = sb.run_ok(
         "car.toml",
         &car_config("realtime", "builtin:accel-brake", 2.0),
-    );
-    let out = sb.run(
-        &["run", config.to_str().unwrap(), "--out", "out"],
         Duration::from_secs(60),
     );
-    assert!(out.status.success(), "{}", describe(&out));
-    let summary = read_json(&sb.dir.join("out/summary.json"));
     assert_eq!(summary["mode"], "realtime");
     assert_eq!(summary["outcome"], "completed");
     assert_eq!(summary["ticks"], 2000);
@@ -334,13 +318,7 @@ fn open_loop_pedal_profile_drives_the_rig() {
         "cycle = \"builtin:accel-brake\"",
         "pedal_profile = [[0, 0, 0], [0.5, 0.6, 0], [3, 0.6, 0], [3.5, 0, 0.8], [6, 0, 0.8]]",
     );
-    let config = sb.write("pedals.toml", &text);
-    let out = sb.run(
-        &["run", config.to_str().unwrap(), "--out", "out"],
-        Duration::from_secs(60),
-    );
-    assert!(out.status.success(), "{}", describe(&out));
-    let summary = read_json(&sb.dir.join("out/summary.json"));
+    let summary = sb.run_ok("pedals.toml", &text, Duration::from_secs(60));
     assert_eq!(summary["outcome"], "completed", "{summary:#}");
     assert!(summary["distance_m"].as_f64().unwrap() > 5.0, "{summary:#}");
     assert!(

@@ -57,6 +57,15 @@ impl Sandbox {
         wait_output(child, timeout, &format!("hilrig {}", args.join(" ")))
     }
 
+    /// Writes `config` as `name`, runs `hilrig run` on it into `out/`, requires success, and
+    /// returns its summary.json.
+    pub fn run_ok(&self, name: &str, config: &str, timeout: Duration) -> serde_json::Value {
+        let path = self.write(name, config);
+        let out = self.run(&["run", path.to_str().unwrap(), "--out", "out"], timeout);
+        assert!(out.status.success(), "{}", describe(&out));
+        read_json(&self.dir.join("out/summary.json"))
+    }
+
     /// Starts `hilrig ARGS` in the background.
     pub fn spawn(&self, args: &[&str]) -> Child {
         self.command(args)

@@ -173,13 +173,13 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     let timing_every_ticks = ((rig.rate_hz / 10.0).round() as u64).max(1);
     ports.set_status(RigState::Running, 0, 0.0, "running");
     let mut tick: u64 = 0;
+    ports.prime();
     let allocations_at_start = alloc::allocations();
     let loans_at_start = ports.loans;
     let ipc_allocations_at_start = ports.ipc_allocations;
     let mut allocations_at_tick_end = allocations_at_start;
     let mut loans_at_tick_end = loans_at_start;
     let mut ipc_allocations_at_tick_end = ipc_allocations_at_start;
-    ports.prime();
     timing.start();
 
     // The loop. Tick 0 uses zero torque: no unit has answered yet (one sample of transport

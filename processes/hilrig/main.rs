@@ -206,18 +206,29 @@ fn load(spec: &str) -> Result<Rig, i32> {
 
 fn main() {
     let cli = Cli::parse();
-    let code = match run(cli.command.unwrap_or(Cmd::Run {
+    let command = cli.command.unwrap_or(Cmd::Run {
         config: None,
         out: PathBuf::from("runs/latest"),
         mode: None,
         no_log: false,
-    })) {
+    });
+    // `run` cleans up after its children itself; `check` never touches shared memory.
+    let single_ipc_process = matches!(
+        command,
+        Cmd::Plant { .. } | Cmd::Dyno { .. } | Cmd::Log { .. }
+    );
+    let code = match run(command) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("hilrig: {e:#}");
             exit::INTERNAL
         }
     };
+    // The last process of a prefix to leave removes iceoryx2's per-prefix node counter, so
+    // processes started by hand leave no shared memory behind either.
+    if single_ipc_process && let Err(e) = hilrig_runtime::node::remove_idle_domain() {
+        eprintln!("hilrig: {e:#}");
+    }
     std::process::exit(code);
 }
 

@@ -10,4 +10,5 @@ mod config_errors;
 mod coupling;
 mod determinism;
 mod end_to_end;
+mod handshake;
 mod shutdown;

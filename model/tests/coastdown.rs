@@ -23,8 +23,12 @@ fn simulate_coastdown(params: VehicleParams, dt_s: f64, v1_mps: f64, v0_mps: f64
     let mut prev_v = v1_mps;
     let mut prev_t = 0.0;
     loop {
+        // A perfect stand with the unit at zero torque: the sensor reads the rotor's inertia
+        // torque −J_u·α, and the stand reports the acceleration α it measured with it.
         for (i, input) in inputs.iter_mut().enumerate() {
-            input.shaft_torque_nm = -unit_inertia[i] * vehicle.state().axles[i].shaft_accel_radps2;
+            let alpha = vehicle.state().axles[i].shaft_accel_radps2;
+            input.shaft_torque_nm = -unit_inertia[i] * alpha;
+            input.shaft_accel_radps2 = alpha;
         }
         vehicle.step(dt_s, Road::default(), &inputs);
         let s = vehicle.state();

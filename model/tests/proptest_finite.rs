@@ -122,13 +122,15 @@ proptest! {
         for k in 0..steps {
             let (torque, brake, grade, friction) = program[k * program.len() / steps];
             let road = Road { grade, friction_scale: friction };
-            // The stands: unit torque up to ~1 g of drive per axle, sensor sees −J_u·α.
+            // The stands (tracking perfectly): unit torque up to ~1 g of drive per axle, the sensor
+            // sees −J_u·α…
             for i in 0..n {
                 inputs[i] = AxleInput {
                     shaft_torque_nm: torque * torque_scale[i]
                         - unit_inertia[i] * v.state().axles[i].shaft_accel_radps2,
+                    // …and reports the acceleration it measured with that reading.
+                    shaft_accel_radps2: v.state().axles[i].shaft_accel_radps2,
                     brake: if torque > 0.0 { 0.0 } else { brake },
-                    ..Default::default()
                 };
             }
             let shaft_before = v.state().energy.shaft_j;

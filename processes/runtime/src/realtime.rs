@@ -109,12 +109,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn nothing_requested_is_said_so() {
-        assert!(
-            apply(&RealtimeRequest::default())
-                .line()
-                .contains("nothing requested")
-        );
+    fn timer_slack_is_always_asked_for() {
+        let line = apply(&RealtimeRequest::default()).line();
+        assert!(line.contains("timer slack 1 ns"), "{line}");
     }
 
     #[test]
@@ -123,7 +120,7 @@ mod tests {
             cpu: Some(100_000),
             ..Default::default()
         });
-        assert!(grant.granted.is_empty());
+        assert!(!grant.granted.iter().any(|g| g.contains("pinned")));
         assert!(
             grant.line().contains("refused: pinning to CPU 100000"),
             "{}",

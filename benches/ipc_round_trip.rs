@@ -310,6 +310,8 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
     }
     let _ = child.wait();
     let _ = std::fs::remove_dir_all(&dir);
+    // Leave no shared memory behind: both sides are gone, remove the prefix's node counter.
+    let _ = hilrig_runtime::node::remove_idle_domain();
     histogram.percentiles_us()
 }
 

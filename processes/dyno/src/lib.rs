@@ -14,7 +14,7 @@
 //! simulated time as fast as the CPU allows, so a simulated rig shuts down at once.
 
 use anyhow::{Context, Result, anyhow, bail};
-use hilrig_config::{Backend, Mode, Rig, Unit};
+use hilrig_config::{Backend, Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, FixedStr, Ipc, RigServices, RigState, SCHEMA_VERSION, UnitHello,
     unit_status, wake_event_unit,
@@ -467,9 +467,4 @@ impl Counters {
             realtime: self.realtime.clone(),
         }
     }
-}
-
-/// The unit's config, for callers that only need to check it exists.
-pub fn find_unit<'r>(rig: &'r Rig, id: &str) -> Option<&'r Unit> {
-    rig.unit(id).map(|(_, u)| u)
 }

@@ -198,7 +198,8 @@ impl Summary {
             self.sim_time_s,
             self.wall_time_s,
             self.distance_m / 1000.0,
-            self.final_speed_kmh + 0.0,
+            // Rounded to the printed precision first, so −0.03 km/h prints as 0.0, not −0.0.
+            (self.final_speed_kmh * 10.0).round() / 10.0 + 0.0,
             self.speed_error_kmh.mean_abs,
             self.speed_error_kmh.rms,
             self.speed_error_kmh.max_abs,

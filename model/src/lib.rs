@@ -16,7 +16,9 @@
 //! * [`tyre`] – adhesion curves μ(κ) (Magic Formula, Burckhardt, presets, fit from the peak);
 //! * [`params`] – vehicle/axle parameters and their validation;
 //! * [`vehicle`] – the body, wheels, transient tyre slip, brakes with a stick phase, normal loads,
-//!   inertia compensation of the stands' power units and the energy ledger;
+//!   inertia compensation of the stands' power units, the per-axle coupling to the stands
+//!   (shaft torque in, the dyno speed-controlled — the default; or shaft speed in, the dyno
+//!   torque-controlled with the load torque computed here) and the energy ledger;
 //! * [`driver`] – a PI + feed-forward driver that turns a cycle into pedals;
 //! * [`cycle`] – drive cycles (CSV, built-in segment tables, O(1) sampling);
 //! * [`pedal`] – open-loop pedal profiles (accelerator/brake over time, no driver);
@@ -52,7 +54,10 @@ pub use route::{
     FrictionZone, MAX_FRICTION_SCALE, Route, ZoneFriction, grade_profile_from_csv_str,
 };
 pub use tyre::{TyreCurve, TyreParams};
-pub use vehicle::{AxleInput, AxleState, Energy, Vehicle, VehicleState};
+pub use vehicle::{
+    AxleCoupling, AxleInput, AxleState, Energy, MEASURED_SURFACE_SPEED_LIMIT_MPS, Vehicle,
+    VehicleState,
+};
 
 /// Largest number of axles a [`Vehicle`] supports; fixes the size of every per-axle buffer so
 /// that [`Vehicle::step`] never allocates.

@@ -3,7 +3,9 @@
 //! # Why it looks like this
 //!
 //! The plant steps this model at 1–10 kHz against real power units. Every axle's stand tracks
-//! the shaft speed computed here and sends back the torque it measures at its shaft sensor, so
+//! the shaft speed computed here and sends back the torque it measures at its shaft sensor (or,
+//! in torque mode, applies the load torque computed here and sends back its speed: see
+//! "Coupling to the stands"), so
 //! the model must be stable for *any* torque sequence a real machine can produce, at standstill
 //! as well as at 90 km/h, on ice as well as with the wheel locked, and it must never allocate or
 //! block. The pieces below are each the simplest physically faithful choice that meets that.
@@ -49,6 +51,102 @@
 //! behind — wheel spin beyond its torque — the difference J_u·(α* − α) fed back positively and
 //! the virtual wheel ran away.) (The only approximation: a real gear would see the rotor's inertia
 //! torque through η, giving J + η·G²·J_u; the difference is (1 − η)·G²·J_u.)
+//!
+//! ## Coupling to the stands: [`AxleCoupling`]
+//!
+//! Each axle is coupled to its stand one of two ways, chosen per axle with
+//! [`Vehicle::set_coupling`] (the thesis compares both and prefers the first):
+//!
+//! * [`AxleCoupling::ShaftTorque`] (default; the dyno in *speed mode*): the stand imposes the
+//!   shaft speed `G·ω` computed here and the measured shaft torque (with the rotor compensation
+//!   above) drives the virtual wheel.
+//! * [`AxleCoupling::ShaftSpeed`] (the dyno in *torque mode*): the dyno applies the load torque
+//!   computed here, [`AxleState::dyno_torque_setpoint_nm`]; the shaft speed results from the
+//!   stand's own mechanics, and the model imposes the measured speed on the wheel,
+//!   `ω = ω_s/G` ([`AxleInput::shaft_speed_radps`], interpolated linearly over the step from
+//!   the previous measurement), computes slip and tyre force from it and integrates the body.
+//!   The measured torque is not used.
+//!
+//! ### Load torque for torque mode
+//!
+//! Rigid stand: unit rotor J_u ahead of the sensor, dyno rotor J_d after it, dyno torque T_d
+//! positive against forward rotation (the stand's convention), shaft acceleration α_s:
+//! `(J_u + J_d)·α_s = T_u − T_d`. The vehicle the stand must move like is the wheel driven by the
+//! unit through the gear, rotor included; at the shaft (ω_s = G·ω, lossless gear):
+//! `(J_u + J/G²)·α_s = T_u − (Fx·r + T_b)/G`. Equal α_s for every unit torque T_u — subtract
+//! the two:
+//!
+//! `T_d = (Fx·r + T_b)/G + (J/G² − J_d)·α_s`.
+//!
+//! J_u cancels: the rotor is physically on the stand and the real unit accelerates it, as it
+//! would in the vehicle; the dyno only has to remove its own inertia and add the virtual
+//! driveline's. With the gear's losses: the sensor must see what the virtual driveline takes
+//! from the shaft, `T_load = (J·α_s/G + Fx·r + T_b)/(G·η)` (η = η_drive when the wheel takes
+//! power, T_wheel·ω ≥ 0; 1/η_overrun otherwise), and the dyno side of the sensor,
+//! `J_d·α_s = T_s − T_d`, gives `T_d = T_load − J_d·α_s`. (Here the rotor's inertia torque does
+//! not pass through η — the rotor is physically ahead of the gear — so the `(1 − η)·G²·J_u`
+//! approximation of ShaftTorque coupling is absent.)
+//!
+//! What the model sends, computed at the end of each step from the state at that instant:
+//!
+//! `T_d* = (J·α̂/G + Fx·r + T_b)/(G·η) − J_d·α̂`, where
+//! * Fx is the tyre force from the slip state at the end of the step, T_b the brake torque
+//!   (below) at the measured speed;
+//! * α̂ = `shaft_accel_radps2` = `(ω_s,k − ω_s,k−1)/Δt`, the backward difference of the last two
+//!   measured shaft speeds: the stand's mean acceleration over its last tick. The stand applies
+//!   T_d* during the *next* tick, so α̂ is one tick (Δt) old centre to centre, plus the drive's
+//!   torque lag τ_d (1 ms on the default car dyno): ≈ Δt + τ_d in all. Encoder noise σ_ω enters
+//!   α̂ as √2·σ_ω/Δt. A missing or invalid measurement holds the wheel speed (α̂ = 0 for that step,
+//!   then twice the change over the next).
+//!
+//! ### Why torque mode is the weaker coupling
+//!
+//! *Inertia loop.* The dyno emulates the inertia difference `K = J/(G²·η) − J_d` from a delayed
+//! acceleration (K < 0 — the dyno rotor is heavier than the virtual driveline at the shaft — for
+//! every example rig: −0.17 kg·m² for the car at G = 9). Holding T_d* over a tick, the load L
+//! otherwise constant: `J_s·α_k = T_u − L − K·α_(k−1)`, `J_s = J_u + J_d`, i.e.
+//! `α_k = ρ·α_(k−1) + (T_u − L)/J_s` with `ρ = −K/J_s`. It converges to the right
+//! `(T_u − L)/(J_s + K) = (T_u − L)/(J_u + J/G²)` only geometrically: after a change Δα the shaft
+//! speed falls behind the ideal by `Δα·Δt·ρ/(1 − ρ)` (the car's ρ = 0.68: ≈ 2 ticks of Δα), and
+//! for |ρ| ≥ 1 (J/G² ≥ J_u + 2·J_d, a heavy virtual driveline on a light stand) it diverges — the
+//! mirror image of the uncompensated speed-mode loop above. For |ρ| < 1 this loop alone is
+//! stable with any further lag or delay (small gain: |loop gain| ≤ |ρ| at every frequency);
+//! [`Vehicle::set_coupling`] refuses |ρ| ≥ 1. The dyno must also deliver −K·α within its torque
+//! limit (a wheel spinning up at 2000 rad/s² of shaft acceleration needs 0.17·2000 = 340 N·m of
+//! motoring from the car dyno on top of the road load).
+//!
+//! *Wheel–tyre mode.* In speed mode the tyre acts on the virtual wheel inside the model, without
+//! delay; only the unit's torque (independent of the wheel's motion) passes the rig. In torque
+//! mode the tyre's force — a stiff spring on the wheel, `k_s = Fz·Cκ·r²/(σ·G²)` at the shaft
+//! (Cκ the local slope of μ) — closes through the rig: held over the tick and lagged by the
+//! drive, `δ_F ≈ Δt/2 + τ_d` late, and the emulated inertia `δ_α ≈ Δt + τ_d` late. A force
+//! `−k·x(t − δ)` is `−k·x + k·δ·ẋ`: negative damping. Linearised about a mode at
+//! `Ω² = k_s/J_e`, `J_e = J_u + J/G²`, both delays together give
+//! `c_neg ≈ Ω²·(J_e·δ_F + |K|·δ_α)` against the tyre's relaxation damping `c_v ≈ J_e·|v|/σ`, so
+//! the mode is undamped below roughly `v_crit ≈ Ω²·σ·(δ_F + (|K|/J_e)·δ_α)` (above the low-speed
+//! damper's 4 m/s). For the car on dry asphalt (Ω ≈ 80–140 rad/s) on the real car stand at 1 kHz
+//! (δ_F ≈ 1.5 ms, δ_α ≈ 2 ms) that is ≈ 10–30 m/s: measured, a load step at 12 m/s leaves a
+//! ±2.5 rad/s wheel oscillation that does not decay, and braking at 0.3 from 12 m/s drives the
+//! dyno into its torque limit; at 10 kHz (τ_d = 1 ms remains) the oscillation decays, slowly; in
+//! speed mode the same runs follow the ideal within 0.005 rad/s
+//! (`tests/shaft_speed_coupling.rs`). Smaller Δt and τ_d, or a dyno whose inertia is close to
+//! J/G² (K → 0), shrink `v_crit`; none of this exists in speed mode, which is why the thesis
+//! prefers it. The stand's bearing friction is not compensated in torque mode either (it acts as
+//! extra road load); in speed mode the sensor sees its unit-side half.
+//!
+//! ### Brakes in torque mode
+//!
+//! The friction brake is part of the load torque, so it cannot hold the wheel: the stand's speed
+//! is whatever its torques make it, and the stick phase below does not exist. Its Coulomb sign is
+//! smoothed, `T_b = T_cap·tanh(ω/ω_b)`, which near standstill is a viscous slope T_cap/ω_b at the
+//! wheel, `c = T_cap/(G²·ω_b)` at the shaft, acting through the same one-tick delay. With the
+//! inertia loop above, `ω_(k+1) = (1 − β + ρ)·ω_k − ρ·ω_(k−1)`, `β = c·Δt/J_s`, which is stable
+//! for `0 < β < 2·(1 + ρ)` (Jury); the model takes a quarter of that bound,
+//! `β = (1 + ρ)/2`, i.e. `ω_b = T_cap·Δt/(G²·J_s·β)` (at least 1e-3 rad/s), recomputed every step
+//! for the brake demand and Δt (car at full brake, 1 kHz: ω_b ≈ 0.18 rad/s at the wheel,
+//! ≈ 0.06 m/s). A vehicle braked on a grade therefore creeps at `ω ≈ ω_b·T_hold/T_cap`
+//! (≈ 1 cm/s for the car on 18 % at full brake) instead of standing; a rig that must hold still uses speed
+//! mode there.
 //!
 //! ## Integration: semi-implicit sub-steps
 //!
@@ -125,14 +223,53 @@ const SATURATION_FRACTION: f64 = 0.99;
 /// Upper bound on sub-steps per call, so a wild dt cannot hang the plant.
 const MAX_SUB_STEPS: f64 = 100_000.0;
 
+/// Largest plausible wheel surface speed |ω·r| from a measured shaft speed, m/s; a measurement
+/// beyond it (or not finite) is rejected in [`AxleCoupling::ShaftSpeed`] coupling and the last
+/// valid speed kept (a sensor fault must not put an absurd speed into the state).
+pub const MEASURED_SURFACE_SPEED_LIMIT_MPS: f64 = 1000.0;
+/// Smallest smoothing speed of the brake's sign in ShaftSpeed coupling, rad/s at the wheel
+/// (keeps `tanh(ω/ω_b)` finite for a zero brake; see the module doc, "Brakes in torque mode").
+const BRAKE_SMOOTH_MIN_RADPS: f64 = 1e-3;
+
+/// How an axle's virtual wheel is coupled to its stand (see the module doc, "Coupling to the
+/// stands"). Chosen per axle with [`Vehicle::set_coupling`]; the thesis prefers
+/// [`AxleCoupling::ShaftTorque`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum AxleCoupling {
+    /// The dyno is speed-controlled: the stand imposes [`AxleState::shaft_speed_radps`] and the
+    /// measured shaft torque [`AxleInput::shaft_torque_nm`] (+ rotor compensation with
+    /// [`AxleInput::shaft_accel_radps2`]) drives the virtual wheel. Also the choice for an
+    /// undriven axle (zero torque).
+    #[default]
+    ShaftTorque,
+    /// The dyno is torque-controlled: the model computes the load torque
+    /// [`AxleState::dyno_torque_setpoint_nm`] for it and imposes the measured shaft speed
+    /// [`AxleInput::shaft_speed_radps`] on the wheel (ω = ω_s/G).
+    ShaftSpeed {
+        /// Inertia of the dyno rotor *after* the shaft sensor, kg·m² (≥ 0): the stand inertia
+        /// the load torque must cancel. The power unit's rotor (`unit_inertia_kgm2`, ahead of
+        /// the sensor) is not needed for the load torque — it cancels — but it enters the
+        /// stability check and the brake smoothing as part of the stand inertia
+        /// `J_pu + J_dyno`.
+        dyno_inertia_kgm2: f64,
+    },
+}
+
 /// What a stand sends for its axle each step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AxleInput {
     /// torque measured at the stand's shaft sensor, N·m, positive = driving the wheel forward
+    /// (used in [`AxleCoupling::ShaftTorque`] coupling only)
     pub shaft_torque_nm: f64,
     /// shaft acceleration the stand measured over the same sample, rad/s² (0 for a torque
     /// source without a rotor ahead of a sensor); see "Inertia compensation" in the module doc
+    /// (ShaftTorque coupling only)
     pub shaft_accel_radps2: f64,
+    /// shaft speed the stand measured at the end of its last tick, rad/s, positive = forward
+    /// (used in [`AxleCoupling::ShaftSpeed`] coupling only: the wheel speed becomes
+    /// `shaft_speed_radps / gear_ratio` at the end of the step). Not finite or beyond
+    /// [`MEASURED_SURFACE_SPEED_LIMIT_MPS`] → the wheel keeps its last valid speed.
+    pub shaft_speed_radps: f64,
     /// friction brake demand 0..1 (of `brake_torque_max_nm`)
     pub brake: f64,
 }
@@ -159,6 +296,12 @@ pub struct AxleState {
     pub held: bool,
     /// road friction scale under this axle in the last sub-step (1 = the tyre's own μ)
     pub friction_scale: f64,
+    /// In [`AxleCoupling::ShaftSpeed`] coupling: the torque the dyno should apply for the next
+    /// tick, N·m, in the stand's dyno convention (positive acts against forward rotation, i.e.
+    /// absorbs while the shaft turns forward): the load the road, the brake and the virtual
+    /// driveline put on the shaft minus the dyno rotor's own inertia torque (module doc, "Load
+    /// torque for torque mode"). 0 in ShaftTorque coupling.
+    pub dyno_torque_setpoint_nm: f64,
 }
 
 /// Energy ledger, all in J, accumulated since construction.
@@ -211,6 +354,8 @@ struct AxleConst {
     inertia_eff_kgm2: f64,
     /// J_eff/r², kg: the wheel's inertia seen at the road
     wheel_mass_kg: f64,
+    /// the virtual inertia J alone (without the rotor), kg·m²
+    wheel_inertia_kgm2: f64,
     gear_ratio: f64,
     eta_drive: f64,
     inv_eta_overrun: f64,
@@ -242,6 +387,7 @@ impl AxleConst {
             radius_m: a.wheel_radius_m,
             inertia_eff_kgm2,
             wheel_mass_kg: inertia_eff_kgm2 / (a.wheel_radius_m * a.wheel_radius_m),
+            wheel_inertia_kgm2: a.inertia_kgm2,
             gear_ratio: a.gear_ratio,
             eta_drive: a.gear_efficiency_drive,
             inv_eta_overrun: 1.0 / a.gear_efficiency_overrun,
@@ -293,6 +439,67 @@ pub struct Vehicle {
     /// for 3+ axles: Fz_i = load_coeff[i].0·m·g·cos θ + load_coeff[i].1·M_pitch, precomputed
     /// from the stiffness solve (see [`Vehicle::normal_loads`])
     load_coeff: [(f64, f64); MAX_AXLES],
+    /// per-axle coupling to the stand ([`Vehicle::set_coupling`])
+    couplings: [CouplingConst; MAX_AXLES],
+}
+
+/// An axle's coupling and the constants derived from it in [`Vehicle::set_coupling`].
+#[derive(Clone, Copy, Debug, Default)]
+struct CouplingConst {
+    coupling: AxleCoupling,
+    /// J_dyno, kg·m² (0 in ShaftTorque coupling)
+    dyno_inertia_kgm2: f64,
+    /// 1/(G²·J_s·β), 1/(kg·m²): the brake's smoothing speed is ω_b = T_cap·Δt·this (module doc,
+    /// "Brakes in torque mode")
+    brake_smoothing_per_kgm2: f64,
+}
+
+impl CouplingConst {
+    /// Smoothing speed of the brake's sign for a step of `dt_s` with `capacity_nm`, rad/s at the
+    /// wheel.
+    fn brake_smooth_radps(&self, capacity_nm: f64, dt_s: f64) -> f64 {
+        (capacity_nm * dt_s * self.brake_smoothing_per_kgm2).max(BRAKE_SMOOTH_MIN_RADPS)
+    }
+}
+
+/// Longitudinal tyre force of one axle, N, from its slip state `a.slip` at wheel speed
+/// `a.omega_radps` and body speed `v_mps`: `λ·Fz·μ(κ')` plus the low-speed damper, limited to
+/// `λ·Fz·μ_peak` (module doc). `body_share_kg` = m·Fz/ΣFz, the body mass the tyre spring moves
+/// when the wheel is held.
+fn tyre_force_n(
+    c: &AxleConst,
+    a: &AxleState,
+    fz_n: f64,
+    friction_scale: f64,
+    v_mps: f64,
+    body_share_kg: f64,
+) -> f64 {
+    let v_abs = v_mps.abs();
+    let damping_w = damping_weight(v_abs);
+    let kappa = a.slip;
+    let fz = fz_n;
+    let mut fx = fz * friction_scale * c.curve.mu(kappa);
+    if damping_w > 0.0 && fz > 0.0 {
+        // Kelvin–Voigt damper on the deflection rate u̇ = σ·dκ'/dt (module doc):
+        // k = λ·Fz·Cκ/σ, c = 2ζ√(k·M) with M the mass the tyre spring moves.
+        let k_npm = friction_scale * fz * c.slip_stiffness / c.sigma_m;
+        let mode_mass_kg = if a.held {
+            body_share_kg
+        } else {
+            c.wheel_mass_kg * body_share_kg / (c.wheel_mass_kg + body_share_kg)
+        };
+        let damping_nspm =
+            2.0 * LOW_SPEED_DAMPING_RATIO * damping_w * (k_npm * mode_mass_kg).sqrt();
+        let mut deflection_rate_mps = (a.omega_radps * c.radius_m - v_mps) - v_abs * kappa;
+        // At the slip clamp the deflection cannot grow further: no damper force then.
+        if kappa.abs() >= c.slip_limit(v_abs) && deflection_rate_mps * kappa > 0.0 {
+            deflection_rate_mps = 0.0;
+        }
+        fx += damping_nspm * deflection_rate_mps;
+    }
+    let fx_max = fz * friction_scale * c.peak_mu;
+    // max/min rather than clamp: clamp panics on NaN bounds; step must be panic-free.
+    fx.max(-fx_max).min(fx_max)
 }
 
 /// Where a step takes its road from.
@@ -401,6 +608,7 @@ impl Vehicle {
             accel_for_load_mps2: 0.0,
             front_rear,
             load_coeff,
+            couplings: [CouplingConst::default(); MAX_AXLES],
         };
         let mut fz = [0.0; MAX_AXLES];
         vehicle.normal_loads_into(0.0, initial_speed_mps, 0.0, &mut fz);
@@ -470,18 +678,102 @@ impl Vehicle {
         self.sub_step_s
     }
 
-    /// Kinetic energy, J: ½·m·v² + Σ½·(J_i + G_i²·J_unit_i)·ω_i² (rotor inertias included, as
-    /// the model carries them).
+    /// Kinetic energy, J: ½·m·v² + Σ½·J_i'·ω_i² with J_i' = J_i + G_i²·J_unit_i (rotor inertias
+    /// included, as the model carries them) in ShaftTorque coupling and J_i' = J_i in ShaftSpeed
+    /// coupling, where the rotor turns on the stand and its energy is in the stand's books.
     pub fn kinetic_energy_j(&self) -> f64 {
         let v = self.state.speed_mps;
         let rot: f64 = self
             .consts
             .iter()
+            .zip(self.couplings.iter())
             .zip(self.state.axles.iter())
             .take(self.state.axle_count)
-            .map(|(c, a)| 0.5 * c.inertia_eff_kgm2 * a.omega_radps * a.omega_radps)
+            .map(|((c, cc), a)| {
+                let j_kgm2 = match cc.coupling {
+                    AxleCoupling::ShaftTorque => c.inertia_eff_kgm2,
+                    AxleCoupling::ShaftSpeed { .. } => c.wheel_inertia_kgm2,
+                };
+                0.5 * j_kgm2 * a.omega_radps * a.omega_radps
+            })
             .sum();
         0.5 * self.params.mass_kg * v * v + rot
+    }
+
+    /// Couples axle `axle` to its stand as `coupling` from the next step on (see the module doc,
+    /// "Coupling to the stands"); switching at any time is allowed (the wheel keeps its speed;
+    /// the kinetic energy's rotor term moves between the model's and the stand's books).
+    ///
+    /// [`AxleCoupling::ShaftSpeed`] is refused when its inertia emulation would be unstable:
+    /// the loop ratio `ρ = −(J/(G²·η) − J_dyno)/(J_unit + J_dyno)` must satisfy |ρ| < 1 for both
+    /// gear efficiencies (η = η_drive and 1/η_overrun), i.e. roughly `J/G² < J_unit + 2·J_dyno`;
+    /// also `J_dyno` must be finite and ≥ 0 and `J_unit + J_dyno > 0`.
+    pub fn set_coupling(&mut self, axle: usize, coupling: AxleCoupling) -> Result<(), ModelError> {
+        if axle >= self.state.axle_count {
+            return Err(ModelError::invalid(
+                format!("axles[{axle}].coupling"),
+                axle as f64,
+                "index",
+                "names an axle that does not exist",
+            ));
+        }
+        let c = &self.consts[axle];
+        let derived = match coupling {
+            AxleCoupling::ShaftTorque => CouplingConst::default(),
+            AxleCoupling::ShaftSpeed { dyno_inertia_kgm2 } => {
+                let name = || format!("axles[{axle}].coupling.dyno_inertia_kgm2");
+                check(
+                    &name,
+                    dyno_inertia_kgm2,
+                    "kg·m²",
+                    dyno_inertia_kgm2 >= 0.0,
+                    "must be ≥ 0",
+                )?;
+                let stand_kgm2 = c.unit_inertia_kgm2 + dyno_inertia_kgm2;
+                check(
+                    &name,
+                    dyno_inertia_kgm2,
+                    "kg·m²",
+                    stand_kgm2 > 0.0,
+                    "unit_inertia_kgm2 + dyno_inertia_kgm2 must be > 0: a massless stand cannot \
+                     follow a torque setpoint",
+                )?;
+                let g2 = c.gear_ratio * c.gear_ratio;
+                // ρ = −K/J_s for the two gear directions (module doc, "Why torque mode is the
+                // weaker coupling").
+                let rho_drive =
+                    -(c.wheel_inertia_kgm2 / (g2 * c.eta_drive) - dyno_inertia_kgm2) / stand_kgm2;
+                let rho_overrun = -(c.wheel_inertia_kgm2 / (g2 * c.inv_eta_overrun)
+                    - dyno_inertia_kgm2)
+                    / stand_kgm2;
+                let rho_abs = rho_drive.abs().max(rho_overrun.abs());
+                if rho_abs.is_nan() || rho_abs >= 1.0 {
+                    return Err(ModelError::invalid(
+                        format!("axles[{axle}].coupling (inertia loop ratio |ρ|)"),
+                        rho_abs,
+                        "-",
+                        "torque-mode inertia emulation would be unstable: need \
+                         |J/(G²·η) − J_dyno| < unit_inertia_kgm2 + J_dyno",
+                    ));
+                }
+                let beta = 0.5 * (1.0 + rho_drive.min(rho_overrun));
+                CouplingConst {
+                    coupling,
+                    dyno_inertia_kgm2,
+                    brake_smoothing_per_kgm2: 1.0 / (g2 * stand_kgm2 * beta),
+                }
+            }
+        };
+        self.couplings[axle] = derived;
+        if derived.coupling == AxleCoupling::ShaftTorque {
+            self.state.axles[axle].dyno_torque_setpoint_nm = 0.0;
+        }
+        Ok(())
+    }
+
+    /// The coupling of axle `axle`; `None` beyond the axle count.
+    pub fn coupling(&self, axle: usize) -> Option<AxleCoupling> {
+        (axle < self.state.axle_count).then(|| self.couplings[axle].coupling)
     }
 
     /// Normal loads per axle, N, for body acceleration `accel_mps2`, speed `speed_mps` (for the
@@ -645,14 +937,20 @@ impl Vehicle {
         let h_s = dt_s / sub_steps;
         let sub_steps = sub_steps as usize;
 
-        // Per-axle inputs for the whole step. The compensated shaft torque T_s + J_u·α is the
-        // unit's own torque (α measured by the stand over the same sample).
+        // Per-axle inputs for the whole step. ShaftTorque coupling: the compensated shaft
+        // torque T_s + J_u·α is the unit's own torque (α measured by the stand over the same
+        // sample). ShaftSpeed coupling: the wheel speed at the end of the step is the measured
+        // shaft speed / G (the last valid one if the measurement is missing or implausible);
+        // over the step it is interpolated linearly from the current one.
         let mut shaft_torque_nm = [0.0; MAX_AXLES];
         let mut brake_capacity_nm = [0.0; MAX_AXLES];
         let mut omega_start_radps = [0.0; MAX_AXLES];
+        let mut omega_end_radps: [Option<f64>; MAX_AXLES] = [None; MAX_AXLES];
+        let mut brake_smooth_radps = [BRAKE_SMOOTH_MIN_RADPS; MAX_AXLES];
         for i in 0..n {
             let c = &self.consts[i];
-            let input = inputs.get(i).copied().unwrap_or_default();
+            let given = inputs.get(i).copied();
+            let input = given.unwrap_or_default();
             let t_s = if input.shaft_torque_nm.is_finite() {
                 input.shaft_torque_nm
             } else {
@@ -671,10 +969,38 @@ impl Vehicle {
             shaft_torque_nm[i] = t_s + c.unit_inertia_kgm2 * accel_radps2;
             brake_capacity_nm[i] = brake * c.brake_max_nm;
             omega_start_radps[i] = self.state.axles[i].omega_radps;
+            if let AxleCoupling::ShaftSpeed { .. } = self.couplings[i].coupling {
+                let measured_radps =
+                    given
+                        .map(|x| x.shaft_speed_radps / c.gear_ratio)
+                        .filter(|w| {
+                            w.is_finite()
+                                && (w * c.radius_m).abs() <= MEASURED_SURFACE_SPEED_LIMIT_MPS
+                        });
+                omega_end_radps[i] = Some(measured_radps.unwrap_or(omega_start_radps[i]));
+                brake_smooth_radps[i] =
+                    self.couplings[i].brake_smooth_radps(brake_capacity_nm[i], dt_s);
+            }
         }
         let speed_start_mps = self.state.speed_mps;
 
-        for _ in 0..sub_steps {
+        for k in 0..sub_steps {
+            // ShaftSpeed axles: the imposed wheel speed at the end of this sub-step (exactly the
+            // measured one at the end of the step).
+            let mut imposed_radps: [Option<f64>; MAX_AXLES] = [None; MAX_AXLES];
+            for (imposed, (end, start)) in imposed_radps
+                .iter_mut()
+                .zip(omega_end_radps.iter().zip(omega_start_radps.iter()))
+                .take(n)
+            {
+                *imposed = end.map(|end| {
+                    if k + 1 == sub_steps {
+                        end
+                    } else {
+                        start + (end - start) * ((k + 1) as f64 / sub_steps as f64)
+                    }
+                });
+            }
             let (grade, friction_scale) = match road {
                 RoadSource::Fixed {
                     grade,
@@ -696,6 +1022,8 @@ impl Vehicle {
                 &friction_scale,
                 &shaft_torque_nm,
                 &brake_capacity_nm,
+                &imposed_radps,
+                &brake_smooth_radps,
             );
         }
 
@@ -706,8 +1034,53 @@ impl Vehicle {
         }
         self.state.accel_mps2 = (self.state.speed_mps - speed_start_mps) / dt_s;
         self.state.time_s += dt_s;
+        self.update_dyno_setpoints(&brake_capacity_nm, &brake_smooth_radps);
     }
 
+    /// The torque-mode load torque for every ShaftSpeed axle from the state at the end of the
+    /// step (module doc, "Load torque for torque mode"):
+    /// `T_dy* = (J·α̂/G + Fx·r + T_b)/(G·η) − J_dyno·α̂`, α̂ = `shaft_accel_radps2`.
+    fn update_dyno_setpoints(
+        &mut self,
+        brake_capacity_nm: &[f64; MAX_AXLES],
+        brake_smooth_radps: &[f64; MAX_AXLES],
+    ) {
+        let n = self.state.axle_count;
+        let m = self.params.mass_kg;
+        let v = self.state.speed_mps;
+        let normal_sum_n: f64 = self.state.axles.iter().take(n).map(|a| a.fz_n).sum();
+        for i in 0..n {
+            let cc = &self.couplings[i];
+            let a = &self.state.axles[i];
+            let setpoint_nm = match cc.coupling {
+                AxleCoupling::ShaftTorque => 0.0,
+                AxleCoupling::ShaftSpeed { .. } => {
+                    let c = &self.consts[i];
+                    let body_share_kg = if normal_sum_n > 0.0 {
+                        m * a.fz_n / normal_sum_n
+                    } else {
+                        0.0
+                    };
+                    let fx = tyre_force_n(c, a, a.fz_n, a.friction_scale, v, body_share_kg);
+                    let t_brake_nm =
+                        brake_capacity_nm[i] * (a.omega_radps / brake_smooth_radps[i]).tanh();
+                    let alpha_shaft_radps2 = a.shaft_accel_radps2;
+                    let t_wheel_nm = c.wheel_inertia_kgm2 * alpha_shaft_radps2 / c.gear_ratio
+                        + fx * c.radius_m
+                        + t_brake_nm;
+                    let eta = if t_wheel_nm * a.omega_radps >= 0.0 {
+                        c.eta_drive
+                    } else {
+                        c.inv_eta_overrun
+                    };
+                    t_wheel_nm / (c.gear_ratio * eta) - cc.dyno_inertia_kgm2 * alpha_shaft_radps2
+                }
+            };
+            self.state.axles[i].dyno_torque_setpoint_nm = setpoint_nm;
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn sub_step(
         &mut self,
         h_s: f64,
@@ -715,19 +1088,19 @@ impl Vehicle {
         friction_scale: &[f64; MAX_AXLES],
         shaft_torque_nm: &[f64; MAX_AXLES],
         brake_capacity_nm: &[f64; MAX_AXLES],
+        imposed_omega_radps: &[Option<f64>; MAX_AXLES],
+        brake_smooth_radps: &[f64; MAX_AXLES],
     ) {
         let n = self.state.axle_count;
         let m = self.params.mass_kg;
         let cos_theta = 1.0 / (1.0 + grade * grade).sqrt();
         let sin_theta = grade * cos_theta;
         let v = self.state.speed_mps;
-        let v_abs = v.abs();
 
         let mut fz_n = [0.0; MAX_AXLES];
         self.normal_loads_into(self.accel_for_load_mps2, v, grade, &mut fz_n);
         let normal_sum_n = m * GRAVITY_MPS2 * cos_theta;
 
-        let damping_w = damping_weight(v_abs);
         let mut fx_n = [0.0; MAX_AXLES];
         let mut omega_new = [0.0; MAX_AXLES];
         let mut energy = self.state.energy;
@@ -736,63 +1109,64 @@ impl Vehicle {
             let c = &self.consts[i];
             let a = &mut self.state.axles[i];
             let omega = a.omega_radps;
-            let kappa = a.slip;
             let r = c.radius_m;
             let fz = fz_n[i];
             let friction_scale = friction_scale[i];
             a.friction_scale = friction_scale;
 
             // Tyre force from the slip state.
-            let mut fx = fz * friction_scale * c.curve.mu(kappa);
-            if damping_w > 0.0 && fz > 0.0 {
-                // Kelvin–Voigt damper on the deflection rate u̇ = σ·dκ'/dt (module doc):
-                // k = λ·Fz·Cκ/σ, c = 2ζ√(k·M) with M the mass the tyre spring moves.
-                let k_npm = friction_scale * fz * c.slip_stiffness / c.sigma_m;
-                let body_share_kg = m * fz / normal_sum_n;
-                let mode_mass_kg = if a.held {
-                    body_share_kg
-                } else {
-                    c.wheel_mass_kg * body_share_kg / (c.wheel_mass_kg + body_share_kg)
-                };
-                let damping_nspm =
-                    2.0 * LOW_SPEED_DAMPING_RATIO * damping_w * (k_npm * mode_mass_kg).sqrt();
-                let mut deflection_rate_mps = (omega * r - v) - v_abs * kappa;
-                // At the slip clamp the deflection cannot grow further: no damper force then.
-                if kappa.abs() >= c.slip_limit(v_abs) && deflection_rate_mps * kappa > 0.0 {
-                    deflection_rate_mps = 0.0;
-                }
-                fx += damping_nspm * deflection_rate_mps;
-            }
-            let fx_max = fz * friction_scale * c.peak_mu;
-            // max/min rather than clamp: clamp panics on NaN bounds; step must be panic-free.
-            let fx = fx.max(-fx_max).min(fx_max);
+            let fx = tyre_force_n(c, a, fz, friction_scale, v, m * fz / normal_sum_n);
             fx_n[i] = fx;
 
-            // Wheel torque through the gear; efficiency by the direction of shaft power.
-            let t_shaft = shaft_torque_nm[i];
-            let eta = if t_shaft * omega >= 0.0 {
-                c.eta_drive
-            } else {
-                c.inv_eta_overrun
-            };
-            let t_wheel = c.gear_ratio * eta * t_shaft;
-
-            // Implicit Coulomb brake: ω* is the speed without brake; holding needs
-            // |T_req| = |J·ω*/h| ≤ capacity.
-            let t_other = t_wheel - fx * r;
-            let omega_free = omega + h_s * t_other / c.inertia_eff_kgm2;
             let capacity = brake_capacity_nm[i];
-            let t_brake_signed;
-            if capacity > 0.0 && omega_free.abs() * c.inertia_eff_kgm2 <= h_s * capacity {
-                omega_new[i] = 0.0;
-                t_brake_signed = omega_free * c.inertia_eff_kgm2 / h_s;
-                a.held = true;
-            } else {
-                let sign = if omega_free >= 0.0 { 1.0 } else { -1.0 };
-                t_brake_signed = sign * capacity;
-                omega_new[i] = omega_free - h_s * t_brake_signed / c.inertia_eff_kgm2;
-                a.held = false;
-            }
+            let (t_shaft, t_wheel, t_brake_signed) = match imposed_omega_radps[i] {
+                None => {
+                    // Wheel torque through the gear; efficiency by the direction of shaft power.
+                    let t_shaft = shaft_torque_nm[i];
+                    let eta = if t_shaft * omega >= 0.0 {
+                        c.eta_drive
+                    } else {
+                        c.inv_eta_overrun
+                    };
+                    let t_wheel = c.gear_ratio * eta * t_shaft;
+
+                    // Implicit Coulomb brake: ω* is the speed without brake; holding needs
+                    // |T_req| = |J·ω*/h| ≤ capacity.
+                    let t_other = t_wheel - fx * r;
+                    let omega_free = omega + h_s * t_other / c.inertia_eff_kgm2;
+                    let t_brake_signed;
+                    if capacity > 0.0 && omega_free.abs() * c.inertia_eff_kgm2 <= h_s * capacity {
+                        omega_new[i] = 0.0;
+                        t_brake_signed = omega_free * c.inertia_eff_kgm2 / h_s;
+                        a.held = true;
+                    } else {
+                        let sign = if omega_free >= 0.0 { 1.0 } else { -1.0 };
+                        t_brake_signed = sign * capacity;
+                        omega_new[i] = omega_free - h_s * t_brake_signed / c.inertia_eff_kgm2;
+                        a.held = false;
+                    }
+                    (t_shaft, t_wheel, t_brake_signed)
+                }
+                Some(omega_imposed) => {
+                    // The stand's speed, imposed: the driveline must deliver to the wheel what
+                    // moves it so, J·ω̇ + Fx·r + T_b, and takes that through the gear from the
+                    // shaft (η by the direction of the wheel power). The brake is a smoothed
+                    // Coulomb torque (module doc, "Brakes in torque mode"): no stick phase.
+                    omega_new[i] = omega_imposed;
+                    let omega_mean = 0.5 * (omega + omega_imposed);
+                    let t_brake_signed = capacity * (omega_mean / brake_smooth_radps[i]).tanh();
+                    let t_wheel = c.wheel_inertia_kgm2 * (omega_imposed - omega) / h_s
+                        + fx * r
+                        + t_brake_signed;
+                    let eta = if t_wheel * omega_mean >= 0.0 {
+                        c.eta_drive
+                    } else {
+                        c.inv_eta_overrun
+                    };
+                    a.held = false;
+                    (t_wheel / (c.gear_ratio * eta), t_wheel, t_brake_signed)
+                }
+            };
             a.brake_torque_nm = t_brake_signed.abs();
             a.fx_n = fx;
             a.fz_n = fz;

@@ -55,12 +55,21 @@ fn step_and_sample_do_not_allocate() {
         a.unit_inertia_kgm2 = 0.02;
     }
     let mut v = Vehicle::new(params, 5.0).unwrap();
+    // One axle in ShaftSpeed coupling (the dyno in torque mode).
+    v.set_coupling(
+        2,
+        hilrig_model::AxleCoupling::ShaftSpeed {
+            dyno_inertia_kgm2: 0.2,
+        },
+    )
+    .unwrap();
     let mut cycle = Cycle::builtin("hilrig-default").unwrap();
     let mut loads = [0.0; 3];
     ALLOCATIONS.store(0, Ordering::SeqCst);
     COUNTING.with(|c| c.set(true));
     for k in 0..5000 {
-        let (input, road) = program(k);
+        let (mut input, road) = program(k);
+        input.shaft_speed_radps = 9.0 * (5.0 + 1e-3 * k as f64) / 0.32;
         v.step(1e-3, road, &[input; 3]);
         let _ = cycle.sample(k as f64 * 0.04);
         v.normal_loads(1.0, 10.0, 0.05, &mut loads);

@@ -131,6 +131,7 @@ proptest! {
                     // …and reports the acceleration it measured with that reading.
                     shaft_accel_radps2: v.state().axles[i].shaft_accel_radps2,
                     brake: if torque > 0.0 { 0.0 } else { brake },
+                    ..Default::default()
                 };
             }
             let shaft_before = v.state().energy.shaft_j;
@@ -170,5 +171,65 @@ proptest! {
         if torque.abs() < 1e5 && (dt.is_nan() || dt < 1.0) {
             prop_assert!(v.state().speed_mps.is_finite());
         }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
+
+    /// ShaftSpeed coupling (the dyno in torque mode) on every axle that accepts it, with
+    /// arbitrary measured shaft speeds (ramps of random slope per segment, some not finite):
+    /// every state stays finite, the setpoints too, and the ledger still closes — for imposed
+    /// wheel speeds the scheme is exact by construction.
+    #[test]
+    fn random_vehicles_in_shaft_speed_coupling_stay_finite(
+        params in vehicle_params(),
+        v0 in -5.0f64..40.0,
+        dt_index in 0usize..4,
+        dyno_inertia_kgm2 in 0.0f64..1.0,
+        program in proptest::collection::vec(
+            (-15.0f64..15.0, 0.0f64..1.0, -0.3f64..0.3, 0.0f64..1.5, 0u8..8),
+            4,
+        ),
+    ) {
+        let dt = [1e-4, 5e-4, 1e-3, 2e-3][dt_index];
+        let n = params.axles.len();
+        let axles = params.axles.clone();
+        let mut v = Vehicle::new(params, v0).unwrap();
+        let coupling = hilrig_model::AxleCoupling::ShaftSpeed { dyno_inertia_kgm2 };
+        let coupled: Vec<bool> = (0..n).map(|i| v.set_coupling(i, coupling).is_ok()).collect();
+        let ke0 = v.kinetic_energy_j();
+        let mut inputs = [AxleInput::default(); 8];
+        let steps = (1.0 / dt) as usize;
+        let mut surface_mps = v0;
+        let mut abs_work = 0.0;
+        for k in 0..steps {
+            let (accel, brake, grade, friction, fault) = program[k * program.len() / steps];
+            surface_mps += accel * dt;
+            for (i, a) in axles.iter().enumerate() {
+                let measured = surface_mps / a.wheel_radius_m * a.gear_ratio;
+                inputs[i] = AxleInput {
+                    shaft_speed_radps: if fault == 0 && k % 7 == 0 { f64::NAN } else { measured },
+                    shaft_torque_nm: 0.0,
+                    brake,
+                    ..Default::default()
+                };
+            }
+            let shaft_before = v.state().energy.shaft_j;
+            v.step(dt, Road { grade, friction_scale: friction }, &inputs[..n]);
+            let s = v.state();
+            abs_work += (s.energy.shaft_j - shaft_before).abs();
+            prop_assert!(s.speed_mps.is_finite() && s.distance_m.is_finite());
+            for (a, c) in s.axles.iter().zip(&coupled).take(n) {
+                prop_assert!(a.omega_radps.is_finite() && a.slip.is_finite() && a.fx_n.is_finite());
+                prop_assert!(a.dyno_torque_setpoint_nm.is_finite());
+                prop_assert!(*c || a.dyno_torque_setpoint_nm == 0.0);
+                prop_assert!(a.slip.abs() <= 1.0 && a.brake_torque_nm >= 0.0);
+            }
+        }
+        let e = v.state().energy;
+        let rhs = v.kinetic_energy_j() - ke0 + e.grade_j + e.aero_roll_j + e.brake_j + e.tyre_slip_j + e.gear_loss_j;
+        let scale = abs_work + ke0 + v.kinetic_energy_j() + e.aero_roll_j + e.brake_j + e.grade_j.abs() + 1.0;
+        prop_assert!((e.shaft_j - rhs).abs() < 1e-6 * scale, "ledger {} vs {}", e.shaft_j, rhs);
     }
 }

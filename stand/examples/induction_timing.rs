@@ -18,6 +18,7 @@ fn time(label: &str, p: StandParams) {
             shaft_accel_setpoint_radps2: 1.0,
             pedal: 0.6,
             regen: 0.0,
+            ..Default::default()
         };
         sum += stand.step(1e-3, &cmd).shaft_torque_nm;
     }

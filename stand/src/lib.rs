@@ -19,7 +19,10 @@
 //!   control at 20 kHz, optionally sensorless with an MRAS speed observer
 //!   ([`StandParams::thesis_induction`]);
 //! - dyno: speed PI + inertia feed-forward (the controller accelerates the stand's own inertia
-//!   rather than relying on a flywheel), torque/power limits, torque-loop lag, anti-windup;
+//!   rather than relying on a flywheel), torque/power limits, torque-loop lag, anti-windup; or,
+//!   in [`DynoMode::Torque`] (the thesis's alternative coupling), a torque setpoint from the
+//!   plant through the same limits and lag, the shaft speed resulting from the stand's own
+//!   mechanics (see [`stand`], "Torque mode");
 //! - sensor: delay line, noise from a seeded xorshift, quantisation.
 //!
 //! Sign conventions are listed in [`params`]. All quantities are SI and carry their unit in the
@@ -37,6 +40,7 @@
 //!         shaft_accel_setpoint_radps2: 100.0,
 //!         pedal: 0.5,
 //!         regen: 0.0,
+//!         ..Default::default()
 //!     },
 //! );
 //! assert!(m.shaft_speed_radps.is_finite() && m.shaft_torque_nm.is_finite());
@@ -55,4 +59,4 @@ pub use induction::{InductionDiagnostics, InductionParams, SpeedFeedback};
 pub use params::{
     DynoParams, PowerUnitModel, PowerUnitParams, SensorParams, ShaftParams, StandParams,
 };
-pub use stand::{Stand, StandCommand, StandMeasurement};
+pub use stand::{DynoMode, Stand, StandCommand, StandMeasurement};

@@ -4,8 +4,11 @@
 //! 1. setpoint: the plant's setpoint extrapolated with its derivative to the start of the
 //!    sub-step, then rate-limited; the feed-forward acceleration is the rate of the limited
 //!    setpoint (the commanded derivative while the limiter is not active);
-//! 2. dyno speed PI + inertia feed-forward on the dyno's encoder speed, clamped to the drive's
-//!    torque/power limits, back-calculation anti-windup;
+//! 2. dyno torque command, by [`DynoMode`]:
+//!    - speed mode: speed PI + inertia feed-forward on the dyno's encoder speed, clamped to the
+//!      drive's torque/power limits, back-calculation anti-windup;
+//!    - torque mode: the plant's torque setpoint, clamped to the same limits; steps 1 and the PI
+//!      are bypassed but *track* (see "Bumpless mode switching" below);
 //! 3. dyno torque: first-order lag (exact discretisation `1 − e^(−h/τ)`) of the command, clamped;
 //! 4. power unit: request from pedal/regen through the speed characteristic; then either the
 //!    envelope model (same lag, clamped to the envelope) or the induction model, which runs its
@@ -23,6 +26,36 @@
 //!
 //! Everything is plain f64 arithmetic on fixed-size state: no allocation, no I/O, and the same
 //! inputs give bit-identical outputs.
+//!
+//! # Torque mode
+//!
+//! In [`DynoMode::Torque`] the dyno is a torque source: the plant computes the load torque the
+//! road would put on the shaft and sends it as `dyno_torque_setpoint_nm` (same sign as
+//! [`StandMeasurement::dyno_torque_nm`]: positive acts against forward rotation, i.e. brakes
+//! while ω > 0; it is *not* multiplied by sign(ω), so a positive setpoint at standstill turns
+//! the shaft backwards). The shaft speed then results from the stand's own mechanics; on a rigid
+//! stand with a constant PU torque and setpoint and both lags
+//!
+//! `J·ω(t) = J·ω₀ + (T_pu∞ − T_dy∞ − T_f)·t − (T_pu∞ − T_pu0)·τ_pu·(1 − e^(−t/τ_pu))
+//!           + (T_dy∞ − T_dy0)·τ_dy·(1 − e^(−t/τ_dy))`,  `J = J_pu + J_dyno`,
+//!
+//! which `tests/torque_mode.rs` checks. A setpoint that is not finite is replaced by the last
+//! finite one (initially the equilibrium torque of [`Stand::new`]).
+//!
+//! # Bumpless mode switching
+//!
+//! While in torque mode the speed loop tracks the drive: the rate-limited setpoint is held at
+//! the encoder speed and the PI integrator at `I = −T_cmd − J_ff·α_enc`, with α_enc the encoder
+//! acceleration over the previous sub-step — the value for which the PI, given ω* = ω and
+//! α* = α_enc, would command exactly the torque the drive is applying (in a steady ramp `I` is
+//! the disturbance estimate `−(T_pu − T_f)`, as after a long speed-mode run). The first
+//! speed-mode sub-step therefore starts from the torque the drive had, plus only
+//! `kp·(ω* − ω) + J_ff·(α* − α_enc)`: a plant that continues the shaft's motion sees no bump; one
+//! that commands another speed or acceleration gets the PI's answer to that difference (the
+//! setpoint slews from the actual speed at the rate limit).
+//! Switching speed → torque replaces the PI output by the setpoint at once; the drive's torque
+//! lag smooths that step, and the plant should send a setpoint close to the torque the drive is
+//! applying (`StandMeasurement::dyno_torque_nm`) if it wants no bump.
 
 use crate::error::StandError;
 use crate::induction::{InductionDiagnostics, InductionDrive};
@@ -39,14 +72,35 @@ const ACCEL_SANITY_LIMIT_RADPS2: f64 = 1e12;
 /// sub-steps and not 11 because of rounding.
 const SUBSTEP_COUNT_SLACK: f64 = 1e-9;
 
+/// How the dyno is controlled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DynoMode {
+    /// Speed-controlled (the thesis's default coupling): the speed PI + inertia feed-forward
+    /// imposes `shaft_speed_setpoint_radps`; `dyno_torque_setpoint_nm` is ignored.
+    #[default]
+    Speed,
+    /// Torque-controlled: the drive applies `dyno_torque_setpoint_nm` through its limits and
+    /// lag; the speed setpoint and its derivative are ignored and the speed PI tracks (see the
+    /// module doc, "Bumpless mode switching").
+    Torque,
+}
+
 /// What the stand is told each plant tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StandCommand {
-    /// Shaft speed the dyno should impose, rad/s (virtual wheel speed × gear ratio).
+    /// Shaft speed the dyno should impose, rad/s (virtual wheel speed × gear ratio). Speed
+    /// mode only.
     pub shaft_speed_setpoint_radps: f64,
     /// Derivative of the setpoint, rad/s², used for extrapolation inside the tick and for the
-    /// inertia feed-forward.
+    /// inertia feed-forward. Speed mode only.
     pub shaft_accel_setpoint_radps2: f64,
+    /// Speed (default) or torque control of the dyno, for this tick.
+    pub dyno_mode: DynoMode,
+    /// Dyno torque setpoint, N·m, torque mode only. Sign as [`StandMeasurement::dyno_torque_nm`]:
+    /// positive acts against forward rotation (absorbs while ω > 0). Clamped to the drive's
+    /// torque/power limits, then lagged by `dyno.torque_time_constant_s`; non-finite → the last
+    /// finite value.
+    pub dyno_torque_setpoint_nm: f64,
     /// Accelerator 0..1 → PU torque via the speed characteristic.
     pub pedal: f64,
     /// Regenerative braking request 0..1 (ignored while `pedal > 0`).
@@ -99,6 +153,10 @@ pub struct Stand {
     // rate-limited setpoint.
     integral_nm: f64,
     setpoint_radps: f64,
+    // Torque mode: the last finite torque setpoint, N·m (dyno sign convention).
+    torque_setpoint_nm: f64,
+    // Encoder acceleration over the last sub-step, rad/s² (for the integrator's tracking).
+    dyno_accel_radps2: f64,
 
     // Induction power unit (None for the envelope model).
     induction: Option<InductionDrive>,
@@ -172,6 +230,8 @@ impl Stand {
             dyno_torque_nm,
             integral_nm: -dyno_torque_nm,
             setpoint_radps: initial_speed_radps,
+            torque_setpoint_nm: dyno_torque_nm,
+            dyno_accel_radps2: 0.0,
             sensor,
             shaft_torque_true_nm: shaft_torque_nm,
             shaft_torque_measured_nm: crate::sensor::quantise(
@@ -193,10 +253,12 @@ impl Stand {
 
     /// Advance `dt_s` seconds holding `cmd`, return the measurement at the end.
     ///
-    /// Runs `ceil(dt_s/sub_step_s)` equal sub-steps. Inside the tick the setpoint is
-    /// extrapolated linearly with `shaft_accel_setpoint_radps2` (so a ramp is followed without a
-    /// staircase), then rate-limited. `dt_s ≤ 0` or NaN leaves the state unchanged. Non-finite
-    /// setpoints hold the current (limited) setpoint; a non-finite derivative counts as 0.
+    /// Runs `ceil(dt_s/sub_step_s)` equal sub-steps. In speed mode the setpoint is
+    /// extrapolated linearly inside the tick with `shaft_accel_setpoint_radps2` (so a ramp is
+    /// followed without a staircase), then rate-limited; in torque mode the torque setpoint is
+    /// held over the tick. `dt_s ≤ 0` or NaN leaves the state unchanged. Non-finite speed
+    /// setpoints hold the current (limited) setpoint; a non-finite derivative counts as 0; a
+    /// non-finite torque setpoint holds the last finite one.
     /// Cost is linear in `dt_s`: the caller bounds it (a plant tick is ≤ a few ms). No allocation.
     pub fn step(&mut self, dt_s: f64, cmd: &StandCommand) -> StandMeasurement {
         let substeps = substep_count(dt_s, self.params.sub_step_s);
@@ -220,6 +282,9 @@ impl Stand {
         } else {
             (self.setpoint_radps, 0.0)
         };
+        if cmd.dyno_torque_setpoint_nm.is_finite() {
+            self.torque_setpoint_nm = cmd.dyno_torque_setpoint_nm;
+        }
         let pedal = clamp_unit(cmd.pedal);
         let regen = clamp_unit(cmd.regen);
 
@@ -233,6 +298,7 @@ impl Stand {
             let target_radps = setpoint_start_radps + accel_radps2 * (k as f64 * h);
             self.substep(
                 h,
+                cmd.dyno_mode,
                 target_radps,
                 accel_radps2,
                 pedal,
@@ -280,7 +346,8 @@ impl Stand {
         self.dyno_speed_radps
     }
 
-    /// The speed setpoint after extrapolation and rate limiting, rad/s: what the PI tracks.
+    /// The speed setpoint after extrapolation and rate limiting, rad/s: what the PI tracks (in
+    /// torque mode: the encoder speed, which the setpoint tracks for a bumpless switch).
     pub fn limited_setpoint_radps(&self) -> f64 {
         self.setpoint_radps
     }
@@ -354,6 +421,7 @@ impl Stand {
     fn substep(
         &mut self,
         h: f64,
+        mode: DynoMode,
         target_radps: f64,
         accel_cmd_radps2: f64,
         pedal: f64,
@@ -365,41 +433,58 @@ impl Stand {
         let dyno = &self.params.dyno;
         let shaft = &self.params.shaft;
 
-        // 1. Rate-limited setpoint. While the limiter is inactive the feed-forward uses the
-        //    plant's derivative (clamped to the limit); while it slews, the slew rate itself.
-        let rate_limit_radps2 = dyno.setpoint_rate_limit_radps2;
-        let max_delta_radps = rate_limit_radps2 * h;
-        let delta_radps = target_radps - self.setpoint_radps;
-        let accel_ff_radps2 = if delta_radps.abs() <= max_delta_radps {
-            self.setpoint_radps = target_radps;
-            accel_cmd_radps2.clamp(-rate_limit_radps2, rate_limit_radps2)
-        } else {
-            self.setpoint_radps += max_delta_radps.copysign(delta_radps);
-            rate_limit_radps2.copysign(delta_radps)
-        };
-
-        // 2. Speed PI + inertia feed-forward. u is the torque the dyno should apply in the
-        //    forward direction; the dyno torque (positive = braking) is −u.
         let speed_meas_radps = self.dyno_speed_radps;
-        let error_radps = self.setpoint_radps - speed_meas_radps;
-        let kp = dyno.speed_kp_nm_per_radps;
-        let ki = dyno.speed_ki_nm_per_rad;
-        let u_nm =
-            kp * error_radps + self.integral_nm + dyno.feedforward_inertia_kgm2 * accel_ff_radps2;
         let dyno_limit_nm = dyno.torque_limit_nm(speed_meas_radps);
-        let dyno_cmd_nm = (-u_nm).clamp(-dyno_limit_nm, dyno_limit_nm);
-        let u_sat_nm = -dyno_cmd_nm;
-        // Back-calculation anti-windup: dI/dt = ki·e + (u_sat − u)/T_t with T_t = kp/ki (the
-        // integral time); discretised, the correction factor h/T_t is capped at 1 (reset the
-        // integrator exactly onto the limit), which is also the rule for a pure I controller.
-        if ki > 0.0 {
-            let tracking_factor = if kp > 0.0 {
-                (h * ki / kp).min(1.0)
-            } else {
-                1.0
-            };
-            self.integral_nm += h * ki * error_radps + tracking_factor * (u_sat_nm - u_nm);
-        }
+        let dyno_cmd_nm = match mode {
+            DynoMode::Speed => {
+                // 1. Rate-limited setpoint. While the limiter is inactive the feed-forward uses
+                //    the plant's derivative (clamped to the limit); while it slews, the slew rate.
+                let rate_limit_radps2 = dyno.setpoint_rate_limit_radps2;
+                let max_delta_radps = rate_limit_radps2 * h;
+                let delta_radps = target_radps - self.setpoint_radps;
+                let accel_ff_radps2 = if delta_radps.abs() <= max_delta_radps {
+                    self.setpoint_radps = target_radps;
+                    accel_cmd_radps2.clamp(-rate_limit_radps2, rate_limit_radps2)
+                } else {
+                    self.setpoint_radps += max_delta_radps.copysign(delta_radps);
+                    rate_limit_radps2.copysign(delta_radps)
+                };
+
+                // 2. Speed PI + inertia feed-forward. u is the torque the dyno should apply in
+                //    the forward direction; the dyno torque (positive = braking) is −u.
+                let error_radps = self.setpoint_radps - speed_meas_radps;
+                let kp = dyno.speed_kp_nm_per_radps;
+                let ki = dyno.speed_ki_nm_per_rad;
+                let u_nm = kp * error_radps
+                    + self.integral_nm
+                    + dyno.feedforward_inertia_kgm2 * accel_ff_radps2;
+                let dyno_cmd_nm = (-u_nm).clamp(-dyno_limit_nm, dyno_limit_nm);
+                let u_sat_nm = -dyno_cmd_nm;
+                // Back-calculation anti-windup: dI/dt = ki·e + (u_sat − u)/T_t with T_t = kp/ki
+                // (the integral time); discretised, the correction factor h/T_t is capped at 1
+                // (reset the integrator exactly onto the limit), which is also the rule for a
+                // pure I controller.
+                if ki > 0.0 {
+                    let tracking_factor = if kp > 0.0 {
+                        (h * ki / kp).min(1.0)
+                    } else {
+                        1.0
+                    };
+                    self.integral_nm += h * ki * error_radps + tracking_factor * (u_sat_nm - u_nm);
+                }
+                dyno_cmd_nm
+            }
+            DynoMode::Torque => {
+                // 2'. The plant's torque through the same limits. The speed loop tracks the
+                //     drive so that switching back to speed mode is bumpless (module doc): with
+                //     ω* = ω and α* = α the PI would command exactly this torque.
+                let dyno_cmd_nm = self.torque_setpoint_nm.clamp(-dyno_limit_nm, dyno_limit_nm);
+                self.setpoint_radps = speed_meas_radps;
+                self.integral_nm =
+                    -dyno_cmd_nm - dyno.feedforward_inertia_kgm2 * self.dyno_accel_radps2;
+                dyno_cmd_nm
+            }
+        };
 
         // 3. Dyno torque loop lag, clamped to the drive limits at the current speed.
         self.dyno_torque_nm += dyno_lag * (dyno_cmd_nm - self.dyno_torque_nm);
@@ -482,6 +567,7 @@ impl Stand {
 
         self.pu_speed_radps = w_pu1;
         self.dyno_speed_radps = w_dy1;
+        self.dyno_accel_radps2 = (w_dy1 - w_dy0) / h;
 
         // 7. Sensor.
         self.shaft_torque_true_nm = shaft_torque_nm;

@@ -35,6 +35,7 @@ fn run(seed: u64, ticks: usize) -> Vec<[u64; 9]> {
             shaft_accel_setpoint_radps2: a,
             pedal: if phase == 0 { 0.7 } else { 0.0 },
             regen: if phase == 1 { 0.5 } else { 0.0 },
+            ..Default::default()
         };
         out.push(bits(&stand.step(dt_s, &cmd)));
         t_s += dt_s;
@@ -69,6 +70,7 @@ fn clone_continues_identically() {
         shaft_accel_setpoint_radps2: 0.0,
         pedal: 0.4,
         regen: 0.0,
+        ..Default::default()
     };
     for _ in 0..100 {
         s1.step(1e-3, &cmd);
@@ -93,6 +95,7 @@ fn plant_rate_does_not_change_the_physics() {
         shaft_accel_setpoint_radps2: 100.0,
         pedal: 0.6,
         regen: 0.0,
+        ..Default::default()
     };
     let mut worst_speed = 0.0f64;
     let mut worst_torque = 0.0f64;

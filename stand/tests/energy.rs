@@ -8,7 +8,7 @@
 mod common;
 
 use common::{TICK_S, ideal_sensor_params};
-use hilrig_stand::{ShaftParams, Stand, StandCommand, StandParams};
+use hilrig_stand::{DynoMode, ShaftParams, Stand, StandCommand, StandParams};
 
 fn stored_j(stand: &Stand) -> f64 {
     stand.kinetic_energy_j() + stand.spring_energy_j()
@@ -24,8 +24,23 @@ fn net_input_j(stand: &Stand) -> f64 {
 }
 
 /// A mixed cycle: pedal ramp into the constant-power region, hold, regen braking, a rate-limited
-/// setpoint step, reverse rotation.
+/// setpoint step, reverse rotation; then torque mode: the dyno motoring forward against regen,
+/// absorbing against full pedal, and back to speed mode.
 fn command_at(t_s: f64) -> StandCommand {
+    if (7.0..9.0).contains(&t_s) {
+        let (torque_nm, pedal, regen) = if t_s < 8.0 {
+            (-120.0, 0.0, 0.4) // dyno motoring, PU regenerating
+        } else {
+            (350.0, 1.0, 0.0) // dyno absorbing more than the PU gives: decelerates
+        };
+        return StandCommand {
+            dyno_mode: DynoMode::Torque,
+            dyno_torque_setpoint_nm: torque_nm,
+            pedal,
+            regen,
+            ..Default::default()
+        };
+    }
     let (w, a, pedal, regen) = if t_s < 2.0 {
         (300.0 * t_s, 300.0, 0.8, 0.0) // to 600 rad/s, above base speed
     } else if t_s < 3.0 {
@@ -34,14 +49,17 @@ fn command_at(t_s: f64) -> StandCommand {
         (600.0 - 275.0 * (t_s - 3.0), -275.0, 0.0, 0.7) // regen down to 50 rad/s
     } else if t_s < 6.0 {
         (300.0, 0.0, 0.0, 0.0) // step, slewed by the rate limit
-    } else {
+    } else if t_s < 7.0 {
         (-100.0, 0.0, 0.2, 0.0) // reverse, PU driving forward against it
+    } else {
+        (200.0, 0.0, 0.5, 0.0) // speed mode again after the torque-mode phases
     };
     StandCommand {
         shaft_speed_setpoint_radps: w,
         shaft_accel_setpoint_radps2: a,
         pedal,
         regen,
+        ..Default::default()
     }
 }
 
@@ -52,7 +70,7 @@ fn check_balance(params: StandParams, label: &str) {
     let mut worst_relative = 0.0f64;
     let mut ke_at_ramp_end_j = 0.0;
     let mut residual_at_ramp_end_j = 0.0;
-    for k in 0..7000 {
+    for k in 0..10_000 {
         let t_s = k as f64 * TICK_S;
         stand.step(TICK_S, &command_at(t_s));
         let m = stand.measurement();

@@ -21,6 +21,7 @@ fn hold_cmd(speed_radps: f64, pedal: f64) -> StandCommand {
         shaft_accel_setpoint_radps2: 0.0,
         pedal,
         regen: 0.0,
+        ..Default::default()
     }
 }
 
@@ -136,6 +137,7 @@ fn electrical_input_covers_mechanical_output_when_motoring() {
             shaft_accel_setpoint_radps2: a,
             pedal: 1.0,
             regen: 0.0,
+            ..Default::default()
         };
         stand.step(TICK_S, &cmd);
     }
@@ -178,6 +180,7 @@ fn run_bits(feedback: SpeedFeedback) -> Vec<[u64; 4]> {
             shaft_accel_setpoint_radps2: 65.0 * (1.3 * t_s).cos(),
             pedal: if phase == 0 { 0.7 } else { 0.0 },
             regen: if phase == 1 { 0.5 } else { 0.0 },
+            ..Default::default()
         };
         let m = stand.step(dt_s, &cmd);
         let d = diag(&stand);
@@ -236,6 +239,7 @@ proptest! {
                     shaft_accel_setpoint_radps2: a,
                     pedal,
                     regen,
+                    ..Default::default()
                 });
                 let d = diag(&stand);
                 prop_assert!(m.shaft_speed_radps.is_finite() && m.shaft_torque_nm.is_finite());

@@ -47,6 +47,7 @@ fn hold(p: StandParams, speed_radps: f64, pedal: f64, seconds: f64) -> Outcome {
         shaft_accel_setpoint_radps2: 0.0,
         pedal,
         regen: 0.0,
+        ..Default::default()
     };
     let ticks = (seconds / 1e-3) as usize;
     let window = 1000;

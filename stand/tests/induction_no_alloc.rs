@@ -41,6 +41,7 @@ fn induction_step_does_not_allocate() {
             shaft_accel_setpoint_radps2: 20.0,
             pedal: if k % 800 < 400 { 0.8 } else { 0.0 },
             regen: 0.5,
+            ..Default::default()
         };
         sum += encoder.step(1e-3, &cmd).shaft_torque_nm;
         sum += sensorless.step(1e-3, &cmd).shaft_torque_nm;

@@ -1,6 +1,6 @@
 //! Actuator limits and robustness under random commands (proptest).
 
-use hilrig_stand::{ShaftParams, Stand, StandCommand, StandMeasurement, StandParams};
+use hilrig_stand::{DynoMode, ShaftParams, Stand, StandCommand, StandMeasurement, StandParams};
 use proptest::prelude::*;
 
 /// Relative tolerance on the dyno limits: the drive clamps at the speed sampled at the start of
@@ -44,21 +44,28 @@ fn check_limits(p: &StandParams, stand: &Stand, m: &StandMeasurement) {
     assert!(all_finite(m), "{m:?}");
 }
 
+/// A random command in either dyno mode (torque setpoints up to 2× the drive's limit).
 fn command() -> impl Strategy<Value = (StandCommand, f64)> {
     (
-        -1600.0f64..1600.0,
-        -5000.0f64..5000.0,
+        (-1600.0f64..1600.0, -5000.0f64..5000.0),
         -0.2f64..1.2,
         -0.2f64..1.2,
         1e-5f64..5e-3,
+        (any::<bool>(), -1200.0f64..1200.0),
     )
-        .prop_map(|(w, a, pedal, regen, dt)| {
+        .prop_map(|((w, a), pedal, regen, dt, (torque_mode, torque_nm))| {
             (
                 StandCommand {
                     shaft_speed_setpoint_radps: w,
                     shaft_accel_setpoint_radps2: a,
                     pedal,
                     regen,
+                    dyno_mode: if torque_mode {
+                        DynoMode::Torque
+                    } else {
+                        DynoMode::Speed
+                    },
+                    dyno_torque_setpoint_nm: torque_nm,
                 },
                 dt,
             )
@@ -125,6 +132,7 @@ fn dyno_saturates_at_the_power_limit_and_recovers_without_windup() {
         shaft_accel_setpoint_radps2: 0.0,
         pedal: 1.0,
         regen: 0.0,
+        ..Default::default()
     };
     let mut stand = Stand::new(p.clone(), 800.0).unwrap();
     let mut saturated_ticks = 0;
@@ -177,6 +185,7 @@ fn non_finite_commands_are_harmless() {
                     shaft_accel_setpoint_radps2: y,
                     pedal: y,
                     regen: x,
+                    ..Default::default()
                 },
             );
             check_limits(&p, &stand, &m);

@@ -3,7 +3,7 @@
 //! A counting global allocator wraps the system one; this file holds a single test so no other
 //! test thread allocates while it counts.
 
-use hilrig_stand::{ShaftParams, Stand, StandCommand, StandParams};
+use hilrig_stand::{DynoMode, ShaftParams, Stand, StandCommand, StandParams};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -44,6 +44,13 @@ fn step_does_not_allocate() {
             shaft_accel_setpoint_radps2: 50.0,
             pedal: if k % 2000 < 1000 { 0.8 } else { 0.0 },
             regen: 0.5,
+            // Every third tick in torque mode, so both dyno modes and the switches are counted.
+            dyno_mode: if k % 3 == 0 {
+                DynoMode::Torque
+            } else {
+                DynoMode::Speed
+            },
+            dyno_torque_setpoint_nm: 100.0,
         };
         sum += rigid.step(1e-3, &cmd).shaft_torque_nm;
         sum += compliant.step(1e-3, &cmd).shaft_torque_nm;

@@ -41,6 +41,7 @@ pub fn tick(
         shaft_accel_setpoint_radps2: accel_radps2,
         pedal,
         regen,
+        ..Default::default()
     };
     let m = stand.step(TICK_S, &cmd);
     let error_radps = speed_radps + accel_radps2 * TICK_S - m.shaft_speed_radps;

@@ -376,16 +376,7 @@ pub struct Database {
 impl Database {
     /// Reads and parses a DBC file: UTF-8, or else cp1252 (what most DBC editors write).
     pub fn load(path: &Path) -> Result<Self, SetupError> {
-        let bytes = std::fs::read(path).map_err(|source| SetupError::ReadDbc {
-            dbc: path.to_path_buf(),
-            source,
-        })?;
-        let text = match std::str::from_utf8(&bytes) {
-            Ok(t) => std::borrow::Cow::Borrowed(t),
-            Err(_) => {
-                can_dbc::decode_cp1252(&bytes).unwrap_or_else(|| String::from_utf8_lossy(&bytes))
-            }
-        };
+        let text = read_dbc_text(path)?;
         Self::from_dbc_text(&text, path)
     }
 
@@ -397,7 +388,7 @@ impl Database {
     pub fn from_dbc_text(text: &str, path: &Path) -> Result<Self, SetupError> {
         let dbc = Dbc::try_from(text).map_err(|e| SetupError::ParseDbc {
             dbc: path.to_path_buf(),
-            reason: e.to_string(),
+            reason: one_line(&e.to_string()),
         })?;
         let mut messages = Vec::with_capacity(dbc.messages.len());
         for m in &dbc.messages {
@@ -570,6 +561,35 @@ impl Database {
         }
         Ok(frame_from(m, &data))
     }
+}
+
+/// The parser's multi-line message (position, excerpt, caret, expectation) on one line, so a
+/// config error stays one line per problem.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(|l| l.trim().trim_start_matches('|').trim())
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Reads a DBC file as text: UTF-8, or else cp1252 (what most DBC editors write). For callers
+/// that keep the text (e.g. to parse it again later without touching the file).
+pub fn read_dbc_text(path: &Path) -> Result<String, SetupError> {
+    let bytes = std::fs::read(path).map_err(|source| SetupError::ReadDbc {
+        dbc: path.to_path_buf(),
+        source,
+    })?;
+    Ok(match String::from_utf8(bytes) {
+        Ok(t) => t,
+        Err(e) => {
+            let bytes = e.into_bytes();
+            can_dbc::decode_cp1252(&bytes)
+                .map(|c| c.into_owned())
+                .unwrap_or_else(|| String::from_utf8_lossy(&bytes).into_owned())
+        }
+    })
 }
 
 pub(crate) fn frame_from(m: &MessageCodec, data: &[u8; CAN_MAX_DATA_BYTES]) -> CanFrame {

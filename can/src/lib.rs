@@ -14,6 +14,10 @@
 //! Frames move through a [`Transport`]: [`SocketCanTransport`] on a named interface, or
 //! [`Loopback`] in memory. Nothing on the per-tick path allocates; see each call's docs.
 //!
+//! The far end — a simulated stand, or a test peer — uses [`StandInterface::device`]: a
+//! [`StandDevice`] decodes the command frames and encodes reading frames from the same DBC and
+//! mapping.
+//!
 //! Layers, usable on their own: [`CanFrame`] (a `Copy` frame) → [`SignalCodec`] and
 //! [`Database`] (DBC bit layouts, Intel and Motorola, signed and unsigned, factor/offset,
 //! range) → [`StandInterface`] (roles, SI units, readings, counters).
@@ -64,6 +68,7 @@
 //!     &StandCommand {
 //!         dyno_mode: DynoMode::Speed,
 //!         dyno_speed_setpoint_radps: 104.7,
+//!         dyno_accel_setpoint_radps2: 0.0,
 //!         dyno_torque_setpoint_nm: 0.0,
 //!         pu_torque_request_nm: 120.0,
 //!     },
@@ -78,6 +83,7 @@
 #![warn(missing_docs)]
 
 mod codec;
+mod device;
 mod error;
 mod frame;
 mod mapping;
@@ -85,12 +91,14 @@ mod transport;
 
 pub use codec::{
     BitOrder, Database, MAX_SIGNALS_PER_MESSAGE, MessageCodec, MessageIndex, SignalCodec,
+    read_dbc_text,
 };
+pub use device::{DeviceReadings, ReadingFrames, StandDevice};
 pub use error::{BadFrameCounts, BadFrameKind, FrameError, SetupError};
 pub use frame::{CAN_MAX_DATA_BYTES, CanFrame, CanId};
 pub use mapping::{
-    CanMapping, CommandFrames, DynoMode, FrameUse, MAX_COMMAND_MESSAGES, Sample, SignalConstant,
-    SignalName, StandCommand, StandInterface, StandReadings,
+    CanMapping, CommandFrames, CommandLimits, DynoMode, FrameUse, MAX_COMMAND_MESSAGES, Sample,
+    SignalConstant, SignalName, StandCommand, StandInterface, StandReadings,
 };
 pub use transport::{
     Loopback, SocketCanTransport, Transport, TransportError, probe_kernel_support,

@@ -74,6 +74,11 @@ pub struct CanMapping {
     pub dbc: PathBuf,
     /// Dyno drive speed setpoint (sent; rad/s or rpm in the DBC).
     pub dyno_speed_setpoint: SignalName,
+    /// Derivative of the speed setpoint (sent; rad/s² or rpm/s), for drives that extrapolate
+    /// the setpoint between frames or feed the acceleration forward. Optional: without it the
+    /// drive sees a setpoint staircase at the tick rate.
+    #[serde(default)]
+    pub dyno_accel_setpoint: Option<SignalName>,
     /// Dyno drive control-mode selector (sent).
     pub dyno_mode: SignalName,
     /// Value of `dyno_mode` that selects speed control, in the signal's DBC unit.
@@ -145,10 +150,39 @@ pub struct StandCommand {
     pub dyno_mode: DynoMode,
     /// Shaft speed setpoint, rad/s, forward positive (sent in every mode).
     pub dyno_speed_setpoint_radps: f64,
+    /// Derivative of the speed setpoint, rad/s², forward positive (sent when mapped).
+    pub dyno_accel_setpoint_radps2: f64,
     /// Dyno torque setpoint for torque mode, N·m (sent when mapped).
     pub dyno_torque_setpoint_nm: f64,
     /// Power-unit torque request, N·m, positive = motoring.
     pub pu_torque_request_nm: f64,
+}
+
+/// The range each command can carry, in SI units (see [`StandInterface::command_limits`]).
+/// Each pair is `(min, max)`; `None` when the mapping has no such signal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandLimits {
+    /// Speed setpoint range, rad/s.
+    pub dyno_speed_setpoint_radps: (f64, f64),
+    /// Speed-setpoint derivative range, rad/s², if mapped.
+    pub dyno_accel_setpoint_radps2: Option<(f64, f64)>,
+    /// Dyno torque setpoint range (torque mode), N·m, if mapped.
+    pub dyno_torque_setpoint_nm: Option<(f64, f64)>,
+    /// Power-unit torque request range, N·m.
+    pub pu_torque_request_nm: (f64, f64),
+}
+
+impl CommandLimits {
+    /// `value` limited to `range` (NaN passes through, for the encoder to refuse).
+    pub fn clamp(value: f64, range: (f64, f64)) -> f64 {
+        if value < range.0 {
+            range.0
+        } else if value > range.1 {
+            range.1
+        } else {
+            value
+        }
+    }
 }
 
 /// A received value and when the frame carrying it arrived (the caller's clock).
@@ -203,8 +237,8 @@ impl StandReadings {
 /// The command frames of one tick: a fixed-capacity list, reused every tick.
 #[derive(Clone, Copy, Debug)]
 pub struct CommandFrames {
-    frames: [CanFrame; MAX_COMMAND_MESSAGES],
-    len: usize,
+    pub(crate) frames: [CanFrame; MAX_COMMAND_MESSAGES],
+    pub(crate) len: usize,
 }
 
 impl Default for CommandFrames {
@@ -233,8 +267,9 @@ pub enum FrameUse {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum CmdField {
+pub(crate) enum CmdField {
     SpeedSetpoint,
+    AccelSetpoint,
     TorqueSetpoint,
     Mode,
     PuTorque,
@@ -242,7 +277,7 @@ enum CmdField {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum ReadField {
+pub(crate) enum ReadField {
     TorqueSensor,
     ShaftSpeed,
     DynoTorque,
@@ -252,33 +287,33 @@ enum ReadField {
 }
 
 #[derive(Clone, Debug)]
-struct CmdSignal {
-    slot: usize,
-    signal: usize,
-    field: CmdField,
+pub(crate) struct CmdSignal {
+    pub(crate) slot: usize,
+    pub(crate) signal: usize,
+    pub(crate) field: CmdField,
     /// SI units per DBC unit, with the sign flip folded in.
-    si_per_unit: f64,
+    pub(crate) si_per_unit: f64,
 }
 
 #[derive(Clone, Debug)]
-struct CmdMessage {
-    index: MessageIndex,
+pub(crate) struct CmdMessage {
+    pub(crate) index: MessageIndex,
     /// Payload with constants and unmapped signals already in place.
-    template: [u8; CAN_MAX_DATA_BYTES],
+    pub(crate) template: [u8; CAN_MAX_DATA_BYTES],
 }
 
 #[derive(Clone, Debug)]
-struct ReadSignal {
-    message: MessageIndex,
-    signal: usize,
-    field: ReadField,
-    si_per_unit: f64,
+pub(crate) struct ReadSignal {
+    pub(crate) message: MessageIndex,
+    pub(crate) signal: usize,
+    pub(crate) field: ReadField,
+    pub(crate) si_per_unit: f64,
 }
 
 #[derive(Clone, Copy, Debug)]
-struct Counter {
-    min: f64,
-    span: u64,
+pub(crate) struct Counter {
+    pub(crate) min: f64,
+    pub(crate) span: u64,
     next: u64,
 }
 
@@ -286,20 +321,53 @@ struct Counter {
 /// frames. Built once by [`Self::load`]; the per-tick calls never allocate.
 #[derive(Clone, Debug)]
 pub struct StandInterface {
-    db: Database,
-    cmd_messages: Vec<CmdMessage>,
-    cmd_signals: Vec<CmdSignal>,
-    read_signals: Vec<ReadSignal>,
-    counters: Vec<Counter>,
-    mode_speed: f64,
-    mode_torque: f64,
-    mode_standby: Option<f64>,
+    pub(crate) db: Database,
+    pub(crate) cmd_messages: Vec<CmdMessage>,
+    pub(crate) cmd_signals: Vec<CmdSignal>,
+    pub(crate) read_signals: Vec<ReadSignal>,
+    pub(crate) counters: Vec<Counter>,
+    pub(crate) mode_speed: f64,
+    pub(crate) mode_torque: f64,
+    pub(crate) mode_standby: Option<f64>,
     readings: StandReadings,
     bad_frames: BadFrameCounts,
 }
 
 const SPEED_UNITS: &str = "rad/s or rpm";
+const ACCEL_UNITS: &str = "rad/s^2 (rad/s2, rad/s²) or rpm/s";
 const TORQUE_UNITS: &str = "Nm (N.m, N·m) or kNm";
+
+/// The physical quantity a mapped signal carries, for its unit check.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Quantity {
+    Speed,
+    Accel,
+    Torque,
+}
+
+fn accel_si_per_unit(unit: &str) -> Option<f64> {
+    let u = unit.trim();
+    if ["rad/s^2", "rad/s2", "rad/s²", "rad/s/s", "rad s-2"]
+        .iter()
+        .any(|k| u.eq_ignore_ascii_case(k))
+    {
+        Some(1.0)
+    } else if [
+        "rpm/s",
+        "1/min/s",
+        "min-1/s",
+        "U/min/s",
+        "r/min/s",
+        "rev/min/s",
+    ]
+    .iter()
+    .any(|k| u.eq_ignore_ascii_case(k))
+    {
+        Some(std::f64::consts::PI / 30.0)
+    } else {
+        None
+    }
+}
 
 fn speed_si_per_unit(unit: &str) -> Option<f64> {
     let u = unit.trim();
@@ -387,20 +455,20 @@ impl Resolver<'_> {
         }
     }
 
-    /// SI per DBC unit for a speed or torque role, sign folded in.
+    /// SI per DBC unit for a speed, acceleration or torque role, sign folded in.
     fn scale(
         &self,
         m: MessageIndex,
         s: usize,
         role: &'static str,
         negate: bool,
-        speed: bool,
+        quantity: Quantity,
     ) -> Result<f64, SetupError> {
         let sig = self.signal(m, s);
-        let (k, expected) = if speed {
-            (speed_si_per_unit(sig.unit()), SPEED_UNITS)
-        } else {
-            (torque_si_per_unit(sig.unit()), TORQUE_UNITS)
+        let (k, expected) = match quantity {
+            Quantity::Speed => (speed_si_per_unit(sig.unit()), SPEED_UNITS),
+            Quantity::Accel => (accel_si_per_unit(sig.unit()), ACCEL_UNITS),
+            Quantity::Torque => (torque_si_per_unit(sig.unit()), TORQUE_UNITS),
         };
         let k = k.ok_or_else(|| SetupError::WrongUnit {
             dbc: self.dbc(),
@@ -476,13 +544,24 @@ impl StandInterface {
 
         let n = &mapping.dyno_speed_setpoint;
         let (m, s) = r.resolve(&n.message, &n.signal, "dyno_speed_setpoint")?;
-        let k = r.scale(m, s, "dyno_speed_setpoint", n.negate, true)?;
+        let k = r.scale(m, s, "dyno_speed_setpoint", n.negate, Quantity::Speed)?;
         cmd_signals.push(CmdSignal {
             slot: slot_of(m, &mut cmd_messages),
             signal: s,
             field: CmdField::SpeedSetpoint,
             si_per_unit: k,
         });
+
+        if let Some(n) = &mapping.dyno_accel_setpoint {
+            let (m, s) = r.resolve(&n.message, &n.signal, "dyno_accel_setpoint")?;
+            let k = r.scale(m, s, "dyno_accel_setpoint", n.negate, Quantity::Accel)?;
+            cmd_signals.push(CmdSignal {
+                slot: slot_of(m, &mut cmd_messages),
+                signal: s,
+                field: CmdField::AccelSetpoint,
+                si_per_unit: k,
+            });
+        }
 
         let n = &mapping.dyno_mode;
         let (m, s) = r.resolve(&n.message, &n.signal, "dyno_mode")?;
@@ -521,7 +600,7 @@ impl StandInterface {
 
         if let Some(n) = &mapping.dyno_torque_setpoint {
             let (m, s) = r.resolve(&n.message, &n.signal, "dyno_torque_setpoint")?;
-            let k = r.scale(m, s, "dyno_torque_setpoint", n.negate, false)?;
+            let k = r.scale(m, s, "dyno_torque_setpoint", n.negate, Quantity::Torque)?;
             cmd_signals.push(CmdSignal {
                 slot: slot_of(m, &mut cmd_messages),
                 signal: s,
@@ -532,7 +611,7 @@ impl StandInterface {
 
         let n = &mapping.pu_torque_request;
         let (m, s) = r.resolve(&n.message, &n.signal, "pu_torque_request")?;
-        let k = r.scale(m, s, "pu_torque_request", n.negate, false)?;
+        let k = r.scale(m, s, "pu_torque_request", n.negate, Quantity::Torque)?;
         cmd_signals.push(CmdSignal {
             slot: slot_of(m, &mut cmd_messages),
             signal: s,
@@ -611,25 +690,30 @@ impl StandInterface {
         }
 
         let mut read_signals = Vec::new();
-        // (signal, role, field, Some(is_speed) for SI quantities / None for raw bits)
-        let reads: [(Option<&SignalName>, &'static str, ReadField, Option<bool>); 6] = [
+        // (signal, role, field, Some(quantity) for SI quantities / None for raw bits)
+        let reads: [(
+            Option<&SignalName>,
+            &'static str,
+            ReadField,
+            Option<Quantity>,
+        ); 6] = [
             (
                 Some(&mapping.torque_sensor),
                 "torque_sensor",
                 ReadField::TorqueSensor,
-                Some(false),
+                Some(Quantity::Torque),
             ),
             (
                 Some(&mapping.shaft_speed),
                 "shaft_speed",
                 ReadField::ShaftSpeed,
-                Some(true),
+                Some(Quantity::Speed),
             ),
             (
                 mapping.dyno_torque.as_ref(),
                 "dyno_torque",
                 ReadField::DynoTorque,
-                Some(false),
+                Some(Quantity::Torque),
             ),
             (
                 mapping.dyno_status.as_ref(),
@@ -650,14 +734,14 @@ impl StandInterface {
                 None,
             ),
         ];
-        for (name, role, field, speed) in reads {
+        for (name, role, field, quantity) in reads {
             let Some(n) = name else { continue };
             let (m, s) = r.resolve(&n.message, &n.signal, role)?;
             if cmd_messages.iter().any(|c| c.index == m) {
                 return Err(r.bad(m, s, role, "its message also carries commands".into()));
             }
-            let si_per_unit = match speed {
-                Some(speed) => r.scale(m, s, role, n.negate, speed)?,
+            let si_per_unit = match quantity {
+                Some(quantity) => r.scale(m, s, role, n.negate, quantity)?,
                 None => {
                     r.raw_bits(m, s, role, n.negate)?;
                     1.0
@@ -710,6 +794,31 @@ impl StandInterface {
             .collect()
     }
 
+    /// The range each command signal can carry, in SI units: the DBC's `[min|max]` converted
+    /// with the signal's unit, sign flip applied. [`Self::encode_commands`] refuses values
+    /// outside it, so a caller limits its setpoints to these first (and says so).
+    pub fn command_limits(&self) -> CommandLimits {
+        let range = |field: CmdField| {
+            self.cmd_signals.iter().find(|c| c.field == field).map(|c| {
+                let sig = &self.db.messages()[self.cmd_messages[c.slot].index].signals()[c.signal];
+                let (a, b) = (sig.min() * c.si_per_unit, sig.max() * c.si_per_unit);
+                (a.min(b), a.max(b))
+            })
+        };
+        CommandLimits {
+            // Both are mandatory in every mapping, so `new` always resolved them.
+            dyno_speed_setpoint_radps: range(CmdField::SpeedSetpoint).unwrap_or((0.0, 0.0)),
+            dyno_accel_setpoint_radps2: range(CmdField::AccelSetpoint),
+            dyno_torque_setpoint_nm: range(CmdField::TorqueSetpoint),
+            pu_torque_request_nm: range(CmdField::PuTorque).unwrap_or((0.0, 0.0)),
+        }
+    }
+
+    /// Whether the mapping names a standby value for the dyno mode signal.
+    pub fn has_standby(&self) -> bool {
+        self.mode_standby.is_some()
+    }
+
     /// Encodes one tick's command into `out` (one frame per command message). Values are
     /// converted from SI to the DBC units; a value outside its signal's DBC range is refused
     /// ([`FrameError::OutOfRange`], value in the DBC unit), never clamped — limit setpoints
@@ -740,6 +849,7 @@ impl StandInterface {
         for c in &self.cmd_signals {
             let value = match c.field {
                 CmdField::SpeedSetpoint => cmd.dyno_speed_setpoint_radps / c.si_per_unit,
+                CmdField::AccelSetpoint => cmd.dyno_accel_setpoint_radps2 / c.si_per_unit,
                 CmdField::TorqueSetpoint => cmd.dyno_torque_setpoint_nm / c.si_per_unit,
                 CmdField::PuTorque => cmd.pu_torque_request_nm / c.si_per_unit,
                 CmdField::Mode => mode_value,

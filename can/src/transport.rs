@@ -178,6 +178,8 @@ const ENODEV: i32 = 19;
 const ENXIO: i32 = 6;
 
 /// A raw SocketCAN socket on a named interface (`can0`, `vcan0`, …), classic frames only.
+/// Non-blocking: [`Transport::send`] never waits for the bus; it fails when the kernel's
+/// transmit queue is full.
 #[derive(Debug)]
 pub struct SocketCanTransport {
     socket: socketcan::CanSocket,
@@ -201,6 +203,11 @@ impl SocketCanTransport {
         socket
             .set_error_filter_accept_all()
             .map_err(|e| classify(e, &name, "set error filter"))?;
+        // A hard-timed loop must never block in a write: a full transmit queue is reported
+        // (as an `Io` error, `WouldBlock`) instead. Receives wait in `poll`, as before.
+        socket
+            .set_nonblocking(true)
+            .map_err(|e| classify(e, &name, "set non-blocking"))?;
         Ok(Self {
             socket,
             interface: name,

@@ -135,6 +135,7 @@ proptest! {
         let cmd = StandCommand {
             dyno_mode: [DynoMode::Speed, DynoMode::Torque, DynoMode::Standby][mode as usize],
             dyno_speed_setpoint_radps: speed,
+            dyno_accel_setpoint_radps2: 0.0,
             dyno_torque_setpoint_nm: torque,
             pu_torque_request_nm: pu,
         };

@@ -58,6 +58,7 @@ fn encode_decode_and_loopback_do_not_allocate_per_tick() {
                 DynoMode::Torque
             },
             dyno_speed_setpoint_radps: f64::from(k % 1000) * 0.1,
+            dyno_accel_setpoint_radps2: 0.0,
             dyno_torque_setpoint_nm: -f64::from(k % 500),
             pu_torque_request_nm: f64::from(k % 300),
         };

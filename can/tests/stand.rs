@@ -21,6 +21,7 @@ fn commands_encode_in_dbc_units() {
     let cmd = StandCommand {
         dyno_mode: DynoMode::Speed,
         dyno_speed_setpoint_radps: 3000.0 * RPM,
+        dyno_accel_setpoint_radps2: 0.0,
         dyno_torque_setpoint_nm: 0.0,
         pu_torque_request_nm: 150.0,
     };

@@ -15,10 +15,12 @@
 //! assert_eq!(rig.units.len(), 2);
 //! ```
 
+mod can;
 mod error;
 pub mod raw;
 mod resolve;
 
+pub use can::{BUILTIN_DBCS, DEFAULT_READING_TIMEOUT_S};
 pub use error::{ConfigError, ConfigErrors};
 pub use resolve::*;
 
@@ -32,6 +34,7 @@ pub const BUILTIN_RIGS: &[(&str, &str)] = &[
         "awd-car-induction",
         include_str!("../rigs/awd-car-induction.toml"),
     ),
+    ("awd-car-can", include_str!("../rigs/awd-car-can.toml")),
 ];
 
 /// The rig `hilrig run` uses without a config: the 2-axle AWD car on the default cycle.

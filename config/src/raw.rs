@@ -206,6 +206,10 @@ pub struct RawAxle {
 #[derive(Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct RawDyno {
+    /// How the dyno is run: `"speed"` (default: it tracks the virtual shaft speed, the
+    /// measured torque drives the virtual wheel — the thesis's method) or `"torque"` (it applies
+    /// the road's load torque computed by the plant, the measured speed drives the wheel).
+    pub mode: Option<String>,
     pub inertia_kgm2: Option<f64>,
     pub torque_max_nm: Option<f64>,
     pub power_max_kw: Option<f64>,
@@ -214,12 +218,65 @@ pub struct RawDyno {
     pub speed_bandwidth_radps: Option<f64>,
 }
 
+/// `[unit.can]`: how a `backend = "can"` unit reaches its stand, and which DBC signals carry
+/// what. The signal keys are those of [`hilrig_can::CanMapping`] (same names and meaning);
+/// they are listed here rather than flattened so unknown keys stay errors.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCan {
+    /// SocketCAN interface (`"can0"`, `"vcan0"`, …), or `"sim"`: an in-process simulated stand
+    /// that speaks the same frames through an in-memory loopback.
+    pub interface: String,
+    /// Readings (torque, speed, mapped fault words) older than this fault the unit, s
+    /// (default 0.02).
+    pub reading_timeout_s: Option<f64>,
+    /// `interface = "sim"` only: the simulated stand sends a malformed frame (wrong DLC,
+    /// unknown id, out-of-range signal, in turn) every N of its steps, to show that bad frames
+    /// are counted and never trusted.
+    pub inject_bad_frames_every: Option<u64>,
+    /// DBC file (relative to the config file's folder) or `"builtin:hilrig-stand"`.
+    pub dbc: String,
+    /// Sent: dyno speed setpoint (rad/s or rpm), forward positive.
+    pub dyno_speed_setpoint: hilrig_can::SignalName,
+    /// Sent: the setpoint's derivative (rad/s² or rpm/s), optional.
+    pub dyno_accel_setpoint: Option<hilrig_can::SignalName>,
+    /// Sent: the dyno drive's mode selector, with the three values below (DBC units).
+    pub dyno_mode: hilrig_can::SignalName,
+    pub dyno_mode_speed_value: f64,
+    pub dyno_mode_torque_value: f64,
+    /// Sent after the safe-state ramp, when given.
+    pub dyno_mode_standby_value: Option<f64>,
+    /// Sent: dyno torque setpoint for torque mode (N·m), optional (hilrig uses speed mode).
+    pub dyno_torque_setpoint: Option<hilrig_can::SignalName>,
+    /// Sent: power-unit torque request (N·m), positive = motoring.
+    pub pu_torque_request: hilrig_can::SignalName,
+    /// Sent: alive counters, advanced once per tick.
+    #[serde(default)]
+    pub alive_counters: Vec<hilrig_can::SignalName>,
+    /// Sent: signals with a fixed value (enable bits), in their DBC unit.
+    #[serde(default)]
+    pub command_constants: Vec<hilrig_can::SignalConstant>,
+    /// Received: shaft torque sensor (N·m), positive = the power unit drives.
+    pub torque_sensor: hilrig_can::SignalName,
+    /// Received: shaft speed (rad/s or rpm), forward positive.
+    pub shaft_speed: hilrig_can::SignalName,
+    /// Received: dyno torque as the drive reports it (N·m), positive = the dyno drives forward.
+    pub dyno_torque: Option<hilrig_can::SignalName>,
+    /// Received: dyno drive status bits (raw).
+    pub dyno_status: Option<hilrig_can::SignalName>,
+    /// Received: dyno drive fault bits (raw; non-zero = fault → unit fault).
+    pub dyno_fault: Option<hilrig_can::SignalName>,
+    /// Received: inverter fault bits (raw; non-zero = fault → unit fault).
+    pub pu_fault: Option<hilrig_can::SignalName>,
+}
+
 /// `[[unit]]`
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawUnit {
     pub id: String,
-    /// `"sim"`: a simulated stand (power unit envelope + shaft + speed-controlled dyno).
+    /// `"sim"`: a simulated stand (power unit envelope + shaft + speed-controlled dyno);
+    /// `"can"`: a stand reached over CAN (`[unit.can]`).
     pub backend: String,
     /// Simulated power unit: `"envelope"` (default: torque-speed envelope, first-order lag) or
     /// `"induction"` (the thesis's 170 kW dq induction machine under rotor-flux-oriented
@@ -240,8 +297,11 @@ pub struct RawUnit {
     pub max_speed_rpm: Option<f64>,
     pub torque_time_constant_s: Option<f64>,
     pub efficiency: Option<f64>,
-    /// Power-unit rotor inertia ahead of the shaft sensor, kg·m².
+    /// Power-unit rotor inertia ahead of the shaft sensor, kg·m² (`backend = "sim"`).
     pub inertia_kgm2: Option<f64>,
+    /// The same for `backend = "can"`, kg·m² (required there: the plant's inertia
+    /// compensation uses it, and a real stand's rotor has no safe default).
+    pub rotor_inertia_kgm2: Option<f64>,
     pub regen_torque_max_nm: Option<f64>,
     /// No fresh command for this long → the unit holds its stand safe by itself, s (default 0.1).
     pub watchdog_s: Option<f64>,
@@ -249,6 +309,8 @@ pub struct RawUnit {
     pub safe_ramp_radps2: Option<f64>,
     #[serde(default)]
     pub dyno: RawDyno,
+    /// `[unit.can]`, for `backend = "can"`.
+    pub can: Option<RawCan>,
 }
 
 /// `[driver]`

@@ -3,10 +3,10 @@
 use crate::error::{ConfigError, ConfigErrors};
 use crate::raw::{RawAxle, RawFrictionZone, RawRig, RawTyre, RawUnit};
 use hilrig_model::{
-    AxleParams, Cycle, DriverParams, FrictionZone, MAX_AXLES, ModelError, PedalProfile, RoadLoad,
-    Route, TandemBogie, TyreCurve, TyreParams, VehicleParams, ZoneFriction,
+    AxleCoupling, AxleParams, Cycle, DriverParams, FrictionZone, MAX_AXLES, ModelError,
+    PedalProfile, RoadLoad, Route, TandemBogie, TyreCurve, TyreParams, VehicleParams, ZoneFriction,
 };
-use hilrig_stand::{PowerUnitParams, StandParams};
+use hilrig_stand::{DynoMode, PowerUnitParams, StandParams};
 use std::path::Path;
 
 /// How the plant paces its ticks.
@@ -59,10 +59,81 @@ pub struct Axle {
 }
 
 /// How a unit's stand is realised.
+// Resolved once per process for a handful of units: the variants' size difference is of no
+// consequence, and unboxed variants keep `match` on them plain.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Backend {
     /// A simulated stand inside the dyno process.
     Sim(StandParams),
+    /// A stand reached over CAN (`backend = "can"`, `[unit.can]`).
+    Can(CanUnit),
+}
+
+/// A `backend = "can"` unit: how its dyno process reaches the stand and what the frames mean.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CanUnit {
+    /// The power unit as the dyno process needs it: the speed characteristic that maps the
+    /// plant's pedal and regen to the torque request it sends
+    /// ([`PowerUnitParams::torque_request_nm`]), and the rotor inertia ahead of the shaft
+    /// sensor (the plant's inertia compensation). With `interface = "sim"` it is also the
+    /// simulated stand's power unit.
+    pub power_unit: PowerUnitParams,
+    /// Where the frames go.
+    pub interface: CanInterface,
+    /// Readings older than this fault the unit (safe state), s.
+    pub reading_timeout_s: f64,
+    /// Which DBC signal carries which command and reading. `mapping.dbc` is the resolved
+    /// path, or `builtin:NAME`; the text itself is in [`Self::dbc`].
+    pub mapping: hilrig_can::CanMapping,
+    /// The DBC as it was validated at config time, so every process parses the same text.
+    pub dbc: DbcSource,
+}
+
+/// The text of a DBC and where it came from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DbcSource {
+    /// The resolved path, or `builtin:NAME`.
+    pub label: String,
+    /// The file's text.
+    pub text: String,
+}
+
+/// The CAN interface of a unit.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CanInterface {
+    /// `interface = "sim"`: a simulated stand inside the dyno process, behind an in-memory
+    /// loopback, decoding the same command frames and sending the same reading frames as a
+    /// real stand would. Stepped inside the dyno's tick, so lockstep runs stay repeatable.
+    Sim {
+        /// The simulated stand, from the unit's stand keys (as for `backend = "sim"`).
+        stand: StandParams,
+        /// Send a malformed frame every this many stand steps (fault-injection tests).
+        inject_bad_frames_every: Option<u64>,
+    },
+    /// A SocketCAN interface, e.g. `can0` or `vcan0`: a physical stand, in real time.
+    SocketCan {
+        /// Interface name.
+        name: String,
+    },
+}
+
+impl CanUnit {
+    /// The interface name as configured (`"sim"` for the simulated stand).
+    pub fn interface_name(&self) -> &str {
+        match &self.interface {
+            CanInterface::Sim { .. } => "sim",
+            CanInterface::SocketCan { name } => name,
+        }
+    }
+
+    /// The stand interface (DBC parsed from [`Self::dbc`], mapping resolved). Parses and
+    /// allocates: call at start-up. Cannot fail for a unit from [`crate::load`], which made
+    /// the same call; the error is kept for units built by hand.
+    pub fn stand_interface(&self) -> Result<hilrig_can::StandInterface, hilrig_can::SetupError> {
+        let db = hilrig_can::Database::from_dbc_text(&self.dbc.text, &self.mapping.dbc)?;
+        hilrig_can::StandInterface::new(&self.mapping, db)
+    }
 }
 
 /// Real-time scheduling a process asks for (granted or refused at start-up, and reported).
@@ -118,6 +189,8 @@ pub struct Unit {
     pub axle: usize,
     /// The stand.
     pub backend: Backend,
+    /// How the dyno is run (`[unit.dyno] mode`); torque mode only for `backend = "sim"`.
+    pub dyno_mode: DynoMode,
     /// No fresh command for this long → safe state, s.
     pub watchdog_s: f64,
     /// Dyno setpoint deceleration in the safe state, rad/s².
@@ -131,15 +204,31 @@ pub struct Unit {
 impl Unit {
     /// Peak shaft torque of the power unit, N·m.
     pub fn peak_torque_nm(&self) -> f64 {
-        match &self.backend {
-            Backend::Sim(stand) => stand.power_unit.peak_torque_nm,
-        }
+        self.power_unit().peak_torque_nm
     }
 
     /// Rotor inertia ahead of the shaft sensor, kg·m².
     pub fn rotor_inertia_kgm2(&self) -> f64 {
+        self.power_unit().inertia_kgm2
+    }
+
+    /// How the plant couples this unit's axle: speed-mode dynos drive the virtual wheel with
+    /// their measured torque; torque-mode dynos impose their measured speed on it and get the
+    /// road's load torque, which needs the dyno's own inertia.
+    pub fn coupling(&self) -> AxleCoupling {
+        match (&self.backend, self.dyno_mode) {
+            (Backend::Sim(stand), DynoMode::Torque) => AxleCoupling::ShaftSpeed {
+                dyno_inertia_kgm2: stand.dyno.inertia_kgm2,
+            },
+            _ => AxleCoupling::ShaftTorque,
+        }
+    }
+
+    /// The power unit's characteristic and rotor, whatever the backend.
+    pub fn power_unit(&self) -> &PowerUnitParams {
         match &self.backend {
-            Backend::Sim(stand) => stand.power_unit.inertia_kgm2,
+            Backend::Sim(stand) => &stand.power_unit,
+            Backend::Can(can) => &can.power_unit,
         }
     }
 }
@@ -240,18 +329,18 @@ impl Rig {
 }
 
 /// Collects problems instead of stopping at the first.
-struct Check<'a> {
+pub(crate) struct Check<'a> {
     file: &'a str,
-    errors: Vec<ConfigError>,
+    pub(crate) errors: Vec<ConfigError>,
 }
 
 impl Check<'_> {
-    fn fail(&mut self, key: &str, reason: impl Into<String>) {
+    pub(crate) fn fail(&mut self, key: &str, reason: impl Into<String>) {
         self.errors.push(ConfigError::new(self.file, key, reason));
     }
 
     /// `value` (default `default`) must be finite and satisfy `ok`; `rule` says what is expected.
-    fn num(
+    pub(crate) fn num(
         &mut self,
         key: &str,
         value: Option<f64>,
@@ -509,7 +598,13 @@ pub(crate) fn resolve(
                 format!("unit id '{}' is used twice", u.id),
             );
         }
-        if let Some(unit) = resolve_unit(&mut c, &key, u, raw.timing.lock_memory.unwrap_or(false)) {
+        let context = UnitContext {
+            lock_memory: raw.timing.lock_memory.unwrap_or(false),
+            mode,
+            period_s: 1.0 / rate_hz,
+            dir,
+        };
+        if let Some(unit) = resolve_unit(&mut c, &key, u, &context) {
             units.push(unit);
         }
     }
@@ -974,15 +1069,107 @@ fn resolve_axle(
     }
 }
 
-fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, lock_memory: bool) -> Option<Unit> {
+/// What a unit's resolution needs from the rest of the file.
+pub(crate) struct UnitContext<'a> {
+    /// `[timing] lock_memory`.
+    pub(crate) lock_memory: bool,
+    /// `[rig] mode` (a CAN unit on a real interface refuses lockstep).
+    pub(crate) mode: Mode,
+    /// Tick period, s.
+    pub(crate) period_s: f64,
+    /// The config file's folder, for relative DBC paths.
+    pub(crate) dir: Option<&'a Path>,
+}
+
+fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) -> Option<Unit> {
     let k = |f: &str| format!("{key}.{f}");
-    if u.backend != "sim" {
-        c.fail(
-            &k("backend"),
-            format!("'{}' is not a backend: use \"sim\"", u.backend),
-        );
-        return None;
-    }
+    let backend = match u.backend.as_str() {
+        "sim" => {
+            if u.can.is_some() {
+                c.fail(
+                    &k("can"),
+                    "[unit.can] belongs to backend = \"can\"; a sim unit has no CAN interface",
+                );
+            }
+            if u.rotor_inertia_kgm2.is_some() {
+                c.fail(
+                    &k("rotor_inertia_kgm2"),
+                    "a sim unit's rotor inertia is `inertia_kgm2` (`rotor_inertia_kgm2` is for \
+                     backend = \"can\")",
+                );
+            }
+            Backend::Sim(resolve_stand(c, key, u, "inertia_kgm2", u.inertia_kgm2)?)
+        }
+        "can" => Backend::Can(crate::can::resolve_can(c, key, u, context)?),
+        other => {
+            c.fail(
+                &k("backend"),
+                format!("'{other}' is not a backend: use \"sim\" or \"can\""),
+            );
+            return None;
+        }
+    };
+    let dyno_mode = match u.dyno.mode.as_deref() {
+        None | Some("speed") => DynoMode::Speed,
+        Some("torque") => DynoMode::Torque,
+        Some(other) => {
+            c.fail(
+                &k("dyno.mode"),
+                format!("'{other}' is not a dyno mode: use \"speed\" or \"torque\""),
+            );
+            DynoMode::Speed
+        }
+    };
+    Some(Unit {
+        id: u.id.clone(),
+        axle: usize::MAX,
+        backend,
+        dyno_mode,
+        watchdog_s: c.num(
+            &k("watchdog_s"),
+            u.watchdog_s,
+            0.1,
+            "s",
+            "between 0.005 and 10 s",
+            |x| (0.005..=10.0).contains(&x),
+        ),
+        safe_ramp_radps2: c.num(
+            &k("safe_ramp_radps2"),
+            u.safe_ramp_radps2,
+            200.0,
+            "rad/s²",
+            "> 0 rad/s²",
+            |x| x > 0.0,
+        ),
+        wake: match u.wake.as_deref() {
+            None | Some("event") => UnitWake::Event,
+            Some("busy_poll") => UnitWake::BusyPoll,
+            Some(other) => {
+                c.fail(
+                    &k("wake"),
+                    format!("'{other}' is not a wake mode: use \"event\" or \"busy_poll\""),
+                );
+                UnitWake::Event
+            }
+        },
+        realtime: Realtime {
+            cpu: u.cpu,
+            fifo_priority: fifo_priority(c, &k("fifo_priority"), u.fifo_priority),
+            lock_memory: context.lock_memory,
+        },
+    })
+}
+
+/// The simulated stand of a unit (`backend = "sim"`, or `backend = "can"` with
+/// `interface = "sim"`); `inertia_key` names the key that holds the rotor inertia.
+pub(crate) fn resolve_stand(
+    c: &mut Check,
+    key: &str,
+    u: &RawUnit,
+    inertia_key: &str,
+    inertia_kgm2: Option<f64>,
+) -> Option<StandParams> {
+    let k = |f: &str| format!("{key}.{f}");
     let induction = match u.model.as_deref() {
         None | Some("envelope") => false,
         Some("induction") => true,
@@ -1001,7 +1188,7 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, lock_memory: bool) -> Opt
             (u.max_speed_rpm.is_some(), "max_speed_rpm"),
             (u.torque_time_constant_s.is_some(), "torque_time_constant_s"),
             (u.efficiency.is_some(), "efficiency"),
-            (u.inertia_kgm2.is_some(), "inertia_kgm2"),
+            (inertia_kgm2.is_some(), inertia_key),
             (u.regen_torque_max_nm.is_some(), "regen_torque_max_nm"),
         ] {
             if given {
@@ -1024,66 +1211,7 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, lock_memory: bool) -> Opt
     } else {
         PowerUnitParams::car_default()
     };
-    let pu = PowerUnitParams {
-        peak_torque_nm: c.num(
-            &k("peak_torque_nm"),
-            u.peak_torque_nm,
-            d.peak_torque_nm,
-            "N·m",
-            "> 0 N·m",
-            |x| x > 0.0,
-        ),
-        max_power_w: 1e3
-            * c.num(
-                &k("max_power_kw"),
-                u.max_power_kw,
-                d.max_power_w / 1e3,
-                "kW",
-                "> 0 kW",
-                |x| x > 0.0,
-            ),
-        max_speed_radps: c.num(
-            &k("max_speed_rpm"),
-            u.max_speed_rpm,
-            d.max_speed_radps * 30.0 / std::f64::consts::PI,
-            "rpm",
-            "> 0 rpm",
-            |x| x > 0.0,
-        ) * std::f64::consts::PI
-            / 30.0,
-        torque_time_constant_s: c.num(
-            &k("torque_time_constant_s"),
-            u.torque_time_constant_s,
-            d.torque_time_constant_s,
-            "s",
-            "between 0 and 1 s",
-            |x| (0.0..=1.0).contains(&x),
-        ),
-        efficiency: c.num(
-            &k("efficiency"),
-            u.efficiency,
-            d.efficiency,
-            "",
-            "in (0, 1]",
-            |x| x > 0.0 && x <= 1.0,
-        ),
-        inertia_kgm2: c.num(
-            &k("inertia_kgm2"),
-            u.inertia_kgm2,
-            d.inertia_kgm2,
-            "kg·m²",
-            "> 0 kg·m²",
-            |x| x > 0.0,
-        ),
-        regen_torque_max_nm: c.num(
-            &k("regen_torque_max_nm"),
-            u.regen_torque_max_nm,
-            d.regen_torque_max_nm,
-            "N·m",
-            "≥ 0 N·m",
-            |x| x >= 0.0,
-        ),
-    };
+    let pu = resolve_power_unit(c, key, u, inertia_key, inertia_kgm2, &d);
     let mut stand = if induction {
         let mut stand = StandParams::thesis_induction();
         if let hilrig_stand::PowerUnitModel::Induction(machine) = &mut stand.power_unit_model {
@@ -1167,43 +1295,80 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, lock_memory: bool) -> Opt
     if let Err(e) = stand.validate() {
         c.fail(key, e.to_string());
     }
-    Some(Unit {
-        id: u.id.clone(),
-        axle: usize::MAX,
-        backend: Backend::Sim(stand),
-        watchdog_s: c.num(
-            &k("watchdog_s"),
-            u.watchdog_s,
-            0.1,
-            "s",
-            "between 0.005 and 10 s",
-            |x| (0.005..=10.0).contains(&x),
-        ),
-        safe_ramp_radps2: c.num(
-            &k("safe_ramp_radps2"),
-            u.safe_ramp_radps2,
-            200.0,
-            "rad/s²",
-            "> 0 rad/s²",
+    Some(stand)
+}
+
+/// The power-unit keys of a unit (speed characteristic, lag, efficiency, rotor inertia under
+/// `inertia_key`, regen limit), each defaulting to `d`'s value.
+pub(crate) fn resolve_power_unit(
+    c: &mut Check,
+    key: &str,
+    u: &RawUnit,
+    inertia_key: &str,
+    inertia_kgm2: Option<f64>,
+    d: &PowerUnitParams,
+) -> PowerUnitParams {
+    let k = |f: &str| format!("{key}.{f}");
+    PowerUnitParams {
+        peak_torque_nm: c.num(
+            &k("peak_torque_nm"),
+            u.peak_torque_nm,
+            d.peak_torque_nm,
+            "N·m",
+            "> 0 N·m",
             |x| x > 0.0,
         ),
-        wake: match u.wake.as_deref() {
-            None | Some("event") => UnitWake::Event,
-            Some("busy_poll") => UnitWake::BusyPoll,
-            Some(other) => {
-                c.fail(
-                    &k("wake"),
-                    format!("'{other}' is not a wake mode: use \"event\" or \"busy_poll\""),
-                );
-                UnitWake::Event
-            }
-        },
-        realtime: Realtime {
-            cpu: u.cpu,
-            fifo_priority: fifo_priority(c, &k("fifo_priority"), u.fifo_priority),
-            lock_memory,
-        },
-    })
+        max_power_w: 1e3
+            * c.num(
+                &k("max_power_kw"),
+                u.max_power_kw,
+                d.max_power_w / 1e3,
+                "kW",
+                "> 0 kW",
+                |x| x > 0.0,
+            ),
+        max_speed_radps: c.num(
+            &k("max_speed_rpm"),
+            u.max_speed_rpm,
+            d.max_speed_radps * 30.0 / std::f64::consts::PI,
+            "rpm",
+            "> 0 rpm",
+            |x| x > 0.0,
+        ) * std::f64::consts::PI
+            / 30.0,
+        torque_time_constant_s: c.num(
+            &k("torque_time_constant_s"),
+            u.torque_time_constant_s,
+            d.torque_time_constant_s,
+            "s",
+            "between 0 and 1 s",
+            |x| (0.0..=1.0).contains(&x),
+        ),
+        efficiency: c.num(
+            &k("efficiency"),
+            u.efficiency,
+            d.efficiency,
+            "",
+            "in (0, 1]",
+            |x| x > 0.0 && x <= 1.0,
+        ),
+        inertia_kgm2: c.num(
+            &k(inertia_key),
+            inertia_kgm2,
+            d.inertia_kgm2,
+            "kg·m²",
+            "> 0 kg·m²",
+            |x| x > 0.0,
+        ),
+        regen_torque_max_nm: c.num(
+            &k("regen_torque_max_nm"),
+            u.regen_torque_max_nm,
+            d.regen_torque_max_nm,
+            "N·m",
+            "≥ 0 N·m",
+            |x| x >= 0.0,
+        ),
+    }
 }
 
 fn fifo_priority(c: &mut Check, key: &str, value: Option<i32>) -> Option<i32> {
@@ -1277,7 +1442,7 @@ fn load_csv_cycle(c: &mut Check, word: &str, dir: Option<&Path>) -> CycleSpec {
 }
 
 /// A path from the config: relative paths resolve from the config file's folder.
-fn config_path(word: &str, dir: Option<&Path>) -> std::path::PathBuf {
+pub(crate) fn config_path(word: &str, dir: Option<&Path>) -> std::path::PathBuf {
     match dir {
         Some(d) if Path::new(word).is_relative() => d.join(word),
         _ => Path::new(word).to_path_buf(),

@@ -12,6 +12,21 @@ use hilrig_plant::{PlantReport, SpeedError, TimingReport, UnitEnergy};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// One unit in `summary.json`: the plant's account of it (flattened: `id`, `axle`,
+/// `energy_kwh_positive`, `energy_kwh_negative`, `late_feedback`), plus what the unit reported
+/// itself.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct UnitSummary {
+    /// The plant's figures for the unit.
+    #[serde(flatten)]
+    pub energy: UnitEnergy,
+    /// `backend = "can"` units: the unit's CAN counters as in its `dyno-<id>.json`
+    /// (`interface`, `dbc`, `frames_sent`, `frames_received`, `bad_frames` per kind, errors,
+    /// `fault`, `safe_state`, `sim_stand`); absent for other backends.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub can: Option<serde_json::Value>,
+}
+
 /// One child process of the run.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ProcessRecord {
@@ -40,7 +55,7 @@ pub struct Summary {
     pub deadline_misses: u64,
     pub late_feedback: u64,
     pub processes: Vec<ProcessRecord>,
-    pub units: Vec<UnitEnergy>,
+    pub units: Vec<UnitSummary>,
     /// Path of the recording.
     pub mcap: String,
     /// Why the run ended.
@@ -125,7 +140,11 @@ impl Summary {
                     .iter()
                     .map(|u| (u.id.clone(), u.late_feedback))
                     .collect();
-                s.units = r.units;
+                s.units = r
+                    .units
+                    .into_iter()
+                    .map(|energy| UnitSummary { energy, can: None })
+                    .collect();
                 s.end_reason = r.end_reason;
                 s.final_speed_kmh = r.final_speed_kmh;
                 s.distance_m = r.distance_m;
@@ -144,9 +163,11 @@ impl Summary {
         s
     }
 
-    /// Adds each unit's own report (`dyno-<id>.json`: hot-path allocations, real-time grant).
+    /// Adds each unit's own report (`dyno-<id>.json`: hot-path allocations, real-time grant,
+    /// CAN counters).
     pub fn add_unit_reports(&mut self, dir: &Path) {
-        for u in &self.units {
+        for unit in &mut self.units {
+            let u = &unit.energy;
             let path = dir.join(format!("dyno-{}.json", u.id));
             let Some(v) = std::fs::read_to_string(&path)
                 .ok()
@@ -169,6 +190,9 @@ impl Summary {
                 self.timing
                     .unit_realtime
                     .insert(u.id.clone(), r.to_string());
+            }
+            if let Some(can) = v.get("can").filter(|c| c.is_object()) {
+                unit.can = Some(can.clone());
             }
         }
     }
@@ -206,7 +230,7 @@ impl Summary {
             self.deadline_misses,
             self.late_feedback,
         );
-        for u in &self.units {
+        for u in self.units.iter().map(|u| &u.energy) {
             out.push_str(&format!(
                 "  unit {:<8} axle {:<8} +{:.3} kWh / {:.3} kWh\n",
                 u.id, u.axle, u.energy_kwh_positive, u.energy_kwh_negative

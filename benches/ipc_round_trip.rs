@@ -1,14 +1,20 @@
-//! Round trip plant → dyno → plant, side by side: iceoryx2 (event-driven and busy-poll), UDP on
-//! loopback and a Unix domain socket — same payloads (the real `AxleCommand` out, `AxleFeedback`
+//! Round trip plant → dyno → plant, side by side: iceoryx2 as the rig uses it (blackboards for
+//! setpoint and answer, event-driven and busy-poll), iceoryx2 publish-subscribe (the alternative
+//! data path, which allocates per sample in 0.10), UDP on loopback and a Unix domain socket —
+//! same payloads (the real `AxleCommand` out, `AxleFeedback`
 //! back), same process layout (this process is the plant; a child process, this same binary,
 //! is the dyno), same pacing (one round trip per 1 ms tick, as the plant does at 1 kHz).
 //!
 //! `cargo bench --bench ipc_round_trip` prints p50/p99/p99.9/max per transport.
 //! `HILRIG_BENCH_SAMPLES` sets the round trips per transport (default 5000).
 
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, RigServices};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, ENTRY_KEY, Ipc, RigServices};
 use hilrig_runtime::clock;
 use hilrig_runtime::histogram::{LatencyHistogram, Percentiles};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::reader::EntryHandle;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::writer::EntryHandleMut;
 use std::net::UdpSocket;
 use std::os::unix::net::UnixDatagram;
 use std::path::PathBuf;
@@ -22,21 +28,24 @@ const RIG: &str = "bench";
 enum Transport {
     IceoryxEvent,
     IceoryxBusyPoll,
+    IceoryxPubSubEvent,
     Udp,
     UnixSocket,
 }
 
 impl Transport {
-    const ALL: [Transport; 4] = [
+    const ALL: [Transport; 5] = [
         Transport::IceoryxEvent,
         Transport::IceoryxBusyPoll,
+        Transport::IceoryxPubSubEvent,
         Transport::Udp,
         Transport::UnixSocket,
     ];
     fn name(self) -> &'static str {
         match self {
-            Transport::IceoryxEvent => "iceoryx2, event-driven",
-            Transport::IceoryxBusyPoll => "iceoryx2, busy-poll",
+            Transport::IceoryxEvent => "iceoryx2 blackboard, event-driven (the rig's default)",
+            Transport::IceoryxBusyPoll => "iceoryx2 blackboard, busy-poll",
+            Transport::IceoryxPubSubEvent => "iceoryx2 publish-subscribe, event-driven",
             Transport::Udp => "UDP loopback",
             Transport::UnixSocket => "Unix domain socket",
         }
@@ -45,9 +54,22 @@ impl Transport {
         match self {
             Transport::IceoryxEvent => "iox-event",
             Transport::IceoryxBusyPoll => "iox-poll",
+            Transport::IceoryxPubSubEvent => "iox-pubsub",
             Transport::Udp => "udp",
             Transport::UnixSocket => "uds",
         }
+    }
+    fn is_iceoryx(self) -> bool {
+        matches!(
+            self,
+            Transport::IceoryxEvent | Transport::IceoryxBusyPoll | Transport::IceoryxPubSubEvent
+        )
+    }
+    fn is_event_driven(self) -> bool {
+        matches!(
+            self,
+            Transport::IceoryxEvent | Transport::IceoryxPubSubEvent
+        )
     }
     fn from_key(key: &str) -> Option<Transport> {
         Transport::ALL.into_iter().find(|t| t.key() == key)
@@ -78,6 +100,45 @@ fn answer(command: &AxleCommand) -> AxleFeedback {
     }
 }
 
+/// The sending half of an iceoryx2 data path: a blackboard entry or a publisher.
+enum IoxTx<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static> {
+    Board(EntryHandleMut<Ipc, u64, T>),
+    Pub(Publisher<Ipc, T, ()>),
+}
+
+impl<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static> IoxTx<T> {
+    fn send(&self, value: T) {
+        match self {
+            IoxTx::Board(e) => e.update_with_copy(value),
+            IoxTx::Pub(p) => {
+                let _ = p.send_copy(value);
+            }
+        }
+    }
+}
+
+/// The receiving half: the newest value of a blackboard entry, or every sample of a subscriber.
+enum IoxRx<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static> {
+    Board(EntryHandle<Ipc, u64, T>),
+    Sub(Subscriber<Ipc, T, ()>),
+}
+
+impl<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static> IoxRx<T> {
+    /// The newest value, if any arrived (blackboard: always the current value).
+    fn newest(&self) -> Option<T> {
+        match self {
+            IoxRx::Board(e) => Some(*e.get()),
+            IoxRx::Sub(s) => {
+                let mut last = None;
+                while let Ok(Some(v)) = s.receive() {
+                    last = Some(*v);
+                }
+                last
+            }
+        }
+    }
+}
+
 fn socket_dir() -> PathBuf {
     std::env::temp_dir().join(format!("hilrig-bench-{}", std::process::id()))
 }
@@ -86,22 +147,24 @@ fn socket_dir() -> PathBuf {
 
 fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
     match transport {
-        Transport::IceoryxEvent | Transport::IceoryxBusyPoll => {
+        Transport::IceoryxEvent | Transport::IceoryxBusyPoll | Transport::IceoryxPubSubEvent => {
             let node = hilrig_runtime::node::create("bench-dyno").unwrap();
             let s = RigServices::new(&node, RIG);
-            let commands = s
-                .axle_command("a")
-                .unwrap()
-                .subscriber_builder()
-                .buffer_size(4)
-                .create()
-                .unwrap();
-            let feedback = s
-                .axle_feedback("a")
+            let ready = s
+                .unit_hello("a")
                 .unwrap()
                 .publisher_builder()
                 .create()
                 .unwrap();
+            let (_answer, feedback) = if transport == Transport::IceoryxPubSubEvent {
+                let p = s.axle_feedback("a").unwrap().publisher_builder().create();
+                (None, IoxTx::Pub(p.unwrap()))
+            } else {
+                let b = s.create_axle_answer("a").unwrap();
+                let w = b.writer_builder().create().unwrap();
+                let e = w.entry::<AxleFeedback>(&ENTRY_KEY).unwrap();
+                (Some(b), IoxTx::Board(e))
+            };
             let tick = s.tick_event().unwrap().listener_builder().create().unwrap();
             let wake = s
                 .plant_wake_event()
@@ -109,22 +172,39 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
                 .notifier_builder()
                 .create()
                 .unwrap();
-            let ready = s
-                .unit_hello("a")
-                .unwrap()
-                .publisher_builder()
-                .create()
-                .unwrap();
+            let command_service = s.axle_command("a").unwrap();
+            let mut subscriber = if transport == Transport::IceoryxPubSubEvent {
+                Some(command_service.subscriber_builder().buffer_size(4).create().unwrap())
+            } else {
+                None
+            };
             let _ = ready.send_copy(Default::default());
+            // The plant side creates the setpoint blackboard after it saw the hello.
+            let (_setpoint, commands) = loop {
+                if let Some(sub) = subscriber.take() {
+                    break (None, IoxRx::Sub(sub));
+                }
+                if let Ok(b) = s.open_axle_setpoint("a") {
+                    let e = b.reader_builder().create().unwrap();
+                    let e = e.entry::<AxleCommand>(&ENTRY_KEY).unwrap();
+                    break (Some(b), IoxRx::Board(e));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            };
             let mut answered = 0;
+            let mut last_tick = u64::MAX;
             let start = clock::now_ns();
             while answered < samples && clock::now_ns() - start < 120_000_000_000 {
-                if transport == Transport::IceoryxEvent {
+                if transport.is_event_driven() {
                     let _ = tick.timed_wait(|_| {}, Duration::from_millis(100));
                 }
-                while let Ok(Some(c)) = commands.receive() {
-                    let _ = feedback.send_copy(answer(&c));
-                    if transport == Transport::IceoryxEvent {
+                if let Some(c) = commands.newest()
+                    && c.rig_state == 2
+                    && c.tick != last_tick
+                {
+                    last_tick = c.tick;
+                    feedback.send(answer(&c));
+                    if transport.is_event_driven() {
                         let _ = wake.notify();
                     }
                     answered += 1;
@@ -202,20 +282,13 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
         ..Default::default()
     };
     match transport {
-        Transport::IceoryxEvent | Transport::IceoryxBusyPoll => {
+        Transport::IceoryxEvent | Transport::IceoryxBusyPoll | Transport::IceoryxPubSubEvent => {
             let node = hilrig_runtime::node::create("bench-plant").unwrap();
             let s = RigServices::new(&node, RIG);
-            let commands = s
-                .axle_command("a")
-                .unwrap()
-                .publisher_builder()
-                .create()
-                .unwrap();
-            let feedback = s
-                .axle_feedback("a")
+            let ready = s
+                .unit_hello("a")
                 .unwrap()
                 .subscriber_builder()
-                .buffer_size(4)
                 .create()
                 .unwrap();
             let tick = s.tick_event().unwrap().notifier_builder().create().unwrap();
@@ -225,32 +298,48 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
                 .listener_builder()
                 .create()
                 .unwrap();
-            let ready = s
-                .unit_hello("a")
-                .unwrap()
-                .subscriber_builder()
-                .create()
-                .unwrap();
             while ready.receive().ok().flatten().is_none() {
                 std::thread::sleep(Duration::from_millis(2));
             }
+            let (_services, commands, feedback) = if transport == Transport::IceoryxPubSubEvent {
+                let p = s.axle_command("a").unwrap().publisher_builder().create();
+                let service = s.axle_feedback("a").unwrap();
+                let f = service
+                    .subscriber_builder()
+                    .buffer_size(4)
+                    .create()
+                    .unwrap();
+                (None, IoxTx::Pub(p.unwrap()), IoxRx::Sub(f))
+            } else {
+                let b = s.create_axle_setpoint("a").unwrap();
+                let w = b.writer_builder().create().unwrap();
+                let e = w.entry::<AxleCommand>(&ENTRY_KEY).unwrap();
+                let a = s.open_axle_answer("a").unwrap();
+                let r = a.reader_builder().create().unwrap();
+                let f = r.entry::<AxleFeedback>(&ENTRY_KEY).unwrap();
+                (Some((b, a)), IoxTx::Board(e), IoxRx::Board(f))
+            };
+            // Let the other side connect before the clock starts.
+            std::thread::sleep(Duration::from_millis(100));
+            command.rig_state = 2;
             let mut next = clock::now_ns();
             for k in 0..samples + warmup {
                 next += period_ns;
                 clock::sleep_until_ns(next);
                 command.tick = k;
                 let sent = clock::now_ns();
-                commands.send_copy(command).unwrap();
-                if transport == Transport::IceoryxEvent {
+                commands.send(command);
+                if transport.is_event_driven() {
                     let _ = tick.notify();
                 }
                 loop {
-                    if let Ok(Some(f)) = feedback.receive()
+                    if let Some(f) = feedback.newest()
                         && f.tick_echo == k
+                        && f.answered_ns != 0
                     {
                         break;
                     }
-                    if transport == Transport::IceoryxEvent {
+                    if transport.is_event_driven() {
                         let _ = wake.timed_wait(|_| {}, Duration::from_millis(100));
                     } else {
                         core::hint::spin_loop();
@@ -355,7 +444,7 @@ fn main() {
         .map(|(_, p)| p.p99)
         .unwrap_or(0.0);
     for (t, p) in &results {
-        if matches!(t, Transport::IceoryxEvent | Transport::IceoryxBusyPoll) && p.p99 > 0.0 {
+        if t.is_iceoryx() && p.p99 > 0.0 {
             println!(
                 "{}: p99 {:.1}× lower than UDP loopback",
                 t.name(),

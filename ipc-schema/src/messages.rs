@@ -70,7 +70,7 @@ impl RigState {
 /// Also published for undriven axles (nobody listens but loggers), so every axle's wheel state
 /// is recorded the same way.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleCommand/v1")]
+#[type_name("hilrig::AxleCommand/v2")]
 #[repr(C)]
 pub struct AxleCommand {
     /// Tick this command belongs to; the unit echoes it in its feedback.
@@ -104,6 +104,23 @@ pub struct AxleCommand {
     pub brake_torque_nm: f64,
     /// Shaft torque the plant integrated this tick (from the unit's last valid feedback), N·m.
     pub shaft_torque_used_nm: f64,
+    /// Dyno torque setpoint for torque mode: the load the road puts on the shaft, N·m,
+    /// positive absorbing (against forward rotation), as `AxleFeedback::dyno_torque_nm`.
+    /// 0 in speed mode.
+    pub dyno_torque_setpoint_nm: f64,
+    /// How the dyno is run: [`dyno_mode::SPEED`] (tracks `shaft_speed_setpoint_radps`, the
+    /// default) or [`dyno_mode::TORQUE`] (applies `dyno_torque_setpoint_nm`).
+    pub dyno_mode: u32,
+    /// Zero; keeps the layout explicit.
+    pub reserved: u32,
+}
+
+/// Values of [`AxleCommand::dyno_mode`].
+pub mod dyno_mode {
+    /// The dyno tracks the virtual shaft speed; the measured torque drives the virtual wheel.
+    pub const SPEED: u32 = 0;
+    /// The dyno applies the plant's load torque; the measured speed drives the virtual wheel.
+    pub const TORQUE: u32 = 1;
 }
 
 /// Bits in [`AxleFeedback::status`].
@@ -118,9 +135,11 @@ pub mod unit_status {
     pub const FAULT: u32 = 1 << 3;
 }
 
-/// One unit → plant, every tick it received a command. Service `hilrig/<rig>/axle/<axle>/feedback`.
+/// One unit → plant, every tick it received a command: blackboard `hilrig/<rig>/axle/<axle>/answer`.
+/// The plant republishes what it consumed each tick on `hilrig/<rig>/axle/<axle>/feedback` for
+/// loggers, with [`AxleFeedback::consumed_tick`] set.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleFeedback/v1")]
+#[type_name("hilrig::AxleFeedback/v2")]
 #[repr(C)]
 pub struct AxleFeedback {
     /// The command tick this answers (the plant checks freshness with it).
@@ -151,11 +170,15 @@ pub struct AxleFeedback {
     /// `CLOCK_MONOTONIC` when the unit published this answer, ns (same clock as the plant's on
     /// one machine: the plant's loop round-trip measurement).
     pub answered_ns: u64,
+    /// The plant tick whose model step used this answer (set by the plant when it republishes
+    /// for loggers; 0 from the unit). `consumed_tick − 1 − tick_echo` is how many ticks late the
+    /// answer was: 0 normally, more when the plant reused an older answer.
+    pub consumed_tick: u64,
 }
 
 /// Plant → loggers, every tick. Service `hilrig/<rig>/plant/state`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantState/v1")]
+#[type_name("hilrig::PlantState/v2")]
 #[repr(C)]
 pub struct PlantState {
     /// Tick number, from 0.
@@ -189,7 +212,7 @@ pub struct PlantState {
 /// A unit → plant, once at start and whenever it (re)starts. Service
 /// `hilrig/<rig>/unit/<unit>/hello`, history 1.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::UnitHello/v1")]
+#[type_name("hilrig::UnitHello/v2")]
 #[repr(C)]
 pub struct UnitHello {
     /// The unit's id, as in the config.
@@ -219,7 +242,7 @@ pub struct AxleInfo {
 /// Plant → anyone, history 1: what this rig is, so a logger attaching later discovers the axles
 /// and units from the plant itself instead of guessing. Service `hilrig/<rig>/rig`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigDescription/v1")]
+#[type_name("hilrig::RigDescription/v2")]
 #[repr(C)]
 pub struct RigDescription {
     /// Rig name.
@@ -242,7 +265,7 @@ pub struct RigDescription {
 
 /// Plant → anyone, on every state change, history 1. Service `hilrig/<rig>/status`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigStatus/v1")]
+#[type_name("hilrig::RigStatus/v2")]
 #[repr(C)]
 pub struct RigStatus {
     /// [`RigState::to_wire`].
@@ -263,7 +286,7 @@ pub struct RigStatus {
 /// lockstep runs as fast as its processes allow, and a recording of a lockstep run must hold
 /// every tick to be bit-for-bit repeatable. In realtime mode nothing waits for any logger.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::LoggerProgress/v1")]
+#[type_name("hilrig::LoggerProgress/v2")]
 #[repr(C)]
 pub struct LoggerProgress {
     /// Highest plant tick whose state the logger has received, or `u64::MAX` before the first.
@@ -278,7 +301,7 @@ pub struct LoggerProgress {
 /// Percentiles are computed at the end of the run (they walk the histogram); this carries the
 /// counters and the maxima so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantTiming/v1")]
+#[type_name("hilrig::PlantTiming/v2")]
 #[repr(C)]
 pub struct PlantTiming {
     /// Tick at which these counters were taken.

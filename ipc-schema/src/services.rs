@@ -13,18 +13,30 @@
 //!   one: a second plant or a duplicate unit id for the same rig fails to create its publisher,
 //!   and the process says so instead of interleaving its samples with the real one's.
 //! - Subscriber buffers are large enough ([`SUBSCRIBER_BUFFER`]) for a logger to drain a couple
-//!   of seconds of 1 kHz data in one go; units ask for a buffer of 2 and read the newest.
+//!   of seconds of 1 kHz data in one go.
+//!
+//! Two channels carry the hard-timed data, and they are *blackboards*, not publish-subscribe:
+//! the plant's setpoint to each axle's unit ([`RigServices::create_axle_setpoint`]) and each
+//! unit's answer ([`RigServices::create_axle_answer`]). A publisher in iceoryx2 0.10 allocates
+//! a small shared state on the heap for every loaned sample; a blackboard entry is updated in
+//! place (a lock-free single-writer cell in shared memory) with no loan and no allocation, and a
+//! reader always sees the newest value — exactly the semantics of a setpoint. Each blackboard
+//! has one writer: the process that created it, so a second plant or a second process for the
+//! same unit fails to create it and says so. Loggers do not read blackboards: the plant
+//! republishes every command and every answer it consumed on the publish-subscribe services
+//! `axle/<axle>/command` and `axle/<axle>/feedback` from a side thread, off its hard-timed path.
 
 use crate::{
     AxleCommand, AxleFeedback, LoggerProgress, PlantState, PlantTiming, RigDescription, RigStatus,
     UnitHello,
 };
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::blackboard::{BlackboardCreateError, BlackboardOpenError};
 use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
-use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2::service::port_factory::{blackboard, event, publish_subscribe};
 use std::fmt;
 
 /// The iceoryx2 service flavour every hilrig process uses (inter-process, single-threaded ports).
@@ -33,6 +45,12 @@ pub type Ipc = ipc::Service;
 pub type PubSub<T> = publish_subscribe::PortFactory<Ipc, T, ()>;
 /// An event service.
 pub type EventService = event::PortFactory<Ipc>;
+/// A blackboard service: one entry under [`ENTRY_KEY`], one writer, many readers.
+pub type Blackboard = blackboard::PortFactory<Ipc, u64>;
+/// Key of the single entry of every hilrig blackboard.
+pub const ENTRY_KEY: u64 = 0;
+/// Most readers of a blackboard: the other side, and tools.
+pub const MAX_BLACKBOARD_READERS: usize = 4;
 
 /// Largest subscriber buffer a service offers, in samples (≈ 2 s at 1 kHz).
 pub const SUBSCRIBER_BUFFER: usize = 2048;
@@ -59,6 +77,19 @@ pub struct OpenError {
     pub service: String,
     /// What went wrong.
     pub reason: String,
+    /// What kind of failure it was, for callers that react to it.
+    pub kind: OpenErrorKind,
+}
+
+/// The failures a caller may react to; everything else is [`OpenErrorKind::Other`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OpenErrorKind {
+    /// Opening a blackboard that its writer has not created (yet): retry or wait.
+    Missing,
+    /// Creating a blackboard that exists: another process already writes it.
+    Exists,
+    /// Anything else; see the reason.
+    Other,
 }
 
 impl fmt::Display for OpenError {
@@ -135,6 +166,7 @@ impl<'node> RigServices<'node> {
         let name: ServiceName = full.as_str().try_into().map_err(|e| OpenError {
             service: full.clone(),
             reason: format!("not a valid service name: {e:?}"),
+            kind: OpenErrorKind::Other,
         })?;
         self.node
             .service_builder(&name)
@@ -150,6 +182,7 @@ impl<'node> RigServices<'node> {
             .map_err(|e| OpenError {
                 service: full,
                 reason: pubsub_reason(&e),
+                kind: OpenErrorKind::Other,
             })
     }
 
@@ -158,6 +191,7 @@ impl<'node> RigServices<'node> {
         let name: ServiceName = full.as_str().try_into().map_err(|e| OpenError {
             service: full.clone(),
             reason: format!("not a valid service name: {e:?}"),
+            kind: OpenErrorKind::Other,
         })?;
         self.node
             .service_builder(&name)
@@ -170,7 +204,97 @@ impl<'node> RigServices<'node> {
             .map_err(|e: EventOpenOrCreateError| OpenError {
                 service: full,
                 reason: format!("{e:?}"),
+                kind: OpenErrorKind::Other,
             })
+    }
+
+    fn name(&self, tail: &str) -> Result<(String, ServiceName), OpenError> {
+        let full = self.service_name(tail);
+        let name: ServiceName = full.as_str().try_into().map_err(|e| OpenError {
+            service: full.clone(),
+            reason: format!("not a valid service name: {e:?}"),
+            kind: OpenErrorKind::Other,
+        })?;
+        Ok((full, name))
+    }
+
+    fn create_blackboard<T: core::fmt::Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        tail: &str,
+        initial: T,
+    ) -> Result<Blackboard, OpenError> {
+        let (full, name) = self.name(tail)?;
+        self.node
+            .service_builder(&name)
+            .blackboard_creator::<u64>()
+            .max_readers(MAX_BLACKBOARD_READERS)
+            .max_nodes(MAX_NODES)
+            .add::<T>(ENTRY_KEY, initial)
+            .create()
+            .map_err(|e| OpenError {
+                service: full,
+                kind: if e == BlackboardCreateError::AlreadyExists {
+                    OpenErrorKind::Exists
+                } else {
+                    OpenErrorKind::Other
+                },
+                reason: match e {
+                    BlackboardCreateError::AlreadyExists => {
+                        "it exists: another process already writes it".to_string()
+                    }
+                    other => format!("{other:?}"),
+                },
+            })
+    }
+
+    fn open_blackboard(&self, tail: &str) -> Result<Blackboard, OpenError> {
+        let (full, name) = self.name(tail)?;
+        self.node
+            .service_builder(&name)
+            .blackboard_opener::<u64>()
+            .open()
+            .map_err(|e| OpenError {
+                service: full,
+                kind: if e == BlackboardOpenError::DoesNotExist {
+                    OpenErrorKind::Missing
+                } else {
+                    OpenErrorKind::Other
+                },
+                reason: match e {
+                    BlackboardOpenError::DoesNotExist => {
+                        "its writer has not created it".to_string()
+                    }
+                    BlackboardOpenError::IncompatibleKeys => format!(
+                        "the entry layout differs from this build's (hilrig schema v{})",
+                        crate::SCHEMA_VERSION
+                    ),
+                    other => format!("{other:?}"),
+                },
+            })
+    }
+
+    /// Creates `hilrig/<rig>/axle/<axle>/setpoint`, the blackboard of the plant's newest
+    /// [`AxleCommand`] for that axle. Writer: the plant (creating it fails if another plant
+    /// runs this rig). Reader: the axle's unit.
+    pub fn create_axle_setpoint(&self, axle_id: &str) -> Result<Blackboard, OpenError> {
+        self.create_blackboard(&format!("axle/{axle_id}/setpoint"), AxleCommand::default())
+    }
+
+    /// Opens the setpoint blackboard of `axle_id` ([`OpenErrorKind::Missing`] until a plant runs).
+    pub fn open_axle_setpoint(&self, axle_id: &str) -> Result<Blackboard, OpenError> {
+        self.open_blackboard(&format!("axle/{axle_id}/setpoint"))
+    }
+
+    /// Creates `hilrig/<rig>/axle/<axle>/answer`, the blackboard of the unit's newest
+    /// [`AxleFeedback`]. Writer: the axle's unit (creating it fails if that unit already runs).
+    /// Reader: the plant.
+    pub fn create_axle_answer(&self, axle_id: &str) -> Result<Blackboard, OpenError> {
+        self.create_blackboard(&format!("axle/{axle_id}/answer"), AxleFeedback::default())
+    }
+
+    /// Opens the answer blackboard of `axle_id` ([`OpenErrorKind::Missing`] until its unit runs).
+    pub fn open_axle_answer(&self, axle_id: &str) -> Result<Blackboard, OpenError> {
+        self.open_blackboard(&format!("axle/{axle_id}/answer"))
     }
 
     /// `hilrig/<rig>/plant/state`: the vehicle, every tick. Publisher: the plant.
@@ -183,12 +307,14 @@ impl<'node> RigServices<'node> {
         self.pubsub("plant/timing", 1)
     }
 
-    /// `hilrig/<rig>/axle/<axle>/command`: setpoint and wheel state, every tick. Publisher: the plant.
+    /// `hilrig/<rig>/axle/<axle>/command`: setpoint and wheel state, every tick, for loggers.
+    /// Publisher: the plant (its side thread; units read the setpoint blackboard).
     pub fn axle_command(&self, axle_id: &str) -> Result<PubSub<AxleCommand>, OpenError> {
         self.pubsub(&format!("axle/{axle_id}/command"), 1)
     }
 
-    /// `hilrig/<rig>/axle/<axle>/feedback`: the stand's answer. Publisher: the axle's unit.
+    /// `hilrig/<rig>/axle/<axle>/feedback`: every answer of the axle's unit the plant consumed,
+    /// for loggers. Publisher: the plant (its side thread, republishing the answer blackboard).
     pub fn axle_feedback(&self, axle_id: &str) -> Result<PubSub<AxleFeedback>, OpenError> {
         self.pubsub(&format!("axle/{axle_id}/feedback"), 1)
     }

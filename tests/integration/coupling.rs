@@ -42,6 +42,7 @@ fn drive(cycle: &str, through_stands: bool) -> Trace {
         .iter()
         .map(|u| match &u.backend {
             Backend::Sim(p) => p.clone(),
+            Backend::Can(_) => unreachable!("the built-in car's units are simulated"),
         })
         .collect();
     let mut stands: Vec<Stand> = stand_params
@@ -100,6 +101,7 @@ fn drive(cycle: &str, through_stands: bool) -> Trace {
                     shaft_accel_setpoint_radps2: axle.shaft_accel_radps2,
                     pedal: pedals.accel,
                     regen: 0.0,
+                    ..Default::default()
                 },
             );
             measured_nm[ui] = m.shaft_torque_nm;
@@ -159,7 +161,9 @@ fn dyno_follows_wheel_spin_on_ice_with_five_times_the_inertia() {
     let dt_s = rig.period_s();
     for unit in &mut rig.units {
         let axle = &rig.vehicle.axles[unit.axle];
-        let Backend::Sim(stand) = &mut unit.backend;
+        let Backend::Sim(stand) = &mut unit.backend else {
+            unreachable!("the built-in car's units are simulated")
+        };
         let virtual_at_shaft = axle.inertia_kgm2 / (axle.gear_ratio * axle.gear_ratio);
         stand.dyno.inertia_kgm2 = 5.0 * virtual_at_shaft;
         let total = stand.dyno.inertia_kgm2 + stand.power_unit.inertia_kgm2;
@@ -177,6 +181,7 @@ fn dyno_follows_wheel_spin_on_ice_with_five_times_the_inertia() {
         .iter()
         .map(|u| match &u.backend {
             Backend::Sim(p) => Stand::new(p.clone(), 0.0).unwrap(),
+            Backend::Can(_) => unreachable!("the built-in car's units are simulated"),
         })
         .collect();
     let mut inputs = vec![AxleInput::default(); rig.axles.len()];
@@ -197,6 +202,7 @@ fn dyno_follows_wheel_spin_on_ice_with_five_times_the_inertia() {
                     shaft_accel_setpoint_radps2: axle.shaft_accel_radps2,
                     pedal,
                     regen: 0.0,
+                    ..Default::default()
                 },
             );
             inputs[unit.axle].shaft_torque_nm = m.shaft_torque_nm;

@@ -114,26 +114,22 @@ fn car_rig_runs_end_to_end_in_separate_processes() {
     sb.assert_no_ipc_leftovers();
 }
 
-/// The plant's loop and every dyno's loop allocated nothing of their own after start-up
-/// (counted by the binary's global allocator, in the real processes, over every tick). The only
-/// allocations are inside iceoryx2 0.10's send and notify (an `Arc` per loaned sample, more when connections change), counted apart:
-/// one allocation anywhere else in our loops fails this.
+/// The plant's loop and every dyno's loop allocated nothing after start-up — not even inside
+/// iceoryx2: counted by the binary's global allocator, in the real processes, over every tick.
+/// The hard-timed data goes through blackboards (updated in place, no loans); loggers are fed by
+/// the plant's fan-out thread, off the loop. One allocation anywhere in a loop fails this.
 fn assert_hot_paths_allocate_nothing(summary: &serde_json::Value, units: usize) {
     let timing = &summary["timing"];
-    let total = timing["hot_path_allocations"].as_u64().unwrap();
-    let in_send = timing["ipc_allocations"].as_u64().unwrap();
-    assert!(timing["ipc_loans"].as_u64().unwrap() > 0, "{timing:#}");
     assert_eq!(
-        total, in_send,
-        "the plant loop allocated outside iceoryx2's send/notify: {timing:#}"
+        timing["hot_path_allocations"].as_u64(),
+        Some(0),
+        "the plant loop allocated: {timing:#}"
     );
+    assert_eq!(timing["ipc_loans"].as_u64(), Some(0), "{timing:#}");
     let per_unit = timing["unit_hot_path_allocations"].as_object().unwrap();
     assert_eq!(per_unit.len(), units, "every unit reports: {timing:#}");
     for (unit, n) in per_unit {
-        assert_eq!(
-            n, &timing["unit_ipc_allocations"][unit],
-            "dyno {unit} allocated outside iceoryx2's send/notify: {timing:#}"
-        );
+        assert_eq!(n.as_u64(), Some(0), "dyno {unit} allocated: {timing:#}");
     }
     assert!(timing["compute_us"]["count"].as_u64().unwrap() > 0);
     assert!(

@@ -6,9 +6,11 @@
 
 mod harness;
 
+mod can_backend;
 mod config_errors;
 mod coupling;
 mod determinism;
+mod dyno_modes;
 mod end_to_end;
 mod handshake;
 mod shutdown;

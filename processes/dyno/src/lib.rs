@@ -1,8 +1,10 @@
 //! The dyno process: one per unit, it runs that unit's stand against the plant's setpoints.
 //!
-//! Event-driven on the plant's tick event: wake, read the newest command for this unit's axle,
-//! advance the stand by one plant period, publish the measured shaft torque and speed with the
-//! command's tick echoed, notify the plant. Nothing here waits on a slower process: the wait for
+//! Event-driven on the plant's tick event: wake, read the newest command for this unit's axle
+//! (its setpoint blackboard), advance the stand by one plant period, write the measured shaft
+//! torque and speed with the command's tick echoed into the axle's answer blackboard, notify the
+//! plant. Blackboards are updated in place: no loan, no allocation (an iceoryx2 0.10 publisher
+//! allocates for every sample it loans). Nothing here waits on a slower process: the wait for
 //! the next tick has a deadline, and that deadline is the unit's own watchdog.
 //!
 //! Safety is local (ARCHITECTURE.md, "Safety, in layers", layer 1): when the plant says the rig
@@ -10,19 +12,30 @@
 //! SIGINT/SIGTERM, the unit brings its stand to its safe state by itself — torque request 0,
 //! dyno speed setpoint ramped to 0 at the unit's `safe_ramp_radps2` — and reports it.
 //!
-//! The `sim` backend simulates the stand ([`hilrig_stand::Stand`]); its safe-state ramp runs in
-//! simulated time as fast as the CPU allows, so a simulated rig shuts down at once.
+//! The stand sits behind [`backend::StandBackend`]: `sim` simulates it ([`hilrig_stand::Stand`];
+//! its safe-state ramp runs in simulated time as fast as the CPU allows, so a simulated rig
+//! shuts down at once); `can` reaches it over CAN ([`can_unit`]; safe state over CAN in real
+//! time).
 
-use anyhow::{Context, Result, anyhow, bail};
-use hilrig_config::{Backend, Mode, Rig};
+pub mod backend;
+pub mod can_unit;
+
+/// The CAN crate of the `can` backend (for peers such as test stands on a vcan interface).
+pub use hilrig_can;
+
+use anyhow::{Result, anyhow, bail};
+use backend::StandBackend;
+use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, FixedStr, Ipc, RigServices, RigState, SCHEMA_VERSION, UnitHello,
-    unit_status, wake_event_unit,
+    AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, FixedStr, Ipc, OpenErrorKind, RigServices,
+    RigState, SCHEMA_VERSION, UnitHello, dyno_mode, unit_status, wake_event_unit,
 };
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, exit, shutdown};
-use hilrig_stand::{Stand, StandCommand, StandMeasurement};
+use hilrig_stand::{DynoMode, StandCommand, StandMeasurement};
+use iceoryx2::port::reader::EntryHandle;
 use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::port::writer::EntryHandleMut;
 use iceoryx2::prelude::*;
 use serde::Serialize;
 use std::time::Duration;
@@ -63,26 +76,35 @@ pub struct DynoOutcome {
     pub ticks: u64,
     /// Heap allocations between the first and the last answered command.
     pub hot_path_allocations: u64,
-    /// iceoryx2 samples loaned in that span.
+    /// iceoryx2 samples loaned in that span: 0, answers go through a blackboard.
     pub ipc_loans: u64,
-    /// Of `hot_path_allocations`, those inside iceoryx2's send and notify (0.10 allocates an
-    /// `Arc` per loan, and occasionally more); the rest, which must be 0, are ours.
+    /// Of `hot_path_allocations`, those inside iceoryx2 calls (the plant-wake notify may
+    /// allocate when its listeners change); the rest, which must be 0, are ours.
     pub ipc_allocations: u64,
     /// What real-time scheduling was granted.
     pub realtime: String,
+    /// `backend = "can"`: frames, bad frames per kind, faults, safe state.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub can: Option<can_unit::CanReport>,
 }
 
-/// Speed below which the stand counts as stopped in its safe state, rad/s.
-const SAFE_SPEED_RADPS: f64 = 0.5;
-/// Longest simulated safe-state ramp before giving up, s.
-const SAFE_RAMP_MAX_S: f64 = 600.0;
-/// Step of the simulated safe-state ramp, s.
-const SAFE_RAMP_STEP_S: f64 = 1e-3;
+impl DynoOutcome {
+    /// The same outcome with the backend's CAN report attached (none for `sim`).
+    fn with_can(self, can: Option<can_unit::CanReport>) -> Self {
+        Self { can, ..self }
+    }
+}
 
 fn to_stand_command(c: &AxleCommand) -> StandCommand {
     StandCommand {
         shaft_speed_setpoint_radps: c.shaft_speed_setpoint_radps,
         shaft_accel_setpoint_radps2: c.shaft_accel_setpoint_radps2,
+        dyno_mode: if c.dyno_mode == dyno_mode::TORQUE {
+            DynoMode::Torque
+        } else {
+            DynoMode::Speed
+        },
+        dyno_torque_setpoint_nm: c.dyno_torque_setpoint_nm,
         pedal: c.pedal,
         regen: c.regen,
     }
@@ -110,43 +132,8 @@ fn to_feedback(
         dyno_energy_absorbed_j: m.dyno_energy_absorbed_j,
         dyno_energy_motoring_j: m.dyno_energy_motoring_j,
         answered_ns: clock::now_ns(),
+        consumed_tick: 0,
     }
-}
-
-/// Brings a simulated stand to rest: pedal 0, setpoint ramped to 0 at `ramp_radps2`.
-/// Returns the simulated time it took, s.
-fn ramp_to_safe_state(stand: &mut Stand, ramp_radps2: f64) -> f64 {
-    let mut setpoint = stand.measurement().shaft_speed_radps;
-    let mut t = 0.0;
-    while t < SAFE_RAMP_MAX_S {
-        let step = ramp_radps2 * SAFE_RAMP_STEP_S;
-        let accel = if setpoint > 0.0 {
-            -ramp_radps2
-        } else if setpoint < 0.0 {
-            ramp_radps2
-        } else {
-            0.0
-        };
-        setpoint = if setpoint.abs() <= step {
-            0.0
-        } else {
-            setpoint - step * setpoint.signum()
-        };
-        let m = stand.step(
-            SAFE_RAMP_STEP_S,
-            &StandCommand {
-                shaft_speed_setpoint_radps: setpoint,
-                shaft_accel_setpoint_radps2: if setpoint == 0.0 { 0.0 } else { accel },
-                pedal: 0.0,
-                regen: 0.0,
-            },
-        );
-        t += SAFE_RAMP_STEP_S;
-        if setpoint == 0.0 && m.shaft_speed_radps.abs() < SAFE_SPEED_RADPS {
-            break;
-        }
-    }
-    t
 }
 
 /// Runs unit `options.unit` of `rig` until the rig ends, the watchdog fires, or a signal.
@@ -164,38 +151,45 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             }
         )
     })?;
-    let Backend::Sim(stand_params) = &unit.backend;
+    // Before any shared memory exists: a unit that cannot reach its stand on this machine is
+    // refused without leaving anything behind.
+    let mut backend = match StandBackend::open(rig, unit) {
+        Ok(b) => b,
+        Err(refusal) => return Ok(Counters::refused(unit, refusal)),
+    };
     let axle_id = rig.axles[unit.axle].id.clone();
     let node = hilrig_runtime::node::create(&format!("dyno-{}", unit.id))?;
     let services = RigServices::new(&node, &rig.name);
 
-    let feedback = services
-        .axle_feedback(&axle_id)?
-        .publisher_builder()
+    // The answer blackboard first: a second process for this unit fails here.
+    let answer_service = hilrig_runtime::node::create_reclaiming(&node, || {
+        services.create_axle_answer(&axle_id)
+    })
+    .map_err(|e| {
+        if e.kind == OpenErrorKind::Exists {
+            anyhow!(
+                "unit '{}' of rig '{}' is already running (another dyno process writes axle \
+                 '{axle_id}''s answers): one process per unit",
+                unit.id,
+                rig.name
+            )
+        } else {
+            anyhow!(e)
+        }
+    })?;
+    let feedback = answer_service
+        .writer_builder()
         .create()
-        .map_err(|e| {
-            if format!("{e:?}").contains("ExceedsMaxSupportedPublishers") {
-                anyhow!(
-                    "unit '{}' of rig '{}' is already running (another dyno process publishes \
-                     axle '{axle_id}''s feedback): one process per unit",
-                    unit.id,
-                    rig.name
-                )
-            } else {
-                anyhow!("cannot publish feedback for axle '{axle_id}': {e:?}")
-            }
-        })?;
+        .map_err(|e| anyhow!("cannot write the answers of axle '{axle_id}': {e:?}"))?
+        .entry::<AxleFeedback>(&ENTRY_KEY)
+        .map_err(|e| anyhow!("answer entry of axle '{axle_id}': {e:?}"))?;
     let hello = services
         .unit_hello(&unit.id)?
         .publisher_builder()
         .create()
         .map_err(|e| anyhow!("cannot publish the hello of unit '{}': {e:?}", unit.id))?;
-    let commands = services
-        .axle_command(&axle_id)?
-        .subscriber_builder()
-        .buffer_size(4)
-        .create()
-        .map_err(|e| anyhow!("cannot subscribe to commands of axle '{axle_id}': {e:?}"))?;
+    // The setpoint blackboard exists once the plant runs; opened while waiting for it.
+    let mut commands: Option<Setpoint> = None;
     let description = services
         .rig_description()?
         .subscriber_builder()
@@ -238,7 +232,6 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
     let period_s = rig.period_s();
     let wake_id = EventId::new(wake_event_unit(unit_index));
     let started_ns = clock::now_ns();
-    let mut stand: Option<Stand> = None;
     let mut last_tick: Option<u64> = None;
     let mut last_fresh_ns = started_ns;
     let mut watchdog_ns = (unit.watchdog_s * 1e9) as u64;
@@ -246,9 +239,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
 
     loop {
         if let Some(signal) = shutdown::requested() {
-            let took = stand
-                .as_mut()
-                .map_or(0.0, |s| ramp_to_safe_state(s, unit.safe_ramp_radps2));
+            let safe = backend.safe_state(unit.safe_ramp_radps2);
             publish_final(
                 &feedback,
                 &wake,
@@ -256,14 +247,17 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 last_tick,
                 unit_index,
                 unit_status::SAFE_STATE,
-                stand.as_ref(),
+                backend.measurement(),
             );
-            return Ok(counters.outcome(
-                exit::ABORTED,
-                format!(
-                    "stopped by signal {signal}: stand in safe state (simulated ramp-down {took:.2} s)"
-                ),
-            ));
+            return Ok(counters
+                .outcome(
+                    exit::ABORTED,
+                    format!(
+                        "stopped by signal {signal}: stand in safe state ({})",
+                        safe.describe()
+                    ),
+                )
+                .with_can(backend.report()));
         }
         let slice_ns = if last_tick.is_some() {
             watchdog_ns
@@ -284,8 +278,30 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 core::hint::spin_loop();
             }
         }
-        while let Ok(Some(sample)) = commands.receive() {
-            newest = Some(*sample);
+        if commands.is_none() {
+            match services.open_axle_setpoint(&axle_id) {
+                Ok(service) => {
+                    let entry = service
+                        .reader_builder()
+                        .create()
+                        .map_err(|e| anyhow!("cannot read axle '{axle_id}''s setpoint: {e:?}"))?
+                        .entry::<AxleCommand>(&ENTRY_KEY)
+                        .map_err(|e| anyhow!("setpoint entry of axle '{axle_id}': {e:?}"))?;
+                    commands = Some(Setpoint {
+                        _service: service,
+                        entry,
+                    });
+                }
+                Err(e) if e.kind == OpenErrorKind::Missing => {}
+                Err(e) => return Err(anyhow!(e)),
+            }
+        }
+        if let Some(setpoint) = &commands {
+            // The blackboard's initial value says "idle": no plant has written it yet.
+            let c = *setpoint.entry.get();
+            if RigState::from_wire(c.rig_state) != RigState::Idle {
+                newest = Some(c);
+            }
         }
         let now = clock::now_ns();
         let command = match newest {
@@ -298,9 +314,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             }
             _ => {
                 if last_tick.is_some() && now.saturating_sub(last_fresh_ns) > watchdog_ns {
-                    let took = stand
-                        .as_mut()
-                        .map_or(0.0, |s| ramp_to_safe_state(s, unit.safe_ramp_radps2));
+                    let safe = backend.safe_state(unit.safe_ramp_radps2);
                     publish_final(
                         &feedback,
                         &wake,
@@ -308,24 +322,26 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                         last_tick,
                         unit_index,
                         unit_status::WATCHDOG | unit_status::SAFE_STATE,
-                        stand.as_ref(),
+                        backend.measurement(),
                     );
-                    return Ok(counters.outcome(
-                        exit::FAULT,
-                        format!(
-                            "watchdog: no fresh command for {:.3} s (budget {:.3} s); stand brought \
-                             to its safe state (torque request 0, dyno ramped to 0 in {took:.2} s)",
-                            now.saturating_sub(last_fresh_ns) as f64 * 1e-9,
-                            watchdog_ns as f64 * 1e-9
-                        ),
-                    ));
+                    return Ok(counters
+                        .outcome(
+                            exit::FAULT,
+                            format!(
+                                "watchdog: no fresh command for {:.3} s (budget {:.3} s); stand \
+                                 brought to its safe state (torque request 0, {})",
+                                now.saturating_sub(last_fresh_ns) as f64 * 1e-9,
+                                watchdog_ns as f64 * 1e-9,
+                                safe.describe()
+                            ),
+                        )
+                        .with_can(backend.report()));
                 }
                 if last_tick.is_none() {
                     // Waiting for the plant: keep every connection set up, so the first
                     // answer does not pay for mapping the peers' memory.
                     let _ = hello.update_connections();
-                    let _ = feedback.update_connections();
-                    let _ = commands.update_connections();
+                    let _ = wake.update_connections();
                     if now.saturating_sub(started_ns) as f64 * 1e-9 > options.start_timeout_s {
                         bail!(
                             "no command from a plant of rig '{}' within {} s: is `hilrig plant` running with the same prefix?",
@@ -353,16 +369,23 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             if mode == Mode::Lockstep {
                 watchdog_ns = watchdog_ns.max(((rig.lockstep_timeout_s + 1.0) * 1e9) as u64);
             }
+            if let Err(refusal) = backend.check_mode(mode) {
+                publish_final(
+                    &feedback,
+                    &wake,
+                    wake_id,
+                    Some(command.tick),
+                    unit_index,
+                    unit_status::FAULT,
+                    backend.measurement(),
+                );
+                return Ok(counters
+                    .outcome(refusal.exit_code, refusal.message)
+                    .with_can(backend.report()));
+            }
         }
-        let stand = match &mut stand {
-            Some(s) => s,
-            None => stand.insert(
-                Stand::new(stand_params.clone(), command.shaft_speed_setpoint_radps)
-                    .context("cannot build the simulated stand")?,
-            ),
-        };
         if rig_state.is_terminal() {
-            let took = ramp_to_safe_state(stand, unit.safe_ramp_radps2);
+            let safe = backend.safe_state(unit.safe_ramp_radps2);
             publish_final(
                 &feedback,
                 &wake,
@@ -370,22 +393,46 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 Some(command.tick),
                 unit_index,
                 unit_status::SAFE_STATE,
-                Some(stand),
+                backend.measurement(),
             );
-            return Ok(counters.outcome(
-                exit::OK,
-                format!(
-                    "rig {} at tick {}: stand in safe state (ramp-down {took:.2} s simulated)",
-                    rig_state.name(),
-                    command.tick
-                ),
-            ));
+            return Ok(counters
+                .outcome(
+                    exit::OK,
+                    format!(
+                        "rig {} at tick {}: stand in safe state ({})",
+                        rig_state.name(),
+                        command.tick,
+                        safe.describe()
+                    ),
+                )
+                .with_can(backend.report()));
         }
-        let speed_before_radps = stand.measurement().shaft_speed_radps;
-        let m = stand.step(period_s, &to_stand_command(&command));
-        let accel_radps2 = (m.shaft_speed_radps - speed_before_radps) / period_s;
-        let before_send = alloc::allocations();
-        let _ = feedback.send_copy(to_feedback(
+        let (m, accel_radps2) = match backend.step(period_s, &to_stand_command(&command)) {
+            Ok(answer) => (answer.measurement, answer.shaft_accel_radps2),
+            Err(fault) => {
+                let safe = backend.safe_state(unit.safe_ramp_radps2);
+                publish_final(
+                    &feedback,
+                    &wake,
+                    wake_id,
+                    last_tick,
+                    unit_index,
+                    unit_status::FAULT | unit_status::SAFE_STATE,
+                    backend.measurement(),
+                );
+                return Ok(counters
+                    .outcome(
+                        exit::FAULT,
+                        format!(
+                            "{}; stand brought to its safe state ({})",
+                            fault.reason,
+                            safe.describe()
+                        ),
+                    )
+                    .with_can(backend.report()));
+            }
+        };
+        feedback.update_with_copy(to_feedback(
             command.tick,
             unit_index,
             unit_status::TRACKING,
@@ -393,6 +440,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             accel_radps2,
             &m,
         ));
+        let before_send = alloc::allocations();
         let _ = wake.notify_with_custom_event_id(wake_id);
         let ipc_allocations = alloc::allocations() - before_send;
         last_tick = Some(command.tick);
@@ -401,17 +449,22 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
     }
 }
 
+/// The plant's setpoint blackboard for this unit's axle (kept alive) and its entry.
+struct Setpoint {
+    _service: Blackboard,
+    entry: EntryHandle<Ipc, u64, AxleCommand>,
+}
+
 fn publish_final(
-    feedback: &iceoryx2::port::publisher::Publisher<Ipc, AxleFeedback, ()>,
+    feedback: &EntryHandleMut<Ipc, u64, AxleFeedback>,
     wake: &iceoryx2::port::notifier::Notifier<Ipc>,
     wake_id: EventId,
     tick: Option<u64>,
     unit_index: usize,
     status: u32,
-    stand: Option<&Stand>,
+    m: StandMeasurement,
 ) {
-    let m = stand.map(Stand::measurement).unwrap_or_default();
-    let _ = feedback.send_copy(to_feedback(
+    feedback.update_with_copy(to_feedback(
         tick.unwrap_or(0),
         unit_index,
         status,
@@ -420,8 +473,7 @@ fn publish_final(
         &m,
     ));
     let _ = wake.notify_with_custom_event_id(wake_id);
-    // Samples still queued for a subscriber go with their publisher: stay a moment so the
-    // plant and the loggers read this last answer before the port disappears.
+    // Stay a moment so the plant reads this last answer before the blackboard disappears.
     std::thread::sleep(FINAL_LINGER);
 }
 
@@ -462,9 +514,19 @@ impl Counters {
                 self.allocations_after_first
                     .unwrap_or(self.allocations_after_last),
             ),
-            ipc_loans: self.ticks.saturating_sub(1),
+            ipc_loans: 0,
             ipc_allocations: self.ipc_allocations,
             realtime: self.realtime.clone(),
+            can: None,
         }
+    }
+
+    /// The outcome of a unit refused before it started anything.
+    fn refused(unit: &hilrig_config::Unit, refusal: backend::Refusal) -> DynoOutcome {
+        Counters {
+            unit: unit.id.clone(),
+            ..Counters::default()
+        }
+        .outcome(refusal.exit_code, refusal.message)
     }
 }

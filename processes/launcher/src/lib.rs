@@ -11,7 +11,7 @@
 
 mod summary;
 
-pub use summary::{ProcessRecord, Summary};
+pub use summary::{ProcessRecord, Summary, UnitSummary};
 
 use anyhow::{Context, Result};
 use hilrig_config::{Mode, Rig};
@@ -143,6 +143,9 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     }
     let mode = options.mode.unwrap_or(rig.mode);
     shutdown::install();
+    // What a crashed run left behind goes before anything starts, so the children do not race
+    // each other cleaning it up.
+    hilrig_runtime::node::cleanup_dead_nodes()?;
 
     let mut procs: Vec<Proc> = Vec::new();
     if options.log {

@@ -254,7 +254,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         }
         for (i, (_, sub)) in subs.feedback.iter().enumerate() {
             while let Ok(Some(s)) = sub.receive() {
-                gaps[feedback_topics[i]].see(s.tick_echo);
+                gaps[feedback_topics[i]].see(s.consumed_tick);
                 got = true;
                 send(&tx, Sample::Feedback(feedback_topics[i], *s))?;
             }

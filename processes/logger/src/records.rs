@@ -168,6 +168,8 @@ record!(AxleCommand, "hilrig.AxleCommand", [
     fz_n: "N, normal load, whole axle",
     brake_torque_nm: "N·m",
     shaft_torque_used_nm: "N·m, torque the plant integrated",
+    dyno_torque_setpoint_nm: "N·m, torque mode: load on the shaft, positive absorbing",
+    dyno_mode: "0 speed, 1 torque",
 ]);
 
 record!(AxleFeedback, "hilrig.AxleFeedback", [
@@ -183,6 +185,7 @@ record!(AxleFeedback, "hilrig.AxleFeedback", [
     dyno_torque_nm: "N·m, positive absorbing",
     dyno_energy_absorbed_j: "J",
     dyno_energy_motoring_j: "J",
+    consumed_tick: "plant tick whose step used this answer (> tick_echo + 1: reused late)",
 ]);
 
 record!(PlantTiming, "hilrig.PlantTiming", [

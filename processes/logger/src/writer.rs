@@ -121,8 +121,9 @@ pub(crate) fn spawn(
             let mut counts = vec![0u64; channels.len()];
             let mut sequence = vec![0u32; channels.len()];
             let mut text = String::with_capacity(1024);
-            // Feedback carries a tick, not a time: it is logged at the end of the tick it
-            // answers, (tick + 1)·Δ, like the command of that tick.
+            // Feedback carries ticks, not a time: it is logged at the start of the tick whose
+            // step used it, consumed_tick·Δ (= (tick_echo + 1)·Δ when it was on time), which is
+            // also the time of that tick's command.
             let period_ns = 1e9 / rate_hz;
             let mut drops = Vec::new();
             for sample in rx {
@@ -142,10 +143,7 @@ pub(crate) fn spawn(
                     }
                     Sample::Feedback(topic, f) => {
                         f.write_json(&mut text);
-                        (
-                            *topic,
-                            ((f.tick_echo as f64 + 1.0) * period_ns).round() as u64,
-                        )
+                        (*topic, (f.consumed_tick as f64 * period_ns).round() as u64)
                     }
                     Sample::Timing(topic, t) => {
                         t.write_json(&mut text);

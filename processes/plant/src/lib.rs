@@ -6,13 +6,17 @@
 //! 2. read each unit's newest feedback and check its tick echo (late answers are counted and
 //!    the last valid torque is reused, until the staleness budget says fault);
 //! 3. driver → pedals; vehicle step by Δ with the measured shaft torques;
-//! 4. publish each axle's command (setpoint, its derivative, pedal, wheel state) and the
-//!    vehicle state; notify the tick event the units wake on.
+//! 4. write each axle's command (setpoint, its derivative, pedal, wheel state) into its setpoint
+//!    blackboard; notify the tick event the units wake on; queue the commands, the answers the
+//!    step consumed and the vehicle state for the fan-out thread, which publishes them to
+//!    loggers.
 //!
 //! Everything the loop touches is created before the first tick: ports, the vehicle, the
 //! driver, the cycle cursor, fixed arrays of per-unit bookkeeping. The loop itself does no
-//! allocation, no locking and no I/O besides iceoryx2's shared memory and event sockets.
+//! allocation, no locking and no I/O besides iceoryx2's shared memory (blackboards: in-place,
+//! no loans) and the tick event's socket.
 
+mod fanout;
 mod ports;
 mod report;
 mod timing;
@@ -23,13 +27,12 @@ pub use timing::{OverrunPolicy, TimingOptions, TimingReport};
 use anyhow::{Context, Result, bail};
 use hilrig_config::{CycleSpec, Mode, Rig};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, PlantTiming, RigState,
+    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, PlantTiming, RigState, dyno_mode,
 };
-use hilrig_model::{AxleInput, CycleSample, Driver, Pedals, Vehicle};
+use hilrig_model::{AxleCoupling, AxleInput, CycleSample, Driver, Pedals, Vehicle};
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, shutdown};
 use ports::Ports;
-use std::time::Duration;
 use timing::{LoopTiming, Notice, Reporter};
 
 /// How the plant is started (from the CLI).
@@ -104,11 +107,10 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     let mode = options.mode.unwrap_or(rig.mode);
     let wall_start = std::time::Instant::now();
     let node = hilrig_runtime::node::create("plant")?;
-    let mut ports = Ports::open(&node, rig)?;
+    let mut ports = Ports::open(&node, rig, mode)?;
     shutdown::install();
 
     let mut report = PlantReport::new(rig, mode);
-    ports.publish_description(rig, mode)?;
     ports.set_status(
         RigState::Idle,
         0,
@@ -119,7 +121,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     // Handshake: every configured unit with the same schema and config (and the logger, when
     // asked); a refusal ends the run as a fault before anything moves.
     let handshake = ports
-        .await_hellos(rig, options.hello_timeout_s)
+        .await_hellos(&node, rig, options.hello_timeout_s)
         .and_then(|()| {
             if options.wait_logger {
                 ports.await_logger(options.hello_timeout_s)
@@ -131,6 +133,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         report.fault(0.0, &refusal);
         ports.set_status(RigState::Fault, 0, 0.0, &refusal);
         ports.publish_terminal(rig, RigState::Fault, 0, 0.0);
+        ports.finish();
         report.wall_time_s = wall_start.elapsed().as_secs_f64();
         return Ok(report);
     }
@@ -143,6 +146,27 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
 
     let mut vehicle = Vehicle::new(rig.vehicle.clone(), rig.driver.initial_speed_mps)
         .context("cannot build the vehicle model")?;
+    // Speed-mode dynos (the default) drive their wheel with the measured torque; torque-mode
+    // dynos impose the measured speed on it and get the road's load torque back.
+    let mut dyno_modes = [dyno_mode::SPEED; MAX_AXLES];
+    for unit in &rig.units {
+        let coupling = unit.coupling();
+        vehicle.set_coupling(unit.axle, coupling).with_context(|| {
+            format!(
+                "{}: unit '{}': cannot run its dyno in torque mode",
+                rig.source.label, unit.id
+            )
+        })?;
+        if coupling != AxleCoupling::ShaftTorque {
+            dyno_modes[unit.axle] = dyno_mode::TORQUE;
+            eprintln!(
+                "plant[{}]: unit '{}' runs its dyno in torque mode, the comparison method: it \
+                 tracks the road load worse than speed mode and, at 1 kHz, the wheel–tyre mode \
+                 of a car is undamped above a few m/s (bounded by the dyno's torque limit)",
+                rig.name, unit.id
+            );
+        }
+    }
     let mut driver = Driver::new(rig.driver.params.clone());
     let (mut cycle, cycle_len_s) = match &rig.driver.cycle {
         CycleSpec::Table { cycle, .. } => (Some(cycle.clone()), cycle.duration_s()),
@@ -157,7 +181,11 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         bail!("the rig has more axles or units than the schema carries");
     }
     let mut tracks = [UnitTrack::default(); MAX_UNITS];
-    let mut inputs = [AxleInput::default(); MAX_AXLES];
+    // No measured speed yet: a torque-mode wheel holds its initial speed until the first answer.
+    let mut inputs = [AxleInput {
+        shaft_speed_radps: f64::NAN,
+        ..AxleInput::default()
+    }; MAX_AXLES];
     let mut errors = ErrorAcc::default();
     let stale_budget = rig.stale_feedback_ticks;
     let lockstep_timeout_ns = (rig.lockstep_timeout_s * 1e9) as u64;
@@ -234,8 +262,9 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             let track = &mut tracks[ui];
             let fresh = ports.read_feedback(ui, &mut track.last);
             let expected = tick.wrapping_sub(1);
+            let on_time = tick > 0 && fresh && track.last.tick_echo == expected;
             if tick > 0 {
-                if fresh && track.last.tick_echo == expected {
+                if on_time {
                     track.seen = true;
                     track.stale_ticks = 0;
                     answered_ns = answered_ns.max(track.last.answered_ns);
@@ -254,7 +283,16 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             } else {
                 0.0
             };
+            if track.seen {
+                ports.record_feedback(ui, &track.last, tick);
+            }
             inputs[unit.axle].shaft_torque_nm = torque_nm;
+            // Torque mode: a late answer's speed is old; NaN makes the wheel hold its speed.
+            inputs[unit.axle].shaft_speed_radps = if on_time {
+                track.last.shaft_speed_radps
+            } else {
+                f64::NAN
+            };
             inputs[unit.axle].shaft_accel_radps2 =
                 if track.seen && track.last.shaft_accel_radps2.is_finite() {
                     track.last.shaft_accel_radps2
@@ -334,6 +372,9 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 fz_n: axle.fz_n,
                 brake_torque_nm: axle.brake_torque_nm,
                 shaft_torque_used_nm: inputs[ai].shaft_torque_nm,
+                dyno_torque_setpoint_nm: axle.dyno_torque_setpoint_nm,
+                dyno_mode: dyno_modes[ai],
+                reserved: 0,
             };
             ports.send_command(ai, &command);
         }
@@ -354,9 +395,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         });
         ports.notify_tick();
         timing.commands_sent();
-        if tick.is_multiple_of(256) {
-            ports.refresh_late_joiners();
-        }
         // Live timing is wall-clock evidence: realtime only, so lockstep recordings stay
         // bit-for-bit repeatable.
         if mode == Mode::Realtime && tick.is_multiple_of(timing_every_ticks) {
@@ -409,6 +447,13 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             lockstep_timeout_ns,
             wait_logger.then_some((&mut logger_tick, tick, 1)),
         );
+        // Record those answers as the next tick would have consumed them, so every lockstep
+        // recording ends with the answer to its last command.
+        for (ui, track) in tracks.iter_mut().enumerate().take(unit_count) {
+            if ports.read_feedback(ui, &mut track.last) {
+                ports.record_feedback(ui, &track.last, tick);
+            }
+        }
     }
     let final_time_s = vehicle.state().time_s;
     if end_state == RigState::Fault {
@@ -427,6 +472,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         allocations_at_tick_end - allocations_at_start,
         loans_at_tick_end - loans_at_start,
         ipc_allocations_at_tick_end - ipc_allocations_at_start,
+        ports.fanout_dropped(),
     );
     drop(reporter);
     report.late_feedback = late_total;
@@ -457,8 +503,8 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             late_feedback: tracks[ui].late,
         })
         .collect();
-    // Samples still queued for a subscriber go with their publisher: give units and loggers a
-    // moment to read the terminal command and state before our ports disappear.
-    std::thread::sleep(Duration::from_millis(100));
+    // Publishes what is still queued for loggers and keeps every port a moment, so units and
+    // loggers read the terminal command and state before they disappear.
+    ports.finish();
     Ok(report)
 }

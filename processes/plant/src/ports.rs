@@ -1,105 +1,126 @@
 //! The plant's iceoryx2 ports, created once before the first tick, and the waits around them.
+//!
+//! The hard-timed data goes through blackboards (see `hilrig_ipc_schema::services`): the tick
+//! writes each axle's setpoint in place and reads each unit's newest answer in place — no loan,
+//! no allocation. Everything for loggers goes to the fan-out thread ([`crate::fanout`]).
 
-use anyhow::{Context, Result, anyhow};
+use crate::fanout::{Fanout, Out};
+use anyhow::{Result, anyhow};
 use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, AxleInfo, FixedStr, Ipc, LoggerProgress, MAX_AXLES, MAX_UNITS,
-    PlantState, PlantTiming, RigDescription, RigServices, RigState, RigStatus, SCHEMA_VERSION,
-    UnitHello,
+    AxleCommand, AxleFeedback, AxleInfo, Blackboard, ENTRY_KEY, FixedStr, Ipc, LoggerProgress,
+    MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantState, PlantTiming, RigDescription, RigServices,
+    RigState, RigStatus, SCHEMA_VERSION, UnitHello,
 };
 use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::reader::EntryHandle;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::port::writer::EntryHandleMut;
 use std::time::Duration;
+
+/// A unit's answer blackboard, opened once the unit said hello (it creates it before).
+struct Answer {
+    _service: Blackboard,
+    entry: EntryHandle<Ipc, u64, AxleFeedback>,
+}
 
 pub(crate) struct Ports {
     rig_name: String,
-    description: Publisher<Ipc, RigDescription, ()>,
-    status: Publisher<Ipc, RigStatus, ()>,
-    state: Publisher<Ipc, PlantState, ()>,
-    timing: Publisher<Ipc, PlantTiming, ()>,
-    commands: Vec<Publisher<Ipc, AxleCommand, ()>>,
-    feedback: Vec<Subscriber<Ipc, AxleFeedback, ()>>,
+    /// Per axle: the setpoint blackboard (kept alive) and its entry.
+    _setpoint_services: Vec<Blackboard>,
+    setpoints: Vec<EntryHandleMut<Ipc, u64, AxleCommand>>,
+    /// Per unit, from the handshake on.
+    answers: Vec<Option<Answer>>,
     hellos: Vec<Subscriber<Ipc, UnitHello, ()>>,
     progress: Subscriber<Ipc, LoggerProgress, ()>,
     tick: Notifier<Ipc>,
     wake: Listener<Ipc>,
-    /// Newest feedback per unit and whether it arrived since the last read.
+    fanout: Fanout,
+    /// Lockstep: the fan-out queue never drops, the tick waits for room instead.
+    lossless: bool,
+    /// Newest answer per unit and whether it arrived since the last read.
     latest: [AxleFeedback; MAX_UNITS],
     fresh: [bool; MAX_UNITS],
     /// Last command per axle (for the terminal command).
     last_commands: [AxleCommand; MAX_AXLES],
     fault_count: u32,
-    /// Samples loaned from iceoryx2 publishers so far.
+    /// Samples loaned from iceoryx2 publishers on the hard-timed path so far: none since the
+    /// data path uses blackboards; kept as evidence.
     pub(crate) loans: u64,
-    /// Heap allocations made inside iceoryx2's send and notify calls so far (0.10 allocates an
-    /// `Arc` per loaned sample, and now and then more when connections change); counted so the
-    /// loop can prove that it allocates nothing itself.
+    /// Heap allocations made inside iceoryx2 calls on the hard-timed path so far (the tick
+    /// event's notify may allocate when its listeners change); counted so the loop can prove
+    /// that it allocates nothing itself.
     pub(crate) ipc_allocations: u64,
 }
 
-fn publisher_error(rig: &str, service: &str, e: impl std::fmt::Debug) -> anyhow::Error {
-    let text = format!("{e:?}");
-    if text.contains("ExceedsMaxSupportedPublishers") {
-        anyhow!(
-            "another plant is already running for rig '{rig}' (it owns '{service}'); stop it \
-             first or give this rig another name"
-        )
-    } else {
-        anyhow!("cannot publish on '{service}': {text}")
+fn describe(rig: &Rig, mode: Mode) -> RigDescription {
+    let mut d = RigDescription {
+        rig_name: FixedStr::new_truncated(&rig.name),
+        schema_version: SCHEMA_VERSION,
+        mode: match mode {
+            Mode::Lockstep => 0,
+            Mode::Realtime => 1,
+        },
+        config_hash: rig.source.hash,
+        rate_hz: rig.rate_hz,
+        plant_pid: std::process::id(),
+        axle_count: rig.axles.len() as u32,
+        axles: [AxleInfo::default(); MAX_AXLES],
+    };
+    for (i, (axle, params)) in rig.axles.iter().zip(&rig.vehicle.axles).enumerate() {
+        d.axles[i] = AxleInfo {
+            axle_id: FixedStr::new_truncated(&axle.id),
+            unit_id: axle
+                .unit
+                .map(|u| FixedStr::new_truncated(&rig.units[u].id))
+                .unwrap_or_default(),
+            gear_ratio: params.gear_ratio,
+            wheel_radius_m: params.wheel_radius_m,
+        };
     }
+    d
 }
 
 impl Ports {
-    pub(crate) fn open(node: &Node<Ipc>, rig: &Rig) -> Result<Ports> {
+    /// Creates every port and starts the fan-out thread, which publishes the rig description.
+    pub(crate) fn open(node: &Node<Ipc>, rig: &Rig, mode: Mode) -> Result<Ports> {
         let services = RigServices::new(node, &rig.name);
-        let name = |tail: &str| services.service_name(tail);
-        // The command publishers first: a second plant fails here, before touching anything.
-        let mut commands = Vec::with_capacity(rig.axles.len());
+        // The setpoint blackboards first: a second plant fails here, before touching anything.
+        let mut setpoint_services = Vec::with_capacity(rig.axles.len());
+        let mut setpoints = Vec::with_capacity(rig.axles.len());
         for axle in &rig.axles {
-            let service = services.axle_command(&axle.id)?;
-            commands.push(service.publisher_builder().create().map_err(|e| {
-                publisher_error(&rig.name, &name(&format!("axle/{}/command", axle.id)), e)
-            })?);
+            let service = hilrig_runtime::node::create_reclaiming(node, || {
+                services.create_axle_setpoint(&axle.id)
+            })
+            .map_err(|e| {
+                if e.kind == OpenErrorKind::Exists {
+                    anyhow!(
+                        "another plant is already running for rig '{}' (it writes '{}'); stop \
+                         it first or give this rig another name",
+                        rig.name,
+                        e.service
+                    )
+                } else {
+                    anyhow!(e)
+                }
+            })?;
+            let writer = service
+                .writer_builder()
+                .create()
+                .map_err(|e| anyhow!("cannot write the setpoint of axle '{}': {e:?}", axle.id))?;
+            setpoints.push(
+                writer
+                    .entry::<AxleCommand>(&ENTRY_KEY)
+                    .map_err(|e| anyhow!("setpoint entry of axle '{}': {e:?}", axle.id))?,
+            );
+            setpoint_services.push(service);
         }
-        let description = services
-            .rig_description()?
-            .publisher_builder()
-            .create()
-            .map_err(|e| publisher_error(&rig.name, &name("rig"), e))?;
-        let status = services
-            .status()?
-            .publisher_builder()
-            .create()
-            .map_err(|e| publisher_error(&rig.name, &name("status"), e))?;
-        let state = services
-            .plant_state()?
-            .publisher_builder()
-            .create()
-            .map_err(|e| publisher_error(&rig.name, &name("plant/state"), e))?;
-        let timing = services
-            .plant_timing()?
-            .publisher_builder()
-            .create()
-            .map_err(|e| publisher_error(&rig.name, &name("plant/timing"), e))?;
-        let mut feedback = Vec::with_capacity(rig.units.len());
         let mut hellos = Vec::with_capacity(rig.units.len());
         for unit in &rig.units {
-            let axle_id = &rig.axles[unit.axle].id;
-            feedback.push(
-                services
-                    .axle_feedback(axle_id)?
-                    .subscriber_builder()
-                    .buffer_size(16)
-                    .create()
-                    .map_err(|e| {
-                        anyhow!("cannot subscribe to feedback of axle '{axle_id}': {e:?}")
-                    })?,
-            );
             hellos.push(
                 services
                     .unit_hello(&unit.id)?
@@ -127,18 +148,18 @@ impl Ports {
             .listener_builder()
             .create()
             .map_err(|e| anyhow!("cannot create the plant wake listener: {e:?}"))?;
+        let fanout = Fanout::start(rig, describe(rig, mode))?;
         Ok(Ports {
             rig_name: rig.name.clone(),
-            description,
-            status,
-            state,
-            timing,
-            commands,
-            feedback,
+            _setpoint_services: setpoint_services,
+            setpoints,
+            answers: (0..rig.units.len()).map(|_| None).collect(),
             hellos,
             progress,
             tick,
             wake,
+            fanout,
+            lossless: mode == Mode::Lockstep,
             latest: [AxleFeedback::default(); MAX_UNITS],
             fresh: [false; MAX_UNITS],
             last_commands: [AxleCommand::default(); MAX_AXLES],
@@ -146,38 +167,6 @@ impl Ports {
             loans: 0,
             ipc_allocations: 0,
         })
-    }
-
-    pub(crate) fn publish_description(&self, rig: &Rig, mode: Mode) -> Result<()> {
-        let mut d = RigDescription {
-            rig_name: FixedStr::new_truncated(&rig.name),
-            schema_version: SCHEMA_VERSION,
-            mode: match mode {
-                Mode::Lockstep => 0,
-                Mode::Realtime => 1,
-            },
-            config_hash: rig.source.hash,
-            rate_hz: rig.rate_hz,
-            plant_pid: std::process::id(),
-            axle_count: rig.axles.len() as u32,
-            axles: [AxleInfo::default(); MAX_AXLES],
-        };
-        for (i, (axle, params)) in rig.axles.iter().zip(&rig.vehicle.axles).enumerate() {
-            d.axles[i] = AxleInfo {
-                axle_id: FixedStr::new_truncated(&axle.id),
-                unit_id: axle
-                    .unit
-                    .map(|u| FixedStr::new_truncated(&rig.units[u].id))
-                    .unwrap_or_default(),
-                gear_ratio: params.gear_ratio,
-                wheel_radius_m: params.wheel_radius_m,
-            };
-        }
-        self.description
-            .send_copy(d)
-            .map_err(|e| anyhow!("cannot publish the rig description: {e:?}"))
-            .map(|_| ())
-            .context("rig description")
     }
 
     /// Publishes a state change and prints it (not on the hard-timed path: only at changes).
@@ -190,17 +179,26 @@ impl Ports {
             self.rig_name,
             state.name()
         );
-        let _ = self.status.send_copy(RigStatus {
-            state: state.to_wire(),
-            fault_count: self.fault_count,
-            tick,
-            time_s,
-            reason: FixedStr::new_truncated(reason),
-        });
+        self.fanout.push(
+            Out::Status(RigStatus {
+                state: state.to_wire(),
+                fault_count: self.fault_count,
+                tick,
+                time_s,
+                reason: FixedStr::new_truncated(reason),
+            }),
+            true,
+        );
     }
 
     /// Waits until every unit has said hello with our schema version and config hash.
-    pub(crate) fn await_hellos(&mut self, rig: &Rig, timeout_s: f64) -> Result<(), String> {
+    /// Opens each unit's answer blackboard as it says hello.
+    pub(crate) fn await_hellos(
+        &mut self,
+        node: &Node<Ipc>,
+        rig: &Rig,
+        timeout_s: f64,
+    ) -> Result<(), String> {
         let deadline = clock::now_ns() + (timeout_s * 1e9) as u64;
         let mut said = vec![false; rig.units.len()];
         loop {
@@ -233,8 +231,33 @@ impl Ports {
                     }
                     said[ui] = true;
                 }
+                // The unit creates its answer blackboard before it says hello.
+                if said[ui] && self.answers[ui].is_none() {
+                    let axle_id = &rig.axles[unit.axle].id;
+                    let services = RigServices::new(node, &rig.name);
+                    match services.open_axle_answer(axle_id) {
+                        Ok(service) => {
+                            let entry = service
+                                .reader_builder()
+                                .create()
+                                .map_err(|e| {
+                                    format!("cannot read unit '{}''s answers: {e:?}", unit.id)
+                                })?
+                                .entry::<AxleFeedback>(&ENTRY_KEY)
+                                .map_err(|e| {
+                                    format!("unit '{}''s answer blackboard: {e:?}", unit.id)
+                                })?;
+                            self.answers[ui] = Some(Answer {
+                                _service: service,
+                                entry,
+                            });
+                        }
+                        Err(e) if e.kind == OpenErrorKind::Missing => {}
+                        Err(e) => return Err(e.to_string()),
+                    }
+                }
             }
-            if said.iter().all(|s| *s) {
+            if self.answers.iter().all(Option::is_some) {
                 return Ok(());
             }
             if shutdown::requested().is_some() {
@@ -253,8 +276,6 @@ impl Ports {
                     missing.join(", ")
                 ));
             }
-            let _ = self.description.update_connections();
-            let _ = self.status.update_connections();
             std::thread::sleep(Duration::from_millis(2));
         }
     }
@@ -272,16 +293,18 @@ impl Ports {
             if clock::now_ns() > deadline {
                 return Err(format!("no logger attached within {timeout_s} s"));
             }
-            let _ = self.description.update_connections();
-            let _ = self.status.update_connections();
             std::thread::sleep(Duration::from_millis(2));
         }
     }
 
+    /// Reads unit `ui`'s answer blackboard; a new answer (new publication time) is fresh.
     fn poll_feedback(&mut self, ui: usize) {
-        while let Ok(Some(sample)) = self.feedback[ui].receive() {
-            self.latest[ui] = *sample;
-            self.fresh[ui] = true;
+        if let Some(answer) = &self.answers[ui] {
+            let value = *answer.entry.get();
+            if value.answered_ns != self.latest[ui].answered_ns {
+                self.latest[ui] = value;
+                self.fresh[ui] = true;
+            }
         }
     }
 
@@ -362,54 +385,61 @@ impl Ports {
         }
     }
 
+    /// Writes axle `axle`'s setpoint and queues the command for loggers.
     pub(crate) fn send_command(&mut self, axle: usize, command: &AxleCommand) {
         self.last_commands[axle] = *command;
-        self.loans += 1;
-        let before = alloc::allocations();
-        let _ = self.commands[axle].send_copy(*command);
-        self.ipc_allocations += alloc::allocations() - before;
+        self.setpoints[axle].update_with_copy(*command);
+        self.fanout
+            .push(Out::Command(axle as u8, *command), self.lossless);
     }
 
+    /// Queues the answer of unit `ui` that tick `tick` consumed, for loggers.
+    pub(crate) fn record_feedback(&mut self, ui: usize, feedback: &AxleFeedback, tick: u64) {
+        let mut f = *feedback;
+        f.consumed_tick = tick;
+        self.fanout.push(Out::Feedback(ui as u8, f), self.lossless);
+    }
+
+    /// Queues the vehicle state for loggers.
     pub(crate) fn send_state(&mut self, state: &PlantState) {
-        self.loans += 1;
-        let before = alloc::allocations();
-        let _ = self.state.send_copy(*state);
-        self.ipc_allocations += alloc::allocations() - before;
+        self.fanout.push(Out::State(*state), self.lossless);
     }
 
+    /// Queues live timing for loggers.
     pub(crate) fn send_timing(&mut self, timing: &PlantTiming) {
-        self.loans += 1;
-        let before = alloc::allocations();
-        let _ = self.timing.send_copy(*timing);
-        self.ipc_allocations += alloc::allocations() - before;
+        self.fanout.push(Out::Timing(*timing), self.lossless);
     }
 
+    /// Items for loggers dropped because the fan-out queue was full (realtime only).
+    pub(crate) fn fanout_dropped(&self) -> u64 {
+        self.fanout.dropped
+    }
+
+    /// Wakes the units: their setpoints are written.
     pub(crate) fn notify_tick(&mut self) {
         let before = alloc::allocations();
         let _ = self.tick.notify();
-        self.ipc_allocations += alloc::allocations() - before;
+        let n = alloc::allocations() - before;
+        if n > 0 {
+            eprintln!(
+                "DEBUG notify allocated {n} at loans {} t={}",
+                self.ipc_allocations,
+                clock::now_ns()
+            );
+        }
+        self.ipc_allocations += n;
     }
 
-    /// Sets up every connection now (maps the peers' data segments, delivers history), so the
-    /// first ticks do not pay for it: called after the handshake, before the clock starts.
+    /// Sets up every connection now, so the first ticks do not pay for it: called after the
+    /// handshake, before the clock starts.
     pub(crate) fn prime(&self) {
-        for p in &self.commands {
-            let _ = p.update_connections();
-        }
-        let _ = self.state.update_connections();
-        let _ = self.timing.update_connections();
-        let _ = self.description.update_connections();
-        let _ = self.status.update_connections();
-        for s in &self.feedback {
-            let _ = s.update_connections();
-        }
+        // The tick notifier connects to the units' listeners lazily, on its first notify, and
+        // that allocates: connect now, the units are listening since before their hello.
+        let _ = self.tick.update_connections();
         let _ = self.progress.update_connections();
-    }
-
-    /// Delivers history to subscribers that joined since the last call (late loggers).
-    pub(crate) fn refresh_late_joiners(&self) {
-        let _ = self.description.update_connections();
-        let _ = self.status.update_connections();
+        for h in &self.hellos {
+            let _ = h.update_connections();
+        }
     }
 
     /// Tells every unit the rig has ended: torque request 0, terminal rig state, setpoint held
@@ -424,8 +454,14 @@ impl Ports {
             c.pedal = 0.0;
             c.regen = 0.0;
             c.shaft_accel_setpoint_radps2 = 0.0;
-            let _ = self.commands[ai].send_copy(c);
+            self.setpoints[ai].update_with_copy(c);
+            self.fanout.push(Out::Command(ai as u8, c), true);
         }
         self.notify_tick();
+    }
+
+    /// Publishes what is queued for loggers and closes the fan-out thread.
+    pub(crate) fn finish(self) {
+        self.fanout.finish();
     }
 }

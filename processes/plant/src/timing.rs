@@ -77,12 +77,15 @@ pub struct TimingReport {
     pub realtime: String,
     /// Heap allocations in the loop after start-up, counted by the global allocator.
     pub hot_path_allocations: u64,
-    /// iceoryx2 samples loaned (published) in the loop.
+    /// iceoryx2 samples loaned (published) in the loop: 0, the hard-timed data goes through
+    /// blackboards (a publisher in iceoryx2 0.10 allocates for every loan).
     pub ipc_loans: u64,
-    /// Of `hot_path_allocations`, those made inside iceoryx2's send and notify calls (0.10
-    /// allocates a small shared-state `Arc` per loaned sample, and occasionally more when
-    /// connections change). The rest — which must be 0 — are ours.
+    /// Of `hot_path_allocations`, those made inside iceoryx2 calls (the tick event's notify may
+    /// allocate when its listeners change). The rest — which must be 0 — are ours.
     pub ipc_allocations: u64,
+    /// Items for loggers (states, commands, answers, timing) the fan-out queue had no room for
+    /// (realtime only; lockstep waits instead). Loggers count the same gaps per topic.
+    pub logger_items_dropped: u64,
 }
 
 /// What the reporter thread is told (fixed size, `Copy`).
@@ -257,6 +260,7 @@ impl LoopTiming {
         hot_path_allocations: u64,
         ipc_loans: u64,
         ipc_allocations: u64,
+        logger_items_dropped: u64,
     ) -> TimingReport {
         TimingReport {
             wake_lateness_us: self.wake.percentiles_us(),
@@ -268,6 +272,7 @@ impl LoopTiming {
             hot_path_allocations,
             ipc_loans,
             ipc_allocations,
+            logger_items_dropped,
         }
     }
 }

@@ -85,3 +85,37 @@ pub fn remove_idle_domain() -> Result<bool> {
         .map_err(|e| anyhow::anyhow!("cannot remove the iceoryx2 management segment: {e:?}"))?;
     Ok(removed)
 }
+
+/// How long [`create_reclaiming`] keeps trying while dead nodes' resources are being removed.
+const RECLAIM_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(3);
+
+/// Creates a single-writer service with `create`; if it exists, it may be a leftover of a
+/// process that was SIGKILLed (or is being cleaned up by a process starting at the same time):
+/// clean up dead nodes and retry for a few seconds. Only a service that still exists after that
+/// has a live writer, and the caller's [`OpenErrorKind::Exists`] error is returned.
+pub fn create_reclaiming<T>(
+    node: &Node<Ipc>,
+    mut create: impl FnMut() -> Result<T, hilrig_ipc_schema::OpenError>,
+) -> Result<T, hilrig_ipc_schema::OpenError> {
+    let start = std::time::Instant::now();
+    loop {
+        match create() {
+            Err(e)
+                if e.kind == hilrig_ipc_schema::OpenErrorKind::Exists
+                    && start.elapsed() < RECLAIM_TIMEOUT =>
+            {
+                node.try_cleanup_dead_nodes();
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            other => return other,
+        }
+    }
+}
+
+/// Removes what dead nodes of this prefix left behind (a launcher calls it once before it starts
+/// the rig, so its children do not race each other cleaning up).
+pub fn cleanup_dead_nodes() -> Result<()> {
+    let node = create("cleanup")?;
+    node.try_cleanup_dead_nodes();
+    Ok(())
+}

@@ -174,7 +174,13 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
                 .unwrap();
             let command_service = s.axle_command("a").unwrap();
             let mut subscriber = if transport == Transport::IceoryxPubSubEvent {
-                Some(command_service.subscriber_builder().buffer_size(4).create().unwrap())
+                Some(
+                    command_service
+                        .subscriber_builder()
+                        .buffer_size(4)
+                        .create()
+                        .unwrap(),
+                )
             } else {
                 None
             };

@@ -133,6 +133,8 @@ pub mod unit_status {
     pub const SAFE_STATE: u32 = 1 << 2;
     /// The unit reports a fault of its own (see the unit's log).
     pub const FAULT: u32 = 1 << 3;
+    /// Any of these: the unit no longer follows the plant (the plant stops the rig at once).
+    pub const ENDED: u32 = WATCHDOG | SAFE_STATE | FAULT;
 }
 
 /// One unit → plant, every tick it received a command: blackboard `hilrig/<rig>/axle/<axle>/answer`.

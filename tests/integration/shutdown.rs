@@ -186,5 +186,15 @@ fn units_reach_their_safe_state_when_the_plant_freezes() {
     }
     let summary = read_json(&sb.dir.join("out/summary.json"));
     assert_eq!(summary["outcome"], "fault", "{summary:#}");
+    // The plant, thawed, reads the units' last answers and stops the rig on their status at
+    // once, naming why, instead of waiting out its staleness budget.
+    let faults = summary["faults"].as_array().unwrap();
+    assert!(
+        faults.iter().any(|f| f
+            .as_str()
+            .unwrap()
+            .contains("left the rig (watchdog, safe state)")),
+        "{summary:#}"
+    );
     sb.assert_no_ipc_leftovers();
 }

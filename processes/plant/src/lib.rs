@@ -28,6 +28,7 @@ use anyhow::{Context, Result, bail};
 use hilrig_config::{CycleSpec, Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, PlantTiming, RigState, dyno_mode,
+    unit_status,
 };
 use hilrig_model::{AxleCoupling, AxleInput, CycleSample, Driver, Pedals, Vehicle};
 use hilrig_runtime::realtime::{self, RealtimeRequest};
@@ -256,12 +257,16 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
 
         // 2. feedback
         let mut fault: Option<usize> = None;
+        let mut unit_ended: Option<(usize, u32)> = None;
         let mut answered_ns: u64 = 0;
         let mut all_answered = tick > 0;
         for (ui, unit) in rig.units.iter().enumerate() {
             let track = &mut tracks[ui];
             let fresh = ports.read_feedback(ui, &mut track.last);
             let expected = tick.wrapping_sub(1);
+            if fresh && track.last.status & unit_status::ENDED != 0 && unit_ended.is_none() {
+                unit_ended = Some((ui, track.last.status));
+            }
             let on_time = tick > 0 && fresh && track.last.tick_echo == expected;
             if tick > 0 {
                 if on_time {
@@ -312,6 +317,25 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         }
         if mode == Mode::Realtime && all_answered && unit_count > 0 {
             timing.round_trip_until(answered_ns);
+        }
+        if let Some((ui, status)) = unit_ended {
+            end_state = RigState::Fault;
+            let mut what = Vec::new();
+            for (bit, name) in [
+                (unit_status::FAULT, "fault"),
+                (unit_status::WATCHDOG, "watchdog"),
+                (unit_status::SAFE_STATE, "safe state"),
+            ] {
+                if status & bit != 0 {
+                    what.push(name);
+                }
+            }
+            end_reason = format!(
+                "unit '{}' left the rig ({}): see its log",
+                rig.units[ui].id,
+                what.join(", ")
+            );
+            break;
         }
         if let Some(ui) = fault {
             end_state = RigState::Fault;

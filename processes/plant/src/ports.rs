@@ -10,7 +10,7 @@ use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, AxleInfo, Blackboard, ENTRY_KEY, FixedStr, Ipc, LoggerProgress,
     MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantState, PlantTiming, RigDescription, RigServices,
-    RigState, RigStatus, SCHEMA_VERSION, UnitHello,
+    RigState, RigStatus, SCHEMA_VERSION, UnitHello, unit_status,
 };
 use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
@@ -334,6 +334,10 @@ impl Ports {
             let mut all = true;
             for ui in 0..rig.units.len() {
                 self.poll_feedback(ui);
+                if self.fresh[ui] && self.latest[ui].status & unit_status::ENDED != 0 {
+                    // The unit gave up (fault, watchdog): no answer to wait for.
+                    return Ok(());
+                }
                 if self.latest[ui].tick_echo != tick || !self.fresh[ui] {
                     all = false;
                 }

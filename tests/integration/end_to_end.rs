@@ -52,6 +52,24 @@ fn car_rig_runs_end_to_end_in_separate_processes() {
         assert!(u["energy_kwh_positive"].as_f64().unwrap() > 0.001, "{u}");
         assert!(u["energy_kwh_negative"].as_f64().unwrap() <= 0.0, "{u}");
     }
+    // Each dyno's own energy books against the plant's: over the run and the safe-state
+    // ramp-down that ends it (from the final shaft speed to rest), the dyno absorbs what the
+    // shaft sensor passed in during the run (∫T_s·ω, the plant's figure) plus the kinetic
+    // energy the power unit's rotor gives up in the ramp, ½·J_pu·ω_end², less the stand's
+    // friction and the plant's per-tick sampling (3 % here).
+    let omega_end_radps = summary["final_speed_kmh"].as_f64().unwrap() / 3.6 / 0.33 * 9.0;
+    for (u, rotor_kgm2) in units.iter().zip([0.05, 0.06]) {
+        let shaft_kwh =
+            u["energy_kwh_positive"].as_f64().unwrap() + u["energy_kwh_negative"].as_f64().unwrap();
+        let rotor_kwh = 0.5 * rotor_kgm2 * omega_end_radps * omega_end_radps / 3.6e6;
+        let dyno_kwh = u["dyno_energy_absorbed_kwh"].as_f64().unwrap()
+            - u["dyno_energy_motoring_kwh"].as_f64().unwrap();
+        let expected_kwh = shaft_kwh + rotor_kwh;
+        assert!(
+            dyno_kwh <= expected_kwh * 1.002 && dyno_kwh >= expected_kwh * 0.97,
+            "dyno absorbed {dyno_kwh} kWh, shaft {shaft_kwh} + rotor {rotor_kwh}: {u}"
+        );
+    }
 
     // The recording holds every tick of every topic, with the contract's fields.
     let mcap = summary["mcap"].as_str().unwrap();
@@ -303,6 +321,12 @@ fn full_cycle_truck_6x6() {
 #[test]
 fn full_cycle_awd_car_with_induction_units() {
     full_cycle("awd-car-induction", 2.0);
+}
+
+#[test]
+fn full_cycle_awd_car_over_can() {
+    // Both units over CAN (DBC-encoded frames to an in-process simulated stand).
+    full_cycle("awd-car-can", 2.0);
 }
 
 /// An open-loop pedal profile replaces the driver: the car accelerates while the pedal is down,

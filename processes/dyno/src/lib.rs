@@ -86,12 +86,25 @@ pub struct DynoOutcome {
     /// `backend = "can"`: frames, bad frames per kind, faults, safe state.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub can: Option<can_unit::CanReport>,
+    /// Energy the dyno absorbed from the shaft over the run, kWh: what it fed back to its
+    /// supply or burnt (the thesis: a dyno must dissipate it over long cycles). NaN when a CAN
+    /// stand does not report its dyno torque.
+    pub dyno_energy_absorbed_kwh: f64,
+    /// Energy the dyno delivered to the shaft over the run (motoring), kWh.
+    pub dyno_energy_motoring_kwh: f64,
 }
 
 impl DynoOutcome {
-    /// The same outcome with the backend's CAN report attached (none for `sim`).
-    fn with_can(self, can: Option<can_unit::CanReport>) -> Self {
-        Self { can, ..self }
+    /// The same outcome with what the backend knows attached: the dyno's energy books and,
+    /// for CAN, its report.
+    fn with_backend(self, backend: &StandBackend) -> Self {
+        let m = backend.measurement();
+        Self {
+            can: backend.report(),
+            dyno_energy_absorbed_kwh: m.dyno_energy_absorbed_j / 3.6e6,
+            dyno_energy_motoring_kwh: m.dyno_energy_motoring_j / 3.6e6,
+            ..self
+        }
     }
 }
 
@@ -257,7 +270,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                         safe.describe()
                     ),
                 )
-                .with_can(backend.report()));
+                .with_backend(&backend));
         }
         let slice_ns = if last_tick.is_some() {
             watchdog_ns
@@ -335,7 +348,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                                 safe.describe()
                             ),
                         )
-                        .with_can(backend.report()));
+                        .with_backend(&backend));
                 }
                 if last_tick.is_none() {
                     // Waiting for the plant: keep every connection set up, so the first
@@ -381,7 +394,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 );
                 return Ok(counters
                     .outcome(refusal.exit_code, refusal.message)
-                    .with_can(backend.report()));
+                    .with_backend(&backend));
             }
         }
         if rig_state.is_terminal() {
@@ -405,7 +418,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                         safe.describe()
                     ),
                 )
-                .with_can(backend.report()));
+                .with_backend(&backend));
         }
         let (m, accel_radps2) = match backend.step(period_s, &to_stand_command(&command)) {
             Ok(answer) => (answer.measurement, answer.shaft_accel_radps2),
@@ -429,7 +442,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                             safe.describe()
                         ),
                     )
-                    .with_can(backend.report()));
+                    .with_backend(&backend));
             }
         };
         feedback.update_with_copy(to_feedback(
@@ -518,6 +531,8 @@ impl Counters {
             ipc_allocations: self.ipc_allocations,
             realtime: self.realtime.clone(),
             can: None,
+            dyno_energy_absorbed_kwh: 0.0,
+            dyno_energy_motoring_kwh: 0.0,
         }
     }
 

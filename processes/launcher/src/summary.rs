@@ -25,6 +25,13 @@ pub struct UnitSummary {
     /// `fault`, `safe_state`, `sim_stand`); absent for other backends.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub can: Option<serde_json::Value>,
+    /// Energy the unit's dyno absorbed from the shaft (regenerated to its supply or burnt),
+    /// kWh, as the unit reported it; absent if the unit did not report.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dyno_energy_absorbed_kwh: Option<f64>,
+    /// Energy the unit's dyno delivered to the shaft (motoring), kWh.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dyno_energy_motoring_kwh: Option<f64>,
 }
 
 /// One child process of the run.
@@ -143,7 +150,12 @@ impl Summary {
                 s.units = r
                     .units
                     .into_iter()
-                    .map(|energy| UnitSummary { energy, can: None })
+                    .map(|energy| UnitSummary {
+                        energy,
+                        can: None,
+                        dyno_energy_absorbed_kwh: None,
+                        dyno_energy_motoring_kwh: None,
+                    })
                     .collect();
                 s.end_reason = r.end_reason;
                 s.final_speed_kmh = r.final_speed_kmh;
@@ -194,6 +206,8 @@ impl Summary {
             if let Some(can) = v.get("can").filter(|c| c.is_object()) {
                 unit.can = Some(can.clone());
             }
+            unit.dyno_energy_absorbed_kwh = v["dyno_energy_absorbed_kwh"].as_f64();
+            unit.dyno_energy_motoring_kwh = v["dyno_energy_motoring_kwh"].as_f64();
         }
     }
 

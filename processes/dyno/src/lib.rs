@@ -214,11 +214,16 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
         .listener_builder()
         .create()
         .map_err(|e| anyhow!("cannot listen to the tick event: {e:?}"))?;
-    let wake = services
-        .plant_wake_event()?
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot notify the plant: {e:?}"))?;
+    let answers = AnswerPort {
+        entry: feedback,
+        wake: services
+            .plant_wake_event()?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("cannot notify the plant: {e:?}"))?,
+        wake_id: EventId::new(wake_event_unit(unit_index)),
+        unit_index,
+    };
     shutdown::install();
     let grant = realtime::apply(&options.realtime);
     let mut counters = Counters {
@@ -243,7 +248,6 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
     );
 
     let period_s = rig.period_s();
-    let wake_id = EventId::new(wake_event_unit(unit_index));
     let started_ns = clock::now_ns();
     let mut last_tick: Option<u64> = None;
     let mut last_fresh_ns = started_ns;
@@ -253,15 +257,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
     loop {
         if let Some(signal) = shutdown::requested() {
             let safe = backend.safe_state(unit.safe_ramp_radps2);
-            publish_final(
-                &feedback,
-                &wake,
-                wake_id,
-                last_tick,
-                unit_index,
-                unit_status::SAFE_STATE,
-                backend.measurement(),
-            );
+            answers.publish_final(last_tick, unit_status::SAFE_STATE, backend.measurement());
             return Ok(counters
                 .outcome(
                     exit::ABORTED,
@@ -328,12 +324,8 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             _ => {
                 if last_tick.is_some() && now.saturating_sub(last_fresh_ns) > watchdog_ns {
                     let safe = backend.safe_state(unit.safe_ramp_radps2);
-                    publish_final(
-                        &feedback,
-                        &wake,
-                        wake_id,
+                    answers.publish_final(
                         last_tick,
-                        unit_index,
                         unit_status::WATCHDOG | unit_status::SAFE_STATE,
                         backend.measurement(),
                     );
@@ -354,7 +346,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                     // Waiting for the plant: keep every connection set up, so the first
                     // answer does not pay for mapping the peers' memory.
                     let _ = hello.update_connections();
-                    let _ = wake.update_connections();
+                    let _ = answers.wake.update_connections();
                     if now.saturating_sub(started_ns) as f64 * 1e-9 > options.start_timeout_s {
                         bail!(
                             "no command from a plant of rig '{}' within {} s: is `hilrig plant` running with the same prefix?",
@@ -383,12 +375,8 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 watchdog_ns = watchdog_ns.max(((rig.lockstep_timeout_s + 1.0) * 1e9) as u64);
             }
             if let Err(refusal) = backend.check_mode(mode) {
-                publish_final(
-                    &feedback,
-                    &wake,
-                    wake_id,
+                answers.publish_final(
                     Some(command.tick),
-                    unit_index,
                     unit_status::FAULT,
                     backend.measurement(),
                 );
@@ -399,12 +387,8 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
         }
         if rig_state.is_terminal() {
             let safe = backend.safe_state(unit.safe_ramp_radps2);
-            publish_final(
-                &feedback,
-                &wake,
-                wake_id,
+            answers.publish_final(
                 Some(command.tick),
-                unit_index,
                 unit_status::SAFE_STATE,
                 backend.measurement(),
             );
@@ -424,12 +408,8 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             Ok(answer) => (answer.measurement, answer.shaft_accel_radps2),
             Err(fault) => {
                 let safe = backend.safe_state(unit.safe_ramp_radps2);
-                publish_final(
-                    &feedback,
-                    &wake,
-                    wake_id,
+                answers.publish_final(
                     last_tick,
-                    unit_index,
                     unit_status::FAULT | unit_status::SAFE_STATE,
                     backend.measurement(),
                 );
@@ -445,16 +425,16 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                     .with_backend(&backend));
             }
         };
-        feedback.update_with_copy(to_feedback(
+        let answer = to_feedback(
             command.tick,
             unit_index,
             unit_status::TRACKING,
             command.shaft_speed_setpoint_radps,
             accel_radps2,
             &m,
-        ));
+        );
         let before_send = alloc::allocations();
-        let _ = wake.notify_with_custom_event_id(wake_id);
+        answers.answer(answer);
         let ipc_allocations = alloc::allocations() - before_send;
         last_tick = Some(command.tick);
         last_fresh_ns = now;
@@ -468,26 +448,34 @@ struct Setpoint {
     entry: EntryHandle<Ipc, u64, AxleCommand>,
 }
 
-fn publish_final(
-    feedback: &EntryHandleMut<Ipc, u64, AxleFeedback>,
-    wake: &iceoryx2::port::notifier::Notifier<Ipc>,
+/// Where the unit answers the plant: its answer blackboard entry and the plant's wake event.
+struct AnswerPort {
+    entry: EntryHandleMut<Ipc, u64, AxleFeedback>,
+    wake: iceoryx2::port::notifier::Notifier<Ipc>,
     wake_id: EventId,
-    tick: Option<u64>,
     unit_index: usize,
-    status: u32,
-    m: StandMeasurement,
-) {
-    feedback.update_with_copy(to_feedback(
-        tick.unwrap_or(0),
-        unit_index,
-        status,
-        0.0,
-        0.0,
-        &m,
-    ));
-    let _ = wake.notify_with_custom_event_id(wake_id);
-    // Stay a moment so the plant reads this last answer before the blackboard disappears.
-    std::thread::sleep(FINAL_LINGER);
+}
+
+impl AnswerPort {
+    /// Writes an answer and wakes the plant (the hard-timed path: no allocation).
+    fn answer(&self, feedback: AxleFeedback) {
+        self.entry.update_with_copy(feedback);
+        let _ = self.wake.notify_with_custom_event_id(self.wake_id);
+    }
+
+    /// The unit's last answer (`status` says why it leaves), then a moment so the plant reads
+    /// it before the blackboard disappears.
+    fn publish_final(&self, tick: Option<u64>, status: u32, m: StandMeasurement) {
+        self.answer(to_feedback(
+            tick.unwrap_or(0),
+            self.unit_index,
+            status,
+            0.0,
+            0.0,
+            &m,
+        ));
+        std::thread::sleep(FINAL_LINGER);
+    }
 }
 
 /// How long a unit keeps its ports after its last answer.

@@ -22,7 +22,10 @@ use std::process::{Child, Command};
 use std::time::Duration;
 
 const ROLE_ENV: &str = "HILRIG_BENCH_ECHO";
-const RIG: &str = "bench";
+/// Each transport gets its own services, so one run's leftovers cannot meet the next.
+fn rig_name(transport: Transport) -> String {
+    format!("bench-{}", transport.key())
+}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Transport {
@@ -149,7 +152,7 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
     match transport {
         Transport::IceoryxEvent | Transport::IceoryxBusyPoll | Transport::IceoryxPubSubEvent => {
             let node = hilrig_runtime::node::create("bench-dyno").unwrap();
-            let s = RigServices::new(&node, RIG);
+            let s = RigServices::new(&node, &rig_name(transport));
             let ready = s
                 .unit_hello("a")
                 .unwrap()
@@ -290,7 +293,7 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
     match transport {
         Transport::IceoryxEvent | Transport::IceoryxBusyPoll | Transport::IceoryxPubSubEvent => {
             let node = hilrig_runtime::node::create("bench-plant").unwrap();
-            let s = RigServices::new(&node, RIG);
+            let s = RigServices::new(&node, &rig_name(transport));
             let ready = s
                 .unit_hello("a")
                 .unwrap()
@@ -304,7 +307,13 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
                 .listener_builder()
                 .create()
                 .unwrap();
+            let waiting = std::time::Instant::now();
             while ready.receive().ok().flatten().is_none() {
+                assert!(
+                    waiting.elapsed() < Duration::from_secs(20),
+                    "{}: the echo process never said hello",
+                    transport.name()
+                );
                 std::thread::sleep(Duration::from_millis(2));
             }
             let (_services, commands, feedback) = if transport == Transport::IceoryxPubSubEvent {

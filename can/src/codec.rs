@@ -12,7 +12,7 @@ use can_dbc::{
     ByteOrder, Dbc, MultiplexIndicator, NumericValue, SignalExtendedValueType, ValueType,
 };
 
-use crate::error::{FrameError, SetupError};
+use crate::error::{BadFrameCounts, FrameError, SetupError};
 use crate::frame::{CAN_MAX_DATA_BYTES, CanFrame, CanId};
 
 /// Most signals a classic (8-byte) frame can hold: 64 one-bit signals.
@@ -512,6 +512,18 @@ impl Database {
             });
         }
         Ok(index)
+    }
+
+    /// [`Self::decode`], counting a rejected frame in `bad_frames` (both ends of a stand
+    /// interface keep such counts). Never allocates.
+    pub fn decode_counted(
+        &self,
+        frame: &CanFrame,
+        values: &mut [f64],
+        bad_frames: &mut BadFrameCounts,
+    ) -> Result<MessageIndex, FrameError> {
+        self.decode(frame, values)
+            .inspect_err(|e| bad_frames.record(e))
     }
 
     /// Decodes a received frame: checks it ([`Self::check_frame`]), then every plain signal's

@@ -239,13 +239,9 @@ impl StandDevice {
     /// the mapping's mode values is taken as standby. Never allocates.
     pub fn on_frame(&mut self, frame: &CanFrame, now: Instant) -> Result<bool, FrameError> {
         let mut values = [0f64; MAX_SIGNALS_PER_MESSAGE];
-        let index = match self.db.decode(frame, &mut values) {
-            Ok(i) => i,
-            Err(e) => {
-                self.bad_frames.record(&e);
-                return Err(e);
-            }
-        };
+        let index = self
+            .db
+            .decode_counted(frame, &mut values, &mut self.bad_frames)?;
         let mut used = false;
         for c in self.cmd.iter().filter(|c| c.message == index) {
             used = true;

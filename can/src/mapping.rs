@@ -877,13 +877,9 @@ impl StandInterface {
     /// says why. Never allocates.
     pub fn on_frame(&mut self, frame: &CanFrame, now: Instant) -> Result<FrameUse, FrameError> {
         let mut values = [0f64; MAX_SIGNALS_PER_MESSAGE];
-        let index = match self.db.decode(frame, &mut values) {
-            Ok(i) => i,
-            Err(e) => {
-                self.bad_frames.record(&e);
-                return Err(e);
-            }
-        };
+        let index = self
+            .db
+            .decode_counted(frame, &mut values, &mut self.bad_frames)?;
         let mut used = false;
         let signals = self.db.messages()[index].signals();
         for r in self.read_signals.iter().filter(|r| r.message == index) {

@@ -3,27 +3,11 @@
 
 use hilrig_stand::induction::MrasParams;
 use hilrig_stand::{PowerUnitModel, SpeedFeedback, Stand, StandCommand, StandParams};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct CountingAllocator;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `System.alloc` with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
+// The runtime's counting allocator counts per thread, so the test harness's own threads
+// cannot make this test fail.
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+static GLOBAL: hilrig_runtime::alloc::Counting = hilrig_runtime::alloc::Counting;
 
 #[test]
 fn induction_step_does_not_allocate() {
@@ -33,7 +17,7 @@ fn induction_step_does_not_allocate() {
         ind.speed_feedback = SpeedFeedback::Mras(MrasParams::default_tuning());
     }
     let mut sensorless = Stand::new(p, 30.0).unwrap();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = hilrig_runtime::alloc::allocations();
     let mut sum = 0.0;
     for k in 0..2000 {
         let cmd = StandCommand {
@@ -47,7 +31,7 @@ fn induction_step_does_not_allocate() {
         sum += sensorless.step(1e-3, &cmd).shaft_torque_nm;
         sum += sensorless.induction_diagnostics().unwrap().rotor_flux_wb;
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = hilrig_runtime::alloc::allocations();
     assert!(sum.is_finite());
     assert_eq!(after - before, 0, "step allocated {} times", after - before);
 }

@@ -1,30 +1,13 @@
 //! `Stand::step` must not allocate: it runs inside the dyno process's hard-timed loop.
 //!
-//! A counting global allocator wraps the system one; this file holds a single test so no other
-//! test thread allocates while it counts.
+//! The runtime's counting global allocator counts this thread's allocations only.
 
 use hilrig_stand::{DynoMode, ShaftParams, Stand, StandCommand, StandParams};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct CountingAllocator;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `System.alloc` with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
+// The runtime's counting allocator counts per thread, so the test harness's own threads
+// cannot make this test fail.
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
+static GLOBAL: hilrig_runtime::alloc::Counting = hilrig_runtime::alloc::Counting;
 
 #[test]
 fn step_does_not_allocate() {
@@ -36,7 +19,7 @@ fn step_does_not_allocate() {
         friction_nm: 1.5,
     };
     let mut compliant = Stand::new(p, 0.0).unwrap();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = hilrig_runtime::alloc::allocations();
     let mut sum = 0.0;
     for k in 0..5000 {
         let cmd = StandCommand {
@@ -56,7 +39,7 @@ fn step_does_not_allocate() {
         sum += compliant.step(1e-3, &cmd).shaft_torque_nm;
         sum += rigid.measurement().dyno_torque_nm;
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = hilrig_runtime::alloc::allocations();
     assert!(sum.is_finite());
     assert_eq!(after - before, 0, "step allocated {} times", after - before);
 }

@@ -34,26 +34,6 @@ fn with_injection(config: &str, every: u64) -> String {
     )
 }
 
-/// `summary.json` without what may differ between two runs of the same rig: process ids,
-/// wall-clock timing, paths, and the wall-clock duration of each CAN unit's safe state.
-fn repeatable_part(mut s: serde_json::Value) -> serde_json::Value {
-    for key in [
-        "processes",
-        "wall_time_s",
-        "mcap",
-        "realtime_factor",
-        "timing",
-    ] {
-        s.as_object_mut().unwrap().remove(key);
-    }
-    for u in s["units"].as_array_mut().unwrap() {
-        if let Some(safe) = u["can"]["safe_state"].as_object_mut() {
-            safe.remove("duration_s");
-        }
-    }
-    s
-}
-
 /// The physics of a run: what bad frames must not change.
 fn physics(s: &serde_json::Value) -> serde_json::Value {
     let units: Vec<serde_json::Value> = s["units"]
@@ -136,8 +116,8 @@ fn a_lockstep_can_run_lands_on_the_sim_run_and_repeats_bit_for_bit() {
 
     // Bit for bit: summary numbers (CAN counters included) and every recorded payload.
     assert_eq!(
-        repeatable_part(a.clone()),
-        repeatable_part(b.clone()),
+        repeatable_summary(a.clone()),
+        repeatable_summary(b.clone()),
         "two lockstep CAN runs differ"
     );
     let rec_a = by_topic(&mcap_messages(&sb.dir.join("can-a/run.mcap")));

@@ -18,17 +18,7 @@ fn two_lockstep_runs_are_identical() {
             Duration::from_secs(120),
         );
         assert!(out.status.success(), "{}", describe(&out));
-        let mut s = read_json(&sb.dir.join(run).join("summary.json"));
-        // What may differ between runs: process ids, wall-clock timing, paths.
-        for key in [
-            "processes",
-            "wall_time_s",
-            "mcap",
-            "realtime_factor",
-            "timing",
-        ] {
-            s.as_object_mut().unwrap().remove(key);
-        }
+        let s = repeatable_summary(read_json(&sb.dir.join(run).join("summary.json")));
         summaries.push(s);
         recordings.push(by_topic(&mcap_messages(&sb.dir.join(run).join("run.mcap"))));
     }

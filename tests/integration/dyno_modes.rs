@@ -99,6 +99,18 @@ fn torque_mode_drives_the_rig_and_tracks_worse_than_speed_mode() {
             }
         }
         assert!(compared > 1000, "{axle}: {compared} ticks compared");
+        // Where the wheel–tyre oscillation has grown to the drive's limit (README's figure).
+        if let Some(tick) = commands
+            .iter()
+            .position(|c| c["dyno_torque_setpoint_nm"].as_f64().unwrap().abs() >= 600.0)
+        {
+            let state = json(&topics["/plant/state"][tick]);
+            println!(
+                "{axle}: torque-mode setpoint first at the drive's 600 N·m limit at t = {:.2} s, {:.1} m/s",
+                state["time_s"].as_f64().unwrap(),
+                state["speed_mps"].as_f64().unwrap()
+            );
+        }
         assert!(
             worst < 5.0,
             "{axle}: dyno torque off its setpoint by {worst} N·m"

@@ -226,3 +226,25 @@ pub fn live_pids_with(needle: &str) -> Vec<u32> {
     }
     pids
 }
+
+/// `summary.json` without what may differ between two runs of the same rig: process ids,
+/// wall-clock timing, paths, and the wall-clock duration of each CAN unit's safe state.
+pub fn repeatable_summary(mut s: serde_json::Value) -> serde_json::Value {
+    for key in [
+        "processes",
+        "wall_time_s",
+        "mcap",
+        "realtime_factor",
+        "timing",
+    ] {
+        s.as_object_mut().unwrap().remove(key);
+    }
+    if let Some(units) = s["units"].as_array_mut() {
+        for u in units {
+            if let Some(safe) = u["can"]["safe_state"].as_object_mut() {
+                safe.remove("duration_s");
+            }
+        }
+    }
+    s
+}

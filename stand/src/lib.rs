@@ -17,7 +17,8 @@
 //!   `max_speed`, pedal → `p·T_max(ω)`, regen opposing rotation, first-order torque lag; or
 //!   [`induction`]: the thesis's 170 kW induction machine in dq form under rotor-flux-oriented
 //!   control at 20 kHz, optionally sensorless with an MRAS speed observer
-//!   ([`StandParams::thesis_induction`]);
+//!   ([`StandParams::thesis_induction`]), with the inverter's hardware overcurrent trip
+//!   (latched, reported in [`StandMeasurement::pu_fault_bits`]);
 //! - dyno: speed PI + inertia feed-forward (the controller accelerates the stand's own inertia
 //!   rather than relying on a flywheel), torque/power limits, torque-loop lag, anti-windup; or,
 //!   in [`DynoMode::Torque`] (the thesis's alternative coupling), a torque setpoint from the
@@ -59,4 +60,4 @@ pub use induction::{InductionDiagnostics, InductionParams, SpeedFeedback};
 pub use params::{
     DynoParams, PowerUnitModel, PowerUnitParams, SensorParams, ShaftParams, StandParams,
 };
-pub use stand::{DynoMode, Stand, StandCommand, StandMeasurement};
+pub use stand::{DynoMode, Stand, StandCommand, StandMeasurement, pu_fault};

@@ -107,6 +107,16 @@ pub struct StandCommand {
     pub regen: f64,
 }
 
+/// Bits in [`StandMeasurement::pu_fault_bits`]: the power unit's (inverter's) latched faults,
+/// as its fault word would report them (non-zero = fault). Cleared by
+/// [`Stand::reset_pu_faults`].
+pub mod pu_fault {
+    /// Hardware overcurrent trip: `|i_s|` exceeded
+    /// [`crate::induction::InductionControlParams::overcurrent_trip_a`]; the pulses are off, the
+    /// current and the torque decay to zero within milliseconds (induction model only).
+    pub const OVERCURRENT_TRIP: u64 = 1 << 0;
+}
+
 /// What the stand measures (the sensor side), plus bookkeeping. Signs: see
 /// [`crate::params`] (positive = forward; dyno torque positive = opposing forward rotation).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -132,6 +142,10 @@ pub struct StandMeasurement {
     pub pu_energy_motoring_j: f64,
     /// `∫ max(0, −T_pu·ω) dt`, J: mechanical energy shaft → PU.
     pub pu_energy_generating_j: f64,
+    /// The power unit's latched [`pu_fault`] bits, 0 = no fault. While any is set the inverter
+    /// does not switch: the unit's torque decays to zero within milliseconds and stays there,
+    /// whatever the pedal asks.
+    pub pu_fault_bits: u64,
 }
 
 /// The simulated stand. Create with [`Stand::new`], advance with [`Stand::step`].
@@ -323,6 +337,20 @@ impl Stand {
             dyno_energy_motoring_j: self.dyno_energy_motoring_j,
             pu_energy_motoring_j: self.pu_energy_motoring_j,
             pu_energy_generating_j: self.pu_energy_generating_j,
+            pu_fault_bits: self.induction.as_ref().map_or(0, |d| d.fault_bits()),
+        }
+    }
+
+    /// Fault reset of the power unit (a real inverter's acknowledge input): clears the latched
+    /// [`pu_fault`] bits and lets the inverter switch again from the next electrical step. Reset
+    /// a trip only once its cause is gone (the current has decayed, the request is sane): an
+    /// overcurrent that persists trips again within one step. After a trip at speed, also wait
+    /// until the rotor flux has died away (≈ 3·τr, 2 s for the thesis machine): the controller
+    /// resumes from the flux estimate it coasted with, which is only as good as it was before
+    /// the trip. No effect without faults or on the envelope model.
+    pub fn reset_pu_faults(&mut self) {
+        if let Some(d) = self.induction.as_mut() {
+            d.reset_faults();
         }
     }
 

@@ -92,6 +92,27 @@ pub(crate) fn current_model_step(
     num.div(Complex::ONE - a_half)
 }
 
+/// The realisable voltage closest to the demand `u_demand_v` inside the inverter's circle
+/// `|u| ≤ u_max_v`: the demand itself, or `u_max·u*/|u*|` (its direction kept), V.
+///
+/// Why the direction and not "d axis first, q gets what is left": the plant is
+/// `σLs·di/dt = u − (voltage that holds the present current)` with the same scalar gain on both
+/// axes, so the voltage nearest to the demand gives the current change nearest to the one the
+/// PI asked for. A d-first limiter can be far from it: the d demand holds the decoupling term
+/// `−ω_e·σLs·i_q`, which grows with the *measured* `|i_q|`. Generating near the voltage limit
+/// (`i_q < 0`, high speed), a larger `|i_q|` takes more of the voltage for d, leaves less for q,
+/// and the back-EMF `(Lm/Lr)·ω_r·ψ` the q voltage must oppose then drives `|i_q|` further up:
+/// the saturated q loop has a negative effective resistance `≈ Rs_eq − ω_e·σLs·u_d/u_q` and the
+/// current runs away (measured: 1090 A against a 450 A limit, regen at 2.1× base speed).
+pub(crate) fn limit_voltage(u_demand_v: Complex, u_max_v: f64) -> Complex {
+    let magnitude_v = u_demand_v.abs();
+    if magnitude_v > u_max_v {
+        u_demand_v.scale(u_max_v / magnitude_v)
+    } else {
+        u_demand_v
+    }
+}
+
 impl Controller {
     pub(crate) fn new(p: &InductionParams) -> Controller {
         let m = p.estimated_machine();
@@ -158,19 +179,9 @@ impl Controller {
         self.flux_ref_wb = psi_wb.abs();
     }
 
-    /// One control period of `h_s`: sample `is_a`, speed `speed_radps` (mechanical, from the
-    /// encoder or the observer), torque request `torque_request_nm`; return the stator voltage
-    /// (αβ) to apply during the *next* period, already rotated by the stator-frequency advance
-    /// of 1.5 periods (mean position of that period) to compensate the computation delay.
-    pub(crate) fn step(
-        &mut self,
-        h_s: f64,
-        is_a: Complex,
-        speed_radps: f64,
-        torque_request_nm: f64,
-    ) -> Complex {
-        let omega_r_radps = self.pole_pairs_f * speed_radps;
-        // 1. Current-model flux over the last period (trapezoidal mean of the current).
+    /// Current-model flux over the period that ended with the sample `is_a` (trapezoidal mean
+    /// of the current), and the field orientation from it.
+    fn update_flux_model(&mut self, h_s: f64, is_a: Complex, omega_r_radps: f64) {
         if self.has_previous_sample {
             let is_mean = (self.is_prev_a + is_a).scale(0.5);
             self.psi_hat_wb = current_model_step(
@@ -185,6 +196,37 @@ impl Controller {
         self.has_previous_sample = true;
         self.is_prev_a = is_a;
         self.orientation = self.psi_hat_wb.unit_or(self.orientation);
+    }
+
+    /// One period of `h_s` with the pulses off (after an overcurrent trip): the flux model keeps
+    /// following the sampled current `is_a` and the speed `speed_radps` (mechanical), so the
+    /// drive knows its flux when the pulses come back; the current loops and the field
+    /// weakening are reset, so nothing winds up while the inverter applies nothing.
+    pub(crate) fn coast(&mut self, h_s: f64, is_a: Complex, speed_radps: f64) {
+        self.update_flux_model(h_s, is_a, self.pole_pairs_f * speed_radps);
+        self.integral_d_v = 0.0;
+        self.integral_q_v = 0.0;
+        self.fw_reduction_wb = 0.0;
+        self.i_dq_a = is_a * self.orientation.conj();
+        self.i_dq_ref_a = Complex::ZERO;
+        self.flux_ref_wb = 0.0;
+        self.u_demand_v = 0.0;
+    }
+
+    /// One control period of `h_s`: sample `is_a`, speed `speed_radps` (mechanical, from the
+    /// encoder or the observer), torque request `torque_request_nm`; return the stator voltage
+    /// (αβ) to apply during the *next* period, already rotated by the stator-frequency advance
+    /// of 1.5 periods (mean position of that period) to compensate the computation delay.
+    pub(crate) fn step(
+        &mut self,
+        h_s: f64,
+        is_a: Complex,
+        speed_radps: f64,
+        torque_request_nm: f64,
+    ) -> Complex {
+        let omega_r_radps = self.pole_pairs_f * speed_radps;
+        // 1. Current-model flux over the last period.
+        self.update_flux_model(h_s, is_a, omega_r_radps);
         let psi_d_wb = self.psi_hat_wb.abs().max(self.min_flux_wb);
         let i_dq = is_a * self.orientation.conj();
 
@@ -220,11 +262,11 @@ impl Controller {
         let ud_v = ud_ff + self.kp_v_per_a * ed_a + self.integral_d_v;
         let uq_v = uq_ff + self.kp_v_per_a * eq_a + self.integral_q_v;
 
-        // 5. Voltage limit U_dc/√3, d axis (flux) first, q gets what is left.
+        // 5. Voltage limit U_dc/√3: the demand is scaled back onto the circle, keeping its
+        //    direction (see `limit_voltage`).
         let u_max = self.voltage_limit_v;
-        let ud_sat = ud_v.clamp(-u_max, u_max);
-        let uq_lim = (u_max * u_max - ud_sat * ud_sat).max(0.0).sqrt();
-        let uq_sat = uq_v.clamp(-uq_lim, uq_lim);
+        let u_sat = limit_voltage(Complex::new(ud_v, uq_v), u_max);
+        let (ud_sat, uq_sat) = (u_sat.re, u_sat.im);
         // Anti-windup by conditional integration: while an axis is saturated, its integrator
         // does not integrate an error that pushes further into the limit. (Back-calculation
         // would drive the integrator *against* the error whenever the proportional part alone

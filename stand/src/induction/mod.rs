@@ -9,7 +9,12 @@
 //!    request to `i_sq*`, sets `i_sd*` from the flux schedule and field weakening, and computes
 //!    the voltage for the *next* step ([`control`]);
 //! 3. the machine integrates its currents and fluxes over the step with the voltage computed one
-//!    step earlier ([`machine`]).
+//!    step earlier ([`machine`]);
+//! 4. the inverter's overcurrent protection compares `|is|` with
+//!    [`InductionControlParams::overcurrent_trip_a`]: above it, the pulses are off from the next
+//!    step on — the controller only coasts (its flux model follows the measured current), the
+//!    machine sees the freewheel diodes, whose terminal voltage the observer integrates — until
+//!    the fault is reset.
 //!
 //! The mechanical speed is held over a stand sub-step (the mechanics are integrated by
 //! [`crate::Stand`] with the sub-step's mean air-gap torque). Electrical energy, copper losses and
@@ -46,6 +51,9 @@ pub struct InductionDiagnostics {
     pub stator_current_q_ref_a: f64,
     /// Stator current magnitude `|is|`, A.
     pub stator_current_a: f64,
+    /// Largest `|is|` at the end of any electrical step since construction, A (what the
+    /// overcurrent comparator has seen at its worst).
+    pub stator_current_peak_a: f64,
     /// Magnitude of the voltage applied in the last step, V.
     pub stator_voltage_v: f64,
     /// Magnitude of the controllers' unsaturated voltage demand, V (above
@@ -80,6 +88,11 @@ pub struct InductionDiagnostics {
     pub magnetic_energy_j: f64,
     /// Electrical steps taken since construction.
     pub electrical_steps: u64,
+    /// False while the inverter's pulses are off after an overcurrent trip (the stator sees
+    /// only the freewheel diodes; see [`InductionControlParams::overcurrent_trip_a`]).
+    pub pulses_enabled: bool,
+    /// Overcurrent trips since construction.
+    pub overcurrent_trips: u64,
 }
 
 /// The induction power unit: plant, controller and optional observer. Fixed-size state; no
@@ -93,6 +106,15 @@ pub(crate) struct InductionDrive {
     pole_pairs_f: f64,
     electrical_step_max_s: f64,
     voltage_limit_v: f64,
+    dc_link_voltage_v: f64,
+    overcurrent_trip_a: f64,
+    /// False from the step after an overcurrent trip until [`Self::reset_faults`].
+    pulses_enabled: bool,
+    /// Latched [`crate::pu_fault`] bits.
+    fault_bits: u64,
+    overcurrent_trips: u64,
+    stator_current_peak_a: f64,
+    /// Stator voltage over the last step, V: the inverter's, or the diodes' with pulses off.
     us_applied_v: Complex,
     /// True rotor flux at the controller's last sample (its estimate refers to that instant).
     psi_at_sample_wb: Complex,
@@ -126,6 +148,7 @@ impl InductionDrive {
         let pole_pairs_f = p.machine.pole_pairs as f64;
         let omega_r = pole_pairs_f * speed_radps;
         let us_applied_v = machine.steady_voltage_v(omega_r, omega_r);
+        let stator_current_peak_a = machine.is_a.abs();
         InductionDrive {
             machine,
             controller,
@@ -134,6 +157,12 @@ impl InductionDrive {
             pole_pairs_f,
             electrical_step_max_s: p.electrical_step_max_s,
             voltage_limit_v: p.voltage_limit_v(),
+            dc_link_voltage_v: p.control.dc_link_voltage_v,
+            overcurrent_trip_a: p.control.overcurrent_trip_a,
+            pulses_enabled: true,
+            fault_bits: 0,
+            overcurrent_trips: 0,
+            stator_current_peak_a,
             us_applied_v,
             psi_at_sample_wb: Complex::ZERO,
             controller_speed_radps: speed_radps,
@@ -172,12 +201,28 @@ impl InductionDrive {
                 o.step(he, is_a, self.us_applied_v);
             }
             self.controller_speed_radps = self.controller_speed_radps(speed_radps);
-            let us_next =
-                self.controller
-                    .step(he, is_a, self.controller_speed_radps, torque_request_nm);
-            let (torque_nm, p_el_w, loss_w) =
-                self.machine.step(he, self.us_applied_v, omega_r_radps);
-            self.us_applied_v = us_next;
+            let (torque_nm, p_el_w, loss_w) = if self.pulses_enabled {
+                let us_next =
+                    self.controller
+                        .step(he, is_a, self.controller_speed_radps, torque_request_nm);
+                let out = self.machine.step(he, self.us_applied_v, omega_r_radps);
+                self.us_applied_v = us_next;
+                let current_a = self.machine.is_a.abs();
+                self.stator_current_peak_a = self.stator_current_peak_a.max(current_a);
+                if current_a > self.overcurrent_trip_a {
+                    self.trip_overcurrent();
+                }
+                out
+            } else {
+                self.controller.coast(he, is_a, self.controller_speed_radps);
+                let (torque_nm, p_el_w, loss_w, terminal_v) =
+                    self.machine
+                        .step_pulses_off(he, self.dc_link_voltage_v, omega_r_radps);
+                self.us_applied_v = terminal_v;
+                self.stator_current_peak_a =
+                    self.stator_current_peak_a.max(self.machine.is_a.abs());
+                (torque_nm, p_el_w, loss_w)
+            };
             torque_sum_nm += torque_nm;
             self.electrical_energy_j += p_el_w * he;
             self.electrical_drawn_j += p_el_w.max(0.0) * he;
@@ -187,6 +232,28 @@ impl InductionDrive {
         }
         self.electrical_steps += n;
         torque_sum_nm / n as f64
+    }
+
+    /// The overcurrent comparator fired: pulses off from the next step on (the voltage the
+    /// controller computed for it is never applied), fault latched.
+    fn trip_overcurrent(&mut self) {
+        self.pulses_enabled = false;
+        self.fault_bits |= crate::pu_fault::OVERCURRENT_TRIP;
+        self.overcurrent_trips += 1;
+    }
+
+    /// Latched [`crate::pu_fault`] bits (0 = no fault).
+    pub(crate) fn fault_bits(&self) -> u64 {
+        self.fault_bits
+    }
+
+    /// Fault reset (acknowledge): clear the latched faults and enable the pulses again. The
+    /// controller restarts from its coasted flux estimate with empty integrators; for one step
+    /// the machine still sees the voltage of the last pulses-off step (the diodes', or the
+    /// back-EMF once the current is zero), so a restart from zero current is bumpless.
+    pub(crate) fn reset_faults(&mut self) {
+        self.fault_bits = 0;
+        self.pulses_enabled = true;
     }
 
     /// Electrical energy drawn from the DC link while motoring, `∫ max(0, P_el) dt`, J.
@@ -214,6 +281,7 @@ impl InductionDrive {
             stator_current_d_ref_a: c.i_dq_ref_a.re,
             stator_current_q_ref_a: c.i_dq_ref_a.im,
             stator_current_a: self.machine.is_a.abs(),
+            stator_current_peak_a: self.stator_current_peak_a,
             stator_voltage_v: self.us_applied_v.abs(),
             voltage_demand_v: c.u_demand_v,
             voltage_limit_v: self.voltage_limit_v,
@@ -234,6 +302,8 @@ impl InductionDrive {
             copper_loss_j: self.copper_loss_j,
             magnetic_energy_j: self.machine.magnetic_energy_j(),
             electrical_steps: self.electrical_steps,
+            pulses_enabled: self.pulses_enabled,
+            overcurrent_trips: self.overcurrent_trips,
         }
     }
 

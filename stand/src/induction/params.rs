@@ -81,6 +81,14 @@ pub struct InductionControlParams {
     /// Stator current magnitude limit (peak phase current), A (> 0). `|i_s*| ≤ I_max`; the
     /// flux-producing `i_sd*` has priority, `i_sq*` gets `√(I_max² − i_sd*²)`.
     pub current_limit_a: f64,
+    /// Hardware overcurrent trip level of the inverter, A (peak phase current `|i_s|`, >
+    /// `current_limit_a`). The controller only limits the current *reference*; when the
+    /// measured `|i_s|` exceeds this level the inverter switches every transistor off ("pulses
+    /// off"; checked every electrical step, so at most one step late), the current decays
+    /// through the freewheel diodes into the DC link, the torque falls to zero, and the fault
+    /// is latched ([`crate::pu_fault::OVERCURRENT_TRIP`] in
+    /// [`crate::StandMeasurement::pu_fault_bits`]) until [`crate::Stand::reset_pu_faults`].
+    pub overcurrent_trip_a: f64,
     /// Rotor flux reference below the field-weakening speed, Wb (> 0, peak).
     pub rated_rotor_flux_wb: f64,
     /// Smallest rotor flux reference in deep field weakening, Wb (> 0, < rated). Keeps the
@@ -228,6 +236,12 @@ impl InductionParams {
     ///   0.95·U_max margin at the rated point.
     /// - `I_max = 450 A` peak (1.3× rated): covers the rated point and constant power up to
     ///   twice base speed (400 A needed at 180 rad/s, see the field-weakening test).
+    /// - Overcurrent trip at 675 A peak = 1.5·I_max (≈ 2× the rated current): above the current
+    ///   loop's excursions in normal operation and under moderate parameter errors (measured up
+    ///   to 1.36·I_max over 60 000 random runs with the Rs and Rr estimates off by ×0.5…×2: the
+    ///   feed-forward's error, which the slow integrators remove only in ≈ 3·T_i), while a
+    ///   controller that has lost its field orientation — generating with an Rr estimate at half
+    ///   the hot rotor's — trips it within a quarter of a second.
     /// - Field weakening from 90.06 rad/s (the envelope's base speed) with `1/ω` plus
     ///   voltage feedback at 0.95·U_max, 2 Wb/s per unit excess.
     /// - Current loops 1500 rad/s (≈ 240 Hz, 0.67 ms): torque settles in a few ms, still 13×
@@ -250,6 +264,7 @@ impl InductionParams {
             control: InductionControlParams {
                 dc_link_voltage_v: 750.0,
                 current_limit_a: 450.0,
+                overcurrent_trip_a: 675.0,
                 rated_rotor_flux_wb: 1.30,
                 min_rotor_flux_wb: 0.2,
                 field_weakening_speed_radps: 2.0 * std::f64::consts::PI * 43.0 / 3.0,
@@ -352,6 +367,15 @@ impl InductionParams {
             c.current_limit_a,
             "A",
         )?;
+        if !(c.overcurrent_trip_a.is_finite() && c.overcurrent_trip_a > c.current_limit_a) {
+            return Err(StandError::invalid(
+                "power_unit_model.induction.control.overcurrent_trip_a",
+                c.overcurrent_trip_a,
+                "A",
+                "must be finite and above current_limit_a: the trip protects the inverter from \
+                 currents the controller failed to limit",
+            ));
+        }
         pos(
             "power_unit_model.induction.control.rated_rotor_flux_wb",
             c.rated_rotor_flux_wb,

@@ -107,6 +107,21 @@ fn run_rig(dir: &Path, name: &str, config: &str) -> serde_json::Value {
     summary
 }
 
+/// The logger's samples lost, its CPU time as a share of one core over the run's wall time
+/// (%), and the recording's size per simulated minute (MB).
+fn logger_figures(s: &serde_json::Value) -> (u64, f64, f64) {
+    let lost = s["logger"]["samples_lost"].as_u64().unwrap_or(0);
+    let bytes = s["logger"]["mcap_bytes"].as_f64().unwrap_or(0.0);
+    let wall_s = s["wall_time_s"].as_f64().unwrap_or(f64::NAN);
+    let sim_min = s["sim_time_s"].as_f64().unwrap_or(f64::NAN) / 60.0;
+    let cpu_s = s["processes"]
+        .as_array()
+        .and_then(|ps| ps.iter().find(|p| p["role"] == "logger"))
+        .and_then(|p| p["cpu_s"].as_f64())
+        .unwrap_or(f64::NAN);
+    (lost, 100.0 * cpu_s / wall_s, bytes / 1e6 / sim_min)
+}
+
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .unwrap_or_default()
@@ -141,9 +156,9 @@ fn main() {
 
     println!("\nrealtime, logger attached, {realtime_s} s per run");
     println!(
-        "| units | rate | outcome | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | round trip p50/p99/p99.9 µs | late answers |"
+        "| units | rate | outcome | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | round trip p50/p99/p99.9 µs | late answers | logger: samples lost, CPU of one core, MB/min |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let rigs = [("2", CAR.to_string()), ("4", four_axle())];
     for (units, base) in &rigs {
         for rate in [1000u32, 5000, 10000] {
@@ -161,8 +176,9 @@ fn main() {
             }
             let ticks = s["ticks"].as_u64().unwrap_or(0);
             let missed = s["deadline_misses"].as_u64().unwrap_or(0);
+            let (lost, logger_cpu, mb_per_min) = logger_figures(&s);
             println!(
-                "| {units} | {} kHz | {} | {ticks} | {missed} ({:.3} %) | {:.0} / {:.0} / {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {} |",
+                "| {units} | {} kHz | {} | {ticks} | {missed} ({:.3} %) | {:.0} / {:.0} / {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {} | {lost}, {logger_cpu:.0} %, {mb_per_min:.0} |",
                 rate / 1000,
                 s["outcome"].as_str().unwrap_or("?"),
                 100.0 * missed as f64 / (ticks + missed).max(1) as f64,
@@ -181,8 +197,8 @@ fn main() {
     println!(
         "\nlockstep throughput, logger attached, {lockstep_s} s cycle (the default cycle repeated)"
     );
-    println!("| rig | simulated s | wall s | × real time |");
-    println!("|---|---|---|---|");
+    println!("| rig | simulated s | wall s | × real time | logger CPU s, MB/min |");
+    println!("|---|---|---|---|---|");
     std::fs::write(dir.join("long.csv"), long_cycle_csv(lockstep_s)).unwrap();
     for (name, base) in [("awd-car", CAR), ("truck-6x6", TRUCK)] {
         let s = run_rig(
@@ -192,7 +208,12 @@ fn main() {
         );
         let sim = s["sim_time_s"].as_f64().unwrap_or(0.0);
         let wall = s["wall_time_s"].as_f64().unwrap_or(f64::NAN);
-        println!("| {name} | {sim:.0} | {wall:.1} | {:.1} |", sim / wall);
+        let (_, logger_cpu, mb_per_min) = logger_figures(&s);
+        println!(
+            "| {name} | {sim:.0} | {wall:.1} | {:.1} | {:.0} s, {mb_per_min:.0} |",
+            sim / wall,
+            logger_cpu * wall / 100.0
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

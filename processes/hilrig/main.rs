@@ -3,6 +3,8 @@
 //! `hilrig run` starts a whole rig on this machine; `hilrig plant`, `hilrig dyno --unit ID` and
 //! `hilrig log` start one process each, as an operator does on a real rig where each stand's
 //! process runs beside its machines. Every role loads the same config file.
+//! `hilrig export` and `hilrig report` turn a recording into CSV files and an HTML page
+//! (the `hilrig-report` crate).
 //!
 //! Exit codes: 0 completed, 1 fault, 2 bad usage or config (nothing started), 3 stopped by a
 //! signal, 4 internal error.
@@ -87,6 +89,54 @@ fn policy_from_config(p: hilrig_config::OverrunPolicy) -> hilrig_plant::OverrunP
     }
 }
 
+/// The live view (Foxglove WebSocket) of a logger.
+#[derive(clap::Args, Clone, Debug)]
+struct LiveArgs {
+    /// Also serve a live view over the Foxglove WebSocket protocol while recording (in the
+    /// Foxglove app: Open connection → Foxglove WebSocket → the printed ws:// URL).
+    #[arg(long)]
+    live: bool,
+    /// Address the live view listens on, IP:PORT (port 0: any free port). Loopback by default;
+    /// another address lets other machines watch.
+    #[arg(long, default_value = hilrig_logger::DEFAULT_LIVE_ADDR, requires = "live")]
+    live_addr: std::net::SocketAddr,
+    /// Highest rate per topic the live view sends, Hz of wall time (0: every sample; the rig
+    /// status is never thinned).
+    #[arg(long, default_value_t = hilrig_logger::DEFAULT_LIVE_RATE_HZ, value_parser = parse_rate,
+        requires = "live")]
+    live_rate_hz: f64,
+}
+
+impl Default for LiveArgs {
+    fn default() -> Self {
+        let d = hilrig_logger::LiveOptions::default();
+        LiveArgs {
+            live: false,
+            live_addr: d.addr,
+            live_rate_hz: d.rate_hz,
+        }
+    }
+}
+
+impl LiveArgs {
+    fn options(&self) -> Option<hilrig_logger::LiveOptions> {
+        self.live.then_some(hilrig_logger::LiveOptions {
+            addr: self.live_addr,
+            rate_hz: self.live_rate_hz,
+        })
+    }
+}
+
+/// A rate in Hz, 0 or more.
+fn parse_rate(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(r) if r.is_finite() && r >= 0.0 => Ok(r),
+        _ => Err(format!(
+            "'{text}' is not a rate in Hz (0 or more; 0 sends every sample)"
+        )),
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum WakeArg {
     /// Block on the tick event.
@@ -123,8 +173,10 @@ enum Cmd {
         #[arg(long, value_enum)]
         mode: Option<ModeArg>,
         /// Do not start a logger.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "live")]
         no_log: bool,
+        #[command(flatten)]
+        live: LiveArgs,
     },
     /// Run the plant (the virtual vehicle) of a rig.
     Plant {
@@ -186,11 +238,37 @@ enum Cmd {
         /// Seconds to wait for the rig's plant to appear.
         #[arg(long, default_value_t = 60.0)]
         attach_timeout: f64,
+        /// Samples per topic the logger may fall behind before it loses the oldest (at most
+        /// the rig's subscriber buffer, 2048).
+        #[arg(long, default_value_t = hilrig_ipc_schema::SUBSCRIBER_BUFFER as u64,
+              value_parser = clap::value_parser!(u64).range(1..=hilrig_ipc_schema::SUBSCRIBER_BUFFER as u64))]
+        buffer_samples: u64,
+        /// Write what was recorded and lost per topic (JSON) here.
+        #[arg(long)]
+        result: Option<PathBuf>,
+        #[command(flatten)]
+        live: LiveArgs,
     },
     /// Check a rig config and print what it describes; starts nothing.
     Check {
         /// Rig config (TOML path or builtin:NAME).
         config: String,
+    },
+    /// Export a recording as CSV: one file per topic, headers with units (`speed [m/s]`).
+    Export {
+        /// The recording (run.mcap); a truncated one is read up to its last complete chunk.
+        recording: PathBuf,
+        /// Output folder (default: `csv/` beside the recording).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+    /// Write a self-contained HTML report of a recording: metrics table and SVG plots.
+    Report {
+        /// The recording (run.mcap); a truncated one is read up to its last complete chunk.
+        recording: PathBuf,
+        /// Output folder for report.html (default: the recording's folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -211,6 +289,7 @@ fn main() {
         out: PathBuf::from("runs/latest"),
         mode: None,
         no_log: false,
+        live: LiveArgs::default(),
     });
     // `run` cleans up after its children itself; `check` never touches shared memory.
     let single_ipc_process = matches!(
@@ -239,17 +318,30 @@ fn run(command: Cmd) -> Result<i32> {
             out,
             mode,
             no_log,
+            live,
         } => {
             let spec = config.unwrap_or_else(|| hilrig_config::DEFAULT_RIG.to_string());
             let rig = match load(&spec) {
                 Ok(r) => r,
                 Err(code) => return Ok(code),
             };
+            // A live view's address is checked before any process starts (the logger binds it).
+            let live = live.options();
+            if let Some(l) = &live
+                && let Err(e) = hilrig_logger::check_live_addr(l.addr)
+            {
+                eprintln!("hilrig: {e}");
+                return Ok(exit::CONFIG);
+            }
             let options = hilrig_launcher::RunOptions {
                 config: spec,
                 out,
                 mode: mode.map(Mode::from),
                 log: !no_log,
+                live: live.map(|l| hilrig_launcher::LiveView {
+                    addr: l.addr,
+                    rate_hz: l.rate_hz,
+                }),
                 exe: std::env::current_exe()?,
             };
             eprintln!(
@@ -363,6 +455,9 @@ fn run(command: Cmd) -> Result<i32> {
             out,
             config,
             attach_timeout,
+            buffer_samples,
+            result,
+            live,
         } => {
             let mut metadata = vec![
                 (
@@ -385,13 +480,22 @@ fn run(command: Cmd) -> Result<i32> {
                     Err(e) => eprintln!("logger: config '{spec}' not stored: {e}"),
                 }
             }
-            let report = hilrig_logger::run(&hilrig_logger::LoggerOptions {
+            let report = match hilrig_logger::run(&hilrig_logger::LoggerOptions {
                 rig: rig.clone(),
                 out: out.clone(),
                 attach_timeout_s: attach_timeout,
                 idle_timeout_s: 10.0,
                 metadata,
-            })?;
+                buffer_samples: buffer_samples as usize,
+                live: live.options(),
+            }) {
+                Ok(report) => report,
+                Err(e) if e.is::<hilrig_logger::LiveBindError>() => {
+                    eprintln!("logger[{rig}]: {e}");
+                    return Ok(exit::CONFIG);
+                }
+                Err(e) => return Err(e),
+            };
             let written: u64 = report.written.iter().map(|(_, n)| n).sum();
             let dropped: u64 = report.dropped.iter().map(|(_, n)| n).sum();
             eprintln!(
@@ -402,7 +506,31 @@ fn run(command: Cmd) -> Result<i32> {
             for (topic, n) in report.dropped.iter().filter(|(_, n)| *n > 0) {
                 eprintln!("logger[{rig}]:   {topic}: {n} samples lost");
             }
+            if let Some(path) = result {
+                std::fs::write(
+                    &path,
+                    serde_json::to_string_pretty(&report.to_json())? + "\n",
+                )?;
+            }
+            if let Some(l) = &report.live {
+                eprintln!(
+                    "logger[{rig}]: live view {}: {} samples forwarded, {} sent to clients, {} dropped by the live view only (queue full)",
+                    l.url, l.forwarded, l.served, l.dropped
+                );
+            }
             Ok(exit::OK)
+        }
+        Cmd::Export { recording, csv } => {
+            let dir = csv.unwrap_or_else(|| beside(&recording, "csv"));
+            Ok(data_product(hilrig_report::export_command(
+                &recording, &dir,
+            )))
+        }
+        Cmd::Report { recording, out } => {
+            let dir = out.unwrap_or_else(|| beside(&recording, ""));
+            Ok(data_product(hilrig_report::report_command(
+                &recording, &dir,
+            )))
         }
         Cmd::Check { config } => {
             let rig = match load(&config) {
@@ -429,6 +557,29 @@ fn run(command: Cmd) -> Result<i32> {
                 );
             }
             Ok(exit::OK)
+        }
+    }
+}
+
+/// `name` in the folder of `file` (the folder itself for an empty name).
+fn beside(file: &std::path::Path, name: &str) -> PathBuf {
+    let dir = match file.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if name.is_empty() { dir } else { dir.join(name) }
+}
+
+/// Exit code of `hilrig export` / `hilrig report`, printing the failure if any.
+fn data_product<T>(result: Result<T, hilrig_report::Failure>) -> i32 {
+    match result {
+        Ok(_) => exit::OK,
+        Err(e) => {
+            eprintln!("hilrig: {e}");
+            match e {
+                hilrig_report::Failure::Usage(_) => exit::CONFIG,
+                hilrig_report::Failure::Internal(_) => exit::INTERNAL,
+            }
         }
     }
 }

@@ -228,7 +228,8 @@ pub fn live_pids_with(needle: &str) -> Vec<u32> {
 }
 
 /// `summary.json` without what may differ between two runs of the same rig: process ids,
-/// wall-clock timing, paths, and the wall-clock duration of each CAN unit's safe state.
+/// wall-clock timing, paths, the recording's size in bytes, and the wall-clock duration of each
+/// CAN unit's safe state.
 pub fn repeatable_summary(mut s: serde_json::Value) -> serde_json::Value {
     for key in [
         "processes",
@@ -238,6 +239,10 @@ pub fn repeatable_summary(mut s: serde_json::Value) -> serde_json::Value {
         "timing",
     ] {
         s.as_object_mut().unwrap().remove(key);
+    }
+    // Chunks close by size or after a second of wall time, so the file's size may differ.
+    if let Some(logger) = s["logger"].as_object_mut() {
+        logger.remove("mcap_bytes");
     }
     if let Some(units) = s["units"].as_array_mut() {
         for u in units {

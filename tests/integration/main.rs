@@ -13,4 +13,8 @@ mod determinism;
 mod dyno_modes;
 mod end_to_end;
 mod handshake;
+mod live_view;
+mod loggers;
+mod report;
 mod shutdown;
+mod terminal;

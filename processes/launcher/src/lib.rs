@@ -9,9 +9,10 @@
 //! then stops the plant first, so the plant can command every unit to its safe state while the
 //! logger still records) and get SIGTERM if the launcher itself dies (`PR_SET_PDEATHSIG`).
 
+mod progress;
 mod summary;
 
-pub use summary::{ProcessRecord, Summary, UnitSummary};
+pub use summary::{LoggerSummary, ProcessRecord, Summary, UnitSummary};
 
 use anyhow::{Context, Result};
 use hilrig_config::{Mode, Rig};
@@ -32,8 +33,20 @@ pub struct RunOptions {
     pub mode: Option<Mode>,
     /// Start a logger (default yes).
     pub log: bool,
+    /// The logger also serves a live view (Foxglove WebSocket); its address line goes to
+    /// `logger.log` in the output folder.
+    pub live: Option<LiveView>,
     /// The `hilrig` executable to start the children with.
     pub exe: PathBuf,
+}
+
+/// `hilrig log --live`'s settings, passed on to the logger the run starts.
+#[derive(Clone, Debug)]
+pub struct LiveView {
+    /// Address to listen on (port 0: any free port).
+    pub addr: std::net::SocketAddr,
+    /// Highest rate per topic, Hz (0: every sample).
+    pub rate_hz: f64,
 }
 
 /// Time a child gets to exit by itself after the plant ended, before SIGTERM.
@@ -46,15 +59,36 @@ struct Proc {
     unit: Option<String>,
     child: Child,
     exit_code: Option<i32>,
+    /// User + system CPU time the process used, s (known once it has exited).
+    cpu_s: Option<f64>,
     log: PathBuf,
 }
 
 impl Proc {
+    /// Reaps the child if it has exited, recording its exit code and CPU time.
     fn poll(&mut self) -> bool {
-        if self.exit_code.is_none()
-            && let Ok(Some(status)) = self.child.try_wait()
-        {
-            self.exit_code = Some(exit_code_of(status));
+        if self.exit_code.is_none() {
+            // wait4 instead of Child::try_wait: it also returns the child's resource usage.
+            let mut status = 0;
+            // SAFETY: rusage is plain data that wait4 fills; the pid is our own child's.
+            let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+            let pid = unsafe {
+                libc::wait4(
+                    self.child.id() as i32,
+                    &mut status,
+                    libc::WNOHANG,
+                    &mut usage,
+                )
+            };
+            if pid == self.child.id() as i32 {
+                use std::os::unix::process::ExitStatusExt;
+                self.exit_code = Some(exit_code_of(std::process::ExitStatus::from_raw(status)));
+                let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+                self.cpu_s = Some(seconds(usage.ru_utime) + seconds(usage.ru_stime));
+            } else if pid < 0 {
+                // Not our child any more (cannot happen unless reaped elsewhere): unknown code.
+                self.exit_code = Some(-1);
+            }
         }
         self.exit_code.is_some()
     }
@@ -110,8 +144,20 @@ fn spawn(
         unit: unit.map(str::to_string),
         child,
         exit_code: None,
+        cpu_s: None,
         log,
     })
+}
+
+/// The logger's line that names its live view's address, once it is in its log.
+fn live_view_line(log: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(log).ok()?;
+    let line = text.lines().find(|l| l.contains("live view on "))?;
+    Some(
+        line.split_once(": ")
+            .map_or(line, |(_, rest)| rest)
+            .to_string(),
+    )
 }
 
 /// The last lines of a child's log, for the human summary.
@@ -141,6 +187,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     for unit in &rig.units {
         let _ = std::fs::remove_file(out_dir.join(format!("dyno-{}.json", unit.id)));
     }
+    let _ = std::fs::remove_file(out_dir.join("logger.json"));
     let mode = options.mode.unwrap_or(rig.mode);
     shutdown::install();
     // What a crashed run left behind goes before anything starts, so the children do not race
@@ -149,19 +196,31 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
 
     let mut procs: Vec<Proc> = Vec::new();
     if options.log {
+        let mut logger_args = vec![
+            "log".into(),
+            "--rig".into(),
+            rig.name.clone(),
+            "--out".into(),
+            mcap.display().to_string(),
+            "--config".into(),
+            options.config.clone(),
+            "--result".into(),
+            out_dir.join("logger.json").display().to_string(),
+        ];
+        if let Some(live) = &options.live {
+            logger_args.extend([
+                "--live".into(),
+                "--live-addr".into(),
+                live.addr.to_string(),
+                "--live-rate-hz".into(),
+                live.rate_hz.to_string(),
+            ]);
+        }
         procs.push(spawn(
             &options.exe,
             "logger",
             None,
-            &[
-                "log".into(),
-                "--rig".into(),
-                rig.name.clone(),
-                "--out".into(),
-                mcap.display().to_string(),
-                "--config".into(),
-                options.config.clone(),
-            ],
+            &logger_args,
             &options.out,
         )?);
     }
@@ -203,11 +262,18 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         )?);
     }
     let plant_index = procs.iter().position(|p| p.role == "plant").unwrap_or(0);
+    let mut progress = progress::Progress::start(rig, mode);
 
     // Supervise.
     let mut aborted_by: Option<i32> = None;
     let mut plant_done_at: Option<Instant> = None;
     let mut term_sent_at: Option<Instant> = None;
+    // With a live view, the logger's line naming its address is repeated here once.
+    let mut live_log = options
+        .live
+        .as_ref()
+        .and_then(|_| procs.iter().find(|p| p.role == "logger"))
+        .map(|p| p.log.clone());
     loop {
         // Poll every child (no short-circuit): each exit must be reaped and recorded.
         let mut all_done = true;
@@ -216,6 +282,12 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         }
         if all_done {
             break;
+        }
+        if let Some(log) = &live_log
+            && let Some(line) = live_view_line(log)
+        {
+            eprintln!("hilrig: {line}");
+            live_log = None;
         }
         if aborted_by.is_none()
             && let Some(signal) = shutdown::requested()
@@ -248,7 +320,14 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
                 p.signal(libc::SIGKILL);
             }
         }
+        if let Some(p) = &mut progress {
+            p.update();
+        }
         std::thread::sleep(Duration::from_millis(5));
+    }
+    // Its IPC port goes before the domain is tidied up below.
+    if let Some(p) = progress.take() {
+        p.finish();
     }
 
     let processes: Vec<ProcessRecord> = procs
@@ -258,6 +337,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
             unit: p.unit.clone(),
             pid: p.child.id(),
             exit_code: p.exit_code.unwrap_or(-1),
+            cpu_s: p.cpu_s,
         })
         .collect();
     let mut summary = Summary::assemble(
@@ -269,6 +349,9 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         started.elapsed().as_secs_f64(),
     );
     summary.add_unit_reports(&out_dir);
+    if options.log {
+        summary.add_logger_report(&out_dir, &mcap);
+    }
     if let Some(signal) = aborted_by {
         if summary.outcome == "completed" {
             summary.outcome = "aborted".to_string();

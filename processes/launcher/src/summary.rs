@@ -45,6 +45,9 @@ pub struct ProcessRecord {
     pub pid: u32,
     /// Exit code (128 + signal when killed by one).
     pub exit_code: i32,
+    /// User + system CPU time the process used over the run, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_s: Option<f64>,
 }
 
 /// The whole summary.
@@ -78,6 +81,23 @@ pub struct Summary {
     /// Loop timing: wake lateness, round trip, compute time percentiles (µs), misses, policy,
     /// real-time grant, hot-path allocations; plus each unit's late answers.
     pub timing: Timing,
+    /// What the run's logger recorded and lost (absent with `--no-log`, or when the logger
+    /// died before it could say).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub logger: Option<LoggerSummary>,
+}
+
+/// The run's recording, as its logger accounted for it.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct LoggerSummary {
+    /// Messages written, per topic.
+    pub written: std::collections::BTreeMap<String, u64>,
+    /// Samples lost, per topic (ticks missing between the samples received).
+    pub dropped: std::collections::BTreeMap<String, u64>,
+    /// Sum of `dropped`.
+    pub samples_lost: u64,
+    /// Size of the recording, bytes.
+    pub mcap_bytes: u64,
 }
 
 /// The `timing` section.
@@ -131,6 +151,7 @@ impl Summary {
             distance_m: 0.0,
             realtime_factor: 0.0,
             timing: Timing::default(),
+            logger: None,
         };
         match report {
             Some(r) => {
@@ -211,6 +232,33 @@ impl Summary {
         }
     }
 
+    /// Adds the logger's account (`logger.json` in `dir`, written by `hilrig log --result`).
+    pub fn add_logger_report(&mut self, dir: &Path, mcap: &Path) {
+        let Some(v) = std::fs::read_to_string(dir.join("logger.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        else {
+            return;
+        };
+        let counts = |key: &str| -> std::collections::BTreeMap<String, u64> {
+            v[key]
+                .as_object()
+                .map(|m| {
+                    m.iter()
+                        .filter_map(|(k, n)| Some((k.clone(), n.as_u64()?)))
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        let dropped = counts("dropped");
+        self.logger = Some(LoggerSummary {
+            written: counts("written"),
+            samples_lost: dropped.values().sum(),
+            dropped,
+            mcap_bytes: std::fs::metadata(mcap).map_or(0, |m| m.len()),
+        });
+    }
+
     /// Records a fault and makes the outcome `fault`.
     pub fn add_fault(&mut self, fault: String) {
         self.outcome = "fault".to_string();
@@ -251,8 +299,9 @@ impl Summary {
             ));
         }
         for p in &self.processes {
+            let cpu = p.cpu_s.map_or(String::new(), |s| format!(", cpu {s:.2} s"));
             out.push_str(&format!(
-                "  {:<6} {:<8} pid {:<7} exit {}\n",
+                "  {:<6} {:<8} pid {:<7} exit {}{cpu}\n",
                 p.role,
                 p.unit.as_deref().unwrap_or(""),
                 p.pid,
@@ -262,7 +311,16 @@ impl Summary {
         for f in &self.faults {
             out.push_str(&format!("  FAULT: {f}\n"));
         }
-        out.push_str(&format!("  recording: {}\n", self.mcap));
+        match &self.logger {
+            Some(l) => out.push_str(&format!(
+                "  recording: {} ({} messages, {:.1} MB, {} samples lost)\n",
+                self.mcap,
+                l.written.values().sum::<u64>(),
+                l.mcap_bytes as f64 / 1e6,
+                l.samples_lost
+            )),
+            None => out.push_str(&format!("  recording: {}\n", self.mcap)),
+        }
         out
     }
 }

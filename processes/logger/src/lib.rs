@@ -14,10 +14,19 @@
 //!
 //! A logger that the plant was told to wait for (`hilrig run` in lockstep) also reports its
 //! progress, so the plant never runs further ahead than the logger's buffers hold.
+//!
+//! With a live view ([`LiveOptions`], `--live`) a third thread serves the same messages over the
+//! Foxglove WebSocket protocol; the receive thread only offers it decimated samples without ever
+//! waiting (see the `live` module).
 
+mod live;
 mod records;
 mod writer;
 
+pub use live::{
+    DEFAULT_ADDR as DEFAULT_LIVE_ADDR, DEFAULT_RATE_HZ as DEFAULT_LIVE_RATE_HZ, LiveBindError,
+    LiveOptions, LiveReport, check_addr as check_live_addr,
+};
 pub use records::Record;
 
 use anyhow::{Result, anyhow, bail};
@@ -45,6 +54,11 @@ pub struct LoggerOptions {
     pub idle_timeout_s: f64,
     /// Metadata written into the file (config text, hash, versions, host, start time).
     pub metadata: Vec<(String, String)>,
+    /// Samples per topic the logger may fall behind before the oldest are lost (at most
+    /// [`SUBSCRIBER_BUFFER`]).
+    pub buffer_samples: usize,
+    /// Also serve a live view (Foxglove WebSocket) while recording.
+    pub live: Option<LiveOptions>,
 }
 
 /// What a logger run recorded.
@@ -56,6 +70,26 @@ pub struct LoggerReport {
     pub dropped: Vec<(String, u64)>,
     /// Why recording ended.
     pub end_reason: String,
+    /// What the live view did, when there was one.
+    pub live: Option<LiveReport>,
+}
+
+impl LoggerReport {
+    /// The report as `hilrig log --result` writes it: `written` and `dropped` per topic (JSON
+    /// objects, topic → count), `end_reason`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let per_topic = |counts: &[(String, u64)]| -> serde_json::Map<String, serde_json::Value> {
+            counts
+                .iter()
+                .map(|(topic, n)| (topic.clone(), (*n).into()))
+                .collect()
+        };
+        serde_json::json!({
+            "written": per_topic(&self.written),
+            "dropped": per_topic(&self.dropped),
+            "end_reason": self.end_reason,
+        })
+    }
 }
 
 struct Subscriptions {
@@ -89,7 +123,29 @@ impl GapCounter {
 
 /// Waits for the rig's description, subscribes, and records until the rig stops, a signal,
 /// or the idle timeout.
+///
+/// With a live view, its address is bound first, before any shared memory or file is touched:
+/// an address that cannot be bound returns a [`LiveBindError`] with nothing started.
 pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
+    let live_server = match &options.live {
+        Some(live) => {
+            let server = live::LiveServer::start(live, &options.rig)?;
+            if !server.addr().ip().is_loopback() {
+                eprintln!(
+                    "logger[{}]: the live view listens on {}, not on loopback: every machine that reaches this one can watch the rig",
+                    options.rig,
+                    server.addr()
+                );
+            }
+            eprintln!(
+                "logger[{}]: live view on {} (Foxglove: Open connection → Foxglove WebSocket → this URL)",
+                options.rig,
+                server.url()
+            );
+            Some(server)
+        }
+        None => None,
+    };
     let node = hilrig_runtime::node::create(&format!("logger-{}", std::process::id()))?;
     let services = RigServices::new(&node, &options.rig);
     let description_sub = services
@@ -130,6 +186,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         std::thread::sleep(Duration::from_millis(5));
     };
     let axle_count = (description.axle_count as usize).min(MAX_AXLES);
+    let buffer = options.buffer_samples.clamp(1, SUBSCRIBER_BUFFER);
     let lockstep = description.mode == 0;
 
     // 2. subscribe to everything the rig publishes
@@ -139,7 +196,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         state: services
             .plant_state()?
             .subscriber_builder()
-            .buffer_size(SUBSCRIBER_BUFFER)
+            .buffer_size(buffer)
             .create()
             .map_err(|e| subscribe_err("plant/state", &e))?,
         timing: services
@@ -159,7 +216,11 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
     };
     let mut topics = Topics::default();
     let state_topic = topics.add("/plant/state", writer::Kind::State);
-    let _status_topic = topics.add("/rig/status", writer::Kind::Status);
+    let status_topic = topics.add("/rig/status", writer::Kind::Status);
+    debug_assert_eq!(
+        (state_topic, status_topic),
+        (writer::STATE_TOPIC, writer::STATUS_TOPIC)
+    );
     let timing_topic = topics.add("/plant/timing", writer::Kind::Timing);
     let mut command_topics = Vec::new();
     let mut feedback_topics = Vec::new();
@@ -169,7 +230,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
             services
                 .axle_command(axle)?
                 .subscriber_builder()
-                .buffer_size(SUBSCRIBER_BUFFER)
+                .buffer_size(buffer)
                 .create()
                 .map_err(|e| subscribe_err(&format!("axle/{axle}/command"), &e))?,
         );
@@ -185,7 +246,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
             services
                 .axle_feedback(axle)?
                 .subscriber_builder()
-                .buffer_size(SUBSCRIBER_BUFFER)
+                .buffer_size(buffer)
                 .create()
                 .map_err(|e| subscribe_err(&format!("axle/{axle}/feedback"), &e))?,
         ));
@@ -221,6 +282,10 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         description.rate_hz,
         rx,
     )?;
+    let mut live = match live_server {
+        Some(server) => Some(server.attach(&topics, description.rate_hz)?),
+        None => None,
+    };
 
     // Tell a waiting plant we are here.
     let _ = progress.send_copy(LoggerProgress {
@@ -239,17 +304,30 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
     let mut ended_at: Option<u64> = None;
     let end_reason = loop {
         let mut got = false;
+        // The live view's clock for decimation: one read per pass (0 without a live view).
+        let pass_ns = if live.is_some() { clock::now_ns() } else { 0 };
+        if let Some(l) = &mut live {
+            l.poll();
+        }
         while let Ok(Some(s)) = subs.state.receive() {
             gaps[state_topic].see(s.tick);
             last_state_tick = s.tick;
             got = true;
             send(&tx, Sample::State(*s))?;
+            if let Some(l) = &mut live {
+                l.offer(state_topic, pass_ns, || Sample::State(*s));
+            }
         }
         for (i, sub) in subs.commands.iter().enumerate() {
             while let Ok(Some(s)) = sub.receive() {
                 gaps[command_topics[i]].see(s.tick);
                 got = true;
                 send(&tx, Sample::Command(command_topics[i], *s))?;
+                if let Some(l) = &mut live {
+                    l.offer(command_topics[i], pass_ns, || {
+                        Sample::Command(command_topics[i], *s)
+                    });
+                }
             }
         }
         for (i, (_, sub)) in subs.feedback.iter().enumerate() {
@@ -257,16 +335,27 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
                 gaps[feedback_topics[i]].see(s.consumed_tick);
                 got = true;
                 send(&tx, Sample::Feedback(feedback_topics[i], *s))?;
+                if let Some(l) = &mut live {
+                    l.offer(feedback_topics[i], pass_ns, || {
+                        Sample::Feedback(feedback_topics[i], *s)
+                    });
+                }
             }
         }
         while let Ok(Some(s)) = subs.timing.receive() {
             got = true;
             send(&tx, Sample::Timing(timing_topic, *s))?;
+            if let Some(l) = &mut live {
+                l.offer(timing_topic, pass_ns, || Sample::Timing(timing_topic, *s));
+            }
         }
         while let Ok(Some(s)) = subs.status.receive() {
             got = true;
             let state = RigState::from_wire(s.state);
             send(&tx, Sample::Status(*s))?;
+            if let Some(l) = &mut live {
+                l.offer_status(*s);
+            }
             if state.is_terminal() && ended_at.is_none() {
                 ended_at = Some(clock::now_ns());
             }
@@ -315,6 +404,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         .collect();
     send(&tx, Sample::End(dropped.clone()))?;
     drop(tx);
+    let live = live.map(live::LiveFeed::finish);
     let written = writer
         .join()
         .map_err(|_| anyhow!("the MCAP writer thread panicked"))??;
@@ -322,6 +412,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         written,
         dropped,
         end_reason,
+        live,
     })
 }
 

@@ -21,7 +21,8 @@ impl JsonField for f64 {
     const JSON_TYPE: &'static str = "[\"number\", \"null\"]";
     fn write_json(&self, out: &mut String) {
         if self.is_finite() {
-            let _ = write!(out, "{self}");
+            // The shortest text that reads back to the same bits (like `{}`, 2–3× faster).
+            out.push_str(ryu::Buffer::new().format_finite(*self));
         } else {
             out.push_str("null");
         }
@@ -31,14 +32,14 @@ impl JsonField for f64 {
 impl JsonField for u64 {
     const JSON_TYPE: &'static str = "\"integer\"";
     fn write_json(&self, out: &mut String) {
-        let _ = write!(out, "{self}");
+        out.push_str(itoa::Buffer::new().format(*self));
     }
 }
 
 impl JsonField for u32 {
     const JSON_TYPE: &'static str = "\"integer\"";
     fn write_json(&self, out: &mut String) {
-        let _ = write!(out, "{self}");
+        out.push_str(itoa::Buffer::new().format(*self));
     }
 }
 
@@ -50,7 +51,7 @@ impl<const N: usize> JsonField for [u64; N] {
             if i > 0 {
                 out.push(',');
             }
-            let _ = write!(out, "{v}");
+            out.push_str(itoa::Buffer::new().format(*v));
         }
         out.push(']');
     }

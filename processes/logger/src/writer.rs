@@ -1,7 +1,7 @@
 //! The writer thread: JSON encoding, compression and MCAP writing, off the receive path.
 //!
-//! Chunks are small (64 KiB) so a logger killed mid-run leaves a file whose complete chunks
-//! still read (and `mcap recover` rebuilds the rest). Message log times are the samples'
+//! Chunks are small (64 KiB) and closed at least once a second, so a logger killed mid-run
+//! leaves a file whose complete chunks still read (and `mcap recover` rebuilds the rest). Message log times are the samples'
 //! simulated times, so two lockstep runs write the same messages with the same times.
 
 use crate::records::Record;
@@ -39,6 +39,32 @@ impl Topics {
     pub(crate) fn names(&self) -> Vec<String> {
         self.entries.iter().map(|(n, _)| n.clone()).collect()
     }
+    /// Each topic's name and kind, in channel order.
+    pub(crate) fn entries(&self) -> &[(String, Kind)] {
+        &self.entries
+    }
+}
+
+/// The schema name a topic kind is recorded with.
+pub(crate) fn schema_name(kind: Kind) -> &'static str {
+    match kind {
+        Kind::State => PlantState::SCHEMA_NAME,
+        Kind::Status => RigStatus::SCHEMA_NAME,
+        Kind::Command => AxleCommand::SCHEMA_NAME,
+        Kind::Feedback => AxleFeedback::SCHEMA_NAME,
+        Kind::Timing => PlantTiming::SCHEMA_NAME,
+    }
+}
+
+/// The JSON Schema text of a topic kind.
+pub(crate) fn json_schema(kind: Kind) -> String {
+    match kind {
+        Kind::State => PlantState::json_schema(),
+        Kind::Status => RigStatus::json_schema(),
+        Kind::Command => AxleCommand::json_schema(),
+        Kind::Feedback => AxleFeedback::json_schema(),
+        Kind::Timing => PlantTiming::json_schema(),
+    }
 }
 
 /// A sample on its way to the file (fixed size, `Copy` payloads).
@@ -63,6 +89,48 @@ fn ns(time_s: f64) -> u64 {
     }
 }
 
+/// Appends `sample` to `text` as the file records it (one JSON object) and returns its topic
+/// index and log time in ns; `None` for [`Sample::End`]. The live view encodes with this too, so
+/// what it serves is what the file holds.
+///
+/// Feedback carries ticks, not a time: it is logged at the start of the tick whose step used it,
+/// consumed_tick·Δ (= (tick_echo + 1)·Δ when it was on time), which is also the time of that
+/// tick's command.
+pub(crate) fn encode(sample: &Sample, text: &mut String, period_ns: f64) -> Option<(usize, u64)> {
+    Some(match sample {
+        Sample::State(s) => {
+            s.write_json(text);
+            (STATE_TOPIC, ns(s.time_s))
+        }
+        Sample::Status(s) => {
+            s.write_json(text);
+            (STATUS_TOPIC, ns(s.time_s))
+        }
+        Sample::Command(topic, c) => {
+            c.write_json(text);
+            (*topic, ns(c.time_s))
+        }
+        Sample::Feedback(topic, f) => {
+            f.write_json(text);
+            (*topic, (f.consumed_tick as f64 * period_ns).round() as u64)
+        }
+        Sample::Timing(topic, t) => {
+            t.write_json(text);
+            (*topic, ns(t.time_s))
+        }
+        Sample::End(_) => return None,
+    })
+}
+
+/// Topic index of `/plant/state` (the first topic the logger adds).
+pub(crate) const STATE_TOPIC: usize = 0;
+/// Topic index of `/rig/status` (the second).
+pub(crate) const STATUS_TOPIC: usize = 1;
+
+/// The open chunk is closed and written out at least this often, so a killed logger loses at
+/// most this much of a slow recording (a fast one fills a 64 KiB chunk far sooner).
+const FLUSH_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// Messages per topic, in topic order.
 pub(crate) type TopicCounts = Vec<(String, u64)>;
 
@@ -83,32 +151,32 @@ pub(crate) fn spawn(
     let options = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .chunk_size(Some(64 * 1024))
+        // Level 1 in this thread: the data are float digits, which level 3 compresses only 4 %
+        // better at half the speed, and zstd's worker threads would compete with the rig's
+        // processes for the machine's cores (measured in the README, "Recording").
+        .compression_level(1)
+        .compression_threads(0)
         .profile("")
         .library(format!("hilrig {}", env!("CARGO_PKG_VERSION")));
     let mut out = mcap::Writer::with_options(BufWriter::new(file), options)
         .map_err(|e| anyhow!("cannot start MCAP file '{}': {e}", path.display()))?;
 
     let mut schema_ids = BTreeMap::new();
-    for (name, schema) in [
-        (PlantState::SCHEMA_NAME, PlantState::json_schema()),
-        (RigStatus::SCHEMA_NAME, RigStatus::json_schema()),
-        (AxleCommand::SCHEMA_NAME, AxleCommand::json_schema()),
-        (AxleFeedback::SCHEMA_NAME, AxleFeedback::json_schema()),
-        (PlantTiming::SCHEMA_NAME, PlantTiming::json_schema()),
+    for kind in [
+        Kind::State,
+        Kind::Status,
+        Kind::Command,
+        Kind::Feedback,
+        Kind::Timing,
     ] {
-        let id = out.add_schema(name, "jsonschema", schema.as_bytes())?;
+        let name = schema_name(kind);
+        let id = out.add_schema(name, "jsonschema", json_schema(kind).as_bytes())?;
         schema_ids.insert(name, id);
     }
     let mut channels = Vec::new();
     for (topic, kind) in &topics.entries {
-        let schema = match kind {
-            Kind::State => PlantState::SCHEMA_NAME,
-            Kind::Status => RigStatus::SCHEMA_NAME,
-            Kind::Command => AxleCommand::SCHEMA_NAME,
-            Kind::Feedback => AxleFeedback::SCHEMA_NAME,
-            Kind::Timing => PlantTiming::SCHEMA_NAME,
-        };
-        channels.push(out.add_channel(schema_ids[schema], topic, "json", &BTreeMap::new())?);
+        let schema = schema_ids[schema_name(*kind)];
+        channels.push(out.add_channel(schema, topic, "json", &BTreeMap::new())?);
     }
     out.write_metadata(&mcap::records::Metadata {
         name: "hilrig".to_string(),
@@ -121,39 +189,30 @@ pub(crate) fn spawn(
             let mut counts = vec![0u64; channels.len()];
             let mut sequence = vec![0u32; channels.len()];
             let mut text = String::with_capacity(1024);
-            // Feedback carries ticks, not a time: it is logged at the start of the tick whose
-            // step used it, consumed_tick·Δ (= (tick_echo + 1)·Δ when it was on time), which is
-            // also the time of that tick's command.
             let period_ns = 1e9 / rate_hz;
             let mut drops = Vec::new();
-            for sample in rx {
-                text.clear();
-                let (topic, time) = match &sample {
-                    Sample::State(s) => {
-                        s.write_json(&mut text);
-                        (0, ns(s.time_s))
-                    }
-                    Sample::Status(s) => {
-                        s.write_json(&mut text);
-                        (1, ns(s.time_s))
-                    }
-                    Sample::Command(topic, c) => {
-                        c.write_json(&mut text);
-                        (*topic, ns(c.time_s))
-                    }
-                    Sample::Feedback(topic, f) => {
-                        f.write_json(&mut text);
-                        (*topic, (f.consumed_tick as f64 * period_ns).round() as u64)
-                    }
-                    Sample::Timing(topic, t) => {
-                        t.write_json(&mut text);
-                        (*topic, ns(t.time_s))
-                    }
-                    Sample::End(d) => {
-                        drops = d.clone();
-                        continue;
-                    }
+            let mut last_flush = std::time::Instant::now();
+            let mut unflushed = false;
+            loop {
+                // A slow topic (or a paused rig) still reaches the disk within FLUSH_EVERY.
+                if unflushed && last_flush.elapsed() >= FLUSH_EVERY {
+                    out.flush()?;
+                    last_flush = std::time::Instant::now();
+                    unflushed = false;
+                }
+                let sample = match rx.recv_timeout(FLUSH_EVERY) {
+                    Ok(sample) => sample,
+                    Err(crossbeam::channel::RecvTimeoutError::Timeout) => continue,
+                    Err(crossbeam::channel::RecvTimeoutError::Disconnected) => break,
                 };
+                text.clear();
+                let Some((topic, time)) = encode(&sample, &mut text, period_ns) else {
+                    if let Sample::End(d) = sample {
+                        drops = d;
+                    }
+                    continue;
+                };
+                unflushed = true;
                 out.write_to_known_channel(
                     &mcap::records::MessageHeader {
                         channel_id: channels[topic],

@@ -1,0 +1,651 @@
+//! `hilrig report`: one self-contained HTML page about a run — the metrics table and SVG plots
+//! of what a test engineer checks after a cycle.
+//!
+//! Self-contained means the page loads nothing: styles are inline, plots are inline SVG
+//! ([`crate::svg`]), and the only script is the small inline check at the end. That check
+//! runs in the browser after layout and measures each plot's data paths (`getTotalLength`,
+//! `getBBox`); it writes the results into the page (`data-rendered` on each plot and a JSON
+//! line in `#render-check`), so a headless browser's DOM dump proves the plots were drawn.
+
+use crate::metrics::Metrics;
+use crate::recording::{
+    FileEnd, Recording, TOPIC_STATE, TOPIC_TIMING, Table, command_topic, feedback_topic,
+};
+use crate::svg::{self, Plot, Series, escape};
+use std::fmt::Write;
+
+/// Ids of the plots a page of `rec` holds, in page order (what a check should find rendered).
+pub fn plot_ids(rec: &Recording) -> Vec<String> {
+    plots(rec).into_iter().map(|p| p.id).collect()
+}
+
+fn column(table: Option<&Table>, name: &str) -> Vec<f64> {
+    table
+        .and_then(|t| t.numbers(name))
+        .map(<[f64]>::to_vec)
+        .unwrap_or_default()
+}
+
+fn times(table: Option<&Table>) -> Vec<f64> {
+    table.map(Table::times_s).unwrap_or_default()
+}
+
+fn scaled(v: Vec<f64>, k: f64) -> Vec<f64> {
+    v.into_iter().map(|x| x * k).collect()
+}
+
+/// The plots of a recording. Per-axle plots appear for the axles that have the data.
+pub fn plots(rec: &Recording) -> Vec<Plot> {
+    let state = rec.table(TOPIC_STATE);
+    let t_state = times(state);
+    let period = rec.period_s().unwrap_or(0.0);
+    let x_label = "time [s]".to_string();
+    let mut out = Vec::new();
+
+    // The target is the cycle's value at the start of each tick: plot it there.
+    out.push(Plot {
+        id: "speed".into(),
+        title: "Vehicle speed and the cycle's target".into(),
+        x_label: x_label.clone(),
+        y_label: "speed [km/h]".into(),
+        series: vec![
+            Series {
+                label: "vehicle".into(),
+                x: t_state.clone(),
+                y: scaled(column(state, "speed_mps"), 3.6),
+                dashed: false,
+            },
+            Series {
+                label: "cycle target".into(),
+                x: t_state.iter().map(|t| t - period).collect(),
+                y: scaled(column(state, "target_speed_mps"), 3.6),
+                dashed: true,
+            },
+        ],
+    });
+
+    // Speed error as the metrics count it: speed at the start of a tick minus that tick's target.
+    let speed = column(state, "speed_mps");
+    let target = column(state, "target_speed_mps");
+    let ticks = column(state, "tick");
+    let mut error_t = Vec::new();
+    let mut error = Vec::new();
+    for k in 1..speed.len().min(target.len()).min(ticks.len()) {
+        if ticks[k - 1] == ticks[k] - 1.0 {
+            error_t.push(t_state[k - 1]);
+            error.push((speed[k - 1] - target[k]) * 3.6);
+        }
+    }
+    out.push(Plot {
+        id: "speed-error".into(),
+        title: "Speed error: vehicle − cycle target".into(),
+        x_label: x_label.clone(),
+        y_label: "speed error [km/h]".into(),
+        series: vec![Series {
+            label: "error".into(),
+            x: error_t,
+            y: error,
+            dashed: false,
+        }],
+    });
+
+    let driven: Vec<&str> = rec
+        .info
+        .axles
+        .iter()
+        .map(|a| a.id.as_str())
+        .filter(|id| {
+            rec.table(&feedback_topic(id))
+                .is_some_and(|t| !t.is_empty())
+        })
+        .collect();
+    for axle in &driven {
+        let fb = rec.table(&feedback_topic(axle));
+        let cmd = rec.table(&command_topic(axle));
+        out.push(Plot {
+            id: format!("shaft-speed-{axle}"),
+            title: format!("Axle {axle}: shaft speed and its setpoint"),
+            x_label: x_label.clone(),
+            y_label: "shaft speed [rad/s]".into(),
+            series: vec![
+                Series {
+                    label: "measured".into(),
+                    x: times(fb),
+                    y: column(fb, "shaft_speed_radps"),
+                    dashed: false,
+                },
+                Series {
+                    label: "setpoint".into(),
+                    x: times(cmd),
+                    y: column(cmd, "shaft_speed_setpoint_radps"),
+                    dashed: true,
+                },
+            ],
+        });
+    }
+    if !driven.is_empty() {
+        out.push(Plot {
+            id: "shaft-torque".into(),
+            title: "Shaft torque (measured at the sensor, positive driving)".into(),
+            x_label: x_label.clone(),
+            y_label: "torque [N·m]".into(),
+            series: driven
+                .iter()
+                .map(|axle| {
+                    let fb = rec.table(&feedback_topic(axle));
+                    Series {
+                        label: axle.to_string(),
+                        x: times(fb),
+                        y: column(fb, "shaft_torque_nm"),
+                        dashed: false,
+                    }
+                })
+                .collect(),
+        });
+    }
+    let axles: Vec<&str> = rec
+        .info
+        .axles
+        .iter()
+        .map(|a| a.id.as_str())
+        .filter(|id| rec.table(&command_topic(id)).is_some_and(|t| !t.is_empty()))
+        .collect();
+    let per_axle = |field: &str, k: f64| -> Vec<Series> {
+        axles
+            .iter()
+            .map(|axle| {
+                let cmd = rec.table(&command_topic(axle));
+                Series {
+                    label: axle.to_string(),
+                    x: times(cmd),
+                    y: scaled(column(cmd, field), k),
+                    dashed: false,
+                }
+            })
+            .collect()
+    };
+    if !axles.is_empty() {
+        out.push(Plot {
+            id: "wheel-slip".into(),
+            title: "Wheel slip (longitudinal)".into(),
+            x_label: x_label.clone(),
+            y_label: "slip [1]".into(),
+            series: per_axle("slip", 1.0),
+        });
+        out.push(Plot {
+            id: "normal-load".into(),
+            title: "Normal load per axle (both wheels)".into(),
+            x_label: x_label.clone(),
+            y_label: "normal load [kN]".into(),
+            series: per_axle("fz_n", 1e-3),
+        });
+    }
+    out.push(Plot {
+        id: "pedals".into(),
+        title: "Driver: accelerator pedal and brake".into(),
+        x_label: x_label.clone(),
+        y_label: "pedal [0..1]".into(),
+        series: vec![
+            Series {
+                label: "accelerator".into(),
+                x: t_state.clone(),
+                y: column(state, "pedal"),
+                dashed: false,
+            },
+            Series {
+                label: "brake".into(),
+                x: t_state.clone(),
+                y: column(state, "brake"),
+                dashed: false,
+            },
+        ],
+    });
+    out.push(Plot {
+        id: "loop-timing".into(),
+        title: "Loop timing: missed periods and late unit answers (running totals)".into(),
+        x_label: x_label.clone(),
+        y_label: "count [1]".into(),
+        series: vec![
+            Series {
+                label: "missed periods".into(),
+                x: t_state.clone(),
+                y: column(state, "deadline_misses"),
+                dashed: false,
+            },
+            Series {
+                label: "late answers".into(),
+                x: t_state.clone(),
+                y: column(state, "late_feedback"),
+                dashed: true,
+            },
+        ],
+    });
+    let timing = rec.table(TOPIC_TIMING).filter(|t| !t.is_empty());
+    if timing.is_some() {
+        let t = times(timing);
+        out.push(Plot {
+            id: "loop-timing-maxima".into(),
+            title: "Loop timing: largest wake lateness, compute time and round trip so far".into(),
+            x_label,
+            y_label: "time [µs]".into(),
+            series: [
+                ("wake lateness", "wake_lateness_max_ns"),
+                ("compute", "compute_max_ns"),
+                ("round trip", "round_trip_max_ns"),
+            ]
+            .iter()
+            .map(|(label, field)| Series {
+                label: label.to_string(),
+                x: t.clone(),
+                y: scaled(column(timing, field), 1e-3),
+                dashed: false,
+            })
+            .collect(),
+        });
+    }
+    out
+}
+
+/// A number with `sig` significant digits, plain (no exponent) for everyday magnitudes and in
+/// exponent form below 10⁻⁶ (a rounding residue such as a final speed of −4e−16 km/h).
+pub fn fmt_sig(v: f64, sig: usize) -> String {
+    if !v.is_finite() {
+        return "—".into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    if v.abs() < 1e-6 {
+        return format!("{v:.1e}");
+    }
+    let magnitude = v.abs().log10().floor() as i64;
+    let decimals = (sig as i64 - 1 - magnitude).clamp(0, 12) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// A count (tick, faults) as an integer; "—" when unknown.
+fn count(v: f64) -> String {
+    if v.is_finite() {
+        format!("{}", v.round() as i64)
+    } else {
+        "—".into()
+    }
+}
+
+/// A time in s with ms resolution.
+fn secs(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.3}")
+    } else {
+        "—".into()
+    }
+}
+
+fn opt(v: Option<f64>, sig: usize) -> String {
+    v.map_or("—".to_string(), |v| fmt_sig(v, sig))
+}
+
+/// Unix seconds → `YYYY-MM-DD hh:mm:ss UTC` (proleptic Gregorian calendar).
+pub fn utc_text(unix_s: f64) -> String {
+    if !unix_s.is_finite() || unix_s < 0.0 {
+        return "—".into();
+    }
+    let secs = unix_s.floor() as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Days since 1970-01-01 to a civil date, counting in 400-year eras from 0000-03-01.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let day_of_era = z.rem_euclid(146_097);
+    let year_of_era =
+        (day_of_era - day_of_era / 1460 + day_of_era / 36_524 - day_of_era / 146_096) / 365;
+    let day_of_year = day_of_era - (365 * year_of_era + year_of_era / 4 - year_of_era / 100);
+    let mp = (5 * day_of_year + 2) / 153;
+    let day = day_of_year - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = year_of_era + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+const STYLE: &str = "
+body{font-family:system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;margin:0;
+ padding:1.5rem 2rem;color:#1d2330;background:#fafbfc;max-width:1100px}
+h1{font-size:1.5rem;margin:0 0 .3rem}h2{font-size:1.15rem;margin:1.8rem 0 .6rem;
+ border-bottom:1px solid #d8dde6;padding-bottom:.2rem}
+p.meta{color:#566074;margin:.2rem 0;font-size:.9rem}
+.banner{padding:.6rem .9rem;border-radius:4px;margin:.8rem 0;font-size:.95rem}
+.warn{background:#fff4d6;border:1px solid #e7c35a}.bad{background:#fde2e1;border:1px solid #e08a86}
+.good{background:#e5f5e8;border:1px solid #8cc79a}
+table{border-collapse:collapse;font-size:.9rem;margin:.3rem 0 .8rem;background:#fff}
+th,td{border:1px solid #d8dde6;padding:.25rem .6rem;text-align:left;vertical-align:top}
+td.n{text-align:right;font-variant-numeric:tabular-nums}th{background:#eef1f5}
+figure{margin:0 0 1.2rem;background:#fff;border:1px solid #d8dde6;border-radius:4px;
+ padding:.5rem .6rem}figcaption{font-weight:600;font-size:.95rem;margin:0 0 .2rem}
+svg.plot{width:100%;height:auto;display:block}
+svg.plot text{font-size:12px;fill:#39414f;font-family:inherit}
+svg.plot .frame{fill:#fff;stroke:#9aa3b2}svg.plot .grid{stroke:#e6e9ef}
+svg.plot .zero{stroke:#9aa3b2;stroke-dasharray:2 2}
+svg.plot .series{fill:none;stroke-width:1.4;stroke-linejoin:round}
+svg.plot .key{stroke-width:2.5}
+pre.config{background:#fff;border:1px solid #d8dde6;padding:.6rem;overflow:auto;font-size:.8rem}
+";
+
+/// The check the page runs on itself once drawn (see the module docs).
+const CHECK_SCRIPT: &str = r#"
+(function () {
+  var plots = [], ok = true;
+  var svgs = document.querySelectorAll('svg[data-plot]');
+  for (var i = 0; i < svgs.length; i++) {
+    var svg = svgs[i], paths = svg.querySelectorAll('path.series');
+    var length = 0, width = 0, height = 0;
+    for (var j = 0; j < paths.length; j++) {
+      var p = paths[j];
+      length += p.getTotalLength();
+      var b = p.getBBox();
+      width = Math.max(width, b.width);
+      height = Math.max(height, b.height);
+    }
+    var box = svg.getBoundingClientRect();
+    var drawn = paths.length > 0 && length > 0 && width > 0 && box.width > 0 && box.height > 0;
+    ok = ok && drawn;
+    svg.setAttribute('data-rendered', drawn ? 'yes' : 'no');
+    plots.push({plot: svg.getAttribute('data-plot'), series: paths.length,
+      length: Math.round(length), width: Math.round(width), height: Math.round(height),
+      screen_width: Math.round(box.width), screen_height: Math.round(box.height)});
+  }
+  var out = document.getElementById('render-check');
+  out.textContent = JSON.stringify({ok: ok && plots.length > 0, plots: plots});
+  out.setAttribute('data-state', ok && plots.length > 0 ? 'rendered' : 'failed');
+})();
+"#;
+
+fn row(html: &mut String, name: &str, value: &str) {
+    let _ = write!(
+        html,
+        "<tr><th>{}</th><td class=\"n\">{}</td></tr>",
+        escape(name),
+        value
+    );
+}
+
+/// The whole page.
+pub fn render(rec: &Recording, m: &Metrics) -> String {
+    let info = &rec.info;
+    let rig = info.rig.clone().unwrap_or_else(|| "(unnamed rig)".into());
+    let mut h = String::with_capacity(512 * 1024);
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
+         <title>hilrig report: {}</title><style>{STYLE}</style></head><body>",
+        escape(&rig)
+    );
+    let _ = write!(
+        h,
+        "<h1>hilrig run report: rig '{}'</h1><p class=\"meta\">{} mode at {} Hz · axles {} · \
+         {} ticks, {} s simulated</p>",
+        escape(&rig),
+        escape(info.mode.as_deref().unwrap_or("unknown")),
+        info.rate_hz.map_or("?".into(), |r| r.to_string()),
+        escape(
+            &info
+                .axles
+                .iter()
+                .map(|a| format!(
+                    "{} ({})",
+                    a.id,
+                    a.unit
+                        .as_deref()
+                        .map_or("undriven".to_string(), |u| format!("unit {u}"))
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        m.ticks,
+        secs(m.sim_time_s),
+    );
+    let _ = write!(
+        h,
+        "<p class=\"meta\">recording {} ({:.1} MB) · {} · config {} (hash {}) · host {} · \
+         started {}</p>",
+        escape(&rec.path.display().to_string()),
+        rec.file_bytes as f64 / 1e6,
+        escape(info.software_version.as_deref().unwrap_or("hilrig")),
+        escape(info.config.as_deref().unwrap_or("—")),
+        escape(info.config_hash.as_deref().unwrap_or("—")),
+        escape(info.host.as_deref().unwrap_or("—")),
+        info.start_time_unix_s.map_or("—".into(), utc_text),
+    );
+
+    // banners: outcome, truncation, lost samples
+    let last = m.status.last();
+    match last {
+        Some(s) if s.state == "fault" => {
+            let _ = write!(
+                h,
+                "<div class=\"banner bad\">The rig ended in <b>fault</b> at {} s: {}</div>",
+                secs(s.time_s),
+                escape(&s.reason)
+            );
+        }
+        Some(s) => {
+            let _ = write!(
+                h,
+                "<div class=\"banner good\">The rig ended <b>{}</b> at {} s: {}</div>",
+                escape(&s.state),
+                secs(s.time_s),
+                escape(&s.reason)
+            );
+        }
+        None => {}
+    }
+    if let FileEnd::Truncated { reason } = &rec.end {
+        let mut chars = reason.chars();
+        let reason: String = chars
+            .next()
+            .map(|c| c.to_uppercase().chain(chars).collect())
+            .unwrap_or_default();
+        let _ = write!(
+            h,
+            "<div class=\"banner warn\"><b>Truncated recording.</b> {}. Everything below uses \
+             the {} messages read before that point.</div>",
+            escape(&reason),
+            rec.message_count()
+        );
+    }
+    let lost: u64 = rec.dropped.iter().flat_map(|d| d.values()).sum();
+    if lost > 0 {
+        let _ = write!(
+            h,
+            "<div class=\"banner warn\">The logger lost {lost} samples (see Recording below): \
+             energies and errors are computed over the samples it kept.</div>"
+        );
+    }
+
+    // metrics
+    h.push_str("<h2 id=\"metrics\">Metrics</h2><table class=\"metrics\">");
+    match &m.speed_error {
+        Some(e) => {
+            row(
+                &mut h,
+                "speed error mean |e| [km/h]",
+                &fmt_sig(e.mean_abs_kmh, 4),
+            );
+            row(&mut h, "speed error rms [km/h]", &fmt_sig(e.rms_kmh, 4));
+            row(
+                &mut h,
+                "speed error max |e| [km/h]",
+                &format!("{} at {} s", fmt_sig(e.max_abs_kmh, 4), secs(e.max_at_s)),
+            );
+            row(
+                &mut h,
+                "speed error over",
+                &escape(&format!("{} ticks: {}", e.samples, e.window)),
+            );
+        }
+        None => row(
+            &mut h,
+            "speed error",
+            &escape(m.speed_error_missing.as_deref().unwrap_or("—")),
+        ),
+    }
+    let t = &m.timing;
+    row(
+        &mut h,
+        "missed periods",
+        &t.missed_periods.map_or("—".into(), |v| v.to_string()),
+    );
+    row(
+        &mut h,
+        "late unit answers",
+        &t.late_answers.map_or("—".into(), |v| v.to_string()),
+    );
+    if t.wake_lateness_max_us.is_some() {
+        row(
+            &mut h,
+            "largest wake lateness / compute / round trip [µs]",
+            &format!(
+                "{} / {} / {}",
+                opt(t.wake_lateness_max_us, 4),
+                opt(t.compute_max_us, 4),
+                opt(t.round_trip_max_us, 4)
+            ),
+        );
+    }
+    row(
+        &mut h,
+        "distance [km]",
+        &opt(m.distance_m.map(|d| d / 1000.0), 4),
+    );
+    row(&mut h, "final speed [km/h]", &opt(m.final_speed_kmh, 4));
+    row(&mut h, "faults", &m.faults.len().to_string());
+    h.push_str("</table>");
+
+    h.push_str(
+        "<h2 id=\"energy\">Energy per axle</h2><table class=\"axles\"><tr><th>axle</th>\
+         <th>unit</th><th>shaft, driving [kWh]</th><th>shaft, braking [kWh]</th>\
+         <th>friction brake [kWh]</th><th>peak |shaft torque| [N·m]</th><th>peak |slip|</th>\
+         <th>feedback samples</th></tr>",
+    );
+    for a in &m.axles {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td>\
+             <td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td>\
+             <td class=\"n\">{}</td></tr>",
+            escape(&a.axle),
+            escape(a.unit.as_deref().unwrap_or("undriven")),
+            opt(a.driving_kwh, 4),
+            opt(a.braking_kwh, 4),
+            opt(a.friction_brake_kwh, 4),
+            opt(a.peak_torque_nm, 4),
+            opt(a.peak_slip, 3),
+            a.feedback_samples
+        );
+    }
+    h.push_str(
+        "</table><p class=\"meta\">Shaft energy is ∫T·ω dt at the torque sensor over the \
+         feedback the plant used (driving: T·ω &gt; 0; braking, i.e. regeneration: T·ω &lt; 0); \
+         friction-brake energy is ∫T_brake·|ω_wheel| dt.</p>",
+    );
+
+    h.push_str("<h2 id=\"faults\">Faults</h2>");
+    if m.faults.is_empty() {
+        h.push_str("<p>None: the rig status reported no fault.</p>");
+    } else {
+        h.push_str("<table class=\"faults\"><tr><th>time [s]</th><th>tick</th><th>faults</th><th>reason</th></tr>");
+        for f in &m.faults {
+            let _ = write!(
+                h,
+                "<tr><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td></tr>",
+                secs(f.time_s),
+                count(f.tick),
+                count(f.fault_count),
+                escape(&f.reason)
+            );
+        }
+        h.push_str("</table>");
+    }
+
+    // plots
+    h.push_str("<h2 id=\"plots\">Plots</h2>");
+    for plot in plots(rec) {
+        let _ = write!(
+            h,
+            "<figure id=\"plot-{}\"><figcaption>{}</figcaption>{}</figure>",
+            escape(&plot.id),
+            escape(&plot.title),
+            svg::render(&plot)
+        );
+    }
+
+    // status timeline and the recording itself
+    h.push_str("<h2 id=\"status\">Rig status</h2><table class=\"status\"><tr><th>time [s]</th><th>tick</th><th>state</th><th>faults</th><th>reason</th></tr>");
+    for s in &m.status {
+        let _ = write!(
+            h,
+            "<tr><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td><td class=\"n\">{}</td><td>{}</td></tr>",
+            secs(s.time_s),
+            count(s.tick),
+            escape(&s.state),
+            count(s.fault_count),
+            escape(&s.reason)
+        );
+    }
+    h.push_str("</table>");
+    h.push_str("<h2 id=\"recording\">Recording</h2><table class=\"topics\"><tr><th>topic</th><th>schema</th><th>messages</th><th>lost by the logger</th></tr>");
+    for table in &rec.tables {
+        let lost = rec.dropped.as_ref().map_or("unknown".to_string(), |d| {
+            d.get(&table.topic).copied().unwrap_or(0).to_string()
+        });
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td></tr>",
+            escape(&table.topic),
+            escape(&table.schema_name),
+            table.len(),
+            lost
+        );
+    }
+    h.push_str("</table>");
+    for note in &rec.notes {
+        let _ = write!(h, "<p class=\"meta\">{}</p>", escape(note));
+    }
+    if let Some(text) = &info.config_text {
+        let _ = write!(
+            h,
+            "<details><summary>Rig config as recorded</summary><pre class=\"config\">{}</pre></details>",
+            escape(text)
+        );
+    }
+    h.push_str("<pre id=\"render-check\" hidden data-state=\"pending\"></pre>");
+    let _ = writeln!(h, "<script>{CHECK_SCRIPT}</script></body></html>");
+    h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn utc_dates() {
+        assert_eq!(utc_text(0.0), "1970-01-01 00:00:00 UTC");
+        assert_eq!(utc_text(951_782_400.0), "2000-02-29 00:00:00 UTC");
+        assert_eq!(utc_text(1_700_000_000.5), "2023-11-14 22:13:20 UTC");
+        assert_eq!(utc_text(f64::NAN), "—");
+    }
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(fmt_sig(0.012345, 3), "0.0123");
+        assert_eq!(fmt_sig(1234.4, 4), "1234");
+        assert_eq!(fmt_sig(12.0, 4), "12.00");
+        assert_eq!(fmt_sig(0.0, 4), "0");
+        assert_eq!(fmt_sig(f64::NAN, 4), "—");
+        assert_eq!(fmt_sig(-4.4e-16, 4), "-4.4e-16");
+    }
+}

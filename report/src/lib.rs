@@ -1,0 +1,161 @@
+//! A hilrig recording as data products: `hilrig export` (one CSV per topic) and `hilrig report`
+//! (one self-contained HTML page with the run's metrics and SVG plots).
+//!
+//! Both start from [`recording::Recording`], which reads the logger's MCAP file linearly — a
+//! truncated file (logger killed) still yields every complete chunk — into typed per-topic
+//! tables; replay and identification tools are meant to start there too. [`metrics`] computes
+//! the figures `summary.json` also gives (speed error, shaft energy, missed periods, faults)
+//! from the recording alone; [`svg`] draws decimated line plots; [`html`] lays out the page;
+//! [`csv`] writes the tables.
+//!
+//! The `hilrig` command calls [`export_command`] and [`report_command`]: they print what they
+//! did and return a [`Failure`] that says which exit code applies.
+
+pub mod csv;
+pub mod html;
+pub mod metrics;
+pub mod recording;
+pub mod svg;
+
+#[cfg(test)]
+mod tests;
+
+use recording::{FileEnd, Recording};
+use std::path::{Path, PathBuf};
+
+/// Why a command failed, and so its exit code.
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad usage: the input is missing or not a hilrig recording, or the output folder cannot be
+    /// made (exit 2). The message names the file and the reason.
+    Usage(String),
+    /// Writing failed midway (exit 4).
+    Internal(String),
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::Usage(m) | Failure::Internal(m) => f.write_str(m),
+        }
+    }
+}
+
+fn open(input: &Path) -> Result<Recording, Failure> {
+    let rec = Recording::open(input).map_err(|e| Failure::Usage(e.to_string()))?;
+    if let FileEnd::Truncated { reason } = &rec.end {
+        eprintln!(
+            "hilrig: warning: '{}' is truncated ({reason}); using the {} messages before that",
+            input.display(),
+            rec.message_count()
+        );
+    }
+    for note in &rec.notes {
+        eprintln!("hilrig: note: '{}': {note}", input.display());
+    }
+    Ok(rec)
+}
+
+fn make_dir(dir: &Path, flag: &str) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Failure::Usage(format!(
+            "cannot create the {flag} folder '{}': {e}",
+            dir.display()
+        ))
+    })
+}
+
+/// `hilrig export FILE --csv DIR`: writes one CSV per topic into `dir`; prints each file.
+pub fn export_command(input: &Path, dir: &Path) -> Result<Vec<csv::Exported>, Failure> {
+    let started = std::time::Instant::now();
+    let rec = open(input)?;
+    make_dir(dir, "--csv")?;
+    let files = csv::export(&rec, dir).map_err(|e| Failure::Internal(e.to_string()))?;
+    for f in &files {
+        println!(
+            "  {:<32} {:>8} rows  {:>3} columns  ({})",
+            f.path
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            f.rows,
+            f.columns,
+            f.topic
+        );
+    }
+    println!(
+        "export: {} topics of '{}' → {} ({:.2} s){}",
+        files.len(),
+        input.display(),
+        dir.display(),
+        started.elapsed().as_secs_f64(),
+        if rec.truncated() {
+            " (truncated recording)"
+        } else {
+            ""
+        }
+    );
+    Ok(files)
+}
+
+/// What [`report_command`] wrote.
+#[derive(Clone, Debug)]
+pub struct ReportOutput {
+    /// `DIR/report.html`.
+    pub path: PathBuf,
+    /// Its size, bytes.
+    pub bytes: usize,
+    /// Ids of its plots, in page order.
+    pub plots: Vec<String>,
+}
+
+/// `hilrig report FILE --out DIR`: writes `DIR/report.html`; prints its path and the metrics.
+pub fn report_command(input: &Path, dir: &Path) -> Result<ReportOutput, Failure> {
+    let started = std::time::Instant::now();
+    let rec = open(input)?;
+    make_dir(dir, "--out")?;
+    let m = metrics::compute(&rec);
+    let page = html::render(&rec, &m);
+    let path = dir.join("report.html");
+    std::fs::write(&path, &page)
+        .map_err(|e| Failure::Internal(format!("cannot write '{}': {e}", path.display())))?;
+    if let Some(e) = &m.speed_error {
+        println!(
+            "  speed error vs cycle: mean {:.4} km/h, rms {:.4} km/h, max {:.4} km/h",
+            e.mean_abs_kmh, e.rms_kmh, e.max_abs_kmh
+        );
+    }
+    for a in &m.axles {
+        if let (Some(p), Some(n)) = (a.driving_kwh, a.braking_kwh) {
+            println!(
+                "  axle {}: shaft {p:.4} kWh driving, {n:.4} kWh braking",
+                a.axle
+            );
+        }
+    }
+    println!(
+        "  missed periods {}, faults {}",
+        m.timing
+            .missed_periods
+            .map_or("unknown".to_string(), |v| v.to_string()),
+        m.faults.len()
+    );
+    let plots = html::plot_ids(&rec);
+    println!(
+        "report: {} ({:.0} KB, {} plots) from '{}' ({:.2} s){}",
+        path.display(),
+        page.len() as f64 / 1024.0,
+        plots.len(),
+        input.display(),
+        started.elapsed().as_secs_f64(),
+        if rec.truncated() {
+            " (truncated recording)"
+        } else {
+            ""
+        }
+    );
+    Ok(ReportOutput {
+        path,
+        bytes: page.len(),
+        plots,
+    })
+}

@@ -1,0 +1,944 @@
+//! A hilrig recording read back as data: per-topic tables of the JSON fields with their units,
+//! the run's metadata, and what the file lacks (truncated, samples the logger dropped).
+//!
+//! It exists so every tool that works on a recording — `hilrig export`, `hilrig report`, and
+//! later replay and identification — reads it one way. The file is read linearly, record by
+//! record, never only through the summary index: a logger that was killed leaves no summary
+//! and no footer, and every complete chunk before the cut must still count. Reading stops at
+//! the first damaged record; [`Recording::end`] says why, and what came before is kept.
+//!
+//! Each message is a JSON object (the logger's `records.rs`); its fields become the columns of
+//! its topic's [`Table`], in the order the schema lists them, numbers as `f64` (JSON `null`,
+//! which the logger writes for a non-finite float, reads as NaN), strings as text, and a numeric
+//! array `name: [a, b, …]` as columns `name_0`, `name_1`, …. Units come from the field names,
+//! the project's convention: `speed_mps` is in m/s, `shaft_torque_nm` in N·m ([`unit_of`]).
+
+use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
+use std::borrow::Cow;
+use std::collections::{BTreeMap, HashMap};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// The vehicle state, every tick.
+pub const TOPIC_STATE: &str = "/plant/state";
+/// Rig state changes (running, stopped, fault) with their reasons.
+pub const TOPIC_STATUS: &str = "/rig/status";
+/// Live timing counters (realtime runs only, 10 Hz).
+pub const TOPIC_TIMING: &str = "/plant/timing";
+
+/// The command topic of an axle.
+pub fn command_topic(axle: &str) -> String {
+    format!("/axle/{axle}/command")
+}
+
+/// The feedback topic of an axle (present only for axles with a unit).
+pub fn feedback_topic(axle: &str) -> String {
+    format!("/axle/{axle}/feedback")
+}
+
+/// Why a file could not be opened as a recording. Each names the file and the reason.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    /// The file could not be read at all.
+    #[error("cannot read '{path}': {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The file is not MCAP.
+    #[error("'{path}' is not an MCAP file: {reason}")]
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+        /// Why not.
+        reason: String,
+    },
+    /// The file is MCAP, but not written by a hilrig logger.
+    #[error("'{path}' is not a hilrig recording: {reason}")]
+    NotHilrig {
+        /// The file.
+        path: PathBuf,
+        /// Why not.
+        reason: String,
+    },
+}
+
+/// How the file ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FileEnd {
+    /// Footer and end magic present: the logger finished the file.
+    Complete,
+    /// Reading stopped early; every message before this point is in the tables.
+    Truncated {
+        /// Why reading stopped, for people.
+        reason: String,
+    },
+}
+
+/// One axle as the recording's metadata lists it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxleInfo {
+    /// Axle id (`[[axle]] id`).
+    pub id: String,
+    /// Id of the unit driving it; `None` when undriven.
+    pub unit: Option<String>,
+}
+
+/// What the `hilrig` metadata record says about the run. Missing keys are `None`/empty.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunInfo {
+    /// Rig name.
+    pub rig: Option<String>,
+    /// `lockstep` or `realtime`.
+    pub mode: Option<String>,
+    /// Plant tick rate, Hz.
+    pub rate_hz: Option<f64>,
+    /// The axles in config order.
+    pub axles: Vec<AxleInfo>,
+    /// Where the config came from (`builtin:awd-car`, a path).
+    pub config: Option<String>,
+    /// The rig config's text as the logger stored it.
+    pub config_text: Option<String>,
+    /// Hash of the config text (16 hex digits).
+    pub config_hash: Option<String>,
+    /// `hilrig X.Y.Z` of the logger.
+    pub software_version: Option<String>,
+    /// Wire schema version.
+    pub schema_version: Option<String>,
+    /// Host the logger ran on.
+    pub host: Option<String>,
+    /// Wall-clock start of the recording, s since the Unix epoch.
+    pub start_time_unix_s: Option<f64>,
+}
+
+/// The values of one column, one per row of its table.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Values {
+    /// Numbers; NaN where the message had `null`, a non-number, or no such field.
+    Number(Vec<f64>),
+    /// Text; empty where the message had no such field.
+    Text(Vec<String>),
+}
+
+impl Values {
+    fn len(&self) -> usize {
+        match self {
+            Values::Number(v) => v.len(),
+            Values::Text(v) => v.len(),
+        }
+    }
+}
+
+/// One field of a topic over the whole recording.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Column {
+    /// JSON field name (`speed_mps`; `late_feedback_0` for element 0 of an array field).
+    pub name: String,
+    /// Unit symbol from the field name's suffix (`m/s`), `None` for dimensionless fields,
+    /// counts and codes.
+    pub unit: Option<&'static str>,
+    /// The schema's description of the field (the logger writes the unit and meaning there).
+    pub description: String,
+    /// One value per row.
+    pub values: Values,
+}
+
+impl Column {
+    /// The numbers, or `None` for a text column.
+    pub fn numbers(&self) -> Option<&[f64]> {
+        match &self.values {
+            Values::Number(v) => Some(v),
+            Values::Text(_) => None,
+        }
+    }
+}
+
+/// Every message of one topic: row `i` is the topic's `i`-th message in file order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// Topic name (`/plant/state`).
+    pub topic: String,
+    /// Schema name (`hilrig.PlantState`), empty without a schema.
+    pub schema_name: String,
+    /// Log time of each row, ns of simulated time.
+    pub log_time_ns: Vec<u64>,
+    /// The fields, in schema order, then in the order they first appeared.
+    pub columns: Vec<Column>,
+    /// Messages that were not a JSON object (counted, not in the rows).
+    pub undecodable: u64,
+    index: HashMap<String, usize>,
+    /// Column of each field position in the last message.
+    layout: Vec<usize>,
+}
+
+impl Table {
+    fn new(topic: &str, schema_name: &str) -> Table {
+        Table {
+            topic: topic.to_string(),
+            schema_name: schema_name.to_string(),
+            log_time_ns: Vec::new(),
+            columns: Vec::new(),
+            undecodable: 0,
+            index: HashMap::new(),
+            layout: Vec::new(),
+        }
+    }
+
+    /// Number of rows (messages).
+    pub fn len(&self) -> usize {
+        self.log_time_ns.len()
+    }
+
+    /// True without rows.
+    pub fn is_empty(&self) -> bool {
+        self.log_time_ns.is_empty()
+    }
+
+    /// The column named `name`.
+    pub fn column(&self, name: &str) -> Option<&Column> {
+        self.index.get(name).map(|&i| &self.columns[i])
+    }
+
+    /// The numbers of column `name`, if it exists and is numeric.
+    pub fn numbers(&self, name: &str) -> Option<&[f64]> {
+        self.column(name).and_then(Column::numbers)
+    }
+
+    /// Log times in s.
+    pub fn times_s(&self) -> Vec<f64> {
+        self.log_time_ns.iter().map(|&t| t as f64 * 1e-9).collect()
+    }
+
+    /// A table with numeric columns `names`, for other modules' tests.
+    #[cfg(test)]
+    pub(crate) fn for_tests(topic: &str, names: &[&str]) -> Table {
+        let mut t = Table::new(topic, "");
+        for n in names {
+            t.add_column(n, "", false);
+        }
+        t
+    }
+
+    /// Appends one row per value to a one-column table (log time = row index, ms).
+    #[cfg(test)]
+    pub(crate) fn push_numbers_for_tests(&mut self, values: &[f64]) {
+        let name = self.columns[0].name.clone();
+        for (i, &v) in values.iter().enumerate() {
+            self.push_row(
+                i as u64 * 1_000_000,
+                &[(Cow::Borrowed(name.as_str()), Field::Number(v))],
+            );
+        }
+    }
+
+    fn add_column(&mut self, name: &str, description: &str, text: bool) -> usize {
+        if let Some(&i) = self.index.get(name) {
+            return i;
+        }
+        let rows = self.log_time_ns.len();
+        let values = if text {
+            Values::Text(vec![String::new(); rows])
+        } else {
+            Values::Number(vec![f64::NAN; rows])
+        };
+        self.columns.push(Column {
+            name: name.to_string(),
+            unit: unit_of(name).map(|(_, u)| u),
+            description: description.to_string(),
+            values,
+        });
+        self.index.insert(name.to_string(), self.columns.len() - 1);
+        self.columns.len() - 1
+    }
+
+    /// Appends one message's fields as a row.
+    fn push_row(&mut self, log_time_ns: u64, fields: &[(Cow<'_, str>, Field)]) {
+        let row = self.log_time_ns.len();
+        for (position, (name, value)) in fields.iter().enumerate() {
+            match value {
+                Field::Array(items) => {
+                    for (k, item) in items.iter().enumerate() {
+                        let sub = format!("{name}_{k}");
+                        let i = self.column_for(&sub, false);
+                        self.set(i, row, &Field::Number(*item));
+                    }
+                }
+                other => {
+                    // Messages of a topic list their fields in one order: the column at this
+                    // position last time is almost always the one (no hashing).
+                    let guess = self.layout.get(position).copied();
+                    let i = match guess {
+                        Some(i) if self.columns[i].name == name.as_ref() => i,
+                        _ => {
+                            let i = self.column_for(name, matches!(other, Field::Text(_)));
+                            if position < self.layout.len() {
+                                self.layout[position] = i;
+                            } else if position == self.layout.len() {
+                                self.layout.push(i);
+                            }
+                            i
+                        }
+                    };
+                    self.set(i, row, other);
+                }
+            }
+        }
+        // Fields this message lacked.
+        for c in &mut self.columns {
+            match &mut c.values {
+                Values::Number(v) if v.len() == row => v.push(f64::NAN),
+                Values::Text(v) if v.len() == row => v.push(String::new()),
+                _ => {}
+            }
+        }
+        self.log_time_ns.push(log_time_ns);
+    }
+
+    fn column_for(&mut self, name: &str, text: bool) -> usize {
+        match self.index.get(name) {
+            Some(&i) => i,
+            None => self.add_column(name, "", text),
+        }
+    }
+
+    fn set(&mut self, i: usize, row: usize, value: &Field) {
+        let column = &mut self.columns[i];
+        if column.values.len() > row {
+            return; // a repeated key: the first one counts
+        }
+        match (&mut column.values, value) {
+            (Values::Number(v), Field::Number(x)) => v.push(*x),
+            (Values::Number(v), _) => v.push(f64::NAN),
+            (Values::Text(v), Field::Text(s)) => v.push(s.clone()),
+            (Values::Text(v), Field::Number(x)) if x.is_finite() => v.push(x.to_string()),
+            (Values::Text(v), _) => v.push(String::new()),
+        }
+    }
+}
+
+/// A recording, read.
+#[derive(Clone, Debug)]
+pub struct Recording {
+    /// The file.
+    pub path: PathBuf,
+    /// Its size, bytes.
+    pub file_bytes: u64,
+    /// The run, from the `hilrig` metadata record.
+    pub info: RunInfo,
+    /// Every metadata record by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Samples the logger lost per topic (`hilrig.dropped_samples`); `None` when the record is
+    /// missing (a truncated file: the logger writes it last).
+    pub dropped: Option<BTreeMap<String, u64>>,
+    /// One table per JSON channel, in channel order.
+    pub tables: Vec<Table>,
+    /// How the file ended.
+    pub end: FileEnd,
+    /// Things that were skipped, for people (channels that are not JSON, …).
+    pub notes: Vec<String>,
+}
+
+impl Recording {
+    /// Reads `path` whole. Fails only when the file cannot be read, is not MCAP, or is not a
+    /// hilrig recording; a truncated or damaged tail is reported in [`Recording::end`].
+    pub fn open(path: &Path) -> Result<Recording, OpenError> {
+        let bytes = std::fs::read(path).map_err(|source| OpenError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Recording::from_bytes(path, &bytes)
+    }
+
+    /// Reads a recording from its bytes; `path` names it in messages.
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, OpenError> {
+        let not_mcap = |reason: String| OpenError::NotMcap {
+            path: path.to_path_buf(),
+            reason,
+        };
+        if bytes.len() < mcap::MAGIC.len() || &bytes[..mcap::MAGIC.len()] != mcap::MAGIC {
+            return Err(not_mcap(if bytes.is_empty() {
+                "the file is empty".to_string()
+            } else {
+                "it does not start with the MCAP magic bytes".to_string()
+            }));
+        }
+        let reader = mcap::read::ChunkFlattener::new(bytes)
+            .map_err(|e| not_mcap(format!("cannot start reading: {e}")))?;
+
+        let mut schemas: HashMap<u16, (String, String, Vec<u8>)> = HashMap::new();
+        // channel id → table index (None: skipped channel)
+        let mut channels: HashMap<u16, Option<usize>> = HashMap::new();
+        let mut tables: Vec<Table> = Vec::new();
+        let mut metadata = BTreeMap::new();
+        let mut notes = Vec::new();
+        let mut end = FileEnd::Complete;
+        let mut messages = 0u64;
+        let mut unknown_channel_messages = 0u64;
+        for (index, record) in reader.enumerate() {
+            let record = match record {
+                Ok(r) => r,
+                Err(e) => {
+                    if index == 0 {
+                        return Err(not_mcap(format!("its first record is unreadable: {e}")));
+                    }
+                    end = FileEnd::Truncated {
+                        reason: match e {
+                            mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc => {
+                                format!(
+                                    "the file ends in the middle of a {} after {messages} \
+                                     messages (no summary or footer: the logger did not \
+                                     finish it)",
+                                    if matches!(e, mcap::McapError::UnexpectedEoc) {
+                                        "chunk"
+                                    } else {
+                                        "record"
+                                    }
+                                )
+                            }
+                            other => format!("reading stopped after {messages} messages: {other}"),
+                        },
+                    };
+                    break;
+                }
+            };
+            match record {
+                mcap::records::Record::Schema { header, data } => {
+                    schemas.entry(header.id).or_insert((
+                        header.name,
+                        header.encoding,
+                        data.into_owned(),
+                    ));
+                }
+                mcap::records::Record::Channel(c) => {
+                    if channels.contains_key(&c.id) {
+                        continue; // the summary repeats the channels
+                    }
+                    let schema = schemas.get(&c.schema_id);
+                    if c.message_encoding != "json" {
+                        notes.push(format!(
+                            "topic '{}' skipped: message encoding '{}', not json",
+                            c.topic, c.message_encoding
+                        ));
+                        channels.insert(c.id, None);
+                        continue;
+                    }
+                    let mut table = Table::new(
+                        &c.topic,
+                        schema.map(|(name, _, _)| name.as_str()).unwrap_or(""),
+                    );
+                    if let Some((_, encoding, data)) = schema
+                        && encoding == "jsonschema"
+                    {
+                        for (name, description, text) in schema_fields(data) {
+                            table.add_column(&name, &description, text);
+                        }
+                    }
+                    // A topic split over several channels (same name) fills one table.
+                    let index = match tables.iter().position(|t| t.topic == c.topic) {
+                        Some(i) => i,
+                        None => {
+                            tables.push(table);
+                            tables.len() - 1
+                        }
+                    };
+                    channels.insert(c.id, Some(index));
+                }
+                mcap::records::Record::Message { header, data } => {
+                    messages += 1;
+                    let Some(entry) = channels.get(&header.channel_id) else {
+                        unknown_channel_messages += 1;
+                        continue;
+                    };
+                    let Some(index) = *entry else { continue };
+                    let table = &mut tables[index];
+                    let mut fields: Vec<(Cow<'_, str>, Field)> = Vec::with_capacity(24);
+                    let mut de = serde_json::Deserializer::from_slice(&data);
+                    let ok = (ObjectSeed { out: &mut fields })
+                        .deserialize(&mut de)
+                        .and_then(|_| de.end())
+                        .is_ok();
+                    if ok {
+                        table.push_row(header.log_time, &fields);
+                    } else {
+                        table.undecodable += 1;
+                    }
+                }
+                mcap::records::Record::Metadata(m) => {
+                    metadata.insert(m.name, m.metadata);
+                }
+                _ => {}
+            }
+        }
+        if unknown_channel_messages > 0 {
+            notes.push(format!(
+                "{unknown_channel_messages} messages on channels never defined were skipped"
+            ));
+        }
+        for t in &tables {
+            if t.undecodable > 0 {
+                notes.push(format!(
+                    "topic '{}': {} messages were not JSON objects and were skipped",
+                    t.topic, t.undecodable
+                ));
+            }
+        }
+
+        let hilrig_meta = metadata.get("hilrig");
+        let has_state = tables.iter().any(|t| t.topic == TOPIC_STATE);
+        if hilrig_meta.is_none() && !has_state {
+            return Err(OpenError::NotHilrig {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "it has no 'hilrig' metadata record and no {TOPIC_STATE} topic in JSON \
+                     (topics: {})",
+                    if tables.is_empty() && channels.is_empty() {
+                        "none".to_string()
+                    } else {
+                        let mut names: Vec<&str> =
+                            tables.iter().map(|t| t.topic.as_str()).collect();
+                        if names.is_empty() {
+                            names.push("none in JSON");
+                        }
+                        names.join(", ")
+                    }
+                ),
+            });
+        }
+        let info = run_info(hilrig_meta, &tables);
+        let dropped = metadata.get("hilrig.dropped_samples").map(|m| {
+            m.iter()
+                .map(|(k, v)| (k.clone(), v.trim().parse::<u64>().unwrap_or(0)))
+                .collect()
+        });
+        Ok(Recording {
+            path: path.to_path_buf(),
+            file_bytes: bytes.len() as u64,
+            info,
+            metadata,
+            dropped,
+            tables,
+            end,
+            notes,
+        })
+    }
+
+    /// The table of `topic`.
+    pub fn table(&self, topic: &str) -> Option<&Table> {
+        self.tables.iter().find(|t| t.topic == topic)
+    }
+
+    /// True when the file did not end properly.
+    pub fn truncated(&self) -> bool {
+        self.end != FileEnd::Complete
+    }
+
+    /// Plant tick period, s: from the metadata's `rate_hz`, else from `/plant/state`'s tick
+    /// and time columns. `None` when neither tells.
+    pub fn period_s(&self) -> Option<f64> {
+        if let Some(rate) = self.info.rate_hz.filter(|r| r.is_finite() && *r > 0.0) {
+            return Some(1.0 / rate);
+        }
+        let state = self.table(TOPIC_STATE)?;
+        let ticks = state.numbers("tick")?;
+        let n = state.len();
+        if n < 2 {
+            return None;
+        }
+        let dt = (state.log_time_ns[n - 1] as f64 - state.log_time_ns[0] as f64) * 1e-9;
+        let dn = ticks[n - 1] - ticks[0];
+        (dn > 0.0 && dt > 0.0).then(|| dt / dn)
+    }
+
+    /// Messages in all tables.
+    pub fn message_count(&self) -> usize {
+        self.tables.iter().map(Table::len).sum()
+    }
+}
+
+fn run_info(meta: Option<&BTreeMap<String, String>>, tables: &[Table]) -> RunInfo {
+    let get = |key: &str| {
+        meta.and_then(|m| m.get(key))
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+    };
+    let axles = match get("axles") {
+        Some(text) => text
+            .split(',')
+            .filter(|s| !s.trim().is_empty())
+            .map(|entry| {
+                let (id, unit) = entry.split_once(':').unwrap_or((entry, ""));
+                AxleInfo {
+                    id: id.trim().to_string(),
+                    unit: Some(unit.trim().to_string()).filter(|u| !u.is_empty()),
+                }
+            })
+            .collect(),
+        // Without metadata, the axles are the command topics, driven if they have feedback.
+        None => tables
+            .iter()
+            .filter_map(|t| {
+                t.topic
+                    .strip_prefix("/axle/")
+                    .and_then(|r| r.strip_suffix("/command"))
+            })
+            .map(|id| AxleInfo {
+                id: id.to_string(),
+                unit: tables
+                    .iter()
+                    .any(|t| t.topic == feedback_topic(id))
+                    .then(|| id.to_string()),
+            })
+            .collect(),
+    };
+    RunInfo {
+        rig: get("rig"),
+        mode: get("mode"),
+        rate_hz: get("rate_hz").and_then(|s| s.parse().ok()),
+        axles,
+        config: get("config"),
+        config_text: meta.and_then(|m| m.get("config_text")).cloned(),
+        config_hash: get("config_hash"),
+        software_version: get("software_version"),
+        schema_version: get("schema_version"),
+        host: get("host"),
+        start_time_unix_s: get("start_time_unix_s").and_then(|s| s.parse().ok()),
+    }
+}
+
+/// Unit suffixes of field names, longest match first, with their symbols.
+const UNIT_SUFFIXES: &[(&str, &str)] = &[
+    ("_radps2", "rad/s²"),
+    ("_radps", "rad/s"),
+    ("_mps2", "m/s²"),
+    ("_mps", "m/s"),
+    ("_kmh", "km/h"),
+    ("_rpm", "rpm"),
+    ("_kgm2", "kg·m²"),
+    ("_kgpm3", "kg/m³"),
+    ("_kwh", "kWh"),
+    ("_kw", "kW"),
+    ("_nm", "N·m"),
+    ("_kn", "kN"),
+    ("_n", "N"),
+    ("_kj", "kJ"),
+    ("_j", "J"),
+    ("_w", "W"),
+    ("_ns", "ns"),
+    ("_us", "µs"),
+    ("_ms", "ms"),
+    ("_s", "s"),
+    ("_hz", "Hz"),
+    ("_km", "km"),
+    ("_m2", "m²"),
+    ("_m", "m"),
+    ("_kg", "kg"),
+];
+
+/// The unit a field name declares by its suffix: `speed_mps` → `("speed", "m/s")`,
+/// `shaft_torque_nm` → `("shaft_torque", "N·m")`. `None` for names without one (`pedal`, `slip`,
+/// `tick`: dimensionless, counts, codes).
+pub fn unit_of(field: &str) -> Option<(&str, &'static str)> {
+    UNIT_SUFFIXES.iter().find_map(|(suffix, unit)| {
+        field
+            .strip_suffix(suffix)
+            .filter(|stem| !stem.is_empty())
+            .map(|stem| (stem, *unit))
+    })
+}
+
+/// One JSON value of a message field, as the tables keep it.
+#[derive(Clone, Debug, PartialEq)]
+enum Field {
+    Number(f64),
+    Text(String),
+    Array(Vec<f64>),
+    Other,
+}
+
+/// Deserializes one JSON object into `(key, value)` pairs, in document order (a map would sort
+/// them), borrowing keys from the input where it can.
+struct ObjectSeed<'a, 'de> {
+    out: &'a mut Vec<(Cow<'de, str>, Field)>,
+}
+
+impl<'de> DeserializeSeed<'de> for ObjectSeed<'_, 'de> {
+    type Value = ();
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for ObjectSeed<'_, 'de> {
+    type Value = ();
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a JSON object")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        while let Some(key) = map.next_key::<Key<'de>>()? {
+            let value = map.next_value::<Field>()?;
+            self.out.push((key.0, value));
+        }
+        Ok(())
+    }
+}
+
+struct Key<'de>(Cow<'de, str>);
+
+impl<'de> de::Deserialize<'de> for Key<'de> {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Key<'de>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a string key")
+            }
+            fn visit_borrowed_str<E: de::Error>(self, v: &'de str) -> Result<Key<'de>, E> {
+                Ok(Key(Cow::Borrowed(v)))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Key<'de>, E> {
+                Ok(Key(Cow::Owned(v.to_string())))
+            }
+        }
+        d.deserialize_str(V)
+    }
+}
+
+impl<'de> de::Deserialize<'de> for Field {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Field;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a JSON value")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Field, E> {
+                Ok(Field::Number(v))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Field, E> {
+                Ok(Field::Number(v as f64))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Field, E> {
+                Ok(Field::Number(v as f64))
+            }
+            fn visit_bool<E>(self, v: bool) -> Result<Field, E> {
+                Ok(Field::Number(if v { 1.0 } else { 0.0 }))
+            }
+            fn visit_unit<E>(self) -> Result<Field, E> {
+                Ok(Field::Number(f64::NAN))
+            }
+            fn visit_none<E>(self) -> Result<Field, E> {
+                Ok(Field::Number(f64::NAN))
+            }
+            fn visit_str<E>(self, v: &str) -> Result<Field, E> {
+                Ok(Field::Text(v.to_string()))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Field, A::Error> {
+                let mut items = Vec::new();
+                while let Some(item) = seq.next_element::<Field>()? {
+                    items.push(match item {
+                        Field::Number(x) => x,
+                        _ => f64::NAN,
+                    });
+                }
+                Ok(Field::Array(items))
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Field, A::Error> {
+                while map.next_entry::<IgnoredAny, IgnoredAny>()?.is_some() {}
+                Ok(Field::Other)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// The fields a JSON Schema's `properties` lists, in order: (name, description, is text).
+/// Array-typed fields are left out (their length shows only in the messages). A schema that is
+/// not such an object yields nothing.
+fn schema_fields(schema: &[u8]) -> Vec<(String, String, bool)> {
+    let mut entries: Vec<(String, serde_json::Value)> = Vec::new();
+    let mut de = serde_json::Deserializer::from_slice(schema);
+    if (SchemaSeed { out: &mut entries })
+        .deserialize(&mut de)
+        .is_err()
+    {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for (name, prop) in entries {
+        let types: Vec<&str> = match &prop["type"] {
+            serde_json::Value::String(s) => vec![s.as_str()],
+            serde_json::Value::Array(a) => a.iter().filter_map(|v| v.as_str()).collect(),
+            _ => Vec::new(),
+        };
+        if types.contains(&"array") || types.contains(&"object") {
+            continue;
+        }
+        let description = prop["description"].as_str().unwrap_or("").to_string();
+        out.push((name, description, types == ["string"]));
+    }
+    out
+}
+
+/// The top-level schema object: finds `properties` and hands it to [`PropertiesSeed`].
+struct SchemaSeed<'a> {
+    out: &'a mut Vec<(String, serde_json::Value)>,
+}
+
+impl<'de> DeserializeSeed<'de> for SchemaSeed<'_> {
+    type Value = ();
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for SchemaSeed<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a JSON Schema object")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        while let Some(key) = map.next_key::<Key<'de>>()? {
+            if key.0 == "properties" {
+                map.next_value_seed(PropertiesSeed {
+                    out: &mut *self.out,
+                })?;
+            } else {
+                map.next_value::<IgnoredAny>()?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A schema's `properties` object, in document order.
+struct PropertiesSeed<'a> {
+    out: &'a mut Vec<(String, serde_json::Value)>,
+}
+
+impl<'de> DeserializeSeed<'de> for PropertiesSeed<'_> {
+    type Value = ();
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for PropertiesSeed<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a JSON object of properties")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        while let Some(key) = map.next_key::<Key<'de>>()? {
+            let value = map.next_value::<serde_json::Value>()?;
+            self.out.push((key.0.into_owned(), value));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_come_from_the_suffix() {
+        assert_eq!(unit_of("speed_mps"), Some(("speed", "m/s")));
+        assert_eq!(unit_of("accel_mps2"), Some(("accel", "m/s²")));
+        assert_eq!(
+            unit_of("shaft_speed_setpoint_radps"),
+            Some(("shaft_speed_setpoint", "rad/s"))
+        );
+        assert_eq!(unit_of("shaft_torque_nm"), Some(("shaft_torque", "N·m")));
+        assert_eq!(unit_of("fz_n"), Some(("fz", "N")));
+        assert_eq!(unit_of("time_s"), Some(("time", "s")));
+        assert_eq!(unit_of("compute_max_ns"), Some(("compute_max", "ns")));
+        assert_eq!(
+            unit_of("dyno_energy_absorbed_j"),
+            Some(("dyno_energy_absorbed", "J"))
+        );
+        assert_eq!(unit_of("distance_m"), Some(("distance", "m")));
+        assert_eq!(unit_of("pedal"), None);
+        assert_eq!(unit_of("deadline_misses"), None);
+        assert_eq!(unit_of("_s"), None);
+    }
+
+    #[test]
+    fn floats_read_back_bit_for_bit() {
+        // The logger prints shortest round-trip floats; each must parse to the very same f64.
+        let mut x = 0.1234567890123_f64;
+        for i in 0..20_000 {
+            x = x * 1.000_123_456_7 + (i as f64) * 1e-7 - 0.5e-3;
+            let text = format!("{{\"v\":{x}}}");
+            let mut fields = Vec::new();
+            let mut de = serde_json::Deserializer::from_str(&text);
+            ObjectSeed { out: &mut fields }
+                .deserialize(&mut de)
+                .unwrap();
+            assert_eq!(fields[0].1, Field::Number(x), "{text}");
+        }
+    }
+
+    #[test]
+    fn schema_order_is_kept() {
+        let schema = br#"{"type":"object","properties":{"tick":{"type":"integer","description":"plant tick"},"b_m":{"type":["number","null"],"description":"m"},"a":{"type":"array"},"reason":{"type":"string","description":""}}}"#;
+        let fields = schema_fields(schema);
+        assert_eq!(
+            fields,
+            vec![
+                ("tick".to_string(), "plant tick".to_string(), false),
+                ("b_m".to_string(), "m".to_string(), false),
+                ("reason".to_string(), String::new(), true),
+            ]
+        );
+        assert!(schema_fields(b"not json").is_empty());
+        assert!(schema_fields(b"[1,2]").is_empty());
+    }
+
+    #[test]
+    fn rows_keep_order_nulls_arrays_and_missing_fields() {
+        let mut t = Table::new("/x", "");
+        for (time, text) in [
+            (1u64, r#"{"b":1,"a_s":null,"arr":[1,2],"why":"x,y"}"#),
+            (2, r#"{"a_s":2.5,"new":7}"#),
+        ] {
+            let mut fields = Vec::new();
+            let mut de = serde_json::Deserializer::from_str(text);
+            ObjectSeed { out: &mut fields }
+                .deserialize(&mut de)
+                .unwrap();
+            t.push_row(time, &fields);
+        }
+        let names: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["b", "a_s", "arr_0", "arr_1", "why", "new"]);
+        assert_eq!(t.numbers("b").unwrap()[0], 1.0);
+        assert!(t.numbers("b").unwrap()[1].is_nan());
+        assert!(t.numbers("a_s").unwrap()[0].is_nan());
+        assert_eq!(t.numbers("a_s").unwrap()[1], 2.5);
+        assert_eq!(t.numbers("arr_1").unwrap()[0], 2.0);
+        assert!(t.numbers("new").unwrap()[0].is_nan());
+        assert_eq!(t.column("a_s").unwrap().unit, Some("s"));
+        match &t.column("why").unwrap().values {
+            Values::Text(v) => assert_eq!(v, &["x,y".to_string(), String::new()]),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(t.log_time_ns, [1, 2]);
+    }
+
+    #[test]
+    fn foreign_and_broken_files_are_refused_with_the_reason() {
+        let p = Path::new("x.mcap");
+        let e = Recording::from_bytes(p, b"").unwrap_err().to_string();
+        assert!(e.contains("'x.mcap'") && e.contains("empty"), "{e}");
+        let e = Recording::from_bytes(p, b"hello world, not mcap")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not an MCAP file"), "{e}");
+        // Just the magic: MCAP, but nothing in it.
+        let e = Recording::from_bytes(p, mcap::MAGIC)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("x.mcap"), "{e}");
+    }
+}

@@ -1,0 +1,543 @@
+//! Tests on small recordings written here with the `mcap` crate, laid out as the logger lays
+//! its files out (JSON messages, JSON Schemas, `hilrig` metadata), with figures small enough to
+//! compute by hand.
+
+use crate::csv;
+use crate::html;
+use crate::metrics;
+use crate::recording::{FileEnd, OpenError, Recording};
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+/// 10 Hz: Δt = 0.1 s.
+const RATE_HZ: f64 = 10.0;
+
+struct Writer {
+    out: mcap::Writer<Cursor<Vec<u8>>>,
+    channels: BTreeMap<String, u16>,
+    sequence: u32,
+}
+
+impl Writer {
+    fn new(chunk_bytes: u64) -> Writer {
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(chunk_bytes))
+            .profile("");
+        Writer {
+            out: mcap::Writer::with_options(Cursor::new(Vec::new()), options).unwrap(),
+            channels: BTreeMap::new(),
+            sequence: 0,
+        }
+    }
+
+    /// A JSON channel whose schema lists `fields` (name, JSON type).
+    fn channel(&mut self, topic: &str, schema: &str, fields: &[(&str, &str)]) {
+        let props: Vec<String> = fields
+            .iter()
+            .map(|(n, t)| format!("\"{n}\":{{\"type\":\"{t}\",\"description\":\"\"}}"))
+            .collect();
+        let text = format!(
+            "{{\"type\":\"object\",\"title\":\"{schema}\",\"properties\":{{{}}}}}",
+            props.join(",")
+        );
+        let sid = self
+            .out
+            .add_schema(schema, "jsonschema", text.as_bytes())
+            .unwrap();
+        let cid = self
+            .out
+            .add_channel(sid, topic, "json", &BTreeMap::new())
+            .unwrap();
+        self.channels.insert(topic.to_string(), cid);
+    }
+
+    fn message(&mut self, topic: &str, time_s: f64, json: &str) {
+        let t = (time_s * 1e9).round() as u64;
+        self.out
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: self.channels[topic],
+                    sequence: self.sequence,
+                    log_time: t,
+                    publish_time: t,
+                },
+                json.as_bytes(),
+            )
+            .unwrap();
+        self.sequence += 1;
+    }
+
+    fn metadata(&mut self, name: &str, entries: &[(&str, &str)]) {
+        self.out
+            .write_metadata(&mcap::records::Metadata {
+                name: name.to_string(),
+                metadata: entries
+                    .iter()
+                    .map(|(k, v)| (k.to_string(), v.to_string()))
+                    .collect(),
+            })
+            .unwrap();
+    }
+
+    fn finish(mut self) -> Vec<u8> {
+        self.out.finish().unwrap();
+        self.out.into_inner().into_inner()
+    }
+}
+
+/// A config the recording can carry: the built-in car starting at 36 km/h (10 m/s) on the
+/// accel-brake cycle (longer than the 0.4 s recorded).
+fn config_text() -> String {
+    let base = hilrig_config::BUILTIN_RIGS
+        .iter()
+        .find(|(n, _)| *n == "awd-car")
+        .unwrap()
+        .1;
+    let text = base
+        .replace(
+            "cycle = \"builtin:hilrig-default\"",
+            "cycle = \"builtin:accel-brake\"",
+        )
+        .replace("initial_speed_kmh = 0.0", "initial_speed_kmh = 36");
+    assert!(text.contains("initial_speed_kmh = 36"));
+    assert!(hilrig_config::parse(&text, "t", None).is_ok());
+    text
+}
+
+/// Four ticks at 10 Hz of a two-axle rig: `front` driven by unit `fu`, `rear` undriven. The
+/// rig faults at 0.3 s. With `config`, the metadata carries a config text.
+fn synthetic(config: bool) -> Vec<u8> {
+    let mut w = Writer::new(1 << 20);
+    let number = "number";
+    let integer = "integer";
+    w.channel(
+        "/plant/state",
+        "hilrig.PlantState",
+        &[
+            ("tick", integer),
+            ("time_s", number),
+            ("rig_state", integer),
+            ("speed_mps", number),
+            ("distance_m", number),
+            ("accel_mps2", number),
+            ("pedal", number),
+            ("brake", number),
+            ("target_speed_mps", number),
+            ("deadline_misses", integer),
+            ("late_feedback", integer),
+        ],
+    );
+    w.channel(
+        "/rig/status",
+        "hilrig.RigStatus",
+        &[
+            ("state", integer),
+            ("fault_count", integer),
+            ("tick", integer),
+            ("time_s", number),
+            ("reason", "string"),
+        ],
+    );
+    w.channel(
+        "/plant/timing",
+        "hilrig.PlantTiming",
+        &[
+            ("tick", integer),
+            ("time_s", number),
+            ("deadline_misses", integer),
+            ("late_feedback", "array"),
+            ("wake_lateness_max_ns", integer),
+            ("compute_max_ns", integer),
+            ("round_trip_max_ns", integer),
+        ],
+    );
+    let command_fields = [
+        ("tick", integer),
+        ("time_s", number),
+        ("rig_state", integer),
+        ("shaft_speed_setpoint_radps", number),
+        ("omega_radps", number),
+        ("slip", number),
+        ("fz_n", number),
+        ("brake_torque_nm", number),
+    ];
+    w.channel("/axle/front/command", "hilrig.AxleCommand", &command_fields);
+    w.channel("/axle/rear/command", "hilrig.AxleCommand", &command_fields);
+    w.channel(
+        "/axle/front/feedback",
+        "hilrig.AxleFeedback",
+        &[
+            ("tick_echo", integer),
+            ("shaft_speed_radps", number),
+            ("shaft_torque_nm", number),
+            ("consumed_tick", integer),
+        ],
+    );
+    let text = config_text();
+    let mut meta = vec![
+        ("rig", "synth"),
+        ("mode", "lockstep"),
+        ("rate_hz", "10"),
+        ("axles", "front:fu,rear:"),
+        ("config_hash", "0123456789abcdef"),
+        ("software_version", "hilrig test"),
+        ("start_time_unix_s", "1700000000.5"),
+    ];
+    if config {
+        meta.push(("config_text", &text));
+    }
+    w.metadata("hilrig", &meta);
+
+    w.message(
+        "/rig/status",
+        0.0,
+        r#"{"state":2,"fault_count":0,"tick":0,"time_s":0,"reason":"running"}"#,
+    );
+    let speed = [10.5, 11.0, 11.0, 10.0];
+    let accel = [5.0, 5.0, 0.0, -10.0];
+    let target = [9.5, 10.5, 12.0, 11.0];
+    let misses = [0, 0, 1, 3];
+    let late = [0, 1, 1, 2];
+    let torque = [100.0, 50.0, -20.0, -40.0];
+    let shaft = [10.0, 20.0, 20.0, 10.0];
+    let brake = [0.0, 0.0, 100.0, 200.0];
+    let omega = [30.0, 30.0, -30.0, 20.0];
+    let slip = [0.01, -0.05, 0.02, 0.0];
+    for k in 0..4 {
+        let t = (k + 1) as f64 / RATE_HZ;
+        w.message(
+            "/plant/state",
+            t,
+            &format!(
+                "{{\"tick\":{k},\"time_s\":{t},\"rig_state\":2,\"speed_mps\":{},\"distance_m\":{},\
+                 \"accel_mps2\":{},\"pedal\":0.5,\"brake\":null,\"target_speed_mps\":{},\
+                 \"deadline_misses\":{},\"late_feedback\":{}}}",
+                speed[k], k as f64, accel[k], target[k], misses[k], late[k]
+            ),
+        );
+        for axle in ["front", "rear"] {
+            let b = if axle == "front" { brake[k] } else { 0.0 };
+            w.message(
+                &format!("/axle/{axle}/command"),
+                t,
+                &format!(
+                    "{{\"tick\":{k},\"time_s\":{t},\"rig_state\":2,\"shaft_speed_setpoint_radps\":{},\
+                     \"omega_radps\":{},\"slip\":{},\"fz_n\":5000,\"brake_torque_nm\":{b}}}",
+                    shaft[k], omega[k], slip[k]
+                ),
+            );
+        }
+        w.message(
+            "/axle/front/feedback",
+            t,
+            &format!(
+                "{{\"tick_echo\":{k},\"shaft_speed_radps\":{},\"shaft_torque_nm\":{},\"consumed_tick\":{}}}",
+                shaft[k],
+                torque[k],
+                k + 1
+            ),
+        );
+        if k == 2 {
+            w.message(
+                "/rig/status",
+                t,
+                r#"{"state":5,"fault_count":1,"tick":2,"time_s":0.3,"reason":"unit \"fu\" left the rig (fault, watchdog)"}"#,
+            );
+            w.message(
+                "/plant/timing",
+                t,
+                r#"{"tick":2,"time_s":0.3,"deadline_misses":1,"late_feedback":[1,0],"wake_lateness_max_ns":1500,"compute_max_ns":800,"round_trip_max_ns":2500}"#,
+            );
+        }
+    }
+    // The terminal command repeats the last tick, stopped: not counted in the brake energy.
+    w.message(
+        "/axle/front/command",
+        0.4,
+        r#"{"tick":4,"time_s":0.4,"rig_state":5,"shaft_speed_setpoint_radps":10,"omega_radps":20,"slip":0.9,"fz_n":5000,"brake_torque_nm":500}"#,
+    );
+    w.metadata(
+        "hilrig.dropped_samples",
+        &[("/plant/state", "0"), ("/axle/front/feedback", "2")],
+    );
+    w.finish()
+}
+
+fn open(bytes: &[u8]) -> Recording {
+    Recording::from_bytes(Path::new("synthetic.mcap"), bytes).unwrap()
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0)
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("hilrig-report-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn tables_hold_every_message_with_units_and_metadata() {
+    let rec = open(&synthetic(true));
+    assert_eq!(rec.end, FileEnd::Complete);
+    let state = rec.table("/plant/state").unwrap();
+    assert_eq!(state.len(), 4);
+    assert_eq!(
+        state.numbers("speed_mps").unwrap(),
+        [10.5, 11.0, 11.0, 10.0]
+    );
+    assert!(state.numbers("brake").unwrap().iter().all(|b| b.is_nan()));
+    assert_eq!(state.column("speed_mps").unwrap().unit, Some("m/s"));
+    assert_eq!(state.column("pedal").unwrap().unit, None);
+    assert_eq!(
+        state.log_time_ns,
+        [100_000_000, 200_000_000, 300_000_000, 400_000_000]
+    );
+    assert_eq!(rec.table("/axle/front/command").unwrap().len(), 5);
+    let timing = rec.table("/plant/timing").unwrap();
+    assert_eq!(timing.numbers("late_feedback_0").unwrap(), [1.0]);
+    assert_eq!(timing.numbers("late_feedback_1").unwrap(), [0.0]);
+    assert_eq!(rec.info.rig.as_deref(), Some("synth"));
+    assert_eq!(rec.info.rate_hz, Some(10.0));
+    assert_eq!(rec.info.axles.len(), 2);
+    assert_eq!(rec.info.axles[0].unit.as_deref(), Some("fu"));
+    assert_eq!(rec.info.axles[1].unit, None);
+    assert_eq!(rec.period_s(), Some(0.1));
+    let dropped = rec.dropped.as_ref().unwrap();
+    assert_eq!(dropped["/axle/front/feedback"], 2);
+}
+
+#[test]
+fn metrics_match_hand_computed_values() {
+    // Speed at each tick's start: 10 (initial, from the config), 10.5, 11, 11; targets 9.5,
+    // 10.5, 12, 11 → errors 0.5, 0, −1, 0 m/s = 1.8, 0, −3.6, 0 km/h.
+    for with_config in [true, false] {
+        let rec = open(&synthetic(with_config));
+        let m = metrics::compute(&rec);
+        let e = m.speed_error.as_ref().unwrap();
+        assert_eq!(e.samples, 4);
+        assert!(close(e.mean_abs_kmh, (1.8 + 3.6) / 4.0), "{e:?}");
+        assert!(close(
+            e.rms_kmh,
+            ((1.8f64.powi(2) + 3.6f64.powi(2)) / 4.0).sqrt()
+        ));
+        assert!(close(e.max_abs_kmh, 3.6));
+        assert!(close(e.max_at_s, 0.2));
+        if with_config {
+            assert!(e.window.contains("accel-brake"), "{}", e.window);
+        } else {
+            // The initial speed comes from the first state less one step of acceleration.
+            assert!(e.window.contains("every tick"), "{}", e.window);
+        }
+        // Front shaft: P = 1000, 1000, −400 W for 0.1 s each in the steps of ticks 1, 2, 3;
+        // the answer to tick 3 (consumed_tick 4) came after the last step and counts nothing.
+        let front = &m.axles[0];
+        assert_eq!(front.axle, "front");
+        assert!(close(front.driving_kwh.unwrap(), 200.0 / 3.6e6));
+        assert!(close(front.braking_kwh.unwrap(), -40.0 / 3.6e6));
+        // Friction brake: (100·30 + 200·20) N·m·rad/s · 0.1 s; the stopped row is left out.
+        assert!(close(front.friction_brake_kwh.unwrap(), 700.0 / 3.6e6));
+        assert!(close(front.peak_torque_nm.unwrap(), 100.0));
+        assert!(close(front.peak_slip.unwrap(), 0.05));
+        assert_eq!(front.feedback_samples, 4);
+        let rear = &m.axles[1];
+        assert_eq!(rear.driving_kwh, None);
+        assert_eq!(rear.friction_brake_kwh, Some(0.0));
+        // Timing and faults.
+        assert_eq!(m.timing.missed_periods, Some(3));
+        assert_eq!(m.timing.late_answers, Some(2));
+        assert!(close(m.timing.wake_lateness_max_us.unwrap(), 1.5));
+        assert_eq!(m.faults.len(), 1);
+        assert!(close(m.faults[0].time_s, 0.3));
+        assert!(m.faults[0].reason.contains("\"fu\""));
+        assert_eq!(m.status.len(), 2);
+        assert_eq!(m.ticks, 4);
+        assert!(close(m.sim_time_s, 0.4));
+    }
+}
+
+#[test]
+fn csv_export_writes_one_quoted_file_per_topic() {
+    let rec = open(&synthetic(true));
+    let dir = temp_dir("csv");
+    let files = csv::export(&rec, &dir).unwrap();
+    assert_eq!(files.len(), 6);
+    let state = std::fs::read_to_string(dir.join("plant_state.csv")).unwrap();
+    let lines: Vec<&str> = state.lines().collect();
+    assert_eq!(
+        lines[0],
+        "time [s],tick,rig_state,speed [m/s],distance [m],accel [m/s²],pedal,brake,\
+         target_speed [m/s],deadline_misses,late_feedback"
+    );
+    assert_eq!(lines.len(), 5);
+    assert_eq!(lines[1], "0.1,0,2,10.5,0,5,0.5,,9.5,0,0");
+    let status = std::fs::read_to_string(dir.join("rig_status.csv")).unwrap();
+    assert!(
+        status.contains("0.3,5,1,2,\"unit \"\"fu\"\" left the rig (fault, watchdog)\"\n"),
+        "{status}"
+    );
+    let timing = std::fs::read_to_string(dir.join("plant_timing.csv")).unwrap();
+    assert!(timing.starts_with(
+        "time [s],tick,deadline_misses,wake_lateness_max [ns],compute_max [ns],\
+         round_trip_max [ns],late_feedback_0,late_feedback_1\n"
+    ));
+    let feedback = std::fs::read_to_string(dir.join("axle_front_feedback.csv")).unwrap();
+    assert!(feedback.starts_with("time [s],tick_echo,shaft_speed [rad/s],shaft_torque [N·m]"));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("metadata.json")).unwrap()).unwrap();
+    assert_eq!(meta["metadata"]["hilrig"]["rig"], "synth");
+    assert_eq!(meta["complete"], true);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn truncated_file_keeps_every_complete_chunk() {
+    // Many small chunks, then the file cut as a killed logger leaves it.
+    let mut w = Writer::new(2048);
+    w.channel(
+        "/plant/state",
+        "hilrig.PlantState",
+        &[("tick", "integer"), ("speed_mps", "number")],
+    );
+    w.metadata("hilrig", &[("rig", "cut"), ("rate_hz", "1000")]);
+    let n = 5000;
+    for k in 0..n {
+        let t = (k + 1) as f64 * 1e-3;
+        w.message(
+            "/plant/state",
+            t,
+            &format!("{{\"tick\":{k},\"speed_mps\":{}}}", k as f64 * 0.5),
+        );
+    }
+    let full = w.finish();
+    let whole = open(&full);
+    assert_eq!(whole.table("/plant/state").unwrap().len(), n);
+    for fraction in [0.3, 0.5, 0.9] {
+        let cut = &full[..(full.len() as f64 * fraction) as usize];
+        let rec = open(cut);
+        assert!(rec.truncated(), "cut at {fraction}");
+        let FileEnd::Truncated { reason } = &rec.end else {
+            unreachable!()
+        };
+        assert!(reason.contains("ends in the middle"), "{reason}");
+        let state = rec.table("/plant/state").unwrap();
+        assert!(!state.is_empty() && state.len() < n, "{} rows", state.len());
+        // What is read is exactly the start of the recording.
+        let ticks = state.numbers("tick").unwrap();
+        assert!(ticks.iter().enumerate().all(|(i, &t)| t == i as f64));
+        assert_eq!(rec.info.rig.as_deref(), Some("cut"));
+        assert_eq!(rec.dropped, None);
+        // Every stage still works on it.
+        let m = metrics::compute(&rec);
+        assert_eq!(m.ticks, state.len());
+        let page = html::render(&rec, &m);
+        assert!(page.contains("Truncated recording"));
+    }
+    // Cut inside the first record: not readable as MCAP.
+    let e = Recording::from_bytes(Path::new("cut.mcap"), &full[..12]).unwrap_err();
+    assert!(
+        matches!(e, OpenError::NotMcap { .. } | OpenError::NotHilrig { .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn foreign_mcap_is_refused_and_other_encodings_are_skipped() {
+    let mut w = Writer::new(1 << 16);
+    w.channel("/camera", "Image", &[("width", "integer")]);
+    w.message("/camera", 0.1, r#"{"width":640}"#);
+    let bytes = w.finish();
+    let e = Recording::from_bytes(Path::new("/data/foreign.mcap"), &bytes).unwrap_err();
+    let text = e.to_string();
+    assert!(matches!(e, OpenError::NotHilrig { .. }), "{text}");
+    assert!(
+        text.contains("/data/foreign.mcap") && text.contains("/camera"),
+        "{text}"
+    );
+
+    // A hilrig recording with an extra protobuf channel and a message that is not JSON.
+    let mut out = mcap::Writer::new(Cursor::new(Vec::new())).unwrap();
+    let sid = out.add_schema("x", "protobuf", b"\x01").unwrap();
+    let proto = out
+        .add_channel(sid, "/proto", "protobuf", &BTreeMap::new())
+        .unwrap();
+    let sid = out.add_schema("s", "jsonschema", b"{}").unwrap();
+    let state = out
+        .add_channel(sid, "/plant/state", "json", &BTreeMap::new())
+        .unwrap();
+    for (channel, data) in [
+        (proto, &b"\x08\x01"[..]),
+        (state, br#"{"tick":0,"speed_mps":1}"#),
+        (state, b"not json"),
+        (state, b"[1,2]"),
+    ] {
+        out.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: 0,
+                log_time: 1,
+                publish_time: 1,
+            },
+            data,
+        )
+        .unwrap();
+    }
+    out.finish().unwrap();
+    let rec = open(&out.into_inner().into_inner());
+    assert_eq!(rec.table("/plant/state").unwrap().len(), 1);
+    assert_eq!(rec.table("/plant/state").unwrap().undecodable, 2);
+    assert!(rec.table("/proto").is_none());
+    assert!(
+        rec.notes.iter().any(|n| n.contains("/proto")),
+        "{:?}",
+        rec.notes
+    );
+    // The report still renders without metadata, axles or a config.
+    let m = metrics::compute(&rec);
+    let page = html::render(&rec, &m);
+    assert!(page.contains("data-plot=\"speed\""));
+}
+
+#[test]
+fn report_page_is_self_contained_with_every_plot() {
+    let rec = open(&synthetic(true));
+    let m = metrics::compute(&rec);
+    let page = html::render(&rec, &m);
+    // Nothing loaded from anywhere.
+    for needle in ["src=", "href=", "http://", "https://", "@import", "url("] {
+        let hits: Vec<_> = page.match_indices(needle).collect();
+        // The SVG namespace is an identifier, not a load.
+        let loads = hits
+            .iter()
+            .filter(|(i, _)| !page[*i..].starts_with("http://www.w3.org/2000/svg"))
+            .count();
+        assert_eq!(loads, 0, "page refers to something outside: {needle}");
+    }
+    let ids = html::plot_ids(&rec);
+    assert_eq!(
+        ids,
+        [
+            "speed",
+            "speed-error",
+            "shaft-speed-front",
+            "shaft-torque",
+            "wheel-slip",
+            "normal-load",
+            "pedals",
+            "loop-timing",
+            "loop-timing-maxima"
+        ]
+    );
+    for id in &ids {
+        assert!(page.contains(&format!("data-plot=\"{id}\"")), "{id}");
+    }
+    assert!(page.contains("id=\"render-check\""));
+    assert!(page.contains("unit &quot;fu&quot; left the rig"));
+    assert!(page.contains("2023-11-14 22:13:20 UTC"));
+    assert!(page.contains("<b>fault</b>"));
+    assert!(page.contains("lost 2 samples"));
+}

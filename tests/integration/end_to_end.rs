@@ -206,17 +206,7 @@ fn realtime_mode_keeps_its_period_and_completes() {
 
 #[test]
 fn python_mcap_reads_every_message() {
-    let have_python = std::process::Command::new("python3")
-        .args(["-c", "import mcap"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !have_python {
-        if std::env::var_os("HILRIG_REQUIRE_PYTHON_MCAP").is_some() {
-            panic!("python3 with the `mcap` package is required here (pip install mcap)");
-        }
-        eprintln!(
-            "SKIPPED python_mcap_reads_every_message: python3 -c 'import mcap' failed (pip install mcap)"
-        );
+    if !python_mcap_available("python_mcap_reads_every_message") {
         return;
     }
     let sb = Sandbox::new("e2e-python");

@@ -253,3 +253,20 @@ pub fn repeatable_summary(mut s: serde_json::Value) -> serde_json::Value {
     }
     s
 }
+
+/// Whether `python3` with the `mcap` package is here for `test` to use. Where CI requires it
+/// (`HILRIG_REQUIRE_PYTHON_MCAP` set) its absence fails the test; elsewhere the test skips, saying
+/// so.
+pub fn python_mcap_available(test: &str) -> bool {
+    let have = Command::new("python3")
+        .args(["-c", "import mcap"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have {
+        if std::env::var_os("HILRIG_REQUIRE_PYTHON_MCAP").is_some() {
+            panic!("python3 with the `mcap` package is required here (pip install mcap)");
+        }
+        eprintln!("SKIPPED {test}: python3 -c 'import mcap' failed (pip install mcap)");
+    }
+    have
+}

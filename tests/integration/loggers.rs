@@ -5,7 +5,9 @@
 //! killed. The run's logger is the reference: every sample the second one holds must be
 //! byte-identical to the reference's sample of the same tick.
 
-use crate::harness::{Sandbox, car_config, describe, mcap_messages, wait_output};
+use crate::harness::{
+    Sandbox, car_config, describe, mcap_messages, python_mcap_available, wait_output,
+};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Child;
@@ -248,15 +250,7 @@ fn stopped_logger_loses_samples_counts_them_exactly_and_never_slows_the_plant() 
 
 #[test]
 fn killed_logger_leaves_complete_chunks_that_python_reads() {
-    let have_python = std::process::Command::new("python3")
-        .args(["-c", "import mcap"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !have_python {
-        if std::env::var_os("HILRIG_REQUIRE_PYTHON_MCAP").is_some() {
-            panic!("python3 with the `mcap` package is required here (pip install mcap)");
-        }
-        eprintln!("SKIPPED killed_logger_leaves_complete_chunks_that_python_reads: no python mcap");
+    if !python_mcap_available("killed_logger_leaves_complete_chunks_that_python_reads") {
         return;
     }
     let sb = Sandbox::new("log-sigkill");

@@ -177,8 +177,11 @@ fn stopped_logger_loses_samples_counts_them_exactly_and_never_slows_the_plant() 
     ]);
     std::thread::sleep(Duration::from_millis(800));
     signal(&logger, libc::SIGSTOP);
+    let stopped_at = Instant::now();
     std::thread::sleep(Duration::from_secs(2));
     signal(&logger, libc::SIGCONT);
+    // A loaded machine may oversleep: the stop lasted this many 1 kHz periods.
+    let stopped_periods = stopped_at.elapsed().as_millis() as u64;
     let logger_out = wait_output(logger, Duration::from_secs(60), "stopped logger");
     let run_out = wait_output(run, Duration::from_secs(60), "hilrig run");
     assert!(run_out.status.success(), "{}", describe(&run_out));
@@ -199,8 +202,9 @@ fn stopped_logger_loses_samples_counts_them_exactly_and_never_slows_the_plant() 
     }
     let lost = missing["/plant/state"];
     assert!(
-        (1000..=2000).contains(&lost),
-        "a 2 s stop at 1 kHz with a 500-sample buffer loses about 1500 states, not {lost}"
+        (1000..=stopped_periods).contains(&lost),
+        "a {stopped_periods} ms stop at 1 kHz with a 500-sample buffer loses about {} states, not {lost}",
+        stopped_periods - 500
     );
     let stderr = String::from_utf8_lossy(&logger_out.stderr);
     assert!(

@@ -19,10 +19,12 @@ mod can;
 mod error;
 pub mod raw;
 mod resolve;
+mod safety;
 
 pub use can::{BUILTIN_DBCS, DEFAULT_READING_TIMEOUT_S};
 pub use error::{ConfigError, ConfigErrors};
 pub use resolve::*;
+pub use safety::*;
 
 use std::path::Path;
 

@@ -29,6 +29,51 @@ pub struct RawRig {
     /// `[timing]`: overrun policy and real-time scheduling of the plant.
     #[serde(default)]
     pub timing: RawTiming,
+    /// `[safety]`: how the plant stops the rig.
+    #[serde(default)]
+    pub safety: RawSafety,
+    /// `[[limit]]`: warn and shutdown levels on recorded channels.
+    #[serde(default)]
+    pub limit: Vec<RawLimit>,
+}
+
+/// `[safety]`
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawSafety {
+    /// Deceleration of the virtual vehicle in a controlled stop, m/s² (default 3; > 0, ≤ 15).
+    pub stop_decel_mps2: Option<f64>,
+    /// Longest controlled stop before torque-off, s (default 10; 0.1..=600).
+    pub stop_timeout_s: Option<f64>,
+    /// An implausible unit answer: `"fault"` (default: controlled stop at the first) or
+    /// `"reject"` (keep the last valid answer, count it, go on).
+    pub invalid_feedback: Option<String>,
+    /// A unit whose answers stay missing: `"controlled_stop"` (default) or `"torque_off"`
+    /// (`"warn"` is refused: a lost unit cannot be ignored).
+    pub on_unit_lost: Option<String>,
+}
+
+/// `[[limit]]`: levels on one channel, each optional (at least one), in the channel's unit.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLimit {
+    /// The channel, named as in the recording: `plant.speed_mps`, `plant.accel_mps2`,
+    /// `axle.<axle id>.{slip, fz_n, omega_radps, shaft_speed_setpoint_radps}` or
+    /// `unit.<unit id>.{shaft_torque_nm, shaft_speed_radps, shaft_accel_radps2, dyno_torque_nm,
+    /// pu_torque_nm, speed_error_radps}` (required).
+    pub channel: String,
+    /// Warn below this.
+    pub warn_low: Option<f64>,
+    /// Warn above this.
+    pub warn_high: Option<f64>,
+    /// Shut down below this (≤ warn_low).
+    pub shutdown_low: Option<f64>,
+    /// Shut down above this (≥ warn_high).
+    pub shutdown_high: Option<f64>,
+    /// How long a shutdown level must stay crossed before the reaction, s (default 0; ≤ 60).
+    pub delay_s: Option<f64>,
+    /// What a shutdown does: `"warn"`, `"controlled_stop"` (default) or `"torque_off"`.
+    pub reaction: Option<String>,
 }
 
 /// `[timing]`
@@ -307,6 +352,12 @@ pub struct RawUnit {
     pub watchdog_s: Option<f64>,
     /// Deceleration of the dyno speed setpoint in the safe state, rad/s² (default 200).
     pub safe_ramp_radps2: Option<f64>,
+    /// Largest plausible |measured shaft torque|: an answer beyond it is implausible
+    /// (`[safety] invalid_feedback`), N·m (default 1.5 × `peak_torque_nm`; > 0). Every backend.
+    pub torque_limit_nm: Option<f64>,
+    /// Largest plausible |measured shaft speed|, rpm (default 1.2 × `max_speed_rpm`; > 0).
+    /// Every backend.
+    pub speed_limit_rpm: Option<f64>,
     #[serde(default)]
     pub dyno: RawDyno,
     /// `[unit.can]`, for `backend = "can"`.

@@ -199,6 +199,12 @@ pub struct Unit {
     pub wake: UnitWake,
     /// The unit's real-time requests.
     pub realtime: Realtime,
+    /// Largest plausible |measured shaft torque|, N·m: an answer beyond it is rejected
+    /// (`[[unit]] torque_limit_nm`, default 1.5 × the power unit's peak torque).
+    pub torque_limit_nm: f64,
+    /// Largest plausible |measured shaft speed|, rad/s: an answer beyond it is rejected
+    /// (`[[unit]] speed_limit_rpm`, default 1.2 × the power unit's maximum speed).
+    pub speed_limit_radps: f64,
 }
 
 impl Unit {
@@ -312,6 +318,10 @@ pub struct Rig {
     pub run: RunLimits,
     /// Overrun policy and the plant's real-time requests.
     pub timing: Timing,
+    /// Reactions of the plant (`[safety]`).
+    pub safety: crate::Safety,
+    /// Warn and shutdown levels per channel (`[[limit]]`), in config order.
+    pub limits: Vec<crate::Limit>,
     /// The file this came from.
     pub source: Source,
 }
@@ -894,6 +904,12 @@ pub(crate) fn resolve(
     ) / KMH_PER_MPS;
 
     let timing = resolve_timing(&mut c, &raw.timing);
+
+    // [safety], [[limit]]: channels name axles and units by id, indices in config order.
+    let safety = crate::safety::resolve_safety(&mut c, &raw.safety);
+    let axle_ids: Vec<&str> = raw.axle.iter().map(|a| a.id.as_str()).collect();
+    let unit_ids: Vec<&str> = raw.unit.iter().map(|u| u.id.as_str()).collect();
+    let limits = crate::safety::resolve_limits(&mut c, &raw.limit, &axle_ids, &unit_ids);
     if !c.errors.is_empty() {
         return Err(ConfigErrors(c.errors));
     }
@@ -913,6 +929,8 @@ pub(crate) fn resolve(
             stop_below_mps,
         },
         timing,
+        safety,
+        limits,
         source: Source {
             label: file.to_string(),
             text: text.to_string(),
@@ -1120,7 +1138,36 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
             DynoMode::Speed
         }
     };
+    // Plausibility limits of the unit's answers, for every backend.
+    let pu = match &backend {
+        Backend::Sim(stand) => &stand.power_unit,
+        Backend::Can(can) => &can.power_unit,
+    };
+    let torque_limit_nm = c.num(
+        &k("torque_limit_nm"),
+        u.torque_limit_nm,
+        1.5 * pu.peak_torque_nm,
+        "N·m",
+        "> 0 N·m",
+        |x| x > 0.0,
+    );
+    let speed_limit_radps = match u.speed_limit_rpm {
+        None => 1.2 * pu.max_speed_radps,
+        Some(rpm) => {
+            c.num(
+                &k("speed_limit_rpm"),
+                Some(rpm),
+                1.2 * pu.max_speed_radps * 30.0 / std::f64::consts::PI,
+                "rpm",
+                "> 0 rpm",
+                |x| x > 0.0,
+            ) * std::f64::consts::PI
+                / 30.0
+        }
+    };
     Some(Unit {
+        torque_limit_nm,
+        speed_limit_radps,
         id: u.id.clone(),
         axle: usize::MAX,
         backend,

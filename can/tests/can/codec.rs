@@ -1,7 +1,7 @@
 //! Signal codec against the example DBC: exact bit placement (Intel and Motorola), round trips
 //! over every signal's whole range, and rejection of bad frames.
 
-mod common;
+use crate::common;
 
 use common::{neutral_values, stand_db};
 use hilrig_can::{BitOrder, CanFrame, CanId, Database, FrameError};

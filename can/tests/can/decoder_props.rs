@@ -1,7 +1,7 @@
 //! Property tests: arbitrary frames into the decoder never panic, and the decoder either
 //! returns in-range values or exactly the error the frame deserves, counted by kind.
 
-mod common;
+use crate::common;
 
 use std::time::Instant;
 

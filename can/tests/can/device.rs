@@ -2,7 +2,7 @@
 //! encodes — through the loopback, in SI, with the DBC's sign flips, ranges and counters; its
 //! malformed frames are rejected by the unit with the kind they claim to be.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 use std::time::{Duration, Instant};

@@ -4,7 +4,7 @@
 //! Interface: `HILRIG_TEST_CAN_IF` (default `vcan0`). To run it on a kernel with vcan:
 //! `ip link add dev vcan0 type vcan && ip link set up vcan0`.
 
-mod common;
+use crate::common;
 
 use std::time::{Duration, Instant};
 

@@ -1,7 +1,7 @@
 //! The stand interface: mapping validation, SI conversion, commands and readings through the
 //! in-memory loopback, bad-frame counting.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 use std::time::{Duration, Instant};

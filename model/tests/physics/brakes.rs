@@ -1,7 +1,7 @@
 //! Test 3: the friction brakes hold a car on 18 % without creep or chatter; releasing them
 //! lets it roll back.
 
-mod common;
+use crate::common;
 
 use hilrig_model::{AxleInput, Road, Vehicle, VehicleParams};
 

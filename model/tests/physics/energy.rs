@@ -2,7 +2,7 @@
 //! braking, climb, descent, stop): ∫ shaft power = ΔKE + ΔPE + losses within 0.5 %, and every
 //! ledger entry agrees with an independent integration done here from the outputs.
 
-mod common;
+use crate::common;
 
 use hilrig_model::{AxleInput, GRAVITY_MPS2, Road, Vehicle, VehicleParams};
 

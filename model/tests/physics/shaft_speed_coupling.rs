@@ -15,7 +15,7 @@
 //! Measured numbers are printed (`cargo test -p hilrig-model --test shaft_speed_coupling --
 //! --nocapture`) and summarised in the assertions' comments.
 
-mod common;
+use crate::common;
 
 use hilrig_model::{AxleCoupling, AxleInput, GRAVITY_MPS2, Road, RoadLoad, Vehicle, VehicleParams};
 use hilrig_stand::{DynoMode, Stand, StandCommand, StandParams};

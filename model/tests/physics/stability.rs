@@ -2,7 +2,7 @@
 //! lock-up at speed on wet — at dt = 1e-4, 1e-3 and 2e-3 s. No NaN, no growing oscillation,
 //! and the same trajectory whatever the plant period (sub-stepping makes the result converge).
 
-mod common;
+use crate::common;
 
 use hilrig_model::{AxleInput, GRAVITY_MPS2, Road, TyreCurve, Vehicle};
 

@@ -11,7 +11,7 @@
 //! and brake-application transients produce at the start of their phase, and the vehicle must
 //! end at rest with the wheels held.
 
-mod common;
+use crate::common;
 
 use hilrig_model::{AxleInput, Road, TyreCurve, Vehicle};
 

@@ -2,7 +2,7 @@
 //! the shaft torque balancing the grade, the transient slip settles to the quasi-static slip
 //! (ω·r − v)/v, and that equals the inverse of the tyre curve at Fx/(λ·Fz).
 
-mod common;
+use crate::common;
 
 use hilrig_model::{AxleInput, GRAVITY_MPS2, Road, RoadLoad, Vehicle};
 

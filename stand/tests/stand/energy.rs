@@ -5,7 +5,7 @@
 //! it causes exactly, so the residual is round-off (measured ≈ 1e-12 relative), far inside the
 //! required 0.5 %.
 
-mod common;
+use crate::common;
 
 use common::{TICK_S, ideal_sensor_params};
 use hilrig_stand::{DynoMode, ShaftParams, Stand, StandCommand, StandParams};

@@ -1,6 +1,6 @@
 //! The shaft torque sensor against PHYSICS §5: `T_s = T_pu − T_f,pu − J_pu·dω/dt`.
 
-mod common;
+use crate::common;
 
 use common::{TICK_S, ideal_sensor_params, ramp_setpoint, tick};
 use hilrig_stand::params::PU_FRICTION_SHARE;

@@ -14,7 +14,7 @@
 //! `h·(total variation of the net torque)/J = h·(|T_pu∞ − T_pu0| + |T_dy∞ − T_dy0|)/J`, which is
 //! the tolerance used (≈ 0.08 rad/s for the cases here); the lagged torques themselves are exact.
 
-mod common;
+use crate::common;
 
 use common::{TICK_S, ideal_sensor_params};
 use hilrig_stand::{DynoMode, Stand, StandCommand, StandParams};

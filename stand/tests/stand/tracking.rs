@@ -8,7 +8,7 @@
 //! `J·Δα·(1 − e^(−t/τ))` falls short by `J·Δα·τ` of impulse, i.e. the speed lags by at most
 //! `Δα·τ` (the PI then recovers it). For 100 rad/s² and τ = 1 ms: 0.1 rad/s.
 
-mod common;
+use crate::common;
 
 use common::{TICK_S, ideal_sensor_params, ramp_setpoint, tick};
 use hilrig_stand::{Stand, StandParams};

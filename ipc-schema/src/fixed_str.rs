@@ -70,6 +70,21 @@ impl<const N: usize> core::fmt::Debug for FixedStr<N> {
     }
 }
 
+/// `write!` appends, cutting at the last character boundary that fits; it never fails and
+/// never allocates, so reasons can be formatted on the hard-timed path.
+impl<const N: usize> core::fmt::Write for FixedStr<N> {
+    fn write_str(&mut self, text: &str) -> core::fmt::Result {
+        let len = (self.len as usize).min(N);
+        let mut end = text.len().min(N - len);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        self.bytes[len..len + end].copy_from_slice(&text.as_bytes()[..end]);
+        self.len = (len + end) as u32;
+        Ok(())
+    }
+}
+
 impl<const N: usize> core::fmt::Display for FixedStr<N> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(self.as_str())

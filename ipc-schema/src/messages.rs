@@ -70,7 +70,7 @@ impl RigState {
 /// Also published for undriven axles (nobody listens but loggers), so every axle's wheel state
 /// is recorded the same way.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleCommand/v2")]
+#[type_name("hilrig::AxleCommand/v3")]
 #[repr(C)]
 pub struct AxleCommand {
     /// Tick this command belongs to; the unit echoes it in its feedback.
@@ -141,7 +141,7 @@ pub mod unit_status {
 /// The plant republishes what it consumed each tick on `hilrig/<rig>/axle/<axle>/feedback` for
 /// loggers, with [`AxleFeedback::consumed_tick`] set.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleFeedback/v2")]
+#[type_name("hilrig::AxleFeedback/v3")]
 #[repr(C)]
 pub struct AxleFeedback {
     /// The command tick this answers (the plant checks freshness with it).
@@ -180,7 +180,7 @@ pub struct AxleFeedback {
 
 /// Plant → loggers, every tick. Service `hilrig/<rig>/plant/state`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantState/v2")]
+#[type_name("hilrig::PlantState/v3")]
 #[repr(C)]
 pub struct PlantState {
     /// Tick number, from 0.
@@ -214,7 +214,7 @@ pub struct PlantState {
 /// A unit → plant, once at start and whenever it (re)starts. Service
 /// `hilrig/<rig>/unit/<unit>/hello`, history 1.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::UnitHello/v2")]
+#[type_name("hilrig::UnitHello/v3")]
 #[repr(C)]
 pub struct UnitHello {
     /// The unit's id, as in the config.
@@ -244,7 +244,7 @@ pub struct AxleInfo {
 /// Plant → anyone, history 1: what this rig is, so a logger attaching later discovers the axles
 /// and units from the plant itself instead of guessing. Service `hilrig/<rig>/rig`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigDescription/v2")]
+#[type_name("hilrig::RigDescription/v3")]
 #[repr(C)]
 pub struct RigDescription {
     /// Rig name.
@@ -267,7 +267,7 @@ pub struct RigDescription {
 
 /// Plant → anyone, on every state change, history 1. Service `hilrig/<rig>/status`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigStatus/v2")]
+#[type_name("hilrig::RigStatus/v3")]
 #[repr(C)]
 pub struct RigStatus {
     /// [`RigState::to_wire`].
@@ -288,7 +288,7 @@ pub struct RigStatus {
 /// lockstep runs as fast as its processes allow, and a recording of a lockstep run must hold
 /// every tick to be bit-for-bit repeatable. In realtime mode nothing waits for any logger.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::LoggerProgress/v2")]
+#[type_name("hilrig::LoggerProgress/v3")]
 #[repr(C)]
 pub struct LoggerProgress {
     /// Highest plant tick whose state the logger has received, or `u64::MAX` before the first.
@@ -303,7 +303,7 @@ pub struct LoggerProgress {
 /// Percentiles are computed at the end of the run (they walk the histogram); this carries the
 /// counters and the maxima so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantTiming/v2")]
+#[type_name("hilrig::PlantTiming/v3")]
 #[repr(C)]
 pub struct PlantTiming {
     /// Tick at which these counters were taken.
@@ -320,4 +320,115 @@ pub struct PlantTiming {
     pub compute_max_ns: u64,
     /// Largest loop round trip so far, ns.
     pub round_trip_max_ns: u64,
+}
+
+/// Text of a [`RigEvent`]'s reason or a control response, bytes.
+pub const REASON_LEN: usize = 160;
+/// Text of a channel name in a [`RigEvent`], bytes.
+pub const CHANNEL_LEN: usize = 64;
+
+/// Values of [`RigEvent::kind`].
+pub mod event_kind {
+    /// A channel crossed a warn level of its `[[limit]]`.
+    pub const LIMIT_WARN: u32 = 1;
+    /// A channel stayed beyond a shutdown level for the limit's delay; `reaction` was run.
+    pub const LIMIT_SHUTDOWN: u32 = 2;
+    /// A unit's answer failed a plausibility check and was not integrated.
+    pub const FEEDBACK_REJECTED: u32 = 3;
+    /// A unit stopped answering beyond its staleness budget or the lockstep timeout.
+    pub const UNIT_LOST: u32 = 4;
+    /// A unit left the rig on its own (its fault, watchdog or safe state).
+    pub const UNIT_ENDED: u32 = 5;
+    /// A stop or e-stop request arrived on the control service.
+    pub const STOP_REQUEST: u32 = 6;
+    /// A controlled stop did not end within `[safety] stop_timeout_s`: torque-off.
+    pub const STOP_TIMEOUT: u32 = 7;
+    /// The plant missed too many periods (overrun policy).
+    pub const OVERRUN: u32 = 8;
+}
+
+/// Values of [`RigEvent::reaction`] (the config words of `[[limit]] reaction`).
+pub mod reaction {
+    /// Nothing but this record.
+    pub const WARN: u32 = 0;
+    /// Controlled stop: torque requests 0, the vehicle braked, then stopped.
+    pub const CONTROLLED_STOP: u32 = 1;
+    /// Immediate torque-off: every unit to its safe state at once.
+    pub const TORQUE_OFF: u32 = 2;
+
+    /// The config word of a reaction value.
+    pub const fn name(value: u32) -> &'static str {
+        match value {
+            WARN => "warn",
+            CONTROLLED_STOP => "controlled_stop",
+            _ => "torque_off",
+        }
+    }
+}
+
+/// Plant → loggers: something its supervision saw, and what it did about it. Service
+/// `hilrig/<rig>/events`. Recorded, so the samples before and after the event are in the same
+/// file; state changes themselves are on [`RigStatus`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::RigEvent/v3")]
+#[repr(C)]
+pub struct RigEvent {
+    /// Tick at which it was seen.
+    pub tick: u64,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// [`event_kind`].
+    pub kind: u32,
+    /// [`reaction`] taken.
+    pub reaction: u32,
+    /// Unit concerned (index in the rig description), or `u32::MAX`.
+    pub unit_index: u32,
+    /// Zero.
+    pub reserved: u32,
+    /// The channel's value (limit events; the rejected value for rejections), in its unit.
+    pub value: f64,
+    /// The level crossed (limit events), in the channel's unit; NaN otherwise.
+    pub threshold: f64,
+    /// Channel name (`unit.front.shaft_torque_nm`), or empty.
+    pub channel: FixedStr<CHANNEL_LEN>,
+    /// For people.
+    pub reason: FixedStr<REASON_LEN>,
+}
+
+/// Values of [`ControlRequest::command`].
+pub mod control_command {
+    /// Controlled stop: torque requests 0, the vehicle braked to standstill, then stopped.
+    pub const STOP: u32 = 1;
+    /// E-stop: immediate torque-off, every unit to its safe state at once.
+    pub const ESTOP: u32 = 2;
+    /// Start a plant that holds the rig `armed` (`hilrig plant --hold`).
+    pub const START: u32 = 3;
+}
+
+/// Anyone → plant, request-response service `hilrig/<rig>/control` (`hilrig stop`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::ControlRequest/v3")]
+#[repr(C)]
+pub struct ControlRequest {
+    /// [`control_command`].
+    pub command: u32,
+    /// OS process id of the requester (recorded with the request).
+    pub pid: u32,
+    /// Who or why, for the record.
+    pub reason: FixedStr<CHANNEL_LEN>,
+}
+
+/// Plant → the requester of a [`ControlRequest`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::ControlResponse/v3")]
+#[repr(C)]
+pub struct ControlResponse {
+    /// 1 when the plant took the request, 0 when it refused it (see `message`).
+    pub accepted: u32,
+    /// [`RigState::to_wire`] of the rig when the request arrived.
+    pub state: u32,
+    /// Plant tick when the request arrived.
+    pub tick: u64,
+    /// For people.
+    pub message: FixedStr<REASON_LEN>,
 }

@@ -27,8 +27,8 @@
 //! `axle/<axle>/command` and `axle/<axle>/feedback` from a side thread, off its hard-timed path.
 
 use crate::{
-    AxleCommand, AxleFeedback, LoggerProgress, PlantState, PlantTiming, RigDescription, RigStatus,
-    UnitHello,
+    AxleCommand, AxleFeedback, ControlRequest, ControlResponse, LoggerProgress, PlantState,
+    PlantTiming, RigDescription, RigEvent, RigStatus, UnitHello,
 };
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::blackboard::{BlackboardCreateError, BlackboardOpenError};
@@ -36,7 +36,7 @@ use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
-use iceoryx2::service::port_factory::{blackboard, event, publish_subscribe};
+use iceoryx2::service::port_factory::{blackboard, event, publish_subscribe, request_response};
 use std::fmt;
 
 /// The iceoryx2 service flavour every hilrig process uses (inter-process, single-threaded ports).
@@ -45,6 +45,8 @@ pub type Ipc = ipc::Service;
 pub type PubSub<T> = publish_subscribe::PortFactory<Ipc, T, ()>;
 /// An event service.
 pub type EventService = event::PortFactory<Ipc>;
+/// The control service: [`ControlRequest`] in, [`ControlResponse`] out.
+pub type Control = request_response::PortFactory<Ipc, ControlRequest, (), ControlResponse, ()>;
 /// A blackboard service: one entry under [`ENTRY_KEY`], one writer, many readers.
 pub type Blackboard = blackboard::PortFactory<Ipc, u64>;
 /// Key of the single entry of every hilrig blackboard.
@@ -332,6 +334,32 @@ impl<'node> RigServices<'node> {
     /// `hilrig/<rig>/status`: rig state changes with reasons. Publisher: the plant.
     pub fn status(&self) -> Result<PubSub<RigStatus>, OpenError> {
         self.pubsub("status", 1)
+    }
+
+    /// `hilrig/<rig>/events`: limit crossings, rejected answers, lost units, stop requests.
+    /// Publisher: the plant (its side thread).
+    pub fn events(&self) -> Result<PubSub<RigEvent>, OpenError> {
+        self.pubsub("events", 1)
+    }
+
+    /// `hilrig/<rig>/control`: stop and e-stop requests (`hilrig stop`). Server: the plant (one);
+    /// clients: anyone.
+    pub fn control(&self) -> Result<Control, OpenError> {
+        let (full, name) = self.name("control")?;
+        self.node
+            .service_builder(&name)
+            .request_response::<ControlRequest, ControlResponse>()
+            .max_servers(1)
+            .max_clients(MAX_EVENT_PORTS)
+            .max_nodes(MAX_NODES)
+            .max_active_requests_per_client(2)
+            .max_response_buffer_size(2)
+            .open_or_create()
+            .map_err(|e| OpenError {
+                service: full,
+                reason: format!("{e:?}"),
+                kind: OpenErrorKind::Other,
+            })
     }
 
     /// `hilrig/<rig>/logger/progress`: how far each logger has received. Publishers: loggers.

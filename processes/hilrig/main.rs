@@ -145,6 +145,15 @@ enum WakeArg {
     BusyPoll,
 }
 
+/// `UNIT:KIND@TICK[+COUNT]` for `hilrig run --inject`.
+fn parse_run_inject(text: &str) -> Result<(String, String), String> {
+    let (unit, spec) = text
+        .split_once(':')
+        .ok_or_else(|| format!("'{text}': use UNIT:KIND@TICK[+COUNT]"))?;
+    hilrig_dyno::Inject::parse(spec)?;
+    Ok((unit.to_string(), spec.to_string()))
+}
+
 /// `count`, `consecutive:N` or `budget:N`.
 fn parse_policy(text: &str) -> Result<hilrig_plant::OverrunPolicy, String> {
     use hilrig_plant::OverrunPolicy as P;
@@ -177,6 +186,10 @@ enum Cmd {
         no_log: bool,
         #[command(flatten)]
         live: LiveArgs,
+        /// Fault injection (the fault-injection suite): UNIT:KIND@TICK[+COUNT], passed to that
+        /// unit's dyno as --inject. Never on a real rig.
+        #[arg(long, value_parser = parse_run_inject, hide = true)]
+        inject: Vec<(String, String)>,
     },
     /// Run the plant (the virtual vehicle) of a rig.
     Plant {
@@ -194,6 +207,10 @@ enum Cmd {
         /// Seconds to wait for every unit's hello.
         #[arg(long, default_value_t = 30.0)]
         hello_timeout: f64,
+        /// Hold the rig armed once every unit has said hello, until `hilrig start --rig NAME`;
+        /// a unit that dies meanwhile may be restarted and rejoins.
+        #[arg(long)]
+        hold: bool,
         /// When missed periods fault the rig: count, consecutive:N or budget:N (default: the
         /// config's [timing] overrun_policy).
         #[arg(long, value_parser = parse_policy)]
@@ -223,6 +240,11 @@ enum Cmd {
         result: Option<PathBuf>,
         #[command(flatten)]
         realtime: RealtimeArgs,
+        /// Fault injection, for proving the plant's supervision: break this unit's answers
+        /// from command tick TICK on, COUNT of them (KIND@TICK[+COUNT]; KIND: nan-torque,
+        /// inf-torque, neg-inf-speed, over-torque, past-echo, schema). Never on a real rig.
+        #[arg(long, value_parser = hilrig_dyno::Inject::parse, hide = true)]
+        inject: Option<hilrig_dyno::Inject>,
     },
     /// Attach to a running rig and record it to MCAP.
     Log {
@@ -248,6 +270,36 @@ enum Cmd {
         result: Option<PathBuf>,
         #[command(flatten)]
         live: LiveArgs,
+    },
+    /// Stop a running rig: a controlled stop (units to zero torque, the vehicle braked to
+    /// standstill, then stopped), or with --estop an immediate torque-off.
+    ///
+    /// Exit codes: 0 the plant took the request, 1 it refused it (the rig had already ended),
+    /// 2 no plant runs that rig, 4 the plant did not answer.
+    Stop {
+        /// Rig name ([rig] name in its config).
+        #[arg(long)]
+        rig: String,
+        /// Immediate torque-off instead of a controlled stop: every unit brings its stand to its
+        /// safe state at once.
+        #[arg(long)]
+        estop: bool,
+        /// Seconds to wait for the plant's answer.
+        #[arg(long, default_value_t = 2.0)]
+        timeout: f64,
+    },
+    /// Start a rig whose plant holds it armed (`hilrig plant --hold`): every unit has said
+    /// hello; the plant starts ticking.
+    ///
+    /// Exit codes: 0 the plant took the request, 1 it refused it (not armed), 2 no plant runs
+    /// that rig, 4 the plant did not answer.
+    Start {
+        /// Rig name ([rig] name in its config).
+        #[arg(long)]
+        rig: String,
+        /// Seconds to wait for the plant's answer.
+        #[arg(long, default_value_t = 2.0)]
+        timeout: f64,
     },
     /// Check a rig config and print what it describes; starts nothing.
     Check {
@@ -290,11 +342,16 @@ fn main() {
         mode: None,
         no_log: false,
         live: LiveArgs::default(),
+        inject: Vec::new(),
     });
     // `run` cleans up after its children itself; `check` never touches shared memory.
     let single_ipc_process = matches!(
         command,
-        Cmd::Plant { .. } | Cmd::Dyno { .. } | Cmd::Log { .. }
+        Cmd::Plant { .. }
+            | Cmd::Dyno { .. }
+            | Cmd::Log { .. }
+            | Cmd::Stop { .. }
+            | Cmd::Start { .. }
     );
     let code = match run(command) {
         Ok(code) => code,
@@ -319,12 +376,17 @@ fn run(command: Cmd) -> Result<i32> {
             mode,
             no_log,
             live,
+            inject,
         } => {
             let spec = config.unwrap_or_else(|| hilrig_config::DEFAULT_RIG.to_string());
             let rig = match load(&spec) {
                 Ok(r) => r,
                 Err(code) => return Ok(code),
             };
+            if let Some((unit, _)) = inject.iter().find(|(u, _)| rig.unit(u).is_none()) {
+                eprintln!("hilrig: --inject names unit '{unit}', which the rig does not have");
+                return Ok(exit::CONFIG);
+            }
             // A live view's address is checked before any process starts (the logger binds it).
             let live = live.options();
             if let Some(l) = &live
@@ -343,6 +405,7 @@ fn run(command: Cmd) -> Result<i32> {
                     rate_hz: l.rate_hz,
                 }),
                 exe: std::env::current_exe()?,
+                inject,
             };
             eprintln!(
                 "hilrig: running rig '{}' ({} axles, {} units, {}) → {}",
@@ -363,6 +426,7 @@ fn run(command: Cmd) -> Result<i32> {
             wait_logger,
             result,
             hello_timeout,
+            hold,
             overrun_policy,
             spin_us,
             realtime,
@@ -375,6 +439,7 @@ fn run(command: Cmd) -> Result<i32> {
                 mode: mode.map(Mode::from),
                 wait_logger,
                 hello_timeout_s: hello_timeout,
+                hold,
                 timing: hilrig_plant::TimingOptions {
                     policy: overrun_policy
                         .unwrap_or_else(|| policy_from_config(rig.timing.overrun_policy)),
@@ -409,6 +474,7 @@ fn run(command: Cmd) -> Result<i32> {
             wake,
             result,
             realtime,
+            inject,
         } => {
             hilrig_runtime::shutdown::terminate_with_parent();
             let rig = match load(&config) {
@@ -442,6 +508,7 @@ fn run(command: Cmd) -> Result<i32> {
                         },
                     },
                     realtime: realtime.request(&unit_config.realtime),
+                    inject,
                 },
             )?;
             if let Some(path) = result {
@@ -532,6 +599,33 @@ fn run(command: Cmd) -> Result<i32> {
                 &recording, &dir,
             )))
         }
+        Cmd::Stop {
+            rig,
+            estop,
+            timeout,
+        } => {
+            if !(timeout.is_finite() && timeout > 0.0) {
+                eprintln!("hilrig: --timeout must be a positive number of seconds");
+                return Ok(exit::CONFIG);
+            }
+            let command = if estop {
+                hilrig_plant::ControlCommand::Estop
+            } else {
+                hilrig_plant::ControlCommand::Stop
+            };
+            Ok(control_request(&rig, command, timeout))
+        }
+        Cmd::Start { rig, timeout } => {
+            if !(timeout.is_finite() && timeout > 0.0) {
+                eprintln!("hilrig: --timeout must be a positive number of seconds");
+                return Ok(exit::CONFIG);
+            }
+            Ok(control_request(
+                &rig,
+                hilrig_plant::ControlCommand::Start,
+                timeout,
+            ))
+        }
         Cmd::Check { config } => {
             let rig = match load(&config) {
                 Ok(r) => r,
@@ -557,6 +651,28 @@ fn run(command: Cmd) -> Result<i32> {
                 );
             }
             Ok(exit::OK)
+        }
+    }
+}
+
+/// Sends one control request and prints the answer; the exit code of `hilrig stop/start`.
+fn control_request(rig: &str, command: hilrig_plant::ControlCommand, timeout_s: f64) -> i32 {
+    match hilrig_plant::request(rig, command, std::time::Duration::from_secs_f64(timeout_s)) {
+        Ok(answer) if answer.accepted => {
+            println!("hilrig: rig '{rig}': {}", answer.message);
+            exit::OK
+        }
+        Ok(answer) => {
+            eprintln!("hilrig: rig '{rig}': refused: {}", answer.message);
+            exit::FAULT
+        }
+        Err(e @ hilrig_plant::ControlError::NoPlant(_)) => {
+            eprintln!("hilrig: {e}");
+            exit::CONFIG
+        }
+        Err(e) => {
+            eprintln!("hilrig: {e}");
+            exit::INTERNAL
         }
     }
 }

@@ -100,3 +100,39 @@ fn a_second_plant_and_a_duplicate_unit_are_refused() {
     }
     sb.assert_no_ipc_leftovers();
 }
+
+/// A unit built from another schema version (its hello says so; injected here) is refused
+/// before anything moves, and the message names both versions.
+#[test]
+fn a_unit_speaking_another_schema_is_refused() {
+    let sb = Sandbox::new("hs-schema");
+    let config = sb.write(
+        "car.toml",
+        &car_config("lockstep", "builtin:accel-brake", 1.0),
+    );
+    let out = sb.run(
+        &[
+            "run",
+            config.to_str().unwrap(),
+            "--out",
+            "out",
+            "--inject",
+            "rear:schema@0",
+        ],
+        Duration::from_secs(60),
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", describe(&out));
+    let summary = read_json(&sb.dir.join("out/summary.json"));
+    let schema = hilrig_ipc_schema::SCHEMA_VERSION;
+    let reason = summary["first_fault"]["reason"].as_str().unwrap();
+    assert!(
+        reason.contains(&format!(
+            "unit 'rear' (pid {}) speaks schema v{}, this plant v{schema}",
+            summary["processes"][3]["pid"],
+            schema + 1
+        )),
+        "{summary:#}"
+    );
+    assert_eq!(summary["ticks"], 0, "nothing ran: {summary:#}");
+    sb.assert_no_ipc_leftovers();
+}

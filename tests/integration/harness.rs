@@ -75,6 +75,17 @@ impl Sandbox {
             .expect("start hilrig")
     }
 
+    /// Starts `hilrig ARGS` in the background with stdout and stderr going to `log` in the
+    /// sandbox (read it with [`wait_for_line`]).
+    pub fn spawn_logged(&self, args: &[&str], log: &str) -> Child {
+        let file = std::fs::File::create(self.dir.join(log)).unwrap();
+        self.command(args)
+            .stdout(file.try_clone().unwrap())
+            .stderr(file)
+            .spawn()
+            .expect("start hilrig")
+    }
+
     /// Every iceoryx2 file of this sandbox's prefix still on disk.
     pub fn ipc_leftovers(&self) -> Vec<PathBuf> {
         let mut found = Vec::new();
@@ -205,6 +216,49 @@ pub fn truck_config(mode: &str, cycle: &str, duration_s: f64) -> String {
             &format!("cycle = \"{cycle}\""),
         )
         .replace("[run]\n", &format!("[run]\nduration_s = {duration_s}\n"))
+}
+
+/// Waits until `path` contains `needle` (a process's log line), or fails with the file.
+pub fn wait_for_line(path: &Path, needle: &str, timeout: Duration) {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if std::fs::read_to_string(path).is_ok_and(|t| t.contains(needle)) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!(
+        "'{needle}' never appeared in {}:\n{}",
+        path.display(),
+        std::fs::read_to_string(path).unwrap_or_default()
+    );
+}
+
+/// Pid of the live `hilrig ROLE` process of this sandbox (for a dyno: of unit `unit`).
+pub fn role_pid(sb: &Sandbox, role: &str, unit: Option<&str>) -> u32 {
+    live_pids_with(sb.dir.to_str().unwrap())
+        .into_iter()
+        .find(|pid| {
+            let Ok(c) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+                return false;
+            };
+            let args: Vec<String> = String::from_utf8_lossy(&c)
+                .split('\0')
+                .map(str::to_string)
+                .collect();
+            args.get(1).map(String::as_str) == Some(role)
+                && unit.is_none_or(|u| args.windows(2).any(|w| w[0] == "--unit" && w[1] == u))
+        })
+        .unwrap_or_else(|| panic!("no live {role} {unit:?} process"))
+}
+
+/// The JSON messages of `topic` in a recording, in order.
+pub fn topic_json(messages: &[(String, u64, Vec<u8>)], topic: &str) -> Vec<serde_json::Value> {
+    messages
+        .iter()
+        .filter(|(t, _, _)| t == topic)
+        .map(|(_, _, d)| serde_json::from_slice(d).expect("JSON message"))
+        .collect()
 }
 
 /// Pids of live processes whose command line mentions `needle`.

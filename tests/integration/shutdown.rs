@@ -4,21 +4,6 @@ use crate::harness::*;
 use std::time::{Duration, Instant};
 
 /// Waits until `path` contains `needle` (a child's log line), or panics after `timeout`.
-fn wait_for_line(path: &std::path::Path, needle: &str, timeout: Duration) {
-    let start = Instant::now();
-    while start.elapsed() < timeout {
-        if std::fs::read_to_string(path).is_ok_and(|t| t.contains(needle)) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    panic!(
-        "'{needle}' never appeared in {}:\n{}",
-        path.display(),
-        std::fs::read_to_string(path).unwrap_or_default()
-    );
-}
-
 fn stop_with(signal: i32, name: &str) {
     let sb = Sandbox::new(name);
     let config = sb.write(

@@ -198,6 +198,20 @@ impl SimBackend {
         };
         let speed_before_radps = stand.measurement().shaft_speed_radps;
         let m = stand.step(period_s, cmd);
+        if m.pu_fault_bits != 0 {
+            // The inverter tripped (its pulses are off): the power unit cannot follow.
+            return Err(UnitFault {
+                reason: format!(
+                    "power unit fault (fault bits {:#x}{}): the inverter switched its pulses off",
+                    m.pu_fault_bits,
+                    if m.pu_fault_bits & hilrig_stand::pu_fault::OVERCURRENT_TRIP != 0 {
+                        ", overcurrent trip"
+                    } else {
+                        ""
+                    }
+                ),
+            });
+        }
         Ok(Answer {
             measurement: m,
             shaft_accel_radps2: (m.shaft_speed_radps - speed_before_radps) / period_s,

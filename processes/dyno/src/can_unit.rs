@@ -285,7 +285,9 @@ impl<T: Transport> SimulatedStand<T> {
                 SIM_STATUS_SPEED_CONTROL
             },
             dyno_fault_bits: self.dyno_fault_bits,
-            pu_fault_bits: self.pu_fault_bits,
+            // The simulated power unit's own latched faults (an inverter trip) are in its
+            // fault word, as a real drive reports them.
+            pu_fault_bits: self.pu_fault_bits | m.pu_fault_bits,
         };
         if self.silent {
             return;

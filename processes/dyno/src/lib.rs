@@ -61,6 +61,87 @@ pub struct DynoOptions {
     pub wake: Wake,
     /// CPU pinning, SCHED_FIFO, mlockall.
     pub realtime: RealtimeRequest,
+    /// Fault injection for the fault-injection suite (`hilrig dyno --inject`); `None` in use.
+    pub inject: Option<Inject>,
+}
+
+/// A deliberate defect in this unit's answers or hello, to prove the plant's supervision from
+/// the outside (`hilrig dyno --inject KIND@TICK[+COUNT]`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Inject {
+    /// What goes wrong.
+    pub kind: InjectKind,
+    /// First command tick whose answer is broken.
+    pub at_tick: u64,
+    /// How many consecutive answers are broken (≥ 1).
+    pub count: u64,
+}
+
+/// What [`Inject`] breaks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InjectKind {
+    /// Shaft torque NaN (`nan-torque`).
+    NanTorque,
+    /// Shaft torque +∞ (`inf-torque`).
+    InfTorque,
+    /// Shaft speed −∞ (`neg-inf-speed`).
+    NegInfSpeed,
+    /// Shaft torque 10× the unit's plausibility limit (`over-torque`).
+    OverTorque,
+    /// The answer echoes a tick already answered (`past-echo`).
+    PastEcho,
+    /// The hello names another schema version (`schema`; the tick is ignored).
+    Schema,
+}
+
+impl Inject {
+    /// Parses `KIND@TICK[+COUNT]`, e.g. `nan-torque@300` or `past-echo@120+5`.
+    pub fn parse(text: &str) -> Result<Inject, String> {
+        let usage = "use KIND@TICK[+COUNT], KIND one of nan-torque, inf-torque, neg-inf-speed, \
+                     over-torque, past-echo, schema";
+        let (kind, rest) = text
+            .split_once('@')
+            .ok_or_else(|| format!("'{text}': {usage}"))?;
+        let kind = match kind {
+            "nan-torque" => InjectKind::NanTorque,
+            "inf-torque" => InjectKind::InfTorque,
+            "neg-inf-speed" => InjectKind::NegInfSpeed,
+            "over-torque" => InjectKind::OverTorque,
+            "past-echo" => InjectKind::PastEcho,
+            "schema" => InjectKind::Schema,
+            other => return Err(format!("'{other}' is not a kind of fault: {usage}")),
+        };
+        let (tick, count) = rest.split_once('+').unwrap_or((rest, "1"));
+        let number = |t: &str| {
+            t.parse::<u64>()
+                .map_err(|_| format!("'{t}' in '{text}' is not a whole number: {usage}"))
+        };
+        let count = number(count)?;
+        if count == 0 {
+            return Err(format!("'{text}': COUNT must be at least 1"));
+        }
+        Ok(Inject {
+            kind,
+            at_tick: number(tick)?,
+            count,
+        })
+    }
+
+    /// Breaks `answer` when its tick is in the injected span.
+    fn apply(&self, answer: &mut AxleFeedback, torque_limit_nm: f64) {
+        let t = answer.tick_echo;
+        if t < self.at_tick || t - self.at_tick >= self.count {
+            return;
+        }
+        match self.kind {
+            InjectKind::NanTorque => answer.shaft_torque_nm = f64::NAN,
+            InjectKind::InfTorque => answer.shaft_torque_nm = f64::INFINITY,
+            InjectKind::NegInfSpeed => answer.shaft_speed_radps = f64::NEG_INFINITY,
+            InjectKind::OverTorque => answer.shaft_torque_nm = 10.0 * torque_limit_nm,
+            InjectKind::PastEcho => answer.tick_echo = t.saturating_sub(2),
+            InjectKind::Schema => {}
+        }
+    }
 }
 
 /// How a dyno run ended.
@@ -109,6 +190,8 @@ impl DynoOutcome {
 }
 
 fn to_stand_command(c: &AxleCommand) -> StandCommand {
+    // A controlled stop asks no torque of the power unit, whatever the command carries.
+    let torque_allowed = RigState::from_wire(c.rig_state) == RigState::Running;
     StandCommand {
         shaft_speed_setpoint_radps: c.shaft_speed_setpoint_radps,
         shaft_accel_setpoint_radps2: c.shaft_accel_setpoint_radps2,
@@ -118,8 +201,8 @@ fn to_stand_command(c: &AxleCommand) -> StandCommand {
             DynoMode::Speed
         },
         dyno_torque_setpoint_nm: c.dyno_torque_setpoint_nm,
-        pedal: c.pedal,
-        regen: c.regen,
+        pedal: if torque_allowed { c.pedal } else { 0.0 },
+        regen: if torque_allowed { c.regen } else { 0.0 },
     }
 }
 
@@ -235,7 +318,13 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
     hello
         .send_copy(UnitHello {
             unit_id: FixedStr::new_truncated(&unit.id),
-            schema_version: SCHEMA_VERSION,
+            schema_version: match options.inject {
+                Some(Inject {
+                    kind: InjectKind::Schema,
+                    ..
+                }) => SCHEMA_VERSION + 1,
+                _ => SCHEMA_VERSION,
+            },
             pid: std::process::id(),
             config_hash: rig.source.hash,
         })
@@ -324,6 +413,9 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             _ => {
                 if last_tick.is_some() && now.saturating_sub(last_fresh_ns) > watchdog_ns {
                     let safe = backend.safe_state(unit.safe_ramp_radps2);
+                    // Measured on this unit's own clock: from the last fresh command to the
+                    // stand in its safe state (for a CAN stand that includes its real ramp).
+                    let safe_after_s = clock::now_ns().saturating_sub(last_fresh_ns) as f64 * 1e-9;
                     answers.publish_final(
                         last_tick,
                         unit_status::WATCHDOG | unit_status::SAFE_STATE,
@@ -334,7 +426,8 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                             exit::FAULT,
                             format!(
                                 "watchdog: no fresh command for {:.3} s (budget {:.3} s); stand \
-                                 brought to its safe state (torque request 0, {})",
+                                 brought to its safe state (torque request 0, {}); safe state \
+                                 reached {safe_after_s:.3} s after the last fresh command",
                                 now.saturating_sub(last_fresh_ns) as f64 * 1e-9,
                                 watchdog_ns as f64 * 1e-9,
                                 safe.describe()
@@ -425,7 +518,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                     .with_backend(&backend));
             }
         };
-        let answer = to_feedback(
+        let mut answer = to_feedback(
             command.tick,
             unit_index,
             unit_status::TRACKING,
@@ -433,6 +526,9 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             accel_radps2,
             &m,
         );
+        if let Some(inject) = &options.inject {
+            inject.apply(&mut answer, unit.torque_limit_nm);
+        }
         let before_send = alloc::allocations();
         answers.answer(answer);
         let ipc_allocations = alloc::allocations() - before_send;

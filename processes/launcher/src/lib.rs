@@ -36,6 +36,9 @@ pub struct RunOptions {
     /// The logger also serves a live view (Foxglove WebSocket); its address line goes to
     /// `logger.log` in the output folder.
     pub live: Option<LiveView>,
+    /// Fault injection per unit id (`hilrig run --inject UNIT:KIND@TICK[+COUNT]`): passed to
+    /// that unit's dyno as `--inject KIND@TICK[+COUNT]`. For the fault-injection suite.
+    pub inject: Vec<(String, String)>,
     /// The `hilrig` executable to start the children with.
     pub exe: PathBuf,
 }
@@ -243,21 +246,25 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         &options.out,
     )?);
     for unit in &rig.units {
+        let mut dyno_args = vec![
+            "dyno".into(),
+            options.config.clone(),
+            "--unit".into(),
+            unit.id.clone(),
+            "--result".into(),
+            out_dir
+                .join(format!("dyno-{}.json", unit.id))
+                .display()
+                .to_string(),
+        ];
+        for (_, spec) in options.inject.iter().filter(|(id, _)| *id == unit.id) {
+            dyno_args.extend(["--inject".to_string(), spec.clone()]);
+        }
         procs.push(spawn(
             &options.exe,
             "dyno",
             Some(&unit.id),
-            &[
-                "dyno".into(),
-                options.config.clone(),
-                "--unit".into(),
-                unit.id.clone(),
-                "--result".into(),
-                out_dir
-                    .join(format!("dyno-{}.json", unit.id))
-                    .display()
-                    .to_string(),
-            ],
+            &dyno_args,
             &options.out,
         )?);
     }
@@ -362,7 +369,11 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     for p in &procs {
         let code = p.exit_code.unwrap_or(-1);
         let told_to_stop = aborted_by.is_some() || term_sent_at.is_some();
+        // A plant stopped on request (`hilrig stop`) exits "aborted" after a clean stop.
+        let stopped_on_request =
+            p.role == "plant" && code == exit::ABORTED && summary.outcome == "aborted";
         if code != exit::OK
+            && !stopped_on_request
             && !(told_to_stop && (code == exit::ABORTED || code == 128 + libc::SIGTERM))
         {
             let who = match &p.unit {

@@ -5,10 +5,18 @@
 //! {`mean_abs`, `rms`, `max_abs`}, `deadline_misses`, `late_feedback`, `processes` [{`role`,
 //! `unit`, `pid`, `exit_code`}], `units` [{`id`, `axle`, `energy_kwh_positive`,
 //! `energy_kwh_negative`}], `mcap`. More fields may be added, never removed or renamed.
+//!
+//! Faults and reactions: `first_fault` {`reaction`, `tick`, `time_s`, `reason`} (null when
+//! none), `reactions` [same], `transitions` [{`state`, `tick`, `time_s`, `reason`}], `limits`
+//! [{`channel`, `warnings`, `tripped`}], and per unit `rejected` {`non_finite`,
+//! `beyond_limit`, `echo`} and `lost`.
 
 use anyhow::{Context, Result};
 use hilrig_config::{Mode, Rig};
-use hilrig_plant::{PlantReport, SpeedError, TimingReport, UnitEnergy};
+use hilrig_plant::{
+    LimitReport, PlantReport, ReactionRecord, SpeedError, TimingReport, TransitionRecord,
+    UnitEnergy,
+};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -81,6 +89,15 @@ pub struct Summary {
     /// Loop timing: wake lateness, round trip, compute time percentiles (µs), misses, policy,
     /// real-time grant, hot-path allocations; plus each unit's late answers.
     pub timing: Timing,
+    /// The first fault: what caused it, when (tick and simulated time), and the reaction it
+    /// got; null when the run had none.
+    pub first_fault: Option<ReactionRecord>,
+    /// Every reaction the plant took (controlled stop, torque-off), in order.
+    pub reactions: Vec<ReactionRecord>,
+    /// Every state the rig went through, with the reason.
+    pub transitions: Vec<TransitionRecord>,
+    /// Each configured `[[limit]]`: warnings and whether it tripped.
+    pub limits: Vec<LimitReport>,
     /// What the run's logger recorded and lost (absent with `--no-log`, or when the logger
     /// died before it could say).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -151,6 +168,10 @@ impl Summary {
             distance_m: 0.0,
             realtime_factor: 0.0,
             timing: Timing::default(),
+            first_fault: None,
+            reactions: Vec::new(),
+            transitions: Vec::new(),
+            limits: Vec::new(),
             logger: None,
         };
         match report {
@@ -179,6 +200,10 @@ impl Summary {
                     })
                     .collect();
                 s.end_reason = r.end_reason;
+                s.first_fault = r.first_fault;
+                s.reactions = r.reactions;
+                s.transitions = r.transitions;
+                s.limits = r.limits;
                 s.final_speed_kmh = r.final_speed_kmh;
                 s.distance_m = r.distance_m;
                 s.realtime_factor = if r.wall_time_s > 0.0 {
@@ -262,6 +287,14 @@ impl Summary {
     /// Records a fault and makes the outcome `fault`.
     pub fn add_fault(&mut self, fault: String) {
         self.outcome = "fault".to_string();
+        if self.first_fault.is_none() {
+            self.first_fault = Some(ReactionRecord {
+                reaction: "none".to_string(),
+                tick: self.ticks,
+                time_s: self.sim_time_s,
+                reason: fault.clone(),
+            });
+        }
         self.faults.push(fault);
     }
 
@@ -310,6 +343,12 @@ impl Summary {
         }
         for f in &self.faults {
             out.push_str(&format!("  FAULT: {f}\n"));
+        }
+        for r in &self.reactions {
+            out.push_str(&format!(
+                "  reaction: {} at t = {:.3} s (tick {}): {}\n",
+                r.reaction, r.time_s, r.tick, r.reason
+            ));
         }
         match &self.logger {
             Some(l) => out.push_str(&format!(

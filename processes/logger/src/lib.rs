@@ -32,7 +32,8 @@ pub use records::Record;
 use anyhow::{Result, anyhow, bail};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, Ipc, LoggerProgress, MAX_AXLES, PlantState, PlantTiming,
-    RigDescription, RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER, WAKE_EVENT_LOGGER,
+    RigDescription, RigEvent, RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER,
+    WAKE_EVENT_LOGGER,
 };
 use hilrig_runtime::{clock, shutdown};
 use iceoryx2::port::subscriber::Subscriber;
@@ -96,6 +97,7 @@ struct Subscriptions {
     state: Subscriber<Ipc, PlantState, ()>,
     timing: Subscriber<Ipc, PlantTiming, ()>,
     status: Subscriber<Ipc, RigStatus, ()>,
+    events: Subscriber<Ipc, RigEvent, ()>,
     commands: Vec<Subscriber<Ipc, AxleCommand, ()>>,
     feedback: Vec<(usize, Subscriber<Ipc, AxleFeedback, ()>)>,
 }
@@ -211,6 +213,12 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
             .buffer_size(64)
             .create()
             .map_err(|e| subscribe_err("status", &e))?,
+        events: services
+            .events()?
+            .subscriber_builder()
+            .buffer_size(256)
+            .create()
+            .map_err(|e| subscribe_err("events", &e))?,
         commands: Vec::new(),
         feedback: Vec::new(),
     };
@@ -222,6 +230,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         (writer::STATE_TOPIC, writer::STATUS_TOPIC)
     );
     let timing_topic = topics.add("/plant/timing", writer::Kind::Timing);
+    let events_topic = topics.add("/rig/events", writer::Kind::Event);
     let mut command_topics = Vec::new();
     let mut feedback_topics = Vec::new();
     for info in &description.axles[..axle_count] {
@@ -347,6 +356,14 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
             send(&tx, Sample::Timing(timing_topic, *s))?;
             if let Some(l) = &mut live {
                 l.offer(timing_topic, pass_ns, || Sample::Timing(timing_topic, *s));
+            }
+        }
+        // Events before the status: the status that ends the run comes after its cause.
+        while let Ok(Some(e)) = subs.events.receive() {
+            got = true;
+            send(&tx, Sample::Event(events_topic, *e))?;
+            if let Some(l) = &mut live {
+                l.offer(events_topic, pass_ns, || Sample::Event(events_topic, *e));
             }
         }
         while let Ok(Some(s)) = subs.status.receive() {

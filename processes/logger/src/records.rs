@@ -6,7 +6,9 @@
 //! Rust's shortest round-trip form (deterministic: equal bits, equal text); non-finite values,
 //! which JSON cannot carry, are written as `null`.
 
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, FixedStr, PlantState, PlantTiming, RigStatus};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, FixedStr, PlantState, PlantTiming, RigEvent, RigStatus,
+};
 use std::fmt::Write;
 
 /// A value that can be written as a JSON field.
@@ -204,6 +206,18 @@ record!(RigStatus, "hilrig.RigStatus", [
     fault_count: "",
     tick: "plant tick",
     time_s: "s",
+    reason: "",
+]);
+
+record!(RigEvent, "hilrig.RigEvent", [
+    tick: "plant tick",
+    time_s: "s",
+    kind: "1 limit warn, 2 limit shutdown, 3 answer rejected, 4 unit lost, 5 unit ended, 6 stop request, 7 stop timeout, 8 overrun",
+    reaction: "0 warn, 1 controlled stop, 2 torque-off",
+    unit_index: "unit index, 4294967295 for none",
+    value: "the channel's value, in its unit",
+    threshold: "the level crossed, in the channel's unit",
+    channel: "channel name",
     reason: "",
 ]);
 

@@ -6,7 +6,7 @@
 
 use crate::records::Record;
 use anyhow::{Context, Result, anyhow};
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantState, PlantTiming, RigStatus};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantState, PlantTiming, RigEvent, RigStatus};
 use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -20,6 +20,7 @@ pub(crate) enum Kind {
     Command,
     Feedback,
     Timing,
+    Event,
 }
 
 /// The topics of one recording, in channel order.
@@ -53,6 +54,7 @@ pub(crate) fn schema_name(kind: Kind) -> &'static str {
         Kind::Command => AxleCommand::SCHEMA_NAME,
         Kind::Feedback => AxleFeedback::SCHEMA_NAME,
         Kind::Timing => PlantTiming::SCHEMA_NAME,
+        Kind::Event => RigEvent::SCHEMA_NAME,
     }
 }
 
@@ -64,6 +66,7 @@ pub(crate) fn json_schema(kind: Kind) -> String {
         Kind::Command => AxleCommand::json_schema(),
         Kind::Feedback => AxleFeedback::json_schema(),
         Kind::Timing => PlantTiming::json_schema(),
+        Kind::Event => RigEvent::json_schema(),
     }
 }
 
@@ -77,6 +80,8 @@ pub(crate) enum Sample {
     Feedback(usize, AxleFeedback),
     /// Topic index and the live timing counters.
     Timing(usize, PlantTiming),
+    /// Topic index and a supervision event.
+    Event(usize, RigEvent),
     /// End of recording, with the samples lost per topic (in topic order).
     End(Vec<(String, u64)>),
 }
@@ -117,6 +122,10 @@ pub(crate) fn encode(sample: &Sample, text: &mut String, period_ns: f64) -> Opti
         Sample::Timing(topic, t) => {
             t.write_json(text);
             (*topic, ns(t.time_s))
+        }
+        Sample::Event(topic, e) => {
+            e.write_json(text);
+            (*topic, ns(e.time_s))
         }
         Sample::End(_) => return None,
     })
@@ -168,6 +177,7 @@ pub(crate) fn spawn(
         Kind::Command,
         Kind::Feedback,
         Kind::Timing,
+        Kind::Event,
     ] {
         let name = schema_name(kind);
         let id = out.add_schema(name, "jsonschema", json_schema(kind).as_bytes())?;

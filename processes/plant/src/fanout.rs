@@ -13,17 +13,24 @@
 //!
 //! iceoryx2 ports of `ipc::Service` belong to the thread that made them, so this thread opens
 //! its own node and ports and reports whether that worked before the plant goes on.
+//!
+//! The thread also does the plant's slow chores: it prints each state change and event to the
+//! plant's log (terminal I/O stays off the tick), and it serves the control service
+//! (`hilrig stop`): a request sets [`ControlFlags`], which the tick reads with one atomic load.
 
 use anyhow::{Result, anyhow};
 use crossbeam::queue::ArrayQueue;
 use hilrig_config::Rig;
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, Ipc, PlantState, PlantTiming, RigDescription, RigServices, RigStatus,
+    AxleCommand, AxleFeedback, ControlRequest, ControlResponse, FixedStr, Ipc, PlantState,
+    PlantTiming, RigDescription, RigEvent, RigServices, RigState, RigStatus, control_command,
+    event_kind, reaction,
 };
 use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
 use iceoryx2::port::update_connections::UpdateConnections;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -49,8 +56,40 @@ pub(crate) enum Out {
     Command(u8, AxleCommand),
     /// The answer of unit `.0` the tick consumed (with `consumed_tick` set).
     Feedback(u8, AxleFeedback),
-    /// A rig state change.
+    /// A rig state change (also printed to the plant's log).
     Status(RigStatus),
+    /// A supervision event (also printed to the plant's log).
+    Event(RigEvent),
+}
+
+/// What the control service asked for, read by the tick with one atomic load.
+#[derive(Debug, Default)]
+pub(crate) struct ControlFlags {
+    /// The strongest [`control_command`] received and not yet taken (0: none).
+    request: AtomicU32,
+    /// Requester's pid.
+    requester: AtomicU32,
+    /// A start request arrived (for a plant holding the rig armed).
+    start: AtomicBool,
+    /// Newest tick the plant started (for responses).
+    pub(crate) tick: AtomicU64,
+    /// [`RigState::to_wire`] of the newest state published.
+    state: AtomicU32,
+}
+
+impl ControlFlags {
+    /// Takes a pending start request.
+    pub(crate) fn take_start(&self) -> bool {
+        self.start.swap(false, Ordering::AcqRel)
+    }
+
+    /// Takes the pending stop request: `(command, requester pid)`.
+    pub(crate) fn take(&self) -> Option<(u32, u32)> {
+        match self.request.swap(0, Ordering::AcqRel) {
+            0 => None,
+            command => Some((command, self.requester.load(Ordering::Acquire))),
+        }
+    }
 }
 
 /// The plant's side of the fan-out thread.
@@ -60,6 +99,8 @@ pub(crate) struct Fanout {
     thread: Option<JoinHandle<()>>,
     /// Items dropped because the queue was full (realtime only).
     pub(crate) dropped: u64,
+    /// Stop requests from the control service.
+    pub(crate) control: Arc<ControlFlags>,
 }
 
 struct Publishers {
@@ -69,6 +110,9 @@ struct Publishers {
     timing: Publisher<Ipc, PlantTiming, ()>,
     commands: Vec<Publisher<Ipc, AxleCommand, ()>>,
     feedback: Vec<Publisher<Ipc, AxleFeedback, ()>>,
+    events: Publisher<Ipc, RigEvent, ()>,
+    control: Server<Ipc, ControlRequest, (), ControlResponse, ()>,
+    rig: String,
 }
 
 /// Maps a publisher creation failure to a message; a second plant is the usual cause.
@@ -132,8 +176,19 @@ impl Publishers {
                 .publisher_builder()
                 .create()
                 .map_err(|e| err("plant/timing", &e))?,
+            events: services
+                .events()?
+                .publisher_builder()
+                .create()
+                .map_err(|e| err("events", &e))?,
+            control: services
+                .control()?
+                .server_builder()
+                .create()
+                .map_err(|e| err("control", &e))?,
             commands,
             feedback,
+            rig: rig.name.clone(),
         })
     }
 
@@ -143,8 +198,91 @@ impl Publishers {
             Out::Timing(t) => self.timing.send_copy(t),
             Out::Command(i, c) => self.commands[i as usize].send_copy(c),
             Out::Feedback(i, f) => self.feedback[i as usize].send_copy(f),
-            Out::Status(s) => self.status.send_copy(s),
+            Out::Status(s) => {
+                eprintln!(
+                    "plant[{}]: {} at tick {} (t = {:.3} s): {}",
+                    self.rig,
+                    RigState::from_wire(s.state).name(),
+                    s.tick,
+                    s.time_s,
+                    s.reason
+                );
+                self.status.send_copy(s)
+            }
+            Out::Event(e) => {
+                let what = match e.kind {
+                    event_kind::LIMIT_WARN => "warning",
+                    event_kind::LIMIT_SHUTDOWN => "limit",
+                    event_kind::FEEDBACK_REJECTED => "rejected",
+                    event_kind::UNIT_LOST => "unit lost",
+                    event_kind::UNIT_ENDED => "unit ended",
+                    event_kind::STOP_REQUEST => "request",
+                    event_kind::STOP_TIMEOUT => "stop timeout",
+                    _ => "event",
+                };
+                eprintln!(
+                    "plant[{}]: {what} at tick {} (t = {:.3} s): {} [reaction: {}]",
+                    self.rig,
+                    e.tick,
+                    e.time_s,
+                    e.reason,
+                    reaction::name(e.reaction)
+                );
+                self.events.send_copy(e)
+            }
         };
+    }
+
+    /// Answers every pending control request and raises the flag the tick reads.
+    fn serve_control(&self, flags: &ControlFlags) {
+        while let Ok(Some(request)) = self.control.receive() {
+            let r = *request.payload();
+            let state = RigState::from_wire(flags.state.load(Ordering::Acquire));
+            let tick = flags.tick.load(Ordering::Acquire);
+            let stop = matches!(r.command, control_command::STOP | control_command::ESTOP);
+            let start = r.command == control_command::START;
+            let accepted = (stop && !state.is_terminal()) || (start && state == RigState::Armed);
+            let message = if !(stop || start) {
+                format!("unknown control command {}", r.command)
+            } else if start && !accepted {
+                format!(
+                    "rig '{}' is {}: a start needs a plant holding it armed (`hilrig plant \
+                     --hold`, every unit said hello)",
+                    self.rig,
+                    state.name()
+                )
+            } else if !accepted {
+                format!("rig '{}' is already {}", self.rig, state.name())
+            } else if start {
+                flags.start.store(true, Ordering::Release);
+                eprintln!(
+                    "plant[{}]: start requested by pid {} ({})",
+                    self.rig, r.pid, r.reason
+                );
+                "start requested: the rig runs".to_string()
+            } else {
+                if r.command > flags.request.load(Ordering::Acquire) {
+                    flags.requester.store(r.pid, Ordering::Release);
+                    flags.request.fetch_max(r.command, Ordering::AcqRel);
+                }
+                let what = if r.command == control_command::ESTOP {
+                    "e-stop (immediate torque-off)"
+                } else {
+                    "controlled stop"
+                };
+                eprintln!(
+                    "plant[{}]: {what} requested by pid {} ({}) at tick {tick}",
+                    self.rig, r.pid, r.reason
+                );
+                format!("{what} requested at tick {tick}, rig {}", state.name())
+            };
+            let _ = request.send_copy(ControlResponse {
+                accepted: u32::from(accepted),
+                state: state.to_wire(),
+                tick,
+                message: FixedStr::new_truncated(&message),
+            });
+        }
     }
 
     fn refresh(&self) {
@@ -152,6 +290,7 @@ impl Publishers {
         let _ = self.status.update_connections();
         let _ = self.state.update_connections();
         let _ = self.timing.update_connections();
+        let _ = self.events.update_connections();
         for p in &self.commands {
             let _ = p.update_connections();
         }
@@ -168,7 +307,8 @@ impl Fanout {
         let queue = Arc::new(ArrayQueue::new(QUEUE_CAPACITY));
         let stop = Arc::new(AtomicBool::new(false));
         let (ready_tx, ready_rx) = mpsc::channel::<Result<()>>();
-        let (q, s, rig) = (queue.clone(), stop.clone(), rig.clone());
+        let control = Arc::new(ControlFlags::default());
+        let (q, s, c, rig) = (queue.clone(), stop.clone(), control.clone(), rig.clone());
         let thread = std::thread::Builder::new()
             .name("plant-fanout".into())
             .spawn(move || {
@@ -191,7 +331,7 @@ impl Fanout {
                         return;
                     }
                 };
-                run(&q, &s, &publishers);
+                run(&q, &s, &c, &publishers);
             })
             .map_err(|e| anyhow!("cannot start the plant's fan-out thread: {e}"))?;
         let started = ready_rx
@@ -202,6 +342,7 @@ impl Fanout {
             stop,
             thread: Some(thread),
             dropped: 0,
+            control,
         };
         started??;
         Ok(fanout)
@@ -244,14 +385,23 @@ impl Drop for Fanout {
     }
 }
 
-fn run(queue: &ArrayQueue<Out>, stop: &AtomicBool, publishers: &Publishers) {
+fn run(
+    queue: &ArrayQueue<Out>,
+    stop: &AtomicBool,
+    control: &ControlFlags,
+    publishers: &Publishers,
+) {
     let mut refreshed = Instant::now();
     loop {
         // Read the flag before draining: whatever was queued before it was set goes out.
         let stopping = stop.load(Ordering::Acquire);
         while let Some(out) = queue.pop() {
+            if let Out::Status(s) = &out {
+                control.state.store(s.state, Ordering::Release);
+            }
             publishers.publish(&out);
         }
+        publishers.serve_control(control);
         if refreshed.elapsed() >= REFRESH_EVERY {
             publishers.refresh();
             refreshed = Instant::now();

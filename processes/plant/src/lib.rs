@@ -16,24 +16,32 @@
 //! allocation, no locking and no I/O besides iceoryx2's shared memory (blackboards: in-place,
 //! no loans) and the tick event's socket.
 
+pub mod control;
 mod fanout;
 mod ports;
 mod report;
+mod state_machine;
+mod supervise;
 mod timing;
 
-pub use report::{PlantReport, SpeedError, UnitEnergy};
+pub use control::{ControlAnswer, ControlCommand, ControlError, request};
+pub use report::{LimitReport, PlantReport, Rejected, SpeedError, UnitEnergy};
+pub use state_machine::{ReactionRecord, TransitionRecord};
 pub use timing::{OverrunPolicy, TimingOptions, TimingReport};
 
 use anyhow::{Context, Result, bail};
-use hilrig_config::{CycleSpec, Mode, Rig};
+use core::fmt::Write;
+use hilrig_config::{CycleSpec, InvalidFeedback, Mode, Reaction, Rig};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, PlantTiming, RigState, dyno_mode,
-    unit_status,
+    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, PlantTiming, RigState,
+    control_command, dyno_mode, event_kind, reaction, unit_status,
 };
 use hilrig_model::{AxleCoupling, AxleInput, CycleSample, Driver, Pedals, Vehicle};
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, shutdown};
-use ports::Ports;
+use ports::{AwaitTimeout, Ports};
+use state_machine::{Cause, Publish, Record, StateMachine};
+use supervise::{LimitOutcome, LimitWatch, Reason, RejectionCounts, channel_value, check_answer};
 use timing::{LoopTiming, Notice, Reporter};
 
 /// How the plant is started (from the CLI).
@@ -46,6 +54,9 @@ pub struct PlantOptions {
     pub wait_logger: bool,
     /// How long to wait for every unit's hello (and the logger), s.
     pub hello_timeout_s: f64,
+    /// Hold the rig `armed` until a start request (`hilrig start`); a unit that dies meanwhile
+    /// may be restarted and rejoins.
+    pub hold: bool,
     /// Overrun policy and deadline spin.
     pub timing: TimingOptions,
     /// CPU pinning, SCHED_FIFO, mlockall for the loop thread.
@@ -58,6 +69,7 @@ impl Default for PlantOptions {
             mode: None,
             wait_logger: false,
             hello_timeout_s: 30.0,
+            hold: false,
             timing: TimingOptions::default(),
             realtime: RealtimeRequest::default(),
         }
@@ -75,10 +87,15 @@ struct UnitTrack {
     last: AxleFeedback,
     /// Has any feedback been accepted yet?
     seen: bool,
+    /// The unit is out of the rig (lost, left, or its answers refused): the plant neither waits
+    /// for it nor integrates anything from it.
+    lost: bool,
     /// Consecutive ticks without a fresh answer.
     stale_ticks: u64,
     /// Ticks on which this unit's answer was late.
     late: u64,
+    /// Answers refused by the plausibility checks, per kind.
+    rejected: RejectionCounts,
     /// Shaft energy, motoring (≥ 0) and generating (≤ 0), J.
     energy_pos_j: f64,
     energy_neg_j: f64,
@@ -112,11 +129,17 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     shutdown::install();
 
     let mut report = PlantReport::new(rig, mode);
-    ports.set_status(
-        RigState::Idle,
+    let mut sm = StateMachine::new(rig);
+    apply(
+        &mut ports,
+        sm.enter(
+            RigState::Idle,
+            0,
+            0.0,
+            "plant started; waiting for every unit's hello",
+        ),
         0,
         0.0,
-        "plant started; waiting for every unit's hello",
     );
 
     // Handshake: every configured unit with the same schema and config (and the logger, when
@@ -132,18 +155,54 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         });
     if let Err(refusal) = handshake {
         report.fault(0.0, &refusal);
-        ports.set_status(RigState::Fault, 0, 0.0, &refusal);
+        apply(
+            &mut ports,
+            sm.enter(RigState::Fault, 0, 0.0, &refusal),
+            0,
+            0.0,
+        );
         ports.publish_terminal(rig, RigState::Fault, 0, 0.0);
         ports.finish();
+        report.end_reason = refusal.clone();
+        report.first_fault = Some(ReactionRecord {
+            reaction: "torque_off".to_string(),
+            tick: 0,
+            time_s: 0.0,
+            reason: refusal,
+        });
+        report.transitions = sm.transitions.iter().map(Record::transition).collect();
         report.wall_time_s = wall_start.elapsed().as_secs_f64();
         return Ok(report);
     }
-    ports.set_status(
-        RigState::Armed,
+    apply(
+        &mut ports,
+        sm.enter(
+            RigState::Armed,
+            0,
+            0.0,
+            "every unit said hello with schema and config matching",
+        ),
         0,
         0.0,
-        "every unit said hello with schema and config matching",
     );
+
+    if options.hold
+        && let Err((state, reason)) = hold_armed(&node, &mut ports, &mut sm, rig, options)
+    {
+        if state == RigState::Fault {
+            report.fault(0.0, &reason);
+        } else {
+            report.aborted = true;
+            report.finish();
+        }
+        apply(&mut ports, sm.enter(state, 0, 0.0, &reason), 0, 0.0);
+        ports.publish_terminal(rig, state, 0, 0.0);
+        ports.finish();
+        report.end_reason = reason;
+        report.transitions = sm.transitions.iter().map(Record::transition).collect();
+        report.wall_time_s = wall_start.elapsed().as_secs_f64();
+        return Ok(report);
+    }
 
     let mut vehicle = Vehicle::new(rig.vehicle.clone(), rig.driver.initial_speed_mps)
         .context("cannot build the vehicle model")?;
@@ -182,6 +241,13 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         bail!("the rig has more axles or units than the schema carries");
     }
     let mut tracks = [UnitTrack::default(); MAX_UNITS];
+    let mut live = [false; MAX_UNITS];
+    live[..unit_count].fill(true);
+    let mut limits: Vec<LimitWatch> = rig
+        .limits
+        .iter()
+        .map(|l| LimitWatch::new(l, period_s))
+        .collect();
     // No measured speed yet: a torque-mode wheel holds its initial speed until the first answer.
     let mut inputs = [AxleInput {
         shaft_speed_radps: f64::NAN,
@@ -192,15 +258,18 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     let lockstep_timeout_ns = (rig.lockstep_timeout_s * 1e9) as u64;
     let mut late_total: u64 = 0;
     let mut logger_tick: u64 = u64::MAX;
-    let mut end_state = RigState::Stopped;
-    let end_reason: String;
 
     let grant = realtime::apply(&options.realtime);
     eprintln!("plant[{}]: {}", rig.name, grant.line());
     let reporter = Reporter::start(&rig.name);
     let mut timing = LoopTiming::new(options.timing, rig.rate_hz);
     let timing_every_ticks = ((rig.rate_hz / 10.0).round() as u64).max(1);
-    ports.set_status(RigState::Running, 0, 0.0, "running");
+    apply(
+        &mut ports,
+        sm.enter(RigState::Running, 0, 0.0, "running"),
+        0,
+        0.0,
+    );
     let mut tick: u64 = 0;
     ports.prime();
     let allocations_at_start = alloc::allocations();
@@ -212,8 +281,10 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     timing.start();
 
     // The loop. Tick 0 uses zero torque: no unit has answered yet (one sample of transport
-    // delay, as on any sampled rig).
+    // delay, as on any sampled rig). Nothing in it allocates: reasons are fixed strings.
     loop {
+        let now_s = vehicle.state().time_s;
+        let now_speed = vehicle.state().speed_mps;
         // 1. pace
         match mode {
             Mode::Realtime => match timing.wait_deadline() {
@@ -224,24 +295,69 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                     total: timing.deadline_misses,
                 }),
                 Err(why) => {
-                    end_state = RigState::Fault;
-                    end_reason = format!("{why}: {} periods missed", timing.deadline_misses);
-                    break;
+                    let mut reason = Reason::empty();
+                    let _ = write!(reason, "{why}: {} periods missed", timing.deadline_misses);
+                    let (event, _) = sm.react(
+                        Cause::new(event_kind::OVERRUN),
+                        Reaction::TorqueOff,
+                        reason,
+                        tick,
+                        now_s,
+                        now_speed,
+                    );
+                    ports.send_event(event);
                 }
             },
             Mode::Lockstep => {
                 if tick > 0 {
                     let wait_logger = options.wait_logger;
                     let result = ports.await_answers(
-                        rig,
-                        tick - 1,
+                        &live[..unit_count],
                         lockstep_timeout_ns,
                         wait_logger.then_some((&mut logger_tick, tick, LOGGER_WINDOW_TICKS)),
                     );
-                    if let Err(which) = result {
-                        end_state = RigState::Fault;
-                        end_reason = which;
-                        break;
+                    match result {
+                        Ok(()) => {}
+                        Err(AwaitTimeout::Units(missing)) => {
+                            for (ui, unit) in rig.units.iter().enumerate() {
+                                if missing & (1 << ui) != 0 && live[ui] {
+                                    live[ui] = false;
+                                    tracks[ui].lost = true;
+                                    let mut reason = Reason::empty();
+                                    let _ = write!(
+                                        reason,
+                                        "unit '{}' did not answer tick {} within {} s (lockstep timeout)",
+                                        unit.id,
+                                        tick - 1,
+                                        rig.lockstep_timeout_s
+                                    );
+                                    let mut cause = Cause::new(event_kind::UNIT_LOST);
+                                    cause.unit_index = Some(ui);
+                                    let reaction = lost_reaction(rig, &sm);
+                                    react(
+                                        &mut ports, &mut sm, cause, reaction, reason, tick, now_s,
+                                        now_speed,
+                                    );
+                                }
+                            }
+                        }
+                        Err(AwaitTimeout::Logger) => {
+                            let mut reason = Reason::empty();
+                            let _ = write!(
+                                reason,
+                                "the logger fell more than its window behind for {:.1} s",
+                                rig.lockstep_timeout_s
+                            );
+                            sm.end_now(RigState::Fault, reason);
+                            if sm.first_fault.is_none() {
+                                sm.first_fault = Some(Record {
+                                    tick,
+                                    time_s: now_s,
+                                    code: reaction::TORQUE_OFF,
+                                    reason,
+                                });
+                            }
+                        }
                     }
                     timing.round_trip_until(clock::now_ns());
                 }
@@ -249,28 +365,113 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             }
         }
         if let Some(signal) = shutdown::requested() {
-            end_state = RigState::Stopped;
-            end_reason = format!("stopped by signal {signal}");
+            let mut reason = Reason::empty();
+            let _ = write!(reason, "stopped by signal {signal}");
+            sm.on_request = true;
+            sm.end_now(RigState::Stopped, reason);
             report.aborted = true;
+        }
+        ports
+            .control()
+            .tick
+            .store(tick, std::sync::atomic::Ordering::Release);
+        if let Some((command, pid)) = ports.control().take() {
+            let (event, publish) = sm.request(
+                command == control_command::ESTOP,
+                pid,
+                tick,
+                now_s,
+                now_speed,
+            );
+            ports.send_event(event);
+            if let Some(p) = publish {
+                apply(&mut ports, p, tick, now_s);
+            }
+        }
+        if sm.end.is_some() {
             break;
         }
 
-        // 2. feedback
-        let mut fault: Option<usize> = None;
-        let mut unit_ended: Option<(usize, u32)> = None;
+        // 2. feedback: only answers that pass every check enter the model.
         let mut answered_ns: u64 = 0;
         let mut all_answered = tick > 0;
         for (ui, unit) in rig.units.iter().enumerate() {
             let track = &mut tracks[ui];
-            let fresh = ports.read_feedback(ui, &mut track.last);
-            let expected = tick.wrapping_sub(1);
-            if fresh && track.last.status & unit_status::ENDED != 0 && unit_ended.is_none() {
-                unit_ended = Some((ui, track.last.status));
+            let axle = unit.axle;
+            if track.lost {
+                inputs[axle].shaft_torque_nm = 0.0;
+                inputs[axle].shaft_speed_radps = f64::NAN;
+                inputs[axle].shaft_accel_radps2 = 0.0;
+                continue;
             }
-            let on_time = tick > 0 && fresh && track.last.tick_echo == expected;
+            let mut answer = AxleFeedback::default();
+            let fresh = tick > 0 && ports.read_feedback(ui, &mut answer);
+            let expected = tick.wrapping_sub(1);
+            let mut on_time = false;
+            if fresh && answer.status & unit_status::ENDED != 0 {
+                // The unit left on its own (its fault, its watchdog, a signal).
+                live[ui] = false;
+                track.lost = true;
+                let mut reason = Reason::empty();
+                let _ = write!(reason, "unit '{}' left the rig (", unit.id);
+                let mut first = true;
+                for (bit, name) in [
+                    (unit_status::FAULT, "fault"),
+                    (unit_status::WATCHDOG, "watchdog"),
+                    (unit_status::SAFE_STATE, "safe state"),
+                ] {
+                    if answer.status & bit != 0 {
+                        let _ = write!(reason, "{}{name}", if first { "" } else { ", " });
+                        first = false;
+                    }
+                }
+                let _ = write!(reason, "): see its log");
+                let mut cause = Cause::new(event_kind::UNIT_ENDED);
+                cause.unit_index = Some(ui);
+                let reaction = lost_reaction(rig, &sm);
+                react(
+                    &mut ports, &mut sm, cause, reaction, reason, tick, now_s, now_speed,
+                );
+                inputs[axle].shaft_torque_nm = 0.0;
+                inputs[axle].shaft_speed_radps = f64::NAN;
+                inputs[axle].shaft_accel_radps2 = 0.0;
+                continue;
+            }
+            if fresh {
+                let accepted = track.seen.then_some(track.last.tick_echo);
+                match check_answer(unit, &answer, accepted, expected) {
+                    Ok(()) => {
+                        track.last = answer;
+                        track.seen = true;
+                        on_time = answer.tick_echo == expected;
+                        ports.record_feedback(ui, &track.last, tick);
+                    }
+                    Err(rejection) => {
+                        track.rejected.count(&rejection);
+                        let reaction = match rig.safety.invalid_feedback {
+                            InvalidFeedback::Fault => Reaction::ControlledStop,
+                            InvalidFeedback::Reject => Reaction::Warn,
+                        };
+                        let mut cause = Cause::new(event_kind::FEEDBACK_REJECTED);
+                        cause.unit_index = Some(ui);
+                        cause.value = rejection.value();
+                        let reason = rejection.describe(&unit.id);
+                        if reaction == Reaction::ControlledStop {
+                            // A unit whose answers cannot be trusted is out of the stop too.
+                            live[ui] = false;
+                            track.lost = true;
+                        }
+                        react(
+                            &mut ports, &mut sm, cause, reaction, reason, tick, now_s, now_speed,
+                        );
+                    }
+                }
+            } else if track.seen && tick > 0 {
+                // Nothing new: the consumed answer is the last one again (recorded as reused).
+                ports.record_feedback(ui, &track.last, tick);
+            }
             if tick > 0 {
                 if on_time {
-                    track.seen = true;
                     track.stale_ticks = 0;
                     answered_ns = answered_ns.max(track.last.answered_ns);
                 } else {
@@ -278,75 +479,60 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                     track.late += 1;
                     late_total += 1;
                     track.stale_ticks += 1;
-                    if track.stale_ticks > stale_budget {
-                        fault = Some(ui);
+                    if track.stale_ticks > stale_budget && !track.lost {
+                        live[ui] = false;
+                        track.lost = true;
+                        let mut reason = Reason::empty();
+                        let _ = write!(
+                            reason,
+                            "unit '{}' did not answer for {} ticks (staleness budget {} ticks)",
+                            unit.id, track.stale_ticks, stale_budget
+                        );
+                        let mut cause = Cause::new(event_kind::UNIT_LOST);
+                        cause.unit_index = Some(ui);
+                        let reaction = lost_reaction(rig, &sm);
+                        react(
+                            &mut ports, &mut sm, cause, reaction, reason, tick, now_s, now_speed,
+                        );
                     }
                 }
             }
-            let torque_nm = if track.seen && track.last.shaft_torque_nm.is_finite() {
+            let track = &mut tracks[ui];
+            let usable = track.seen && !track.lost;
+            inputs[axle].shaft_torque_nm = if usable {
                 track.last.shaft_torque_nm
             } else {
                 0.0
             };
-            if track.seen {
-                ports.record_feedback(ui, &track.last, tick);
-            }
-            inputs[unit.axle].shaft_torque_nm = torque_nm;
             // Torque mode: a late answer's speed is old; NaN makes the wheel hold its speed.
-            inputs[unit.axle].shaft_speed_radps = if on_time {
+            inputs[axle].shaft_speed_radps = if on_time && usable {
                 track.last.shaft_speed_radps
             } else {
                 f64::NAN
             };
-            inputs[unit.axle].shaft_accel_radps2 =
-                if track.seen && track.last.shaft_accel_radps2.is_finite() {
-                    track.last.shaft_accel_radps2
-                } else {
-                    0.0
-                };
-            if track.seen {
+            inputs[axle].shaft_accel_radps2 = if usable {
+                track.last.shaft_accel_radps2
+            } else {
+                0.0
+            };
+            if usable {
                 let power_w = track.last.shaft_torque_nm * track.last.shaft_speed_radps;
-                if power_w.is_finite() {
-                    if power_w >= 0.0 {
-                        track.energy_pos_j += power_w * period_s;
-                    } else {
-                        track.energy_neg_j += power_w * period_s;
-                    }
+                if power_w >= 0.0 {
+                    track.energy_pos_j += power_w * period_s;
+                } else {
+                    track.energy_neg_j += power_w * period_s;
                 }
             }
         }
         if mode == Mode::Realtime && all_answered && unit_count > 0 {
             timing.round_trip_until(answered_ns);
         }
-        if let Some((ui, status)) = unit_ended {
-            end_state = RigState::Fault;
-            let mut what = Vec::new();
-            for (bit, name) in [
-                (unit_status::FAULT, "fault"),
-                (unit_status::WATCHDOG, "watchdog"),
-                (unit_status::SAFE_STATE, "safe state"),
-            ] {
-                if status & bit != 0 {
-                    what.push(name);
-                }
-            }
-            end_reason = format!(
-                "unit '{}' left the rig ({}): see its log",
-                rig.units[ui].id,
-                what.join(", ")
-            );
-            break;
-        }
-        if let Some(ui) = fault {
-            end_state = RigState::Fault;
-            end_reason = format!(
-                "unit '{}' did not answer for {} ticks (staleness budget {} ticks)",
-                rig.units[ui].id, tracks[ui].stale_ticks, stale_budget
-            );
+        if sm.end.is_some() {
             break;
         }
 
-        // 3. driver and vehicle
+        // 3. driver and vehicle; in a controlled stop the brake follows a ramp to standstill
+        //    and no unit is asked for torque.
         let time_s = vehicle.state().time_s;
         let (target, cycle_grade) = match cycle.as_mut() {
             Some(c) => {
@@ -356,10 +542,15 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             None => (None, 0.0),
         };
         let speed_mps = vehicle.state().speed_mps;
-        let pedals = match (target, pedal_profile.as_mut()) {
-            (Some(t), _) => driver.update(period_s, t, speed_mps),
-            (None, Some(profile)) => profile.sample(time_s),
-            (None, None) => Pedals::default(),
+        let stop_target = sm.stop_target(time_s, cycle_grade);
+        let pedals = match (stop_target, target, pedal_profile.as_mut()) {
+            (Some(ramp), _, _) => Pedals {
+                accel: 0.0,
+                ..driver.update(period_s, ramp, speed_mps)
+            },
+            (None, Some(t), _) => driver.update(period_s, t, speed_mps),
+            (None, None, Some(profile)) => profile.sample(time_s),
+            (None, None, None) => Pedals::default(),
         };
         let grade = rig
             .route
@@ -367,10 +558,17 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             .unwrap_or(cycle_grade);
         if let Some(t) = target
             && time_s <= cycle_len_s
+            && stop_target.is_none()
         {
             errors.add((speed_mps - t.speed_mps) * 3.6);
         }
-        let friction_brake = pedals.brake * (1.0 - rig.driver.regen_share);
+        // Regeneration is a torque request: none in a controlled stop, all friction.
+        let regen_share = if stop_target.is_some() {
+            0.0
+        } else {
+            rig.driver.regen_share
+        };
+        let friction_brake = pedals.brake * (1.0 - regen_share);
         for input in inputs.iter_mut().take(axle_count) {
             input.brake = friction_brake;
         }
@@ -378,12 +576,13 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
 
         // 4. publish
         let state = vehicle.state();
-        let regen = pedals.brake * rig.driver.regen_share;
+        let regen = pedals.brake * regen_share;
+        let rig_state = sm.state.to_wire();
         for (ai, axle) in state.axles.iter().take(axle_count).enumerate() {
             let command = AxleCommand {
                 tick,
                 time_s: state.time_s,
-                rig_state: RigState::Running.to_wire(),
+                rig_state,
                 axle_index: ai as u32,
                 shaft_speed_setpoint_radps: axle.shaft_speed_radps,
                 shaft_accel_setpoint_radps2: axle.shaft_accel_radps2,
@@ -405,7 +604,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         ports.send_state(&PlantState {
             tick,
             time_s: state.time_s,
-            rig_state: RigState::Running.to_wire(),
+            rig_state,
             axle_count: axle_count as u32,
             speed_mps: state.speed_mps,
             distance_m: state.distance_m,
@@ -413,7 +612,9 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             grade,
             pedal: pedals.accel,
             brake: pedals.brake,
-            target_speed_mps: target.map_or(0.0, |t: CycleSample| t.speed_mps),
+            target_speed_mps: stop_target
+                .or(target)
+                .map_or(0.0, |t: CycleSample| t.speed_mps),
             deadline_misses: timing.deadline_misses,
             late_feedback: late_total,
         });
@@ -437,6 +638,53 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 round_trip_max_ns: rtt_max,
             });
         }
+
+        // 5. limits, on the state this tick produced and the answers it used
+        for watch in limits.iter_mut() {
+            let value = channel_value(watch.limit.channel, state, |ui| {
+                let t = &tracks[ui];
+                (t.seen && !t.lost).then_some(t.last)
+            });
+            let Some(value) = value else { continue };
+            let (kind, threshold, reaction) = match watch.observe(value) {
+                None => continue,
+                Some(LimitOutcome::Warn { threshold, .. }) => {
+                    (event_kind::LIMIT_WARN, threshold, Reaction::Warn)
+                }
+                Some(LimitOutcome::Shutdown { threshold, .. }) => {
+                    (event_kind::LIMIT_SHUTDOWN, threshold, watch.limit.reaction)
+                }
+            };
+            let mut reason = Reason::empty();
+            let level = if kind == event_kind::LIMIT_WARN {
+                "warn"
+            } else {
+                "shutdown"
+            };
+            let name = watch.limit.name.as_str();
+            let _ = write!(
+                reason,
+                "{name} = {value:.4} beyond its {level} level {threshold}"
+            );
+            let mut cause = Cause::new(kind);
+            cause.channel = name;
+            cause.value = value;
+            cause.threshold = threshold;
+            if let hilrig_config::Channel::Unit { unit, .. } = watch.limit.channel {
+                cause.unit_index = Some(unit);
+            }
+            react(
+                &mut ports,
+                &mut sm,
+                cause,
+                reaction,
+                reason,
+                tick,
+                state.time_s,
+                state.speed_mps,
+            );
+        }
+
         tick += 1;
         allocations_at_tick_end = alloc::allocations();
         loans_at_tick_end = ports.loans;
@@ -444,52 +692,101 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
 
         // end of run
         let t = state.time_s;
+        if sm.state == RigState::Stopping {
+            if let Some(event) = sm.check_stop(tick, t, state.speed_mps) {
+                ports.send_event(event);
+            }
+            if sm.end.is_some() {
+                break;
+            }
+            continue;
+        }
         let slow = state.speed_mps.abs() < rig.run.stop_below_mps;
         // An open-loop pedal profile ends only with the run's duration.
         let cycle_over = pedal_profile.is_none() && (cycle.is_none() || t >= cycle_len_s);
         if cycle_over && slow && tick > 1 {
-            end_reason = if cycle.is_none() {
-                format!("coasted below {:.2} km/h", rig.run.stop_below_mps * 3.6)
+            let reason = if cycle.is_none() {
+                "coasted below the run's stop speed"
             } else {
-                "cycle completed and vehicle stopped".to_string()
+                "cycle completed and vehicle stopped"
             };
+            sm.end_now(RigState::Stopped, Reason::new_truncated(reason));
             break;
         }
         if t >= rig.run.duration_s - 0.5 * period_s {
-            end_reason = format!("run duration of {} s reached", rig.run.duration_s);
+            sm.end_now(
+                RigState::Stopped,
+                Reason::new_truncated("run duration reached"),
+            );
+            break;
+        }
+        if sm.end.is_some() {
             break;
         }
     }
+    let end_state = sm.end.unwrap_or(RigState::Stopped);
 
     // Wind down. Lockstep first collects the answers to the last tick, so every run records
     // the same samples; then every unit is told the terminal state.
     if mode == Mode::Lockstep && end_state != RigState::Fault && !report.aborted && tick > 0 {
         let wait_logger = options.wait_logger;
         let _ = ports.await_answers(
-            rig,
-            tick - 1,
+            &live[..unit_count],
             lockstep_timeout_ns,
             wait_logger.then_some((&mut logger_tick, tick, 1)),
         );
         // Record those answers as the next tick would have consumed them, so every lockstep
         // recording ends with the answer to its last command.
         for (ui, track) in tracks.iter_mut().enumerate().take(unit_count) {
-            if ports.read_feedback(ui, &mut track.last) {
+            if live[ui] && ports.read_feedback(ui, &mut track.last) {
                 ports.record_feedback(ui, &track.last, tick);
             }
         }
     }
     let final_time_s = vehicle.state().time_s;
+    let end_reason = match sm.standstill_after_s() {
+        Some(took_s) => format!(
+            "{} (controlled stop to standstill in {took_s:.2} s)",
+            sm.end_reason
+        ),
+        None => sm.end_reason.as_str().to_string(),
+    };
     if end_state == RigState::Fault {
-        report.fault(final_time_s, &end_reason);
+        report.fault(
+            sm.first_fault.map_or(final_time_s, |f| f.time_s),
+            sm.end_reason.as_str(),
+        );
     }
-    ports.set_status(end_state, tick, final_time_s, &end_reason);
+    if sm.on_request && end_state != RigState::Fault {
+        report.aborted = true;
+    }
+    let final_words = match end_state {
+        RigState::Fault => format!("fault: {end_reason}"),
+        _ => end_reason.clone(),
+    };
+    apply(
+        &mut ports,
+        sm.enter(end_state, tick, final_time_s, &final_words),
+        tick,
+        final_time_s,
+    );
     ports.publish_terminal(rig, end_state, tick, final_time_s);
 
     report.ticks = tick;
     report.sim_time_s = final_time_s;
     report.wall_time_s = wall_start.elapsed().as_secs_f64();
     report.end_reason = end_reason;
+    report.first_fault = sm.first_fault.map(|r| r.reaction());
+    report.reactions = sm.reactions.iter().map(Record::reaction).collect();
+    report.transitions = sm.transitions.iter().map(Record::transition).collect();
+    report.limits = limits
+        .iter()
+        .map(|w| LimitReport {
+            channel: w.limit.name.clone(),
+            warnings: w.warnings,
+            tripped: w.tripped,
+        })
+        .collect();
     report.deadline_misses = timing.deadline_misses;
     report.timing = timing.report(
         grant.line(),
@@ -525,10 +822,103 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             energy_kwh_positive: tracks[ui].energy_pos_j / 3.6e6,
             energy_kwh_negative: tracks[ui].energy_neg_j / 3.6e6,
             late_feedback: tracks[ui].late,
+            rejected: Rejected {
+                non_finite: tracks[ui].rejected.non_finite,
+                beyond_limit: tracks[ui].rejected.beyond_limit,
+                echo: tracks[ui].rejected.echo,
+            },
+            lost: tracks[ui].lost,
         })
         .collect();
     // Publishes what is still queued for loggers and keeps every port a moment, so units and
     // loggers read the terminal command and state before they disappear.
     ports.finish();
     Ok(report)
+}
+
+/// `--hold`: keeps the rig armed until a start request. A unit whose process dies meanwhile is
+/// forgotten (the rig goes back to idle) and may be restarted: its new hello re-arms the rig.
+/// Returns the end state and reason when the rig ends before it ran.
+fn hold_armed(
+    node: &iceoryx2::node::Node<hilrig_ipc_schema::Ipc>,
+    ports: &mut Ports,
+    sm: &mut StateMachine,
+    rig: &Rig,
+    options: &PlantOptions,
+) -> std::result::Result<(), (RigState, String)> {
+    eprintln!(
+        "plant[{}]: holding the rig armed: `hilrig start --rig {}` starts it",
+        rig.name, rig.name
+    );
+    loop {
+        if let Some(signal) = shutdown::requested() {
+            return Err((
+                RigState::Stopped,
+                format!("stopped by signal {signal} while armed"),
+            ));
+        }
+        if ports.control().take_start() {
+            return Ok(());
+        }
+        if let Some((_, pid)) = ports.control().take() {
+            return Err((
+                RigState::Stopped,
+                format!("stop requested over the control service (pid {pid}) while armed"),
+            ));
+        }
+        for (ui, unit) in rig.units.iter().enumerate() {
+            if ports.unit_alive(rig, ui) {
+                continue;
+            }
+            let pid = ports.unit_pid(ui);
+            ports.forget_unit(ui);
+            node.try_cleanup_dead_nodes();
+            let reason = format!(
+                "unit '{}' (pid {pid}) left while armed: waiting for it to say hello again",
+                unit.id
+            );
+            apply(ports, sm.enter(RigState::Idle, 0, 0.0, &reason), 0, 0.0);
+            ports
+                .await_hellos(node, rig, options.hello_timeout_s)
+                .map_err(|refusal| (RigState::Fault, refusal))?;
+            let reason = format!("unit '{}' rejoined (pid {})", unit.id, ports.unit_pid(ui));
+            apply(ports, sm.enter(RigState::Armed, 0, 0.0, &reason), 0, 0.0);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// Publishes what the state machine asks for.
+fn apply(ports: &mut Ports, publish: Publish, tick: u64, time_s: f64) {
+    let Publish::Status(state, reason) = publish;
+    ports.set_status(state, tick, time_s, reason.as_str());
+}
+
+/// Runs a reaction and publishes its event and state change.
+#[allow(clippy::too_many_arguments)]
+fn react(
+    ports: &mut Ports,
+    sm: &mut StateMachine,
+    cause: Cause,
+    reaction: Reaction,
+    reason: Reason,
+    tick: u64,
+    time_s: f64,
+    speed_mps: f64,
+) {
+    let (event, publish) = sm.react(cause, reaction, reason, tick, time_s, speed_mps);
+    ports.send_event(event);
+    if let Some(p) = publish {
+        apply(ports, p, tick, time_s);
+    }
+}
+
+/// The reaction to a lost unit: the configured one while running; in a controlled stop that
+/// is already under way, losing a second unit means torque-off.
+fn lost_reaction(rig: &Rig, sm: &StateMachine) -> Reaction {
+    if sm.state == RigState::Stopping {
+        Reaction::TorqueOff
+    } else {
+        rig.safety.on_unit_lost
+    }
 }

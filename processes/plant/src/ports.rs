@@ -4,13 +4,13 @@
 //! writes each axle's setpoint in place and reads each unit's newest answer in place — no loan,
 //! no allocation. Everything for loggers goes to the fan-out thread ([`crate::fanout`]).
 
-use crate::fanout::{Fanout, Out};
+use crate::fanout::{ControlFlags, Fanout, Out};
 use anyhow::{Result, anyhow};
 use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, AxleInfo, Blackboard, ENTRY_KEY, FixedStr, Ipc, LoggerProgress,
-    MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantState, PlantTiming, RigDescription, RigServices,
-    RigState, RigStatus, SCHEMA_VERSION, UnitHello, unit_status,
+    MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantState, PlantTiming, RigDescription, RigEvent,
+    RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello,
 };
 use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
@@ -23,13 +23,21 @@ use iceoryx2::port::writer::EntryHandleMut;
 use std::time::Duration;
 
 /// A unit's answer blackboard, opened once the unit said hello (it creates it before).
+/// Why a lockstep wait ended without every answer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum AwaitTimeout {
+    /// These units (bit i = unit index i) did not answer in time.
+    Units(u32),
+    /// The logger the plant waits for fell more than its window behind.
+    Logger,
+}
+
 struct Answer {
     _service: Blackboard,
     entry: EntryHandle<Ipc, u64, AxleFeedback>,
 }
 
 pub(crate) struct Ports {
-    rig_name: String,
     /// Per axle: the setpoint blackboard (kept alive) and its entry.
     _setpoint_services: Vec<Blackboard>,
     setpoints: Vec<EntryHandleMut<Ipc, u64, AxleCommand>>,
@@ -45,6 +53,8 @@ pub(crate) struct Ports {
     /// Newest answer per unit and whether it arrived since the last read.
     latest: [AxleFeedback; MAX_UNITS],
     fresh: [bool; MAX_UNITS],
+    /// Process id each unit gave in its hello (0 before it).
+    hello_pids: [u32; MAX_UNITS],
     /// Last command per axle (for the terminal command).
     last_commands: [AxleCommand; MAX_AXLES],
     fault_count: u32,
@@ -150,7 +160,6 @@ impl Ports {
             .map_err(|e| anyhow!("cannot create the plant wake listener: {e:?}"))?;
         let fanout = Fanout::start(rig, describe(rig, mode))?;
         Ok(Ports {
-            rig_name: rig.name.clone(),
             _setpoint_services: setpoint_services,
             setpoints,
             answers: (0..rig.units.len()).map(|_| None).collect(),
@@ -162,6 +171,7 @@ impl Ports {
             lossless: mode == Mode::Lockstep,
             latest: [AxleFeedback::default(); MAX_UNITS],
             fresh: [false; MAX_UNITS],
+            hello_pids: [0; MAX_UNITS],
             last_commands: [AxleCommand::default(); MAX_AXLES],
             fault_count: 0,
             loans: 0,
@@ -170,15 +180,11 @@ impl Ports {
     }
 
     /// Publishes a state change and prints it (not on the hard-timed path: only at changes).
+    /// Publishes a state change (the fan-out thread prints it). No allocation.
     pub(crate) fn set_status(&mut self, state: RigState, tick: u64, time_s: f64, reason: &str) {
         if state == RigState::Fault {
             self.fault_count += 1;
         }
-        eprintln!(
-            "plant[{}]: {} at tick {tick} (t = {time_s:.3} s): {reason}",
-            self.rig_name,
-            state.name()
-        );
         self.fanout.push(
             Out::Status(RigStatus {
                 state: state.to_wire(),
@@ -191,8 +197,17 @@ impl Ports {
         );
     }
 
-    /// Waits until every unit has said hello with our schema version and config hash.
-    /// Opens each unit's answer blackboard as it says hello.
+    /// Publishes a supervision event (the fan-out thread prints it). Never dropped: events
+    /// are rare and each one matters.
+    pub(crate) fn send_event(&mut self, event: RigEvent) {
+        self.fanout.push(Out::Event(event), true);
+    }
+
+    /// Stop requests from the control service.
+    pub(crate) fn control(&self) -> &ControlFlags {
+        &self.fanout.control
+    }
+
     pub(crate) fn await_hellos(
         &mut self,
         node: &Node<Ipc>,
@@ -230,6 +245,7 @@ impl Ports {
                         ));
                     }
                     said[ui] = true;
+                    self.hello_pids[ui] = hello.pid;
                 }
                 // The unit creates its answer blackboard before it says hello.
                 if said[ui] && self.answers[ui].is_none() {
@@ -281,6 +297,28 @@ impl Ports {
     }
 
     /// Waits until a logger has reported in.
+    /// Whether unit `ui`'s process (the pid of its hello) still runs.
+    pub(crate) fn unit_alive(&self, rig: &Rig, ui: usize) -> bool {
+        let pid = self.hello_pids[ui];
+        pid == 0
+            || hilrig_runtime::node::is_alive(&format!("dyno-{}", rig.units[ui].id), pid)
+                .unwrap_or(true)
+    }
+
+    /// The pid unit `ui` gave in its hello.
+    pub(crate) fn unit_pid(&self, ui: usize) -> u32 {
+        self.hello_pids[ui]
+    }
+
+    /// Forgets unit `ui` (its process died before the rig ran): drops the plant's reader of
+    /// its answers, so the dead process's services can go and a restarted one create them.
+    pub(crate) fn forget_unit(&mut self, ui: usize) {
+        self.answers[ui] = None;
+        self.hello_pids[ui] = 0;
+        self.fresh[ui] = false;
+        self.latest[ui] = AxleFeedback::default();
+    }
+
     pub(crate) fn await_logger(&mut self, timeout_s: f64) -> Result<(), String> {
         let deadline = clock::now_ns() + (timeout_s * 1e9) as u64;
         loop {
@@ -319,29 +357,30 @@ impl Ports {
         fresh
     }
 
-    /// Lockstep: blocks until every unit has answered `tick` (and, with a logger to wait for,
-    /// until the logger is within its window). Returns early on a termination request (the
-    /// loop handles it); an error names the unit that did not answer in time.
+    /// Lockstep: blocks until every unit marked `live` has written an answer since the last
+    /// read (and, with a logger to wait for, until the logger is within its window). Returns
+    /// early on a termination request (the loop handles it). No allocation: a timeout says who
+    /// in a bit mask.
     pub(crate) fn await_answers(
         &mut self,
-        rig: &Rig,
-        tick: u64,
+        live: &[bool],
         timeout_ns: u64,
         mut logger: Option<(&mut u64, u64, u64)>,
-    ) -> Result<(), String> {
+    ) -> Result<(), AwaitTimeout> {
         let start = clock::now_ns();
         loop {
+            // A unit writes exactly one answer per command (or its last one, when it leaves):
+            // any fresh write is its answer, and the tick judges whether it is a good one.
             let mut all = true;
-            for ui in 0..rig.units.len() {
+            let mut missing: u32 = 0;
+            for (ui, &is_live) in live.iter().enumerate() {
                 self.poll_feedback(ui);
-                if self.fresh[ui] && self.latest[ui].status & unit_status::ENDED != 0 {
-                    // The unit gave up (fault, watchdog): no answer to wait for.
-                    return Ok(());
-                }
-                if self.latest[ui].tick_echo != tick || !self.fresh[ui] {
+                if is_live && !self.fresh[ui] {
                     all = false;
+                    missing |= 1 << ui;
                 }
             }
+            let mut logger_behind = false;
             if let Some((logger_tick, next_tick, window)) = logger.as_mut() {
                 while let Ok(Some(p)) = self.progress.receive() {
                     if p.last_tick != u64::MAX
@@ -357,6 +396,7 @@ impl Ports {
                 };
                 if ahead > *window {
                     all = false;
+                    logger_behind = true;
                 }
             }
             if all || shutdown::requested().is_some() {
@@ -364,24 +404,11 @@ impl Ports {
             }
             let waited = clock::now_ns().saturating_sub(start);
             if waited > timeout_ns {
-                let late: Vec<&str> = rig
-                    .units
-                    .iter()
-                    .enumerate()
-                    .filter(|(ui, _)| self.latest[*ui].tick_echo != tick || !self.fresh[*ui])
-                    .map(|(_, u)| u.id.as_str())
-                    .collect();
-                return Err(if late.is_empty() {
-                    format!(
-                        "the logger fell more than its window behind for {:.1} s",
-                        rig.lockstep_timeout_s
-                    )
+                return Err(if missing != 0 {
+                    AwaitTimeout::Units(missing)
                 } else {
-                    format!(
-                        "unit(s) {} did not answer tick {tick} within {} s (lockstep timeout)",
-                        late.join(", "),
-                        rig.lockstep_timeout_s
-                    )
+                    debug_assert!(logger_behind);
+                    AwaitTimeout::Logger
                 });
             }
             let slice = Duration::from_nanos((timeout_ns - waited).min(50_000_000));
@@ -389,7 +416,6 @@ impl Ports {
         }
     }
 
-    /// Writes axle `axle`'s setpoint and queues the command for loggers.
     pub(crate) fn send_command(&mut self, axle: usize, command: &AxleCommand) {
         self.last_commands[axle] = *command;
         self.setpoints[axle].update_with_copy(*command);
@@ -423,15 +449,7 @@ impl Ports {
     pub(crate) fn notify_tick(&mut self) {
         let before = alloc::allocations();
         let _ = self.tick.notify();
-        let n = alloc::allocations() - before;
-        if n > 0 {
-            eprintln!(
-                "DEBUG notify allocated {n} at loans {} t={}",
-                self.ipc_allocations,
-                clock::now_ns()
-            );
-        }
-        self.ipc_allocations += n;
+        self.ipc_allocations += alloc::allocations() - before;
     }
 
     /// Sets up every connection now, so the first ticks do not pay for it: called after the

@@ -27,6 +27,34 @@ pub struct UnitEnergy {
     pub energy_kwh_negative: f64,
     /// Ticks on which its answer was not there in time.
     pub late_feedback: u64,
+    /// Answers refused by the plausibility checks (never integrated), per kind.
+    #[serde(default)]
+    pub rejected: Rejected,
+    /// The unit dropped out of the run (lost, left, or its answers refused).
+    #[serde(default)]
+    pub lost: bool,
+}
+
+/// Refused answers of one unit, per kind.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub struct Rejected {
+    /// A shaft torque, speed or acceleration that was NaN or ±∞.
+    pub non_finite: u64,
+    /// |shaft torque| or |shaft speed| beyond the unit's `torque_limit_nm` / `speed_limit_rpm`.
+    pub beyond_limit: u64,
+    /// A tick echo from the past (not newer than one accepted) or from the future.
+    pub echo: u64,
+}
+
+/// One `[[limit]]` over the run.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct LimitReport {
+    /// Channel name as configured.
+    pub channel: String,
+    /// Times the channel entered a warn band.
+    pub warnings: u64,
+    /// Whether a shutdown level tripped (and its reaction ran).
+    pub tripped: bool,
 }
 
 /// The plant's side of the run summary.
@@ -64,6 +92,18 @@ pub struct PlantReport {
     pub config_hash: String,
     /// Loop timing evidence.
     pub timing: crate::TimingReport,
+    /// The first fault: what caused it, when, and the reaction it got (absent when none).
+    #[serde(default)]
+    pub first_fault: Option<crate::ReactionRecord>,
+    /// Every reaction taken (controlled stop, torque-off), in order; the first 32.
+    #[serde(default)]
+    pub reactions: Vec<crate::ReactionRecord>,
+    /// Every state the rig went through, with its reason.
+    #[serde(default)]
+    pub transitions: Vec<crate::TransitionRecord>,
+    /// Each `[[limit]]`: warnings and whether it tripped.
+    #[serde(default)]
+    pub limits: Vec<LimitReport>,
     /// Set when a signal stopped the run.
     #[serde(skip)]
     pub aborted: bool,

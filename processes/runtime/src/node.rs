@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use hilrig_ipc_schema::Ipc;
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
 /// Environment variable that sets the iceoryx2 file prefix; tests give each run its own, so
@@ -118,4 +119,24 @@ pub fn cleanup_dead_nodes() -> Result<()> {
     let node = create("cleanup")?;
     node.try_cleanup_dead_nodes();
     Ok(())
+}
+
+/// Whether the process `pid` still has a live iceoryx2 node named `name` in this prefix (a
+/// killed process's node reads dead at once, even before its parent reaps it).
+pub fn is_alive(name: &str, pid: u32) -> Result<bool> {
+    let config = ipc_config()?;
+    let mut alive = false;
+    Node::<Ipc>::list(&config, |state| {
+        if let NodeState::Alive(view) = &state
+            && let Some(details) = view.details()
+            && details.name().as_str() == name
+            && u32::try_from(details.process_id().value()).ok() == Some(pid)
+        {
+            alive = true;
+            return CallbackProgression::Stop;
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow::anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
+    Ok(alive)
 }

@@ -202,9 +202,8 @@ fn stopped_logger_loses_samples_counts_them_exactly_and_never_slows_the_plant() 
     }
     let lost = missing["/plant/state"];
     assert!(
-        (1000..=stopped_periods).contains(&lost),
-        "a {stopped_periods} ms stop at 1 kHz with a 500-sample buffer loses about {} states, not {lost}",
-        stopped_periods - 500
+        (1..=stopped_periods).contains(&lost),
+        "a {stopped_periods} ms stop at 1 kHz with a 500-sample buffer loses states, at most one a period: {lost}"
     );
     let stderr = String::from_utf8_lossy(&logger_out.stderr);
     assert!(
@@ -248,6 +247,13 @@ fn stopped_logger_loses_samples_counts_them_exactly_and_never_slows_the_plant() 
     assert!(
         longest_stall < 100,
         "the plant stalled {longest_stall} periods in a row while a logger was stopped"
+    );
+    // Every period of the stop is accounted for: lost by the logger, missed by the plant (a
+    // loaded machine misses periods, and a missed period publishes nothing), or among the 500
+    // samples the subscriber buffer kept; 200 for the moments the signals took to land.
+    assert!(
+        lost + missed + 500 + 200 >= stopped_periods,
+        "a {stopped_periods} ms stop: {lost} lost + {missed} missed + 500 buffered do not cover it"
     );
     sb.assert_no_ipc_leftovers();
 }

@@ -365,8 +365,27 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             10_000_000
         };
         match options.wake {
+            // The event's timed wait is only as fine as the kernel's socket timeout (a few ms
+            // per wait here): near the watchdog's deadline the unit sleeps in 1 ms steps on the
+            // high-resolution clock instead, so the watchdog fires at its budget, not a few
+            // wake-ups after it. That only happens when the plant has been silent for most of
+            // the budget; a command arriving then is still read on the next step.
+            Wake::Event if last_tick.is_some() && slice_ns < fine_ns(watchdog_ns) => {
+                std::thread::sleep(Duration::from_nanos(slice_ns.clamp(50_000, 1_000_000)));
+            }
             Wake::Event => {
-                let _ = tick.timed_wait(|_| {}, Duration::from_nanos(slice_ns.max(100_000)));
+                let _ = tick.timed_wait(
+                    |_| {},
+                    Duration::from_nanos(
+                        slice_ns
+                            .saturating_sub(if last_tick.is_some() {
+                                fine_ns(watchdog_ns)
+                            } else {
+                                0
+                            })
+                            .max(100_000),
+                    ),
+                );
             }
             Wake::BusyPoll => {
                 // Drain the tick event's socket now and then so it cannot fill up.
@@ -572,6 +591,12 @@ impl AnswerPort {
         ));
         std::thread::sleep(FINAL_LINGER);
     }
+}
+
+/// The last stretch before the watchdog's deadline that is slept on the high-resolution clock,
+/// ns: a quarter of the budget, at most 20 ms (a unit answering every tick never gets there).
+fn fine_ns(watchdog_ns: u64) -> u64 {
+    (watchdog_ns / 4).min(20_000_000)
 }
 
 /// How long a unit keeps its ports after its last answer.

@@ -314,6 +314,18 @@ enum Cmd {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
+    /// Re-run a recording through the plant, without any dyno process, and check that every
+    /// command and state it computes equals the recorded one, bit for bit.
+    ///
+    /// Exit codes: 0 identical, 1 a difference (the first one is printed: tick, topic, field),
+    /// 2 bad input (not a hilrig recording, lost samples, no config).
+    Replay {
+        /// The recording (run.mcap).
+        recording: PathBuf,
+        /// The rig config, instead of the text the recording holds (must have the same hash).
+        #[arg(long)]
+        config: Option<String>,
+    },
     /// Write a self-contained HTML report of a recording: metrics table and SVG plots.
     Report {
         /// The recording (run.mcap); a truncated one is read up to its last complete chunk.
@@ -625,6 +637,38 @@ fn run(command: Cmd) -> Result<i32> {
                 hilrig_plant::ControlCommand::Start,
                 timeout,
             ))
+        }
+        Cmd::Replay { recording, config } => {
+            match hilrig_replay::replay(&recording, config.as_deref()) {
+                Ok(r) => match r.first_difference {
+                    None => {
+                        println!(
+                            "hilrig: {}: replayed {} ticks: all {} values identical, bit for bit",
+                            recording.display(),
+                            r.ticks,
+                            r.values_compared
+                        );
+                        Ok(exit::OK)
+                    }
+                    Some(d) => {
+                        println!(
+                            "hilrig: {}: first difference at tick {}: {} {}: recorded {:?}, replayed {:?} ({} values matched before it)",
+                            recording.display(),
+                            d.tick,
+                            d.topic,
+                            d.field,
+                            d.recorded,
+                            d.replayed,
+                            r.values_compared - 1
+                        );
+                        Ok(exit::FAULT)
+                    }
+                },
+                Err(e) => {
+                    eprintln!("hilrig: {e}");
+                    Ok(exit::CONFIG)
+                }
+            }
         }
         Cmd::Check { config } => {
             let rig = match load(&config) {

@@ -301,6 +301,15 @@ fn implausible_answers_are_rejected_and_never_integrated() {
             .and_then(|s| s["speed_mps"].as_f64())
             .unwrap();
         assert!(speed_at_fault > 3.0, "the car was moving: {speed_at_fault}");
+        // A run that rejected an answer and stopped under control replays bit for bit.
+        let run = out.join("run.mcap");
+        let replayed = sb.run(&["replay", run.to_str().unwrap()], Duration::from_secs(60));
+        assert_eq!(
+            replayed.status.code(),
+            Some(0),
+            "{kind}: {}",
+            describe(&replayed)
+        );
     }
 
     // With `invalid_feedback = "reject"` the run goes on: each bad answer is refused and
@@ -325,6 +334,10 @@ fn implausible_answers_are_rejected_and_never_integrated() {
     let summary = read_json(&sb.dir.join("out-tolerant/summary.json"));
     assert_eq!(summary["units"][0]["rejected"]["beyond_limit"], 20);
     assert!(summary["first_fault"].is_null(), "{summary:#}");
+    // The last valid answer the plant kept using in their place is what it recorded.
+    let run = sb.dir.join("out-tolerant/run.mcap");
+    let replayed = sb.run(&["replay", run.to_str().unwrap()], Duration::from_secs(60));
+    assert_eq!(replayed.status.code(), Some(0), "{}", describe(&replayed));
     sb.assert_no_ipc_leftovers();
 }
 
@@ -378,6 +391,10 @@ fn a_channel_beyond_its_shutdown_level_stops_the_rig() {
         .find(|s| s["tick"].as_u64() == Some(t - 50))
         .unwrap();
     assert!(before["speed_mps"].as_f64().unwrap() <= 6.0);
+    // The controlled stop replays bit for bit too (its ramp starts where the status says).
+    let run = sb.dir.join("out/run.mcap");
+    let replayed = sb.run(&["replay", run.to_str().unwrap()], Duration::from_secs(60));
+    assert_eq!(replayed.status.code(), Some(0), "{}", describe(&replayed));
     sb.assert_no_ipc_leftovers();
 }
 

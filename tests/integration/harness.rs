@@ -185,6 +185,27 @@ pub fn mcap_messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
         .collect()
 }
 
+/// Copies the recording `src` to `dst`, every record as it was except the messages for which
+/// `edit(topic, payload)` returns a new payload (to alter a recording deliberately).
+pub fn rewrite_mcap(src: &Path, dst: &Path, mut edit: impl FnMut(&str, &[u8]) -> Option<Vec<u8>>) {
+    let bytes = std::fs::read(src).unwrap();
+    let mut out =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
+    for record in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let mcap::records::Record::Metadata(m) = record.unwrap() {
+            out.write_metadata(&m).unwrap();
+        }
+    }
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let mut message = message.unwrap();
+        if let Some(data) = edit(&message.channel.topic, &message.data) {
+            message.data = std::borrow::Cow::Owned(data);
+        }
+        out.write(&message).unwrap();
+    }
+    out.finish().unwrap();
+}
+
 /// Messages grouped by topic, each topic's in order.
 pub fn by_topic(
     messages: &[(String, u64, Vec<u8>)],

@@ -16,6 +16,7 @@ mod faults;
 mod handshake;
 mod live_view;
 mod loggers;
+mod replay;
 mod report;
 mod shutdown;
 mod terminal;

@@ -17,6 +17,7 @@
 //! no loans) and the tick event's socket.
 
 pub mod control;
+pub mod core;
 mod fanout;
 mod ports;
 mod report;
@@ -29,14 +30,15 @@ pub use report::{LimitReport, PlantReport, Rejected, SpeedError, UnitEnergy};
 pub use state_machine::{ReactionRecord, TransitionRecord};
 pub use timing::{OverrunPolicy, TimingOptions, TimingReport};
 
-use anyhow::{Context, Result, bail};
-use core::fmt::Write;
-use hilrig_config::{CycleSpec, InvalidFeedback, Mode, Reaction, Rig};
+use crate::core::{PlantCore, apply_answer};
+use ::core::fmt::Write;
+use anyhow::{Result, bail};
+use hilrig_config::{InvalidFeedback, Mode, Reaction, Rig};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantState, PlantTiming, RigState,
-    control_command, dyno_mode, event_kind, reaction, unit_status,
+    AxleFeedback, MAX_AXLES, MAX_UNITS, PlantTiming, RigState, control_command, dyno_mode,
+    event_kind, reaction, unit_status,
 };
-use hilrig_model::{AxleCoupling, AxleInput, CycleSample, Driver, Pedals, Vehicle};
+use hilrig_model::AxleInput;
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, shutdown};
 use ports::{AwaitTimeout, Ports};
@@ -99,24 +101,6 @@ struct UnitTrack {
     /// Shaft energy, motoring (≥ 0) and generating (≤ 0), J.
     energy_pos_j: f64,
     energy_neg_j: f64,
-}
-
-/// Speed-error accumulators against the cycle (km/h).
-#[derive(Clone, Copy, Debug, Default)]
-struct ErrorAcc {
-    count: u64,
-    sum_abs: f64,
-    sum_sq: f64,
-    max_abs: f64,
-}
-
-impl ErrorAcc {
-    fn add(&mut self, error_kmh: f64) {
-        self.count += 1;
-        self.sum_abs += error_kmh.abs();
-        self.sum_sq += error_kmh * error_kmh;
-        self.max_abs = self.max_abs.max(error_kmh.abs());
-    }
 }
 
 /// Runs the plant of `rig` until the run ends, a fault, or a signal. Returns the report that
@@ -204,21 +188,9 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         return Ok(report);
     }
 
-    let mut vehicle = Vehicle::new(rig.vehicle.clone(), rig.driver.initial_speed_mps)
-        .context("cannot build the vehicle model")?;
-    // Speed-mode dynos (the default) drive their wheel with the measured torque; torque-mode
-    // dynos impose the measured speed on it and get the road's load torque back.
-    let mut dyno_modes = [dyno_mode::SPEED; MAX_AXLES];
+    let mut core = PlantCore::new(rig)?;
     for unit in &rig.units {
-        let coupling = unit.coupling();
-        vehicle.set_coupling(unit.axle, coupling).with_context(|| {
-            format!(
-                "{}: unit '{}': cannot run its dyno in torque mode",
-                rig.source.label, unit.id
-            )
-        })?;
-        if coupling != AxleCoupling::ShaftTorque {
-            dyno_modes[unit.axle] = dyno_mode::TORQUE;
+        if core.dyno_mode(unit.axle) == dyno_mode::TORQUE {
             eprintln!(
                 "plant[{}]: unit '{}' runs its dyno in torque mode, the comparison method: it \
                  tracks the road load worse than speed mode and, at 1 kHz, the wheel–tyre mode \
@@ -227,13 +199,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             );
         }
     }
-    let mut driver = Driver::new(rig.driver.params.clone());
-    let (mut cycle, cycle_len_s) = match &rig.driver.cycle {
-        CycleSpec::Table { cycle, .. } => (Some(cycle.clone()), cycle.duration_s()),
-        CycleSpec::Coast => (None, 0.0),
-    };
-    // Open-loop pedals replace the driver when the config gives them (then there is no cycle).
-    let mut pedal_profile = rig.driver.pedal_profile.as_ref().map(|p| p.profile.clone());
     let period_s = rig.period_s();
     let axle_count = rig.axles.len();
     let unit_count = rig.units.len();
@@ -253,7 +218,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         shaft_speed_radps: f64::NAN,
         ..AxleInput::default()
     }; MAX_AXLES];
-    let mut errors = ErrorAcc::default();
     let stale_budget = rig.stale_feedback_ticks;
     let lockstep_timeout_ns = (rig.lockstep_timeout_s * 1e9) as u64;
     let mut late_total: u64 = 0;
@@ -283,8 +247,8 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     // The loop. Tick 0 uses zero torque: no unit has answered yet (one sample of transport
     // delay, as on any sampled rig). Nothing in it allocates: reasons are fixed strings.
     loop {
-        let now_s = vehicle.state().time_s;
-        let now_speed = vehicle.state().speed_mps;
+        let now_s = core.state().time_s;
+        let now_speed = core.state().speed_mps;
         // 1. pace
         match mode {
             Mode::Realtime => match timing.wait_deadline() {
@@ -399,9 +363,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             let track = &mut tracks[ui];
             let axle = unit.axle;
             if track.lost {
-                inputs[axle].shaft_torque_nm = 0.0;
-                inputs[axle].shaft_speed_radps = f64::NAN;
-                inputs[axle].shaft_accel_radps2 = 0.0;
+                apply_answer(&mut inputs[axle], None, false);
                 continue;
             }
             let mut answer = AxleFeedback::default();
@@ -444,7 +406,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                         track.last = answer;
                         track.seen = true;
                         on_time = answer.tick_echo == expected;
-                        ports.record_feedback(ui, &track.last, tick);
                     }
                     Err(rejection) => {
                         track.rejected.count(&rejection);
@@ -466,9 +427,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                         );
                     }
                 }
-            } else if track.seen && tick > 0 {
-                // Nothing new: the consumed answer is the last one again (recorded as reused).
-                ports.record_feedback(ui, &track.last, tick);
             }
             if tick > 0 {
                 if on_time {
@@ -499,22 +457,13 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             }
             let track = &mut tracks[ui];
             let usable = track.seen && !track.lost;
-            inputs[axle].shaft_torque_nm = if usable {
-                track.last.shaft_torque_nm
-            } else {
-                0.0
-            };
-            // Torque mode: a late answer's speed is old; NaN makes the wheel hold its speed.
-            inputs[axle].shaft_speed_radps = if on_time && usable {
-                track.last.shaft_speed_radps
-            } else {
-                f64::NAN
-            };
-            inputs[axle].shaft_accel_radps2 = if usable {
-                track.last.shaft_accel_radps2
-            } else {
-                0.0
-            };
+            apply_answer(&mut inputs[axle], usable.then_some(&track.last), on_time);
+            // Every answer the step uses is recorded with the tick that used it: a fresh one,
+            // or the last valid one again (late, or after a rejected one). Replay feeds exactly
+            // these back.
+            if usable {
+                ports.record_feedback(ui, &track.last, tick);
+            }
             if usable {
                 let power_w = track.last.shaft_torque_nm * track.last.shaft_speed_radps;
                 if power_w >= 0.0 {
@@ -533,91 +482,22 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
 
         // 3. driver and vehicle; in a controlled stop the brake follows a ramp to standstill
         //    and no unit is asked for torque.
-        let time_s = vehicle.state().time_s;
-        let (target, cycle_grade) = match cycle.as_mut() {
-            Some(c) => {
-                let s = c.sample(time_s);
-                (Some(s), s.grade)
-            }
-            None => (None, 0.0),
-        };
-        let speed_mps = vehicle.state().speed_mps;
-        let stop_target = sm.stop_target(time_s, cycle_grade);
-        let pedals = match (stop_target, target, pedal_profile.as_mut()) {
-            (Some(ramp), _, _) => Pedals {
-                accel: 0.0,
-                ..driver.update(period_s, ramp, speed_mps)
-            },
-            (None, Some(t), _) => driver.update(period_s, t, speed_mps),
-            (None, None, Some(profile)) => profile.sample(time_s),
-            (None, None, None) => Pedals::default(),
-        };
-        let grade = rig
-            .route
-            .grade_at(vehicle.state().distance_m)
-            .unwrap_or(cycle_grade);
-        if let Some(t) = target
-            && time_s <= cycle_len_s
-            && stop_target.is_none()
-        {
-            errors.add((speed_mps - t.speed_mps) * 3.6);
-        }
-        // Regeneration is a torque request: none in a controlled stop, all friction.
-        let regen_share = if stop_target.is_some() {
-            0.0
-        } else {
-            rig.driver.regen_share
-        };
-        let friction_brake = pedals.brake * (1.0 - regen_share);
-        for input in inputs.iter_mut().take(axle_count) {
-            input.brake = friction_brake;
-        }
-        vehicle.step_on_route(period_s, &rig.route, cycle_grade, &inputs[..axle_count]);
+        let out = core.step(
+            rig,
+            tick,
+            &mut inputs,
+            sm.state,
+            sm.stop_ramp(),
+            timing.deadline_misses,
+            late_total,
+        );
 
         // 4. publish
-        let state = vehicle.state();
-        let regen = pedals.brake * regen_share;
-        let rig_state = sm.state.to_wire();
-        for (ai, axle) in state.axles.iter().take(axle_count).enumerate() {
-            let command = AxleCommand {
-                tick,
-                time_s: state.time_s,
-                rig_state,
-                axle_index: ai as u32,
-                shaft_speed_setpoint_radps: axle.shaft_speed_radps,
-                shaft_accel_setpoint_radps2: axle.shaft_accel_radps2,
-                pedal: pedals.accel,
-                regen,
-                brake: friction_brake,
-                omega_radps: axle.omega_radps,
-                slip: axle.slip,
-                fx_n: axle.fx_n,
-                fz_n: axle.fz_n,
-                brake_torque_nm: axle.brake_torque_nm,
-                shaft_torque_used_nm: inputs[ai].shaft_torque_nm,
-                dyno_torque_setpoint_nm: axle.dyno_torque_setpoint_nm,
-                dyno_mode: dyno_modes[ai],
-                reserved: 0,
-            };
-            ports.send_command(ai, &command);
+        for (ai, command) in out.commands.iter().take(axle_count).enumerate() {
+            ports.send_command(ai, command);
         }
-        ports.send_state(&PlantState {
-            tick,
-            time_s: state.time_s,
-            rig_state,
-            axle_count: axle_count as u32,
-            speed_mps: state.speed_mps,
-            distance_m: state.distance_m,
-            accel_mps2: state.accel_mps2,
-            grade,
-            pedal: pedals.accel,
-            brake: pedals.brake,
-            target_speed_mps: stop_target
-                .or(target)
-                .map_or(0.0, |t: CycleSample| t.speed_mps),
-            deadline_misses: timing.deadline_misses,
-            late_feedback: late_total,
-        });
+        ports.send_state(&out.state);
+        let state = core.state();
         ports.notify_tick();
         timing.commands_sent();
         // Live timing is wall-clock evidence: realtime only, so lockstep recordings stay
@@ -703,9 +583,10 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         }
         let slow = state.speed_mps.abs() < rig.run.stop_below_mps;
         // An open-loop pedal profile ends only with the run's duration.
-        let cycle_over = pedal_profile.is_none() && (cycle.is_none() || t >= cycle_len_s);
+        let cycle_over =
+            !core.has_pedal_profile() && (!core.has_cycle() || t >= core.cycle_len_s());
         if cycle_over && slow && tick > 1 {
-            let reason = if cycle.is_none() {
+            let reason = if !core.has_cycle() {
                 "coasted below the run's stop speed"
             } else {
                 "cycle completed and vehicle stopped"
@@ -743,7 +624,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             }
         }
     }
-    let final_time_s = vehicle.state().time_s;
+    let final_time_s = core.state().time_s;
     let end_reason = match sm.standstill_after_s() {
         Some(took_s) => format!(
             "{} (controlled stop to standstill in {took_s:.2} s)",
@@ -797,8 +678,9 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     );
     drop(reporter);
     report.late_feedback = late_total;
-    report.final_speed_kmh = vehicle.state().speed_mps * 3.6;
-    report.distance_m = vehicle.state().distance_m;
+    report.final_speed_kmh = core.state().speed_mps * 3.6;
+    report.distance_m = core.state().distance_m;
+    let errors = core.errors;
     report.speed_error_kmh = SpeedError {
         mean_abs: if errors.count > 0 {
             errors.sum_abs / errors.count as f64

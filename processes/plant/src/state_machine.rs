@@ -19,10 +19,10 @@
 //! ends the run at once: the terminal state in every command tells each unit to bring its stand
 //! to its safe state by itself.
 
+use crate::core::StopRamp;
 use crate::supervise::{Reason, reaction_wire};
 use hilrig_config::{Reaction, Rig};
 use hilrig_ipc_schema::{FixedStr, RigEvent, RigState, event_kind, reaction};
-use hilrig_model::CycleSample;
 use serde::{Deserialize, Serialize};
 
 /// One thing that happened, as kept in the loop (fixed size).
@@ -344,19 +344,12 @@ impl StateMachine {
         (event, Some(publish))
     }
 
-    /// In a controlled stop: the speed the brake must follow at `time_s` (a ramp down at the
-    /// configured deceleration). `None` while running.
-    pub(crate) fn stop_target(&self, time_s: f64, grade: f64) -> Option<CycleSample> {
-        let plan = self.stop?;
-        let speed = plan.from_speed_mps - self.stop_decel_mps2 * (time_s - plan.started_time_s);
-        Some(CycleSample {
-            speed_mps: speed.max(0.0),
-            accel_mps2: if speed > 0.0 {
-                -self.stop_decel_mps2
-            } else {
-                0.0
-            },
-            grade,
+    /// In a controlled stop: the speed ramp the brake follows. `None` while running.
+    pub(crate) fn stop_ramp(&self) -> Option<StopRamp> {
+        self.stop.map(|plan| StopRamp {
+            started_time_s: plan.started_time_s,
+            from_speed_mps: plan.from_speed_mps,
+            decel_mps2: self.stop_decel_mps2,
         })
     }
 

@@ -1,0 +1,277 @@
+//! The plant's computation for one tick, without any I/O: the driver (or a controlled stop's
+//! speed ramp), the vehicle step with the shaft inputs the units' answers gave, and the commands
+//! and state that step produces.
+//!
+//! The plant's loop wraps it in pacing, supervision and shared memory; `hilrig replay` feeds it
+//! a recording's answers instead and compares what it computes with what was recorded. One
+//! computation for both is what makes a replay mean something.
+
+use anyhow::{Context, Result};
+use hilrig_config::{CycleSpec, Rig};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, MAX_AXLES, PlantState, RigState, dyno_mode};
+use hilrig_model::{
+    AxleCoupling, AxleInput, Cycle, CycleSample, Driver, PedalProfile, Pedals, Vehicle,
+    VehicleState,
+};
+
+/// A controlled stop's speed ramp: from the speed when it began, down at a constant rate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StopRamp {
+    /// Simulated time the stop began, s.
+    pub started_time_s: f64,
+    /// Vehicle speed then, m/s (≥ 0).
+    pub from_speed_mps: f64,
+    /// Deceleration, m/s² (> 0).
+    pub decel_mps2: f64,
+}
+
+impl StopRamp {
+    /// The sample the brake follows at `time_s`.
+    pub fn target(&self, time_s: f64, grade: f64) -> CycleSample {
+        let speed = self.from_speed_mps - self.decel_mps2 * (time_s - self.started_time_s);
+        CycleSample {
+            speed_mps: speed.max(0.0),
+            accel_mps2: if speed > 0.0 { -self.decel_mps2 } else { 0.0 },
+            grade,
+        }
+    }
+}
+
+/// Speed-error accumulators against the cycle, km/h.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ErrorAcc {
+    /// Samples.
+    pub count: u64,
+    /// Σ|e|.
+    pub sum_abs: f64,
+    /// Σe².
+    pub sum_sq: f64,
+    /// max |e|.
+    pub max_abs: f64,
+}
+
+impl ErrorAcc {
+    fn add(&mut self, error_kmh: f64) {
+        self.count += 1;
+        self.sum_abs += error_kmh.abs();
+        self.sum_sq += error_kmh * error_kmh;
+        self.max_abs = self.max_abs.max(error_kmh.abs());
+    }
+}
+
+/// What one tick produced: a command per axle and the vehicle's state.
+#[derive(Clone, Copy, Debug)]
+pub struct TickOutput {
+    /// `commands[..axle_count]`: one per axle, in config order.
+    pub commands: [AxleCommand; MAX_AXLES],
+    /// The vehicle after the step.
+    pub state: PlantState,
+}
+
+/// The virtual vehicle, its driver and its cycle, stepped tick by tick.
+pub struct PlantCore {
+    vehicle: Vehicle,
+    driver: Driver,
+    cycle: Option<Cycle>,
+    cycle_len_s: f64,
+    pedal_profile: Option<PedalProfile>,
+    dyno_modes: [u32; MAX_AXLES],
+    period_s: f64,
+    axle_count: usize,
+    /// Speed error against the cycle, over the cycle's length.
+    pub errors: ErrorAcc,
+}
+
+impl PlantCore {
+    /// The core of `rig`'s plant, at time 0.
+    pub fn new(rig: &Rig) -> Result<Self> {
+        let mut vehicle = Vehicle::new(rig.vehicle.clone(), rig.driver.initial_speed_mps)
+            .context("cannot build the vehicle model")?;
+        // Speed-mode dynos (the default) drive their wheel with the measured torque;
+        // torque-mode dynos impose the measured speed on it and get the road's load torque.
+        let mut dyno_modes = [dyno_mode::SPEED; MAX_AXLES];
+        for unit in &rig.units {
+            let coupling = unit.coupling();
+            vehicle.set_coupling(unit.axle, coupling).with_context(|| {
+                format!(
+                    "{}: unit '{}': cannot run its dyno in torque mode",
+                    rig.source.label, unit.id
+                )
+            })?;
+            if coupling != AxleCoupling::ShaftTorque {
+                dyno_modes[unit.axle] = dyno_mode::TORQUE;
+            }
+        }
+        let (cycle, cycle_len_s) = match &rig.driver.cycle {
+            CycleSpec::Table { cycle, .. } => (Some(cycle.clone()), cycle.duration_s()),
+            CycleSpec::Coast => (None, 0.0),
+        };
+        Ok(Self {
+            vehicle,
+            driver: Driver::new(rig.driver.params.clone()),
+            cycle,
+            cycle_len_s,
+            // Open-loop pedals replace the driver when the config gives them (no cycle then).
+            pedal_profile: rig.driver.pedal_profile.as_ref().map(|p| p.profile.clone()),
+            dyno_modes,
+            period_s: rig.period_s(),
+            axle_count: rig.axles.len(),
+            errors: ErrorAcc::default(),
+        })
+    }
+
+    /// The vehicle now.
+    pub fn state(&self) -> &VehicleState {
+        self.vehicle.state()
+    }
+
+    /// How the dyno of axle `axle` runs ([`dyno_mode`]).
+    pub fn dyno_mode(&self, axle: usize) -> u32 {
+        self.dyno_modes[axle]
+    }
+
+    /// Length of the cycle, s (0 without one).
+    pub fn cycle_len_s(&self) -> f64 {
+        self.cycle_len_s
+    }
+
+    /// Whether the run has a cycle (or coasts / follows open-loop pedals).
+    pub fn has_cycle(&self) -> bool {
+        self.cycle.is_some()
+    }
+
+    /// Whether open-loop pedals drive the run (it ends only with its duration).
+    pub fn has_pedal_profile(&self) -> bool {
+        self.pedal_profile.is_some()
+    }
+
+    /// Tick `tick`: pedals from the driver (in a controlled stop, `stop`'s ramp with no torque
+    /// asked of any unit), one vehicle step of Δ with `inputs` (each axle's shaft torque, speed
+    /// and acceleration from its unit), then each axle's command. `rig_state` goes into the
+    /// commands; `deadline_misses` and `late_feedback` into the state. No allocation.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        rig: &Rig,
+        tick: u64,
+        inputs: &mut [AxleInput; MAX_AXLES],
+        rig_state: RigState,
+        stop: Option<StopRamp>,
+        deadline_misses: u64,
+        late_feedback: u64,
+    ) -> TickOutput {
+        let period_s = self.period_s;
+        let axle_count = self.axle_count;
+        let time_s = self.vehicle.state().time_s;
+        let (target, cycle_grade) = match self.cycle.as_mut() {
+            Some(c) => {
+                let s = c.sample(time_s);
+                (Some(s), s.grade)
+            }
+            None => (None, 0.0),
+        };
+        let speed_mps = self.vehicle.state().speed_mps;
+        let stop_target = stop.map(|ramp| ramp.target(time_s, cycle_grade));
+        let pedals = match (stop_target, target, self.pedal_profile.as_mut()) {
+            (Some(ramp), _, _) => Pedals {
+                accel: 0.0,
+                ..self.driver.update(period_s, ramp, speed_mps)
+            },
+            (None, Some(t), _) => self.driver.update(period_s, t, speed_mps),
+            (None, None, Some(profile)) => profile.sample(time_s),
+            (None, None, None) => Pedals::default(),
+        };
+        let grade = rig
+            .route
+            .grade_at(self.vehicle.state().distance_m)
+            .unwrap_or(cycle_grade);
+        if let Some(t) = target
+            && time_s <= self.cycle_len_s
+            && stop_target.is_none()
+        {
+            self.errors.add((speed_mps - t.speed_mps) * 3.6);
+        }
+        // Regeneration is a torque request: none in a controlled stop, all friction.
+        let regen_share = if stop_target.is_some() {
+            0.0
+        } else {
+            rig.driver.regen_share
+        };
+        let friction_brake = pedals.brake * (1.0 - regen_share);
+        for input in inputs.iter_mut().take(axle_count) {
+            input.brake = friction_brake;
+        }
+        self.vehicle
+            .step_on_route(period_s, &rig.route, cycle_grade, &inputs[..axle_count]);
+
+        let state = self.vehicle.state();
+        let regen = pedals.brake * regen_share;
+        let rig_state = rig_state.to_wire();
+        let mut commands = [AxleCommand::default(); MAX_AXLES];
+        for (ai, axle) in state.axles.iter().take(axle_count).enumerate() {
+            commands[ai] = AxleCommand {
+                tick,
+                time_s: state.time_s,
+                rig_state,
+                axle_index: ai as u32,
+                shaft_speed_setpoint_radps: axle.shaft_speed_radps,
+                shaft_accel_setpoint_radps2: axle.shaft_accel_radps2,
+                pedal: pedals.accel,
+                regen,
+                brake: friction_brake,
+                omega_radps: axle.omega_radps,
+                slip: axle.slip,
+                fx_n: axle.fx_n,
+                fz_n: axle.fz_n,
+                brake_torque_nm: axle.brake_torque_nm,
+                shaft_torque_used_nm: inputs[ai].shaft_torque_nm,
+                dyno_torque_setpoint_nm: axle.dyno_torque_setpoint_nm,
+                dyno_mode: self.dyno_modes[ai],
+                reserved: 0,
+            };
+        }
+        TickOutput {
+            commands,
+            state: PlantState {
+                tick,
+                time_s: state.time_s,
+                rig_state,
+                axle_count: axle_count as u32,
+                speed_mps: state.speed_mps,
+                distance_m: state.distance_m,
+                accel_mps2: state.accel_mps2,
+                grade,
+                pedal: pedals.accel,
+                brake: pedals.brake,
+                target_speed_mps: stop_target
+                    .or(target)
+                    .map_or(0.0, |t: CycleSample| t.speed_mps),
+                deadline_misses,
+                late_feedback,
+            },
+        }
+    }
+}
+
+/// What an axle's input is this tick, from the answer the plant consumed (`None`: no usable
+/// answer — none yet, or the unit is out): the measured shaft torque and acceleration drive a
+/// speed-mode wheel; a torque-mode wheel takes the measured speed only from an answer to the
+/// previous tick (NaN holds it).
+pub fn apply_answer(input: &mut AxleInput, answer: Option<&AxleFeedback>, on_time: bool) {
+    match answer {
+        Some(a) => {
+            input.shaft_torque_nm = a.shaft_torque_nm;
+            input.shaft_speed_radps = if on_time {
+                a.shaft_speed_radps
+            } else {
+                f64::NAN
+            };
+            input.shaft_accel_radps2 = a.shaft_accel_radps2;
+        }
+        None => {
+            input.shaft_torque_nm = 0.0;
+            input.shaft_speed_radps = f64::NAN;
+            input.shaft_accel_radps2 = 0.0;
+        }
+    }
+}

@@ -1,0 +1,330 @@
+//! `hilrig replay RUN.mcap`: re-runs a recorded rig session through the plant, without any
+//! dyno process, and checks that it computes what was recorded, bit for bit.
+//!
+//! Why: a problem seen on the rig must be reproducible at a desk. The recording holds every
+//! answer the plant consumed, tick by tick (`/axle/<axle>/feedback` with its `consumed_tick`),
+//! the config text, and every command and state the plant computed from them. Replay builds the
+//! plant's own tick computation ([`hilrig_plant::core::PlantCore`], the code the plant process
+//! runs) from the recorded config and feeds it those answers; every command and state it
+//! computes must equal the recorded one exactly (floats are recorded in shortest round-trip
+//! form, so equal means equal bits). The first difference is reported with its tick, topic and
+//! field — where a changed model, a changed build or an altered recording shows itself.
+//!
+//! What the plant decided from the clock and from supervision is taken from the recording as
+//! input, not recomputed: whether an answer was on time (its echo is the previous tick), and
+//! the rig state each command carries (a controlled stop's ramp starts where the recorded
+//! status says it did).
+
+use hilrig_config::Rig;
+use hilrig_ipc_schema::{AxleFeedback, MAX_AXLES, RigState};
+use hilrig_model::AxleInput;
+use hilrig_plant::core::{PlantCore, StopRamp, TickOutput, apply_answer};
+use hilrig_report::recording::{Recording, Table, command_topic, feedback_topic};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Why a replay could not be done (bad input, exit 2). The message names the file and reason.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct ReplayError(pub String);
+
+/// The first value the replay computed differently from the recording.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Difference {
+    /// Plant tick.
+    pub tick: u64,
+    /// Recorded topic (`/axle/front/command`, `/plant/state`).
+    pub topic: String,
+    /// Field.
+    pub field: String,
+    /// What the recording holds (NaN for a recorded `null`).
+    pub recorded: f64,
+    /// What the replay computed.
+    pub replayed: f64,
+}
+
+/// What a replay found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplayReport {
+    /// Ticks replayed.
+    pub ticks: u64,
+    /// Values compared.
+    pub values_compared: u64,
+    /// The first difference; `None` when every value matched.
+    pub first_difference: Option<Difference>,
+}
+
+/// Fields compared per command and per state: everything the plant computes.
+const COMMAND_FIELDS: &[&str] = &[
+    "time_s",
+    "shaft_speed_setpoint_radps",
+    "shaft_accel_setpoint_radps2",
+    "pedal",
+    "regen",
+    "brake",
+    "omega_radps",
+    "slip",
+    "fx_n",
+    "fz_n",
+    "brake_torque_nm",
+    "shaft_torque_used_nm",
+    "dyno_torque_setpoint_nm",
+    "dyno_mode",
+];
+const STATE_FIELDS: &[&str] = &[
+    "time_s",
+    "speed_mps",
+    "distance_m",
+    "accel_mps2",
+    "grade",
+    "pedal",
+    "brake",
+    "target_speed_mps",
+];
+
+/// Row index per tick of a table with a tick column.
+fn rows_by(table: &Table, column: &str) -> Result<BTreeMap<u64, usize>, ReplayError> {
+    let ticks = table
+        .numbers(column)
+        .ok_or_else(|| ReplayError(format!("{} has no '{column}' field", table.topic)))?;
+    Ok(ticks
+        .iter()
+        .enumerate()
+        .map(|(row, t)| (*t as u64, row))
+        .collect())
+}
+
+fn number(table: &Table, field: &str, row: usize) -> f64 {
+    table.numbers(field).map_or(f64::NAN, |v| v[row])
+}
+
+/// Equal as recorded: the same bits, or both "no number" (the logger writes NaN and ±∞ as null).
+fn same(recorded: f64, replayed: f64) -> bool {
+    if recorded.is_nan() {
+        !replayed.is_finite()
+    } else {
+        recorded.to_bits() == replayed.to_bits()
+    }
+}
+
+fn command_value(c: &hilrig_ipc_schema::AxleCommand, field: &str) -> f64 {
+    match field {
+        "time_s" => c.time_s,
+        "shaft_speed_setpoint_radps" => c.shaft_speed_setpoint_radps,
+        "shaft_accel_setpoint_radps2" => c.shaft_accel_setpoint_radps2,
+        "pedal" => c.pedal,
+        "regen" => c.regen,
+        "brake" => c.brake,
+        "omega_radps" => c.omega_radps,
+        "slip" => c.slip,
+        "fx_n" => c.fx_n,
+        "fz_n" => c.fz_n,
+        "brake_torque_nm" => c.brake_torque_nm,
+        "shaft_torque_used_nm" => c.shaft_torque_used_nm,
+        "dyno_torque_setpoint_nm" => c.dyno_torque_setpoint_nm,
+        "dyno_mode" => f64::from(c.dyno_mode),
+        _ => f64::NAN,
+    }
+}
+
+fn state_value(s: &hilrig_ipc_schema::PlantState, field: &str) -> f64 {
+    match field {
+        "time_s" => s.time_s,
+        "speed_mps" => s.speed_mps,
+        "distance_m" => s.distance_m,
+        "accel_mps2" => s.accel_mps2,
+        "grade" => s.grade,
+        "pedal" => s.pedal,
+        "brake" => s.brake,
+        "target_speed_mps" => s.target_speed_mps,
+        _ => f64::NAN,
+    }
+}
+
+/// The rig a recording was made with: its config text, or `config` when given (then it must
+/// have the recorded config hash).
+fn recorded_rig(rec: &Recording, config: Option<&str>) -> Result<Rig, ReplayError> {
+    let path = rec.path.display();
+    let rig = match config {
+        Some(spec) => hilrig_config::load(spec).map_err(|e| ReplayError(e.to_string()))?,
+        None => {
+            let text = rec.info.config_text.as_deref().ok_or_else(|| {
+                ReplayError(format!(
+                    "{path}: the recording holds no config text (record with `hilrig run`, or \
+                     `hilrig log --config`), or pass --config"
+                ))
+            })?;
+            let label = format!("{path} (recorded config)");
+            hilrig_config::parse(text, &label, rec.path.parent()).map_err(|e| {
+                ReplayError(format!(
+                    "{e}\n(the recorded config refers to files that are not here: pass --config)"
+                ))
+            })?
+        }
+    };
+    if let Some(hash) = &rec.info.config_hash
+        && *hash != format!("{:016x}", rig.source.hash)
+    {
+        return Err(ReplayError(format!(
+            "{path}: recorded with config hash {hash}, but {} has {:016x}: replay needs the \
+             config the run used",
+            rig.source.label, rig.source.hash
+        )));
+    }
+    Ok(rig)
+}
+
+/// Replays the recording at `path` (with the rig from `config` instead of the recorded text,
+/// when given).
+pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayError> {
+    let rec = Recording::open(path).map_err(|e| ReplayError(e.to_string()))?;
+    let rig = recorded_rig(&rec, config)?;
+    let shown = path.display();
+    if let Some(dropped) = &rec.dropped {
+        let lost: u64 = dropped.values().sum();
+        if lost > 0 {
+            return Err(ReplayError(format!(
+                "{shown}: the logger lost {lost} samples; a replay needs every tick"
+            )));
+        }
+    }
+    let table = |topic: &str| {
+        rec.table(topic)
+            .ok_or_else(|| ReplayError(format!("{shown}: no {topic} topic")))
+    };
+    let states = table("/plant/state")?;
+    let state_rows = rows_by(states, "tick")?;
+    let mut commands = Vec::new();
+    for axle in &rig.axles {
+        let t = table(&command_topic(&axle.id))?;
+        commands.push((t, rows_by(t, "tick")?));
+    }
+    let mut feedback = Vec::new();
+    for unit in &rig.units {
+        let t = table(&feedback_topic(&rig.axles[unit.axle].id))?;
+        feedback.push((t, rows_by(t, "consumed_tick")?));
+    }
+    // Where a controlled stop began: the first `stopping` status.
+    let stop_at_s = rec.table("/rig/status").and_then(|t| {
+        let states = t.numbers("state")?;
+        let times = t.numbers("time_s")?;
+        states
+            .iter()
+            .position(|s| RigState::from_wire(*s as u32) == RigState::Stopping)
+            .map(|row| times[row])
+    });
+    let Some((&last_tick, _)) = state_rows.last_key_value() else {
+        return Err(ReplayError(format!("{shown}: no plant state recorded")));
+    };
+    if state_rows.len() as u64 != last_tick + 1 {
+        return Err(ReplayError(format!(
+            "{shown}: the plant states are not every tick from 0 to {last_tick}"
+        )));
+    }
+
+    let mut core = PlantCore::new(&rig).map_err(|e| ReplayError(format!("{e:#}")))?;
+    let mut inputs = [AxleInput {
+        shaft_speed_radps: f64::NAN,
+        ..AxleInput::default()
+    }; MAX_AXLES];
+    let mut ramp: Option<StopRamp> = None;
+    let mut speed_at_stop: Option<f64> = None;
+    let mut compared = 0u64;
+    let note_stop_speed = |core: &PlantCore, at: &mut Option<f64>| {
+        if let Some(t) = stop_at_s
+            && core.state().time_s.to_bits() == t.to_bits()
+        {
+            *at = Some(core.state().speed_mps);
+        }
+    };
+    note_stop_speed(&core, &mut speed_at_stop);
+    for tick in 0..=last_tick {
+        for (ui, unit) in rig.units.iter().enumerate() {
+            let (t, rows) = &feedback[ui];
+            let answer = rows.get(&tick).map(|&row| AxleFeedback {
+                tick_echo: number(t, "tick_echo", row) as u64,
+                shaft_torque_nm: number(t, "shaft_torque_nm", row),
+                shaft_speed_radps: number(t, "shaft_speed_radps", row),
+                shaft_accel_radps2: number(t, "shaft_accel_radps2", row),
+                consumed_tick: tick,
+                ..AxleFeedback::default()
+            });
+            let on_time = answer.is_some_and(|a| a.tick_echo + 1 == tick);
+            apply_answer(&mut inputs[unit.axle], answer.as_ref(), on_time);
+        }
+        let state_row = state_rows[&tick];
+        let rig_state = commands
+            .first()
+            .and_then(|(t, rows)| rows.get(&tick).map(|&r| number(t, "rig_state", r)))
+            .map_or(RigState::Running, |s| RigState::from_wire(s as u32));
+        if rig_state == RigState::Stopping && ramp.is_none() {
+            ramp = Some(StopRamp {
+                started_time_s: stop_at_s.unwrap_or(core.state().time_s),
+                from_speed_mps: speed_at_stop.unwrap_or(core.state().speed_mps).max(0.0),
+                decel_mps2: rig.safety.stop_decel_mps2,
+            });
+        }
+        let out: TickOutput = core.step(
+            &rig,
+            tick,
+            &mut inputs,
+            rig_state,
+            ramp.filter(|_| rig_state == RigState::Stopping),
+            number(states, "deadline_misses", state_row) as u64,
+            number(states, "late_feedback", state_row) as u64,
+        );
+        note_stop_speed(&core, &mut speed_at_stop);
+        let differ = |topic: String, field: &str, recorded: f64, replayed: f64| {
+            (!same(recorded, replayed)).then(|| Difference {
+                tick,
+                topic,
+                field: field.to_string(),
+                recorded,
+                replayed,
+            })
+        };
+        for field in STATE_FIELDS {
+            compared += 1;
+            if let Some(d) = differ(
+                "/plant/state".to_string(),
+                field,
+                number(states, field, state_row),
+                state_value(&out.state, field),
+            ) {
+                return Ok(ReplayReport {
+                    ticks: tick + 1,
+                    values_compared: compared,
+                    first_difference: Some(d),
+                });
+            }
+        }
+        for (ai, (t, rows)) in commands.iter().enumerate() {
+            let Some(&row) = rows.get(&tick) else {
+                return Err(ReplayError(format!(
+                    "{shown}: {} has no command for tick {tick}",
+                    t.topic
+                )));
+            };
+            for field in COMMAND_FIELDS {
+                compared += 1;
+                if let Some(d) = differ(
+                    t.topic.clone(),
+                    field,
+                    number(t, field, row),
+                    command_value(&out.commands[ai], field),
+                ) {
+                    return Ok(ReplayReport {
+                        ticks: tick + 1,
+                        values_compared: compared,
+                        first_difference: Some(d),
+                    });
+                }
+            }
+        }
+    }
+    Ok(ReplayReport {
+        ticks: last_tick + 1,
+        values_compared: compared,
+        first_difference: None,
+    })
+}

@@ -137,6 +137,26 @@ fn parse_rate(text: &str) -> Result<f64, String> {
     }
 }
 
+/// What `hilrig identify`'s duplicate tracks.
+#[derive(Clone, Copy, ValueEnum)]
+enum TrackingArg {
+    /// Shaft speeds when the record has every driven axle's, else vehicle speed.
+    Auto,
+    /// Vehicle speed only, with an assumed torque split (`--split`).
+    Speed,
+    /// Every driven axle's shaft speed.
+    ShaftSpeeds,
+}
+
+/// Which shaft speeds `hilrig identify` takes from a hilrig recording.
+#[derive(Clone, Copy, ValueEnum)]
+enum ShaftSpeedArg {
+    /// What the stands measured (the units' answers).
+    Measured,
+    /// What the plant commanded (its virtual wheels' shaft speeds).
+    Commanded,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum WakeArg {
     /// Block on the tick event.
@@ -313,6 +333,36 @@ enum Cmd {
         /// Output folder (default: `csv/` beside the recording).
         #[arg(long)]
         csv: Option<PathBuf>,
+    },
+    /// Identify what a recorded test did not measure: a virtual duplicate of the vehicle
+    /// tracks the record (vehicle speed, or each axle's shaft speed) through controllers and
+    /// reconstructs each axle's shaft torque, power, slip and normal load; the inverse-dynamics
+    /// torque is computed beside it. Writes identified.csv and identify.json.
+    ///
+    /// Exit codes: 0 done, 1 the duplicate could not follow the record, 2 bad input, 4 cannot
+    /// write the output.
+    Identify {
+        /// Rig config of the tested vehicle (TOML path or builtin:NAME).
+        config: String,
+        /// The record: a hilrig recording (.mcap) or a CSV with a time column and a speed
+        /// column with units in the header (`time [s]`, `speed [km/h]`, `mph`, `speed_mps`),
+        /// optionally `shaft_speed_<axle> [rad/s]` or `[rpm]` columns.
+        #[arg(long)]
+        record: PathBuf,
+        /// Output folder (default: beside the record).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// What the duplicate tracks.
+        #[arg(long, value_enum, default_value = "auto")]
+        tracking: TrackingArg,
+        /// From a hilrig recording: the shaft speeds the stands measured, or the ones the plant
+        /// commanded.
+        #[arg(long, value_enum, default_value = "measured")]
+        shaft_speeds: ShaftSpeedArg,
+        /// Torque split for speed-only tracking: one share per axle in config order, e.g.
+        /// `0.46,0.54` (default: by each axle's unit peak torque).
+        #[arg(long, value_delimiter = ',')]
+        split: Option<Vec<f64>>,
     },
     /// Re-run a recording through the plant, without any dyno process, and check that every
     /// command and state it computes equals the recorded one, bit for bit.
@@ -638,6 +688,21 @@ fn run(command: Cmd) -> Result<i32> {
                 timeout,
             ))
         }
+        Cmd::Identify {
+            config,
+            record,
+            out,
+            tracking,
+            shaft_speeds,
+            split,
+        } => Ok(identify_command(
+            &config,
+            &record,
+            out,
+            tracking,
+            shaft_speeds,
+            split,
+        )),
         Cmd::Replay { recording, config } => {
             match hilrig_replay::replay(&recording, config.as_deref()) {
                 Ok(r) => match r.first_difference {
@@ -695,6 +760,89 @@ fn run(command: Cmd) -> Result<i32> {
                 );
             }
             Ok(exit::OK)
+        }
+    }
+}
+
+/// `hilrig identify`: reads the record, runs the duplicate, writes the outputs, prints the
+/// tracking and (when the record had them) torque errors; returns the exit code.
+fn identify_command(
+    config: &str,
+    record: &std::path::Path,
+    out: Option<PathBuf>,
+    tracking: TrackingArg,
+    shaft_speeds: ShaftSpeedArg,
+    split: Option<Vec<f64>>,
+) -> i32 {
+    use hilrig_identify::{IdentifyError, IdentifyOptions, Record, ShaftSpeedSource, Tracking};
+    let run = move || -> Result<(hilrig_identify::Identification, PathBuf), IdentifyError> {
+        let rig = hilrig_identify::load_rig(config)?;
+        let path = record;
+        let record = if path.extension().is_some_and(|e| e == "mcap") {
+            let rec = hilrig_report::recording::Recording::open(path)?;
+            let source = match shaft_speeds {
+                ShaftSpeedArg::Measured => ShaftSpeedSource::Measured,
+                ShaftSpeedArg::Commanded => ShaftSpeedSource::PlantModel,
+            };
+            Record::from_recording_with(&rec, source)?
+        } else {
+            Record::from_csv_file(path)?
+        };
+        let options = IdentifyOptions {
+            tracking: match tracking {
+                TrackingArg::Auto => Tracking::Auto,
+                TrackingArg::Speed => Tracking::Speed,
+                TrackingArg::ShaftSpeeds => Tracking::ShaftSpeeds,
+            },
+            torque_split: split,
+            ..IdentifyOptions::default()
+        };
+        let id = hilrig_identify::identify(&rig, &record, &options)?;
+        let dir = out.clone().unwrap_or_else(|| beside(path, ""));
+        let csv = id.write_csv(&dir)?;
+        let json = dir.join("identify.json");
+        std::fs::write(
+            &json,
+            serde_json::to_string_pretty(&id.summary_json()).unwrap_or_default() + "\n",
+        )
+        .map_err(|e| IdentifyError::Write {
+            path: json.clone(),
+            error: e,
+        })?;
+        Ok((id, csv))
+    };
+    match run() {
+        Ok((id, csv)) => {
+            let s = id.summary();
+            println!(
+                "hilrig: identified {} ({} tracking, {:.1} s): speed tracked to {:.3} % rms",
+                s.origin, s.tracking, s.duration_s, s.speed_tracking.rms_error_pct
+            );
+            for a in &s.axles {
+                let error = a
+                    .torque_error
+                    .as_ref()
+                    .and_then(|e| e.rms_error_pct_of_peak)
+                    .map_or(String::new(), |pct| {
+                        format!("; vs the recorded torque: {pct:.2} % of peak rms")
+                    });
+                println!(
+                    "  axle {:<8} max |shaft torque| {:.1} N·m, shaft energy {:.1} kJ{error}",
+                    a.id,
+                    a.max_abs_shaft_torque_nm,
+                    a.shaft_energy_j / 1e3
+                );
+            }
+            println!("  wrote {} and identify.json", csv.display());
+            exit::OK
+        }
+        Err(e) => {
+            eprintln!("hilrig: {e}");
+            match e {
+                IdentifyError::Diverged { .. } => exit::FAULT,
+                IdentifyError::Write { .. } => exit::INTERNAL,
+                _ => exit::CONFIG,
+            }
         }
     }
 }

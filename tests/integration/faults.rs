@@ -14,8 +14,8 @@ const FAULT: u64 = 5;
 /// The car in realtime with a staleness budget of `stale_ticks`.
 fn realtime_car(stale_ticks: u64, duration_s: f64) -> String {
     car_config("realtime", "builtin:hilrig-default", duration_s).replace(
-        "rate_hz = 1000",
-        &format!("rate_hz = 1000\nstale_feedback_ticks = {stale_ticks}"),
+        &format!("stale_feedback_ticks = {TEST_STALE_TICKS}"),
+        &format!("stale_feedback_ticks = {stale_ticks}"),
     )
 }
 

@@ -217,9 +217,24 @@ pub fn by_topic(
     map
 }
 
-/// A short variant of the built-in AWD car: same vehicle, `cycle`, `duration_s`, `mode`.
+/// Staleness budget of the tests' realtime rigs, ticks (0.5 s at 1 kHz). The default, 50 ms,
+/// suits a rig's own computer; on a shared 2-core CI machine running several rigs at once a
+/// healthy unit can stall longer than that, and a test that is not about staleness must not
+/// fault on it. The fault-injection suite sets its own.
+pub const TEST_STALE_TICKS: u64 = 500;
+
+/// A short variant of the built-in AWD car: same vehicle, `cycle`, `duration_s`, `mode`
+/// (realtime with [`TEST_STALE_TICKS`]).
 pub fn car_config(mode: &str, cycle: &str, duration_s: f64) -> String {
     let base = include_str!("../../config/rigs/awd-car.toml");
+    let base = if mode == "realtime" {
+        base.replace(
+            "rate_hz = 1000",
+            &format!("rate_hz = 1000\nstale_feedback_ticks = {TEST_STALE_TICKS}"),
+        )
+    } else {
+        base.to_string()
+    };
     base.replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""))
         .replace(
             "cycle = \"builtin:hilrig-default\"",

@@ -14,6 +14,7 @@ mod dyno_modes;
 mod end_to_end;
 mod faults;
 mod handshake;
+mod identify;
 mod live_view;
 mod loggers;
 mod replay;

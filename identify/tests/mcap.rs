@@ -1,0 +1,343 @@
+//! A record from a hilrig recording: an MCAP written here the way the logger lays its files
+//! out (JSON messages with JSON Schemas, the `hilrig` metadata with the config text), from a
+//! simulated run of the built-in car with the plant's timing: the state of tick k at (k+1)·Δ,
+//! the answer consumed at tick c at c·Δ with `tick_echo` = c − 1 (on time), its shaft speed the
+//! one the stand measured at c·Δ and its torque the one the plant integrated over tick c.
+
+mod common;
+
+use common::*;
+use hilrig_identify::{
+    IdentifyOptions, Record, ShaftSpeedSource, Tracking, identify, rig_from_recording,
+};
+use hilrig_model::{AxleInput, MAX_AXLES, Vehicle};
+use hilrig_report::recording::Recording;
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::PathBuf;
+
+struct Writer {
+    out: mcap::Writer<Cursor<Vec<u8>>>,
+    channels: BTreeMap<String, u16>,
+    sequence: u32,
+}
+
+impl Writer {
+    fn new() -> Writer {
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(1 << 20))
+            .profile("");
+        Writer {
+            out: mcap::Writer::with_options(Cursor::new(Vec::new()), options).unwrap(),
+            channels: BTreeMap::new(),
+            sequence: 0,
+        }
+    }
+
+    fn channel(&mut self, topic: &str, schema: &str, fields: &[(&str, &str)]) {
+        let props: Vec<String> = fields
+            .iter()
+            .map(|(n, t)| format!("\"{n}\":{{\"type\":\"{t}\",\"description\":\"\"}}"))
+            .collect();
+        let text = format!(
+            "{{\"type\":\"object\",\"title\":\"{schema}\",\"properties\":{{{}}}}}",
+            props.join(",")
+        );
+        let sid = self
+            .out
+            .add_schema(schema, "jsonschema", text.as_bytes())
+            .unwrap();
+        let cid = self
+            .out
+            .add_channel(sid, topic, "json", &BTreeMap::new())
+            .unwrap();
+        self.channels.insert(topic.to_string(), cid);
+    }
+
+    fn message(&mut self, topic: &str, log_time_ns: u64, json: &str) {
+        self.out
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: self.channels[topic],
+                    sequence: self.sequence,
+                    log_time: log_time_ns,
+                    publish_time: log_time_ns,
+                },
+                json.as_bytes(),
+            )
+            .unwrap();
+        self.sequence += 1;
+    }
+
+    fn metadata(&mut self, entries: &[(&str, &str)]) {
+        self.out
+            .write_metadata(&mcap::records::Metadata {
+                name: "hilrig".to_string(),
+                metadata: entries
+                    .iter()
+                    .map(|(k, v)| (k.to_string(), v.to_string()))
+                    .collect(),
+            })
+            .unwrap();
+    }
+
+    fn finish(mut self) -> Vec<u8> {
+        self.out.finish().unwrap();
+        self.out.into_inner().into_inner()
+    }
+}
+
+/// What the synthetic run was: per tick the true sensor torque of each axle.
+struct Run {
+    bytes: Vec<u8>,
+    sensor_nm: Vec<Vec<f64>>,
+}
+
+/// `ticks` plant ticks of the car on the known split; `with_config` puts the config text in the
+/// metadata; `skip_states` leaves those /plant/state rows out (a hole).
+fn synthetic_run(ticks: usize, with_config: bool, skip_states: std::ops::Range<usize>) -> Run {
+    let rig = awd_car();
+    let dt = 1.0 / rig.rate_hz;
+    let ns = |t_s: f64| (t_s * 1e9).round() as u64;
+    let mut w = Writer::new();
+    w.channel(
+        "/plant/state",
+        "hilrig.PlantState",
+        &[
+            ("tick", "integer"),
+            ("time_s", "number"),
+            ("speed_mps", "number"),
+            ("grade", "number"),
+        ],
+    );
+    for axle in ["front", "rear"] {
+        w.channel(
+            &format!("/axle/{axle}/command"),
+            "hilrig.AxleCommand",
+            &[
+                ("tick", "integer"),
+                ("time_s", "number"),
+                ("shaft_speed_setpoint_radps", "number"),
+            ],
+        );
+        w.channel(
+            &format!("/axle/{axle}/feedback"),
+            "hilrig.AxleFeedback",
+            &[
+                ("tick_echo", "integer"),
+                ("shaft_speed_radps", "number"),
+                ("shaft_torque_nm", "number"),
+                ("consumed_tick", "integer"),
+            ],
+        );
+    }
+    let config_text = hilrig_config::BUILTIN_RIGS
+        .iter()
+        .find(|(n, _)| *n == "awd-car")
+        .unwrap()
+        .1;
+    let mut meta = vec![
+        ("rig", "awd-car"),
+        ("mode", "lockstep"),
+        ("rate_hz", "1000"),
+        ("axles", "front:front,rear:rear"),
+        ("config", "builtin:awd-car"),
+    ];
+    if with_config {
+        meta.push(("config_text", config_text));
+    }
+    w.metadata(&meta);
+
+    let mut v = Vehicle::new(rig.vehicle.clone(), 8.0).unwrap();
+    let mut inputs = [AxleInput::default(); MAX_AXLES];
+    let mut sensor_nm = vec![Vec::new(); 2];
+    for k in 0..ticks {
+        let before = *v.state();
+        let t = peak_split((k as f64 + 0.5) * dt);
+        for i in 0..2 {
+            inputs[i] = AxleInput {
+                shaft_torque_nm: t[i],
+                shaft_accel_radps2: 0.0,
+                shaft_speed_radps: f64::NAN,
+                brake: 0.0,
+            };
+        }
+        v.step_on_route(dt, &rig.route, 0.0, &inputs[..2]);
+        let after = v.state();
+        for (i, axle) in ["front", "rear"].iter().enumerate() {
+            let ju = rig.vehicle.axles[i].unit_inertia_kgm2;
+            let sensor = t[i] - ju * after.axles[i].shaft_accel_radps2;
+            sensor_nm[i].push(sensor);
+            w.message(
+                &format!("/axle/{axle}/command"),
+                ns((k + 1) as f64 * dt),
+                &format!(
+                    "{{\"tick\":{k},\"time_s\":{},\"shaft_speed_setpoint_radps\":{}}}",
+                    after.time_s, after.axles[i].shaft_speed_radps
+                ),
+            );
+            if k > 0 {
+                // Logged at the start of tick k, which consumed it.
+                w.message(
+                    &format!("/axle/{axle}/feedback"),
+                    ns(k as f64 * dt),
+                    &format!(
+                        "{{\"tick_echo\":{},\"shaft_speed_radps\":{},\"shaft_torque_nm\":{},\"consumed_tick\":{k}}}",
+                        k - 1,
+                        before.axles[i].shaft_speed_radps,
+                        sensor
+                    ),
+                );
+            }
+        }
+        if !skip_states.contains(&k) {
+            w.message(
+                "/plant/state",
+                ns((k + 1) as f64 * dt),
+                &format!(
+                    "{{\"tick\":{k},\"time_s\":{},\"speed_mps\":{},\"grade\":0}}",
+                    after.time_s, after.speed_mps
+                ),
+            );
+        }
+    }
+    // The terminal state repeats the last one.
+    let last = v.state();
+    w.message(
+        "/plant/state",
+        ns(ticks as f64 * dt),
+        &format!(
+            "{{\"tick\":{},\"time_s\":{},\"speed_mps\":{},\"grade\":0}}",
+            ticks - 1,
+            last.time_s,
+            last.speed_mps
+        ),
+    );
+    Run {
+        bytes: w.finish(),
+        sensor_nm,
+    }
+}
+
+fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "hilrig-identify-mcap-{}-{name}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+/// The record's timing and values are the run's: speed at the state times, shaft speeds the
+/// model's there, torques the mean of the two ticks around each state time (the torque of tick c
+/// placed at (c + ½)·Δ). The identification from the recording (the rig from its config text)
+/// tracks the shaft speeds and recovers the torques within the closed-loop tests' shift bound
+/// ((Δ + 2/ω_n)·rms(dT/dt), tests/closed_loop.rs).
+#[test]
+fn a_recording_identifies_like_the_run_it_recorded() {
+    let ticks = 10_000;
+    let run = synthetic_run(ticks, true, 0..0);
+    let path = temp_file("run.mcap", &run.bytes);
+    let rec = Recording::open(&path).unwrap();
+    let rig = rig_from_recording(&rec).unwrap();
+    assert_eq!(rig.name, "awd-car");
+    let record = Record::from_recording(&rec).unwrap();
+    assert_eq!(
+        record.len(),
+        ticks,
+        "the repeated terminal state is dropped"
+    );
+    assert!((record.time_s[0] - 0.001).abs() < 1e-12);
+    let front = record.axle("front").unwrap();
+    let torque = front.shaft_torque_nm.as_ref().unwrap();
+    // State time (k+1)·Δ lies between the torques of ticks k and k+1.
+    for k in [10, 5000, 9000] {
+        let expected = 0.5 * (run.sensor_nm[0][k] + run.sensor_nm[0][k + 1]);
+        assert!(
+            (torque[k] - expected).abs() < 1e-9,
+            "{k}: {} vs {expected}",
+            torque[k]
+        );
+    }
+    assert_eq!(Record::from_mcap_file(&path).unwrap(), record);
+    // The stands of this run track perfectly: the plant model's shaft speeds (the commands)
+    // are the measured ones — but for the last state, whose measurement no tick consumed (the
+    // reader holds the one before).
+    let model = Record::from_recording_with(&rec, ShaftSpeedSource::PlantModel).unwrap();
+    for (a, b) in model.axles.iter().zip(&record.axles) {
+        let (wa, wb) = (
+            a.shaft_speed_radps.as_ref().unwrap(),
+            b.shaft_speed_radps.as_ref().unwrap(),
+        );
+        let n = wa.len() - 1;
+        let at = (0..n)
+            .max_by(|&i, &j| (wa[i] - wb[i]).abs().total_cmp(&(wa[j] - wb[j]).abs()))
+            .unwrap();
+        let d = (wa[at] - wb[at]).abs();
+        assert!(
+            d < 1e-9,
+            "{}: {d} at {at} of {n}: {:?} vs {:?}",
+            a.id,
+            &wa[at.saturating_sub(2)..(at + 2).min(n)],
+            &wb[at.saturating_sub(2)..(at + 2).min(n)]
+        );
+    }
+
+    let id = identify(&rig, &record, &IdentifyOptions::default()).unwrap();
+    assert_eq!(id.tracking, Tracking::ShaftSpeeds);
+    println!(
+        "speed tracking {:.5} m/s ({:.4} %)",
+        id.speed_tracking.rms_error_mps, id.speed_tracking.rms_error_pct
+    );
+    assert!(id.speed_tracking.rms_error_pct < 0.05);
+    let dt = 1.0 / rig.rate_hz;
+    for (i, a) in id.axles.iter().enumerate() {
+        let truth = a.true_shaft_torque_nm.as_ref().unwrap();
+        let (fz_min, _) = min_max(&a.fz_n);
+        let bound = (dt + 2.0 / wheel_tyre_mode_radps(&rig, i, fz_min)) * rms_rate(truth, dt);
+        let e = a.torque_error.unwrap();
+        println!(
+            "{}: {:.3} N·m RMS ({:.3} % of peak), bound {:.3} N·m",
+            a.id,
+            e.rms_error_nm,
+            e.rms_error_pct_of_peak.unwrap(),
+            bound
+        );
+        assert!(e.rms_error_nm <= bound);
+    }
+    let summary = id.summary_json();
+    assert_eq!(summary["tracking"], "shaft_speeds");
+    assert_eq!(summary["axles"][1]["id"], "rear");
+    assert!(
+        summary["axles"][0]["torque_error"]["rms_error_pct_of_peak"]
+            .as_f64()
+            .unwrap()
+            < 1.0
+    );
+    let _ = std::fs::remove_dir_all(path.parent().unwrap());
+}
+
+#[test]
+fn a_recording_without_config_or_with_a_hole_is_refused_by_name() {
+    let run = synthetic_run(200, false, 100..120);
+    let path = temp_file("holed.mcap", &run.bytes);
+    let rec = Recording::open(&path).unwrap();
+    let e = rig_from_recording(&rec).unwrap_err().to_string();
+    assert!(
+        e.contains("holed.mcap") && e.contains("no config text"),
+        "{e}"
+    );
+    let e = Record::from_recording(&rec).unwrap_err().to_string();
+    assert!(
+        e.contains("holed.mcap") && e.contains("sample 100") && e.contains("gap of 0.021 s"),
+        "{e}"
+    );
+    let e = Record::from_mcap_file(&path.with_extension("missing"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("holed.missing"), "{e}");
+    let _ = std::fs::remove_dir_all(path.parent().unwrap());
+}

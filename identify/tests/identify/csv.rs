@@ -1,6 +1,6 @@
 //! The CSV reader: units, BOM, CRLF, irregular steps, and every refusal naming its line.
 
-mod common;
+use crate::common;
 
 use hilrig_identify::{IdentifyError, IdentifyOptions, Record, identify};
 

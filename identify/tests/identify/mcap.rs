@@ -4,7 +4,7 @@
 //! the answer consumed at tick c at c·Δ with `tick_echo` = c − 1 (on time), its shaft speed the
 //! one the stand measured at c·Δ and its torque the one the plant integrated over tick c.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hilrig_identify::{

@@ -14,7 +14,7 @@
 //! Bound: 0.05 % of the gross shaft energy ∫|P| dt — what is left is the slip's effect on the
 //! wheels' kinetic energy (ω = v·(1 + κ)/r, not v/r) and the record's step-mean speeds.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hilrig_identify::{IdentifyOptions, identify};

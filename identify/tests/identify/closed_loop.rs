@@ -6,7 +6,7 @@
 //! a 1 s fade-in, then 60 N·m + 200 N·m at 0.1 Hz + 80 N·m at 0.45 Hz of total unit torque
 //! (drive and regeneration, up to half the 650 N·m of peak torque).
 
-mod common;
+use crate::common;
 
 use common::*;
 use hilrig_identify::{IdentifyError, IdentifyOptions, Tracking, identify};

@@ -1,6 +1,6 @@
 //! Options: the split, the forced tracking mode, and refusals that name the option or signal.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hilrig_identify::{IdentifyOptions, Record, Tracking, identify, inverse_dynamics};

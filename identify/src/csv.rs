@@ -65,12 +65,7 @@ impl Record {
 
     /// Parses a record from CSV `text`; `origin` names it in errors (a path or a label).
     pub fn from_csv_str(text: &str, origin: &str) -> Result<Record, IdentifyError> {
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let mut lines = hilrig_model::table_text::table_lines(text);
         let Some((header_line, header)) = lines.next() else {
             return Err(IdentifyError::Line {
                 file: origin.to_string(),

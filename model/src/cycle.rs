@@ -169,12 +169,7 @@ impl Cycle {
     ///
     /// Other columns are ignored. Time steps may be irregular. Errors name the line (1-based).
     pub fn from_csv_str(text: &str) -> Result<Cycle, CycleError> {
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let mut lines = crate::table_text::table_lines(text);
         let (header_line, header) = lines.next().ok_or(CycleError::Empty)?;
         let delimiter = [',', ';', '\t']
             .into_iter()

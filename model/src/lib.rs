@@ -41,6 +41,7 @@ pub mod params;
 pub mod pedal;
 pub mod road;
 pub mod route;
+pub mod table_text;
 pub mod tyre;
 pub mod vehicle;
 

@@ -259,13 +259,7 @@ impl StateMachine {
         match reaction {
             Reaction::Warn => unreachable!(),
             Reaction::ControlledStop if self.state == RigState::Running => {
-                self.reactions.push(record);
-                self.stop = Some(StopPlan {
-                    started_time_s: time_s,
-                    from_speed_mps: speed_mps.max(0.0),
-                    end_state: RigState::Fault,
-                });
-                let publish = self.enter(RigState::Stopping, tick, time_s, reason.as_str());
+                let publish = self.begin_stop(record, RigState::Fault, speed_mps);
                 (event, Some(publish))
             }
             // Already stopping: the stop goes on (the unit at fault is out of it).
@@ -334,14 +328,25 @@ impl StateMachine {
         if self.state != RigState::Running {
             return (event, None);
         }
+        let publish = self.begin_stop(record, RigState::Stopped, speed_mps);
+        (event, Some(publish))
+    }
+
+    /// Starts a controlled stop at `record`'s tick and time from `speed_mps`, to end in
+    /// `end_state`; returns the `stopping` status to publish.
+    fn begin_stop(&mut self, record: Record, end_state: RigState, speed_mps: f64) -> Publish {
         self.reactions.push(record);
         self.stop = Some(StopPlan {
-            started_time_s: time_s,
+            started_time_s: record.time_s,
             from_speed_mps: speed_mps.max(0.0),
-            end_state: RigState::Stopped,
+            end_state,
         });
-        let publish = self.enter(RigState::Stopping, tick, time_s, reason.as_str());
-        (event, Some(publish))
+        self.enter(
+            RigState::Stopping,
+            record.tick,
+            record.time_s,
+            record.reason.as_str(),
+        )
     }
 
     /// In a controlled stop: the speed ramp the brake follows. `None` while running.

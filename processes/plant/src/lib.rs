@@ -43,7 +43,7 @@ use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, shutdown};
 use ports::{AwaitTimeout, Ports};
 use state_machine::{Cause, Publish, Record, StateMachine};
-use supervise::{LimitOutcome, LimitWatch, Reason, RejectionCounts, channel_value, check_answer};
+use supervise::{LimitOutcome, LimitWatch, Reason, channel_value, check_answer};
 use timing::{LoopTiming, Notice, Reporter};
 
 /// How the plant is started (from the CLI).
@@ -97,7 +97,7 @@ struct UnitTrack {
     /// Ticks on which this unit's answer was late.
     late: u64,
     /// Answers refused by the plausibility checks, per kind.
-    rejected: RejectionCounts,
+    rejected: Rejected,
     /// Shaft energy, motoring (≥ 0) and generating (≤ 0), J.
     energy_pos_j: f64,
     energy_neg_j: f64,
@@ -206,8 +206,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         bail!("the rig has more axles or units than the schema carries");
     }
     let mut tracks = [UnitTrack::default(); MAX_UNITS];
-    let mut live = [false; MAX_UNITS];
-    live[..unit_count].fill(true);
     let mut limits: Vec<LimitWatch> = rig
         .limits
         .iter()
@@ -276,7 +274,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 if tick > 0 {
                     let wait_logger = options.wait_logger;
                     let result = ports.await_answers(
-                        &live[..unit_count],
+                        &live_units(&tracks, unit_count)[..unit_count],
                         lockstep_timeout_ns,
                         wait_logger.then_some((&mut logger_tick, tick, LOGGER_WINDOW_TICKS)),
                     );
@@ -284,8 +282,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                         Ok(()) => {}
                         Err(AwaitTimeout::Units(missing)) => {
                             for (ui, unit) in rig.units.iter().enumerate() {
-                                if missing & (1 << ui) != 0 && live[ui] {
-                                    live[ui] = false;
+                                if missing & (1 << ui) != 0 && !tracks[ui].lost {
                                     tracks[ui].lost = true;
                                     let mut reason = Reason::empty();
                                     let _ = write!(
@@ -372,7 +369,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             let mut on_time = false;
             if fresh && answer.status & unit_status::ENDED != 0 {
                 // The unit left on its own (its fault, its watchdog, a signal).
-                live[ui] = false;
                 track.lost = true;
                 let mut reason = Reason::empty();
                 let _ = write!(reason, "unit '{}' left the rig (", unit.id);
@@ -419,7 +415,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                         let reason = rejection.describe(&unit.id);
                         if reaction == Reaction::ControlledStop {
                             // A unit whose answers cannot be trusted is out of the stop too.
-                            live[ui] = false;
                             track.lost = true;
                         }
                         react(
@@ -438,7 +433,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                     late_total += 1;
                     track.stale_ticks += 1;
                     if track.stale_ticks > stale_budget && !track.lost {
-                        live[ui] = false;
                         track.lost = true;
                         let mut reason = Reason::empty();
                         let _ = write!(
@@ -612,14 +606,14 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     if mode == Mode::Lockstep && end_state != RigState::Fault && !report.aborted && tick > 0 {
         let wait_logger = options.wait_logger;
         let _ = ports.await_answers(
-            &live[..unit_count],
+            &live_units(&tracks, unit_count)[..unit_count],
             lockstep_timeout_ns,
             wait_logger.then_some((&mut logger_tick, tick, 1)),
         );
         // Record those answers as the next tick would have consumed them, so every lockstep
         // recording ends with the answer to its last command.
         for (ui, track) in tracks.iter_mut().enumerate().take(unit_count) {
-            if live[ui] && ports.read_feedback(ui, &mut track.last) {
+            if !track.lost && ports.read_feedback(ui, &mut track.last) {
                 ports.record_feedback(ui, &track.last, tick);
             }
         }
@@ -704,11 +698,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             energy_kwh_positive: tracks[ui].energy_pos_j / 3.6e6,
             energy_kwh_negative: tracks[ui].energy_neg_j / 3.6e6,
             late_feedback: tracks[ui].late,
-            rejected: Rejected {
-                non_finite: tracks[ui].rejected.non_finite,
-                beyond_limit: tracks[ui].rejected.beyond_limit,
-                echo: tracks[ui].rejected.echo,
-            },
+            rejected: tracks[ui].rejected,
             lost: tracks[ui].lost,
         })
         .collect();
@@ -768,6 +758,15 @@ fn hold_armed(
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+}
+
+/// Which units the plant still waits for: every one not lost (fixed size, no allocation).
+fn live_units(tracks: &[UnitTrack; MAX_UNITS], unit_count: usize) -> [bool; MAX_UNITS] {
+    let mut live = [false; MAX_UNITS];
+    for (l, t) in live.iter_mut().zip(tracks).take(unit_count) {
+        *l = !t.lost;
+    }
+    live
 }
 
 /// Publishes what the state machine asks for.

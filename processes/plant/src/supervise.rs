@@ -35,15 +35,8 @@ pub(crate) enum Rejection {
     EchoFromFuture { echo: u64, newest: u64 },
 }
 
-/// Rejections of one unit, per kind (`summary.json` `units[].rejected`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub(crate) struct RejectionCounts {
-    pub(crate) non_finite: u64,
-    pub(crate) beyond_limit: u64,
-    pub(crate) echo: u64,
-}
-
-impl RejectionCounts {
+impl crate::Rejected {
+    /// Counts one rejection under its kind.
     pub(crate) fn count(&mut self, r: &Rejection) {
         match r {
             Rejection::NonFinite { .. } => self.non_finite += 1,

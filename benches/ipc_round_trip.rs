@@ -5,15 +5,24 @@
 //! back), same process layout (this process is the plant; a child process, this same binary,
 //! is the dyno), same pacing (one round trip per 1 ms tick, as the plant does at 1 kHz).
 //!
+//! Beside them, a remote unit: the same iceoryx2 blackboards on each side, but the dyno in
+//! another iceoryx2 domain (prefix), reached through two `hilrig bridge` processes over Zenoh
+//! on TCP loopback — what a unit on another host costs, without the wire between the hosts.
+//!
 //! `cargo bench --bench ipc_round_trip` prints p50/p99/p99.9/max per transport.
-//! `HILRIG_BENCH_SAMPLES` sets the round trips per transport (default 5000).
+//! `HILRIG_BENCH_SAMPLES` sets the round trips per transport (default 5000);
+//! `HILRIG_BENCH_TRANSPORTS=remote,udp` measures only those.
 
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, ENTRY_KEY, Ipc, RigServices};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, ENTRY_KEY, FixedStr, Ipc, RigDescription, RigServices,
+    SCHEMA_VERSION, UnitHello,
+};
 use hilrig_runtime::clock;
 use hilrig_runtime::histogram::{LatencyHistogram, Percentiles};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::reader::EntryHandle;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::port::writer::EntryHandleMut;
 use std::net::UdpSocket;
 use std::os::unix::net::UnixDatagram;
@@ -34,15 +43,17 @@ enum Transport {
     IceoryxPubSubEvent,
     Udp,
     UnixSocket,
+    RemoteBridge,
 }
 
 impl Transport {
-    const ALL: [Transport; 5] = [
+    const ALL: [Transport; 6] = [
         Transport::IceoryxEvent,
         Transport::IceoryxBusyPoll,
         Transport::IceoryxPubSubEvent,
         Transport::Udp,
         Transport::UnixSocket,
+        Transport::RemoteBridge,
     ];
     fn name(self) -> &'static str {
         match self {
@@ -51,6 +62,9 @@ impl Transport {
             Transport::IceoryxPubSubEvent => "iceoryx2 publish-subscribe, event-driven",
             Transport::Udp => "UDP loopback",
             Transport::UnixSocket => "Unix domain socket",
+            Transport::RemoteBridge => {
+                "remote unit: iceoryx2 ⇄ hilrig bridge ⇄ Zenoh TCP loopback ⇄ hilrig bridge ⇄ iceoryx2"
+            }
         }
     }
     fn key(self) -> &'static str {
@@ -60,6 +74,7 @@ impl Transport {
             Transport::IceoryxPubSubEvent => "iox-pubsub",
             Transport::Udp => "udp",
             Transport::UnixSocket => "uds",
+            Transport::RemoteBridge => "remote",
         }
     }
     fn is_iceoryx(self) -> bool {
@@ -71,7 +86,7 @@ impl Transport {
     fn is_event_driven(self) -> bool {
         matches!(
             self,
-            Transport::IceoryxEvent | Transport::IceoryxPubSubEvent
+            Transport::IceoryxEvent | Transport::IceoryxPubSubEvent | Transport::RemoteBridge
         )
     }
     fn from_key(key: &str) -> Option<Transport> {
@@ -150,8 +165,12 @@ fn socket_dir() -> PathBuf {
 
 fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
     match transport {
-        Transport::IceoryxEvent | Transport::IceoryxBusyPoll | Transport::IceoryxPubSubEvent => {
-            let node = hilrig_runtime::node::create("bench-dyno").unwrap();
+        Transport::IceoryxEvent
+        | Transport::IceoryxBusyPoll
+        | Transport::IceoryxPubSubEvent
+        | Transport::RemoteBridge => {
+            // Named and saying hello as a unit does: the bridge checks that the unit runs.
+            let node = hilrig_runtime::node::create("dyno-a").unwrap();
             let s = RigServices::new(&node, &rig_name(transport));
             let ready = s
                 .unit_hello("a")
@@ -187,9 +206,23 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
             } else {
                 None
             };
-            let _ = ready.send_copy(Default::default());
+            let _ = ready.send_copy(UnitHello {
+                unit_id: FixedStr::new_truncated("a"),
+                schema_version: SCHEMA_VERSION,
+                pid: std::process::id(),
+                config_hash: 0,
+            });
             // The plant side creates the setpoint blackboard after it saw the hello.
+            let waiting = std::time::Instant::now();
             let (_setpoint, commands) = loop {
+                assert!(
+                    waiting.elapsed() < Duration::from_secs(30),
+                    "{}: no setpoint from the plant side",
+                    transport.name()
+                );
+                // A subscriber that connects later (a bridge) gets the hello from history, which
+                // the publisher delivers when it updates its connections.
+                let _ = ready.update_connections();
                 if let Some(sub) = subscriber.take() {
                     break (None, IoxRx::Sub(sub));
                 }
@@ -204,6 +237,9 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
             let mut last_tick = u64::MAX;
             let start = clock::now_ns();
             while answered < samples && clock::now_ns() - start < 120_000_000_000 {
+                if answered == 0 {
+                    let _ = ready.update_connections();
+                }
                 if transport.is_event_driven() {
                     let _ = tick.timed_wait(|_| {}, Duration::from_millis(100));
                 }
@@ -283,7 +319,16 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
     // SAFETY: setting our own environment before starting threads of our own.
     unsafe { std::env::set_var(hilrig_runtime::node::PREFIX_ENV, &prefix) };
     let warmup = 200;
-    let mut child = spawn_echo(transport, samples + warmup, &dir, &prefix);
+    // A remote unit lives in its own iceoryx2 domain, joined only by the two bridges.
+    let unit_prefix = format!("hb{}r_", std::process::id());
+    let bridges =
+        (transport == Transport::RemoteBridge).then(|| start_bridges(&dir, &prefix, &unit_prefix));
+    let echo_prefix = if bridges.is_some() {
+        &unit_prefix
+    } else {
+        &prefix
+    };
+    let mut child = spawn_echo(transport, samples + warmup, &dir, echo_prefix);
     let mut histogram = LatencyHistogram::new();
     let period_ns = 1_000_000;
     let mut command = AxleCommand {
@@ -291,9 +336,24 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
         ..Default::default()
     };
     match transport {
-        Transport::IceoryxEvent | Transport::IceoryxBusyPoll | Transport::IceoryxPubSubEvent => {
-            let node = hilrig_runtime::node::create("bench-plant").unwrap();
+        Transport::IceoryxEvent
+        | Transport::IceoryxBusyPoll
+        | Transport::IceoryxPubSubEvent
+        | Transport::RemoteBridge => {
+            // Named and describing the rig as a plant does: the bridge relays nothing before
+            // the description and checks that the plant runs.
+            let node = hilrig_runtime::node::create("plant").unwrap();
             let s = RigServices::new(&node, &rig_name(transport));
+            let description = s.rig_description().unwrap().publisher_builder().create();
+            let description = description.unwrap();
+            let _ = description.send_copy(RigDescription {
+                rig_name: FixedStr::new_truncated(&rig_name(transport)),
+                schema_version: SCHEMA_VERSION,
+                plant_pid: std::process::id(),
+                axle_count: 1,
+                rate_hz: 1000.0,
+                ..Default::default()
+            });
             let ready = s
                 .unit_hello("a")
                 .unwrap()
@@ -309,10 +369,14 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
                 .unwrap();
             let waiting = std::time::Instant::now();
             while ready.receive().ok().flatten().is_none() {
+                // A subscriber that connects later (a bridge) gets the description from
+                // history when the publisher updates its connections.
+                let _ = description.update_connections();
                 assert!(
                     waiting.elapsed() < Duration::from_secs(20),
-                    "{}: the echo process never said hello",
-                    transport.name()
+                    "{}: the echo process never said hello (logs in {})",
+                    transport.name(),
+                    dir.display()
                 );
                 std::thread::sleep(Duration::from_millis(2));
             }
@@ -342,12 +406,21 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
                 next += period_ns;
                 clock::sleep_until_ns(next);
                 command.tick = k;
+                if k < warmup {
+                    let _ = description.update_connections();
+                }
                 let sent = clock::now_ns();
                 commands.send(command);
                 if transport.is_event_driven() {
                     let _ = tick.notify();
                 }
                 loop {
+                    assert!(
+                        clock::now_ns() - sent < 10_000_000_000,
+                        "{}: no answer to tick {k} within 10 s (logs in {})",
+                        transport.name(),
+                        dir.display()
+                    );
                     if let Some(f) = feedback.newest()
                         && f.tick_echo == k
                         && f.answered_ns != 0
@@ -413,10 +486,61 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
         }
     }
     let _ = child.wait();
+    if let Some(bridges) = bridges {
+        for mut b in bridges {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe { libc::kill(b.id() as i32, libc::SIGTERM) };
+            let _ = b.wait();
+        }
+        // SAFETY: as above, before any thread of ours reads the environment.
+        unsafe { std::env::set_var(hilrig_runtime::node::PREFIX_ENV, &unit_prefix) };
+        let _ = hilrig_runtime::node::remove_idle_domain();
+        unsafe { std::env::set_var(hilrig_runtime::node::PREFIX_ENV, &prefix) };
+    }
     let _ = std::fs::remove_dir_all(&dir);
     // Leave no shared memory behind: both sides are gone, remove the prefix's node counter.
     let _ = hilrig_runtime::node::remove_idle_domain();
     histogram.percentiles_us()
+}
+
+/// A free TCP port on loopback (bound and released: a moment later the bridge binds it).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// The two bridges of the remote transport: "control" in the plant's domain, "stand-b" in the
+/// unit's, both on loopback, with the smallest rig whose one unit is remote.
+fn start_bridges(dir: &std::path::Path, plant_prefix: &str, unit_prefix: &str) -> Vec<Child> {
+    let config = dir.join("remote.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[rig]\nname = \"{}\"\nplant_host = \"control\"\n\n[vehicle]\nmass_kg = 1500.0\n\n\
+             [[axle]]\nid = \"a\"\nunit = \"a\"\nwheel_radius_m = 0.33\ninertia_kgm2 = 2.5\n\n\
+             [[unit]]\nid = \"a\"\nbackend = \"sim\"\nhost = \"stand-b\"\n\n\
+             [[host]]\nname = \"control\"\nlisten = [\"tcp/127.0.0.1:{}\"]\n\n\
+             [[host]]\nname = \"stand-b\"\nlisten = [\"tcp/127.0.0.1:{}\"]\n",
+            rig_name(Transport::RemoteBridge),
+            free_port(),
+            free_port()
+        ),
+    )
+    .unwrap();
+    [("control", plant_prefix), ("stand-b", unit_prefix)]
+        .into_iter()
+        .map(|(host, prefix)| {
+            Command::new(env!("CARGO_BIN_EXE_hilrig"))
+                .args(["bridge", config.to_str().unwrap(), "--host", host])
+                .env(hilrig_runtime::node::PREFIX_ENV, prefix)
+                .stderr(std::fs::File::create(dir.join(format!("bridge-{host}.log"))).unwrap())
+                .spawn()
+                .unwrap()
+        })
+        .collect()
 }
 
 fn main() {
@@ -441,7 +565,15 @@ fn main() {
     println!("| transport | p50 µs | p99 µs | p99.9 µs | max µs |");
     println!("|---|---|---|---|---|");
     let mut results = Vec::new();
+    // `HILRIG_BENCH_TRANSPORTS=remote,udp` measures only those (keys as in `Transport::key`).
+    let only = std::env::var("HILRIG_BENCH_TRANSPORTS").ok();
     for t in Transport::ALL {
+        if only
+            .as_deref()
+            .is_some_and(|o| !o.split(',').any(|k| k == t.key()))
+        {
+            continue;
+        }
         let p = measure(t, samples);
         println!(
             "| {} | {:.1} | {:.1} | {:.1} | {:.1} |",

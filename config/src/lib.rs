@@ -17,12 +17,14 @@
 
 mod can;
 mod error;
+mod hosts;
 pub mod raw;
 mod resolve;
 mod safety;
 
 pub use can::{BUILTIN_DBCS, DEFAULT_READING_TIMEOUT_S};
 pub use error::{ConfigError, ConfigErrors};
+pub use hosts::Host;
 pub use resolve::*;
 pub use safety::*;
 

@@ -35,6 +35,20 @@ pub struct RawRig {
     /// `[[limit]]`: warn and shutdown levels on recorded channels.
     #[serde(default)]
     pub limit: Vec<RawLimit>,
+    /// `[[host]]`: the computers of a rig whose stands are not all on the plant's machine.
+    #[serde(default)]
+    pub host: Vec<RawHost>,
+}
+
+/// `[[host]]`: one computer of the rig and where its bridge listens for the others (Zenoh).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawHost {
+    /// Host name as `[rig] plant_host`, `[[unit]] host` and `hilrig bridge --host` name it.
+    pub name: String,
+    /// Zenoh endpoints this host's bridge listens on, e.g. `["tcp/10.0.0.2:7447"]`; the other
+    /// hosts' bridges connect to them. Nothing else is opened.
+    pub listen: Vec<String>,
 }
 
 /// `[safety]`
@@ -108,6 +122,8 @@ pub struct RawRigSection {
     pub stale_feedback_ticks: Option<u64>,
     /// Lockstep mode: how long the plant waits for a unit's answer before it faults, s (default 2).
     pub lockstep_timeout_s: Option<f64>,
+    /// The `[[host]]` the plant runs on (required once any `[[unit]]` names a `host`).
+    pub plant_host: Option<String>,
 }
 
 /// `road_load = { a_n, b_n_per_mps, c_n_per_mps2 }`
@@ -358,6 +374,14 @@ pub struct RawUnit {
     /// Largest plausible |measured shaft speed|, rpm (default 1.2 × `max_speed_rpm`; > 0).
     /// Every backend.
     pub speed_limit_rpm: Option<f64>,
+    /// The `[[host]]` this unit's process runs on (default: the plant's); a unit on another
+    /// host reaches the plant through the two hosts' bridges.
+    pub host: Option<String>,
+    /// Realtime: an answer up to this many ticks older than the newest command it could answer
+    /// still counts as on time (default 0; a remote unit's round trip may need 1–2).
+    pub latency_budget_ticks: Option<u64>,
+    /// Realtime: this unit's staleness budget, ticks (default `[rig] stale_feedback_ticks`).
+    pub stale_feedback_ticks: Option<u64>,
     #[serde(default)]
     pub dyno: RawDyno,
     /// `[unit.can]`, for `backend = "can"`.

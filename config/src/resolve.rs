@@ -205,6 +205,15 @@ pub struct Unit {
     /// Largest plausible |measured shaft speed|, rad/s: an answer beyond it is rejected
     /// (`[[unit]] speed_limit_rpm`, default 1.2 × the power unit's maximum speed).
     pub speed_limit_radps: f64,
+    /// The host this unit's process runs on; `None` (or the plant's host): the plant's machine,
+    /// zero-copy shared memory. Another host: through the bridges.
+    pub host: Option<String>,
+    /// Realtime: an answer this many ticks older than the newest it could be still counts as
+    /// on time (0 locally; a remote unit's round trip may need 1–2).
+    pub latency_budget_ticks: u64,
+    /// Realtime: ticks without an on-time answer before the unit is lost (default
+    /// `[rig] stale_feedback_ticks`).
+    pub stale_feedback_ticks: u64,
 }
 
 impl Unit {
@@ -322,6 +331,10 @@ pub struct Rig {
     pub safety: crate::Safety,
     /// Warn and shutdown levels per channel (`[[limit]]`), in config order.
     pub limits: Vec<crate::Limit>,
+    /// The rig's computers (`[[host]]`); empty when everything runs on one machine.
+    pub hosts: Vec<crate::Host>,
+    /// The host the plant runs on (`[rig] plant_host`); `None` on a one-machine rig.
+    pub plant_host: Option<String>,
     /// The file this came from.
     pub source: Source,
 }
@@ -335,6 +348,18 @@ impl Rig {
     /// The unit with id `id`.
     pub fn unit(&self, id: &str) -> Option<(usize, &Unit)> {
         self.units.iter().enumerate().find(|(_, u)| u.id == id)
+    }
+
+    /// Whether unit `unit` runs on another host than the plant (reached through the bridges).
+    pub fn is_remote(&self, unit: &Unit) -> bool {
+        unit.host
+            .as_ref()
+            .is_some_and(|h| Some(h) != self.plant_host.as_ref())
+    }
+
+    /// The host named `name`.
+    pub fn host(&self, name: &str) -> Option<&crate::Host> {
+        self.hosts.iter().find(|h| h.name == name)
     }
 }
 
@@ -372,7 +397,7 @@ impl Check<'_> {
         v
     }
 
-    fn id(&mut self, key: &str, value: &str) {
+    pub(crate) fn id(&mut self, key: &str, value: &str) {
         let ok = !value.is_empty()
             && value.len() <= 32
             && value
@@ -613,6 +638,7 @@ pub(crate) fn resolve(
             mode,
             period_s: 1.0 / rate_hz,
             dir,
+            stale_feedback_ticks,
         };
         if let Some(unit) = resolve_unit(&mut c, &key, u, &context) {
             units.push(unit);
@@ -910,6 +936,16 @@ pub(crate) fn resolve(
     let axle_ids: Vec<&str> = raw.axle.iter().map(|a| a.id.as_str()).collect();
     let unit_ids: Vec<&str> = raw.unit.iter().map(|u| u.id.as_str()).collect();
     let limits = crate::safety::resolve_limits(&mut c, &raw.limit, &axle_ids, &unit_ids);
+
+    // [[host]], [rig] plant_host, [[unit]] host
+    let hosts = crate::hosts::resolve_hosts(&mut c, &raw.host);
+    let unit_hosts: Vec<Option<&str>> = raw.unit.iter().map(|u| u.host.as_deref()).collect();
+    let plant_host = crate::hosts::resolve_plant_host(
+        &mut c,
+        raw.rig.plant_host.as_deref(),
+        &hosts,
+        &unit_hosts,
+    );
     if !c.errors.is_empty() {
         return Err(ConfigErrors(c.errors));
     }
@@ -931,6 +967,8 @@ pub(crate) fn resolve(
         timing,
         safety,
         limits,
+        hosts,
+        plant_host,
         source: Source {
             label: file.to_string(),
             text: text.to_string(),
@@ -1097,6 +1135,8 @@ pub(crate) struct UnitContext<'a> {
     pub(crate) period_s: f64,
     /// The config file's folder, for relative DBC paths.
     pub(crate) dir: Option<&'a Path>,
+    /// `[rig] stale_feedback_ticks`, each unit's default.
+    pub(crate) stale_feedback_ticks: u64,
 }
 
 fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) -> Option<Unit> {
@@ -1165,9 +1205,28 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
                 / 30.0
         }
     };
+    let stale_feedback_ticks = u
+        .stale_feedback_ticks
+        .unwrap_or(context.stale_feedback_ticks);
+    if stale_feedback_ticks == 0 {
+        c.fail(&k("stale_feedback_ticks"), "must be at least 1 tick, got 0");
+    }
+    let latency_budget_ticks = u.latency_budget_ticks.unwrap_or(0);
+    if latency_budget_ticks >= stale_feedback_ticks {
+        c.fail(
+            &k("latency_budget_ticks"),
+            format!(
+                "must be below the unit's staleness budget ({stale_feedback_ticks} ticks), got \
+                 {latency_budget_ticks}"
+            ),
+        );
+    }
     Some(Unit {
         torque_limit_nm,
         speed_limit_radps,
+        host: u.host.clone(),
+        latency_budget_ticks,
+        stale_feedback_ticks,
         id: u.id.clone(),
         axle: usize::MAX,
         backend,

@@ -465,3 +465,62 @@ fn every_problem_is_reported_in_one_pass() {
         named(&e, label, key, &[]);
     }
 }
+
+/// The car with its rear unit on host "stand-b".
+fn remote_car(hosts: &str) -> String {
+    let text = edit(
+        "inertia_kgm2 = 0.06\n",
+        "inertia_kgm2 = 0.06\nhost = \"stand-b\"\nlatency_budget_ticks = 2\n",
+    );
+    format!("{text}\n{hosts}\n")
+}
+
+#[test]
+fn remote_units_need_known_hosts_a_plant_host_and_tcp_endpoints() {
+    let hosts = "[[host]]\nname = \"control\"\nlisten = [\"tcp/10.0.0.1:7447\"]\n\n\
+                 [[host]]\nname = \"stand-b\"\nlisten = [\"tcp/10.0.0.2:7447\"]\n";
+    // Accepted as written, with plant_host.
+    let good = remote_car(hosts).replacen(
+        "rate_hz = 1000",
+        "rate_hz = 1000\nplant_host = \"control\"",
+        1,
+    );
+    let rig = parse(&good, "remote.toml", None).expect("a valid two-host rig");
+    assert!(rig.is_remote(&rig.units[1]) && !rig.is_remote(&rig.units[0]));
+    assert_eq!(rig.units[1].latency_budget_ticks, 2);
+    assert_eq!(rig.units[1].stale_feedback_ticks, rig.stale_feedback_ticks);
+
+    let label = "broken/no-plant-host.toml";
+    let e = refused(label, &remote_car(hosts));
+    named(
+        &e,
+        label,
+        "rig.plant_host",
+        &["unit[1]", "stand-b", "plant_host"],
+    );
+
+    let label = "broken/unknown-host.toml";
+    let text = good.replacen("host = \"stand-b\"", "host = \"stand-c\"", 1);
+    let e = refused(label, &text);
+    named(&e, label, "unit[1].host", &["stand-c", "control, stand-b"]);
+
+    let label = "broken/endpoint.toml";
+    let text = good.replacen("tcp/10.0.0.2:7447", "quic/host-b:7447", 1);
+    let e = refused(label, &text);
+    named(
+        &e,
+        label,
+        "host[1].listen[0]",
+        &["quic/host-b:7447", "tcp/ADDRESS:PORT"],
+    );
+
+    let label = "broken/budget.toml";
+    let text = good.replacen("latency_budget_ticks = 2", "latency_budget_ticks = 500", 1);
+    let e = refused(label, &text);
+    named(
+        &e,
+        label,
+        "unit[1].latency_budget_ticks",
+        &["staleness budget"],
+    );
+}

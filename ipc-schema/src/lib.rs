@@ -13,12 +13,16 @@
 //! same iceoryx2 identity. Bump [`SCHEMA_VERSION`] (and the `/vN` suffixes) whenever a field
 //! changes.
 //!
+//! Between hosts the same types travel as [`wire`] bytes: field by field, behind the schema
+//! version.
+//!
 //! Units: SI, and every field says its unit in its name. Signs: shaft torque positive when the
 //! power unit drives the shaft; speeds positive forward.
 
 mod fixed_str;
 mod messages;
 mod services;
+pub mod wire;
 
 pub use fixed_str::FixedStr;
 pub use messages::*;

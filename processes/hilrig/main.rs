@@ -266,6 +266,26 @@ enum Cmd {
         #[arg(long, value_parser = hilrig_dyno::Inject::parse, hide = true)]
         inject: Option<hilrig_dyno::Inject>,
     },
+    /// Carry a rig's unit services between this host and the others over Zenoh (one bridge
+    /// per host, for units on other computers than the plant's: `[[unit]] host`).
+    ///
+    /// On the plant's host it stands in for the remote units; on a unit's host it stands in
+    /// for the plant. Exit codes: 0 the rig ended and everything was relayed, 1 a link or a
+    /// unit was lost (or the other host runs another hilrig schema), 2 bad config or host,
+    /// 3 stopped by a signal, 4 internal error.
+    Bridge {
+        /// Rig config (TOML path or builtin:NAME); every host loads the same file.
+        config: String,
+        /// This host, as the config's [[host]] name.
+        #[arg(long)]
+        host: String,
+        /// Seconds to wait for anything to relay.
+        #[arg(long, default_value_t = 60.0)]
+        start_timeout: f64,
+        /// Write the bridge's outcome (JSON) here.
+        #[arg(long)]
+        result: Option<PathBuf>,
+    },
     /// Attach to a running rig and record it to MCAP.
     Log {
         /// Rig name ([rig] name in its config).
@@ -411,6 +431,7 @@ fn main() {
         command,
         Cmd::Plant { .. }
             | Cmd::Dyno { .. }
+            | Cmd::Bridge { .. }
             | Cmd::Log { .. }
             | Cmd::Stop { .. }
             | Cmd::Start { .. }
@@ -577,6 +598,37 @@ fn run(command: Cmd) -> Result<i32> {
                 std::fs::write(&path, serde_json::to_string_pretty(&outcome)? + "\n")?;
             }
             eprintln!("dyno[{}]: unit '{unit}': {}", rig.name, outcome.message);
+            Ok(outcome.exit_code)
+        }
+        Cmd::Bridge {
+            config,
+            host,
+            start_timeout,
+            result,
+        } => {
+            hilrig_runtime::shutdown::terminate_with_parent();
+            let rig = match load(&config) {
+                Ok(r) => r,
+                Err(code) => return Ok(code),
+            };
+            if let Err(e) = hilrig_bridge::role(&rig, &host) {
+                eprintln!("hilrig: {e:#}");
+                return Ok(exit::CONFIG);
+            }
+            let outcome = hilrig_bridge::run(
+                &rig,
+                &hilrig_bridge::BridgeOptions {
+                    host: host.clone(),
+                    start_timeout_s: start_timeout,
+                },
+            )?;
+            if let Some(path) = result {
+                std::fs::write(&path, serde_json::to_string_pretty(&outcome)? + "\n")?;
+            }
+            eprintln!(
+                "bridge[{}]: host '{host}': {} ({} messages down, {} up, {} refused)",
+                rig.name, outcome.message, outcome.down, outcome.up, outcome.refused
+            );
             Ok(outcome.exit_code)
         }
         Cmd::Log {

@@ -16,6 +16,8 @@ pub fn hilrig_exe() -> PathBuf {
 pub struct Sandbox {
     pub dir: PathBuf,
     pub prefix: String,
+    /// Network namespace its processes run in (a "host" of a multi-host test), if any.
+    pub netns: Option<String>,
 }
 
 impl Sandbox {
@@ -26,7 +28,17 @@ impl Sandbox {
             std::env::temp_dir().join(format!("hilrig-test-{}-{n}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        Sandbox { dir, prefix }
+        Sandbox {
+            dir,
+            prefix,
+            netns: None,
+        }
+    }
+
+    /// The same sandbox, its processes running in network namespace `netns` (`ip netns exec`).
+    pub fn in_netns(mut self, netns: &str) -> Sandbox {
+        self.netns = Some(netns.to_string());
+        self
     }
 
     /// Writes a file into the sandbox and returns its path.
@@ -38,7 +50,14 @@ impl Sandbox {
 
     /// A `hilrig` command with this sandbox's prefix, run in its folder.
     pub fn command(&self, args: &[&str]) -> Command {
-        let mut c = Command::new(hilrig_exe());
+        let mut c = match &self.netns {
+            None => Command::new(hilrig_exe()),
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(hilrig_exe());
+                c
+            }
+        };
         c.args(args)
             .current_dir(&self.dir)
             .env("HILRIG_IPC_PREFIX", &self.prefix)

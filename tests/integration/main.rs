@@ -17,6 +17,7 @@ mod handshake;
 mod identify;
 mod live_view;
 mod loggers;
+mod remote;
 mod replay;
 mod report;
 mod shutdown;

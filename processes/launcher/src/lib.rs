@@ -245,7 +245,27 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         &plant_args,
         &options.out,
     )?);
-    for unit in &rig.units {
+    // Units on other hosts run there (`hilrig dyno` and `hilrig bridge --host` on each); this
+    // host's bridge stands in for them.
+    if let Some(host) = rig.plant_host.as_ref()
+        && rig.units.iter().any(|u| rig.is_remote(u))
+    {
+        procs.push(spawn(
+            &options.exe,
+            "bridge",
+            None,
+            &[
+                "bridge".to_string(),
+                options.config.clone(),
+                "--host".into(),
+                host.clone(),
+                "--result".into(),
+                out_dir.join("bridge.json").display().to_string(),
+            ],
+            &options.out,
+        )?);
+    }
+    for unit in rig.units.iter().filter(|u| !rig.is_remote(u)) {
         let mut dyno_args = vec![
             "dyno".into(),
             options.config.clone(),

@@ -40,12 +40,16 @@ pub struct UnitSummary {
     /// Energy the unit's dyno delivered to the shaft (motoring), kWh.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dyno_energy_motoring_kwh: Option<f64>,
+    /// The host the unit ran on, when not the plant's (`[[unit]] host`, through the bridges);
+    /// its own report stays on that host.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub host: Option<String>,
 }
 
 /// One child process of the run.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ProcessRecord {
-    /// `plant`, `dyno` or `logger`.
+    /// `plant`, `dyno`, `logger` or `bridge`.
     pub role: String,
     /// Unit id for a dyno, else null.
     pub unit: Option<String>,
@@ -193,6 +197,11 @@ impl Summary {
                     .units
                     .into_iter()
                     .map(|energy| UnitSummary {
+                        host: rig
+                            .unit(&energy.id)
+                            .map(|(_, u)| u)
+                            .filter(|u| rig.is_remote(u))
+                            .and_then(|u| u.host.clone()),
                         energy,
                         can: None,
                         dyno_energy_absorbed_kwh: None,

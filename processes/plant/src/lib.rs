@@ -216,7 +216,6 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         shaft_speed_radps: f64::NAN,
         ..AxleInput::default()
     }; MAX_AXLES];
-    let stale_budget = rig.stale_feedback_ticks;
     let lockstep_timeout_ns = (rig.lockstep_timeout_s * 1e9) as u64;
     let mut late_total: u64 = 0;
     let mut logger_tick: u64 = u64::MAX;
@@ -423,22 +422,32 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                     }
                 }
             }
+            // Late or not is judged against the unit's own latency budget (a remote unit's
+            // round trip may take a tick or two): the answer the step uses is on time when it
+            // answers one of the last `latency_budget_ticks + 1` commands.
+            let within_budget = on_time
+                || (track.seen && track.last.tick_echo + unit.latency_budget_ticks >= expected);
             if tick > 0 {
+                // The loop round trip is measured on ticks whose every answer is to the
+                // previous command.
                 if on_time {
-                    track.stale_ticks = 0;
                     answered_ns = answered_ns.max(track.last.answered_ns);
                 } else {
                     all_answered = false;
+                }
+                if within_budget {
+                    track.stale_ticks = 0;
+                } else {
                     track.late += 1;
                     late_total += 1;
                     track.stale_ticks += 1;
-                    if track.stale_ticks > stale_budget && !track.lost {
+                    if track.stale_ticks > unit.stale_feedback_ticks && !track.lost {
                         track.lost = true;
                         let mut reason = Reason::empty();
                         let _ = write!(
                             reason,
                             "unit '{}' did not answer for {} ticks (staleness budget {} ticks)",
-                            unit.id, track.stale_ticks, stale_budget
+                            unit.id, track.stale_ticks, unit.stale_feedback_ticks
                         );
                         let mut cause = Cause::new(event_kind::UNIT_LOST);
                         cause.unit_index = Some(ui);

@@ -298,11 +298,17 @@ impl Ports {
 
     /// Waits until a logger has reported in.
     /// Whether unit `ui`'s process (the pid of its hello) still runs.
+    ///
+    /// A remote unit's process is on another host: here, its stand-in is this host's bridge,
+    /// and the unit is taken to run while the bridge does (the bridge ends when it loses it).
     pub(crate) fn unit_alive(&self, rig: &Rig, ui: usize) -> bool {
         let pid = self.hello_pids[ui];
+        let unit = &rig.units[ui];
+        if rig.is_remote(unit) {
+            return pid == 0 || hilrig_runtime::node::is_any_alive("bridge-up").unwrap_or(true);
+        }
         pid == 0
-            || hilrig_runtime::node::is_alive(&format!("dyno-{}", rig.units[ui].id), pid)
-                .unwrap_or(true)
+            || hilrig_runtime::node::is_alive(&format!("dyno-{}", unit.id), pid).unwrap_or(true)
     }
 
     /// The pid unit `ui` gave in its hello.

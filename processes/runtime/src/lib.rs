@@ -21,3 +21,18 @@ pub mod histogram;
 pub mod node;
 pub mod realtime;
 pub mod shutdown;
+
+/// Whether process `pid` of this machine still runs (exists and is not a zombie waiting for its
+/// parent). For a process that is not our child, where its iceoryx2 node may not be listed yet.
+pub fn process_runs(pid: u32) -> bool {
+    if pid == 0 {
+        return false;
+    }
+    // /proc/<pid>/stat: "pid (comm) S …"; the state letter follows the last ')'.
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => stat
+            .rsplit_once(") ")
+            .is_some_and(|(_, rest)| !rest.starts_with('Z') && !rest.starts_with('X')),
+        Err(_) => false,
+    }
+}

@@ -140,3 +140,21 @@ pub fn is_alive(name: &str, pid: u32) -> Result<bool> {
     .map_err(|e| anyhow::anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
     Ok(alive)
 }
+
+/// Whether any process has a live iceoryx2 node named `name` in this prefix.
+pub fn is_any_alive(name: &str) -> Result<bool> {
+    let config = ipc_config()?;
+    let mut alive = false;
+    Node::<Ipc>::list(&config, |state| {
+        if let NodeState::Alive(view) = &state
+            && let Some(details) = view.details()
+            && details.name().as_str() == name
+        {
+            alive = true;
+            return CallbackProgression::Stop;
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow::anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
+    Ok(alive)
+}

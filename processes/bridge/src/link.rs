@@ -1,0 +1,168 @@
+//! The Zenoh session of a bridge: what it listens on, whom it connects to, and who is there.
+
+use crate::{Role, Shared};
+use anyhow::{Result, anyhow};
+use hilrig_config::Rig;
+use std::collections::BTreeSet;
+use std::time::Duration;
+use zenoh::Wait;
+use zenoh::sample::SampleKind;
+
+/// Link lease, ms: a peer that sends nothing (not even keep-alives, four per lease) for this
+/// long is gone. The plant's own budgets decide about the rig much sooner; this only says which
+/// link went.
+const LEASE_MS: u64 = 1000;
+
+/// Endpoints this host connects to: the plant's host connects to every host with remote units,
+/// each of those to the plant's host. Both sides also listen, so either may start first.
+fn peers_of(rig: &Rig, host: &str) -> Vec<String> {
+    let plant_host = rig.plant_host.as_deref();
+    let mut out = Vec::new();
+    for h in &rig.hosts {
+        let wanted = if plant_host == Some(host) {
+            h.name != host
+                && rig
+                    .units
+                    .iter()
+                    .any(|u| u.host.as_deref() == Some(h.name.as_str()))
+        } else {
+            Some(h.name.as_str()) == plant_host
+        };
+        if wanted {
+            out.extend(h.listen.iter().cloned());
+        }
+    }
+    out
+}
+
+/// The Zenoh configuration of host `host`'s bridge: peer mode, listening only on the host's
+/// `listen` endpoints, connecting only to its peers', no scouting, a short lease.
+pub fn zenoh_config(rig: &Rig, host: &str) -> Result<zenoh::Config> {
+    let me = rig
+        .host(host)
+        .ok_or_else(|| anyhow!("no [[host]] named '{host}'"))?;
+    let json = |v: &[String]| {
+        let items: Vec<String> = v.iter().map(|e| format!("\"{e}\"")).collect();
+        format!("[{}]", items.join(","))
+    };
+    // Retry connecting quickly: the other host's bridge may start a little later.
+    let connect: Vec<String> = peers_of(rig, host)
+        .into_iter()
+        .map(|e| format!("{e}#retry_period_init_ms=100;retry_period_max_ms=500"))
+        .collect();
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", "\"peer\"".to_string()),
+        ("listen/endpoints", json(&me.listen)),
+        ("connect/endpoints", json(&connect)),
+        ("scouting/multicast/enabled", "false".to_string()),
+        ("scouting/gossip/enabled", "false".to_string()),
+        ("transport/link/tx/lease", LEASE_MS.to_string()),
+    ] {
+        config
+            .insert_json5(key, &value)
+            .map_err(|e| anyhow!("Zenoh config {key} = {value}: {e}"))?;
+    }
+    Ok(config)
+}
+
+/// Opens the session; a listen endpoint this host does not have is named in the error.
+pub(crate) fn open(config: zenoh::Config, rig: &Rig, host: &str) -> Result<zenoh::Session> {
+    zenoh::open(config).wait().map_err(|e| {
+        let listen = rig
+            .host(host)
+            .map(|h| h.listen.join(", "))
+            .unwrap_or_default();
+        anyhow!(
+            "cannot open the Zenoh session of host '{host}' (listening on {listen}): {e} — is \
+             that address one of this machine's, and the port free?"
+        )
+    })
+}
+
+pub(crate) fn close(session: zenoh::Session) {
+    let _ = session.close().wait();
+}
+
+/// This bridge's liveliness token and the other bridges' tokens.
+pub(crate) struct Peers {
+    _token: zenoh::liveliness::LivelinessToken,
+    subscriber:
+        zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    prefix: String,
+    /// This bridge's own host (its own token is not a peer).
+    host: String,
+    up: BTreeSet<String>,
+    /// Hosts seen once (a host that goes after it came is a lost link).
+    seen: BTreeSet<String>,
+    endpoints: Vec<String>,
+}
+
+impl Peers {
+    pub(crate) fn watch(session: &zenoh::Session, rig: &Rig, host: &str) -> Result<Peers> {
+        let prefix = format!("hilrig/{}/bridge/", rig.name);
+        let token = session
+            .liveliness()
+            .declare_token(format!("{prefix}{host}"))
+            .wait()
+            .map_err(|e| anyhow!("cannot declare this bridge's liveliness: {e}"))?;
+        let subscriber = session
+            .liveliness()
+            .declare_subscriber(format!("{prefix}*"))
+            .history(true)
+            .wait()
+            .map_err(|e| anyhow!("cannot watch the other bridges: {e}"))?;
+        Ok(Peers {
+            _token: token,
+            subscriber,
+            prefix,
+            host: host.to_string(),
+            up: BTreeSet::new(),
+            seen: BTreeSet::new(),
+            endpoints: peers_of(rig, host),
+        })
+    }
+
+    /// Waits up to `timeout` for a peer to come or go, and says so. A peer that goes while the
+    /// bridge relays is logged; the plant's budgets and the units' watchdogs act on it.
+    pub(crate) fn poll(&mut self, timeout: Duration, shared: &Shared, role: &Role) {
+        let Ok(Some(sample)) = self.subscriber.recv_timeout(timeout) else {
+            return;
+        };
+        let key = sample.key_expr().as_str();
+        let Some(host) = key.strip_prefix(&self.prefix) else {
+            return;
+        };
+        if host == self.host {
+            return;
+        }
+        let host = host.to_string();
+        match sample.kind() {
+            SampleKind::Put => {
+                eprintln!("bridge: link to host '{host}' is up");
+                self.seen.insert(host.clone());
+                self.up.insert(host);
+            }
+            SampleKind::Delete => {
+                self.up.remove(&host);
+                let side = match role {
+                    Role::Plant(_) => "the plant stops the rig within the unit's budget",
+                    Role::Units(_) => "each unit's watchdog brings its stand to its safe state",
+                };
+                eprintln!("bridge: link to host '{host}' is down ({side})");
+                if !shared.stopping() {
+                    shared.fail(format!("the link to host '{host}' was lost during the run"));
+                }
+            }
+        }
+    }
+
+    /// The endpoints this bridge connects to, for messages.
+    pub(crate) fn describe_endpoints(&self) -> String {
+        if self.endpoints.is_empty() {
+            "its peers (they connect to this host)".to_string()
+        } else {
+            self.endpoints.join(", ")
+        }
+    }
+}

@@ -1,0 +1,309 @@
+//! A unit's host: the bridge stands in for the plant.
+//!
+//! - down thread: receives the plant's commands and rig description, writes each command into
+//!   the axle's setpoint blackboard and notifies the tick (the dyno wakes on it), publishes the
+//!   description;
+//! - up thread: wakes on the dyno's answer event, sends every new answer to the plant's host,
+//!   and the unit's hello (again every half second until the plant's first command arrives: a
+//!   message sent before the other bridge listens is gone). It ends the bridge once every unit
+//!   has ended: after the rig's end, a watchdog or a fault.
+
+use crate::{LINGER, Shared, ipc, unit_key, unit_of_key};
+use anyhow::{Result, anyhow};
+use hilrig_config::Rig;
+use hilrig_ipc_schema::wire::{self, Message, WireError};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, Ipc, OpenErrorKind, RigServices, UnitHello,
+    unit_status,
+};
+use hilrig_runtime::node;
+use iceoryx2::port::reader::EntryHandle;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+use zenoh::qos::{CongestionControl, Priority};
+
+type Threads = Vec<std::thread::JoinHandle<Result<()>>>;
+
+pub(crate) fn start(
+    rig: &Rig,
+    units: &[usize],
+    session: &zenoh::Session,
+    shared: &Arc<Shared>,
+) -> Result<Threads> {
+    // The down thread creates the setpoint blackboards first, as a plant does: a second
+    // bridge for this host, or a plant started here by mistake, is refused there.
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<()>>();
+    let down = {
+        let (rig, units, session, shared) =
+            (rig.clone(), units.to_vec(), session.clone(), shared.clone());
+        std::thread::Builder::new()
+            .name("bridge-down".into())
+            .spawn(move || {
+                let result = down(&rig, &units, &session, &shared, &ready_tx);
+                if let Err(e) = &result {
+                    let _ = ready_tx.send(Err(anyhow!("{e:#}")));
+                    shared.request_stop();
+                }
+                result
+            })?
+    };
+    ready_rx
+        .recv()
+        .map_err(|_| anyhow!("the down thread ended before it was ready"))??;
+    let up = {
+        let (rig, units, session, shared) =
+            (rig.clone(), units.to_vec(), session.clone(), shared.clone());
+        std::thread::Builder::new()
+            .name("bridge-up".into())
+            .spawn(move || {
+                let result = up(&rig, &units, &session, &shared);
+                shared.request_stop();
+                result
+            })?
+    };
+    Ok(vec![down, up])
+}
+
+fn down(
+    rig: &Rig,
+    units: &[usize],
+    session: &zenoh::Session,
+    shared: &Shared,
+    ready: &std::sync::mpsc::Sender<Result<()>>,
+) -> Result<()> {
+    let node = node::create("bridge-down")?;
+    let services = RigServices::new(&node, &rig.name);
+    let mut setpoints = Vec::new();
+    for &u in units {
+        let axle_id = &rig.axles[rig.units[u].axle].id;
+        let service = node::create_reclaiming(&node, || services.create_axle_setpoint(axle_id))
+            .map_err(|e| {
+                if e.kind == OpenErrorKind::Exists {
+                    anyhow!(
+                        "axle '{axle_id}''s setpoints already have a writer on this host (a \
+                         second bridge, or a plant): one bridge per host"
+                    )
+                } else {
+                    anyhow!(e)
+                }
+            })?;
+        let entry = service
+            .writer_builder()
+            .create()
+            .map_err(ipc("cannot write a setpoint"))?
+            .entry::<AxleCommand>(&ENTRY_KEY)
+            .map_err(ipc("setpoint entry"))?;
+        setpoints.push((service, entry));
+    }
+    let tick = services
+        .tick_event()?
+        .notifier_builder()
+        .create()
+        .map_err(ipc("cannot notify the tick"))?;
+    let description = services
+        .rig_description()?
+        .publisher_builder()
+        .create()
+        .map_err(ipc("cannot publish the rig description"))?;
+    let subscriber = session
+        .declare_subscriber(format!("hilrig/{}/unit/*/down", rig.name))
+        .wait()
+        .map_err(|e| anyhow!("cannot subscribe to the plant: {e}"))?;
+    let _ = ready.send(Ok(()));
+    while !shared.stopping() {
+        let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(10)) else {
+            continue;
+        };
+        let Some(u) = unit_of_key(rig, units, sample.key_expr().as_str()) else {
+            // Another host's unit: not for this bridge.
+            continue;
+        };
+        let i = units
+            .iter()
+            .position(|&x| x == u)
+            .expect("u is one of units");
+        match wire::decode(&sample.payload().to_bytes()) {
+            Ok(Message::Command(command)) => {
+                setpoints[i].1.update_with_copy(command);
+                let _ = tick.notify();
+                shared.commanded.fetch_or(1 << u, Ordering::AcqRel);
+                shared.relayed(&shared.down);
+            }
+            Ok(Message::Rig(d)) => {
+                description
+                    .send_copy(d)
+                    .map_err(ipc("cannot publish the rig description"))?;
+                shared.relayed(&shared.down);
+            }
+            Ok(other) => {
+                shared.refused.fetch_add(1, Ordering::Relaxed);
+                eprintln!(
+                    "bridge: the plant's host sent a message only a unit sends ({other:?}); ignored"
+                );
+            }
+            Err(e @ WireError::Schema { .. }) => {
+                shared.refused.fetch_add(1, Ordering::Relaxed);
+                shared.fail(format!(
+                    "refused the plant's host '{}': {e}",
+                    rig.plant_host.as_deref().unwrap_or("?")
+                ));
+            }
+            Err(e) => {
+                shared.refused.fetch_add(1, Ordering::Relaxed);
+                eprintln!("bridge: a message from the plant's host was refused: {e}");
+            }
+        }
+    }
+    // The dyno reads its last command (a terminal state) before the blackboard may go.
+    std::thread::sleep(LINGER);
+    drop(setpoints);
+    Ok(())
+}
+
+/// A local unit's answer blackboard (its dyno creates it) and its entry.
+struct Answer {
+    _service: Blackboard,
+    entry: EntryHandle<Ipc, u64, AxleFeedback>,
+}
+
+/// Hellos are sent again this often until the plant's first command for the unit arrives.
+const HELLO_REPEAT: Duration = Duration::from_millis(500);
+/// How often the up thread checks that its units' processes still run.
+const ALIVE_CHECK: Duration = Duration::from_millis(100);
+
+fn up(rig: &Rig, units: &[usize], session: &zenoh::Session, shared: &Shared) -> Result<()> {
+    let node = node::create("bridge-up")?;
+    let services = RigServices::new(&node, &rig.name);
+    let wake = services
+        .plant_wake_event()?
+        .listener_builder()
+        .create()
+        .map_err(ipc("cannot listen to the units' answers"))?;
+    let mut hellos = Vec::new();
+    let mut publishers = Vec::new();
+    for &u in units {
+        hellos.push(
+            services
+                .unit_hello(&rig.units[u].id)?
+                .subscriber_builder()
+                .buffer_size(4)
+                .create()
+                .map_err(ipc("cannot subscribe to a unit's hello"))?,
+        );
+        publishers.push(
+            session
+                .declare_publisher(unit_key(rig, u, "up"))
+                .congestion_control(CongestionControl::Block)
+                .priority(Priority::RealTime)
+                .express(true)
+                .wait()
+                .map_err(|e| anyhow!("cannot publish for unit '{}': {e}", rig.units[u].id))?,
+        );
+    }
+    let n = units.len();
+    let mut answers: Vec<Option<Answer>> = (0..n).map(|_| None).collect();
+    let mut last_answer_ns = vec![0u64; n];
+    let mut hello: Vec<Option<(UnitHello, Instant)>> = vec![None; n];
+    let mut ended: Vec<Option<String>> = vec![None; n];
+    let mut last_alive_check = Instant::now();
+    let mut bytes = Vec::with_capacity(512);
+    let mut ended_at: Option<Instant> = None;
+    while !shared.stopping() {
+        if let Some(at) = ended_at
+            && at.elapsed() > LINGER
+        {
+            break;
+        }
+        let _ = wake.timed_wait(|_| {}, Duration::from_millis(5));
+        for (i, &u) in units.iter().enumerate() {
+            let unit = &rig.units[u];
+            while let Ok(Some(h)) = hellos[i].receive() {
+                hello[i] = Some((*h, Instant::now() - HELLO_REPEAT));
+            }
+            if let Some((h, sent_at)) = &mut hello[i]
+                && shared.commanded.load(Ordering::Acquire) & (1 << u) == 0
+                && sent_at.elapsed() >= HELLO_REPEAT
+            {
+                wire::encode(&Message::Hello(*h), &mut bytes);
+                put(&publishers[i], &bytes, &unit.id)?;
+                shared.relayed(&shared.up);
+                *sent_at = Instant::now();
+            }
+            if answers[i].is_none() {
+                match services.open_axle_answer(&rig.axles[unit.axle].id) {
+                    Ok(service) => {
+                        let entry = service
+                            .reader_builder()
+                            .create()
+                            .map_err(ipc("cannot read a unit's answers"))?
+                            .entry::<AxleFeedback>(&ENTRY_KEY)
+                            .map_err(ipc("answer entry"))?;
+                        answers[i] = Some(Answer {
+                            _service: service,
+                            entry,
+                        });
+                    }
+                    Err(e) if e.kind == OpenErrorKind::Missing => continue,
+                    Err(e) => return Err(anyhow!(e)),
+                }
+            }
+            let Some(answer) = &answers[i] else {
+                continue;
+            };
+            let value = *answer.entry.get();
+            if value.answered_ns == last_answer_ns[i] {
+                continue;
+            }
+            last_answer_ns[i] = value.answered_ns;
+            wire::encode(&Message::Feedback(value), &mut bytes);
+            put(&publishers[i], &bytes, &unit.id)?;
+            shared.relayed(&shared.up);
+            if value.status & unit_status::ENDED != 0 && ended[i].is_none() {
+                ended[i] = Some(describe_end(value.status));
+            }
+        }
+        if last_alive_check.elapsed() >= ALIVE_CHECK {
+            last_alive_check = Instant::now();
+            for i in 0..n {
+                if let Some((h, _)) = &hello[i]
+                    && ended[i].is_none()
+                    && !hilrig_runtime::process_runs(h.pid)
+                {
+                    ended[i] = Some("its process ended".to_string());
+                }
+            }
+        }
+        if ended_at.is_none() && ended.iter().all(Option::is_some) {
+            ended_at = Some(Instant::now());
+        }
+    }
+    // A unit that left on its own (watchdog, fault) ends this bridge with a fault.
+    for (i, &u) in units.iter().enumerate() {
+        if let Some(why) = &ended[i]
+            && why != "safe state"
+        {
+            shared.fail(format!("unit '{}' ended: {why}", rig.units[u].id));
+        }
+    }
+    Ok(())
+}
+
+/// Why a unit's final answer says it left.
+fn describe_end(status: u32) -> String {
+    if status & unit_status::WATCHDOG != 0 {
+        "its watchdog fired (no fresh command from the plant within its budget)".to_string()
+    } else if status & unit_status::FAULT != 0 {
+        "it faulted (see its log)".to_string()
+    } else {
+        "safe state".to_string()
+    }
+}
+
+fn put(publisher: &zenoh::pubsub::Publisher<'_>, bytes: &[u8], unit: &str) -> Result<()> {
+    publisher
+        .put(bytes.to_vec())
+        .wait()
+        .map_err(|e| anyhow!("cannot send for unit '{unit}': {e}"))
+}

@@ -1,0 +1,378 @@
+//! A unit on another host (issue 9): the plant's host and a stand's host as two network
+//! namespaces joined by a veth pair, each with its own iceoryx2 prefix, so nothing but the
+//! bridges' Zenoh link over the veth connects them.
+//!
+//! Host A ("control") runs `hilrig run` (logger, plant, the local unit 'front', and the bridge
+//! it starts for the remote unit). Host B ("stand-b") runs `hilrig bridge --host stand-b` and
+//! `hilrig dyno --unit rear`, as a stand PC would.
+//!
+//! Network namespaces need root (CAP_NET_ADMIN). Where CI requires them
+//! (`HILRIG_REQUIRE_NETNS` set) their absence fails the tests; elsewhere they skip, saying so.
+
+use crate::harness::{
+    Sandbox, by_topic, car_config, describe, mcap_messages, read_json, repeatable_summary,
+    wait_for_line, wait_output,
+};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+static NEXT: AtomicUsize = AtomicUsize::new(0);
+
+const ADDR_A: &str = "10.77.0.1";
+const ADDR_B: &str = "10.77.0.2";
+
+/// Two "hosts": network namespaces joined by a veth pair, removed on drop.
+struct Hosts {
+    a: String,
+    b: String,
+    veth_a: String,
+}
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let out = Command::new("ip")
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .map_err(|e| format!("ip {}: {e}", args.join(" ")))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+impl Hosts {
+    /// Two namespaces with 10.77.0.1/24 and 10.77.0.2/24 on the veth ends; `None` (skipped)
+    /// where this machine does not allow them and CI does not require them.
+    fn new(test: &str) -> Option<Hosts> {
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let tag = format!("{}x{n}", std::process::id());
+        let hosts = Hosts {
+            a: format!("hra{tag}"),
+            b: format!("hrb{tag}"),
+            veth_a: format!("hva{tag}"),
+        };
+        let veth_b = format!("hvb{tag}");
+        let setup = || -> Result<(), String> {
+            ip(&["netns", "add", &hosts.a])?;
+            ip(&["netns", "add", &hosts.b])?;
+            ip(&[
+                "link",
+                "add",
+                &hosts.veth_a,
+                "netns",
+                &hosts.a,
+                "type",
+                "veth",
+                "peer",
+                "name",
+                &veth_b,
+                "netns",
+                &hosts.b,
+            ])?;
+            for (ns, dev, addr) in [
+                (&hosts.a, &hosts.veth_a, ADDR_A),
+                (&hosts.b, &veth_b, ADDR_B),
+            ] {
+                ip(&["-n", ns, "addr", "add", &format!("{addr}/24"), "dev", dev])?;
+                ip(&["-n", ns, "link", "set", dev, "up"])?;
+                ip(&["-n", ns, "link", "set", "lo", "up"])?;
+            }
+            Ok(())
+        };
+        match setup() {
+            Ok(()) => Some(hosts),
+            Err(e) => {
+                drop(hosts);
+                if std::env::var_os("HILRIG_REQUIRE_NETNS").is_some() {
+                    panic!("{test}: network namespaces are required here: {e}");
+                }
+                eprintln!("SKIPPED {test}: cannot create network namespaces ({e})");
+                None
+            }
+        }
+    }
+
+    /// Cuts the link: the plant's end of the veth goes down.
+    fn cut(&self) {
+        ip(&["-n", &self.a, "link", "set", &self.veth_a, "down"]).unwrap();
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        // Deleting a namespace deletes its end of the veth, and with it the pair.
+        let _ = ip(&["netns", "del", &self.a]);
+        let _ = ip(&["netns", "del", &self.b]);
+    }
+}
+
+/// The car with its rear unit on host "stand-b": `[[host]]` tables, `plant_host`, and the
+/// remote unit's own budgets.
+fn remote_car(mode: &str, duration_s: f64) -> String {
+    car_config(mode, "builtin:hilrig-default", duration_s)
+        .replace("rate_hz = 1000", "rate_hz = 1000\nplant_host = \"control\"")
+        .replace(
+            "inertia_kgm2 = 0.06\n",
+            "inertia_kgm2 = 0.06\nhost = \"stand-b\"\nlatency_budget_ticks = 2\n",
+        )
+        + &format!(
+            "\n[[host]]\nname = \"control\"\nlisten = [\"tcp/{ADDR_A}:7447\"]\n\
+             \n[[host]]\nname = \"stand-b\"\nlisten = [\"tcp/{ADDR_B}:7447\"]\n"
+        )
+}
+
+/// Host B's two processes, started as a stand PC's operator would.
+fn start_host_b(b: &Sandbox, config: &str) -> (std::process::Child, std::process::Child) {
+    let path = b.write("rig.toml", config);
+    let path = path.to_str().unwrap();
+    let bridge = b.spawn_logged(
+        &["bridge", path, "--host", "stand-b", "--start-timeout", "60"],
+        "bridge.log",
+    );
+    let dyno = b.spawn_logged(&["dyno", path, "--unit", "rear"], "dyno.log");
+    (bridge, dyno)
+}
+
+fn wait_exit(mut child: std::process::Child, timeout: Duration, what: &str) -> i32 {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status.code().unwrap_or(-1);
+        }
+        if start.elapsed() > timeout {
+            let _ = child.kill();
+            panic!("{what} did not exit within {timeout:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn log(sb: &Sandbox, name: &str) -> String {
+    std::fs::read_to_string(sb.dir.join(name)).unwrap_or_default()
+}
+
+/// Each recorded state, command and answer topic, in order, without the wall-clock stamp a
+/// bridge puts on relayed answers.
+fn physics(
+    messages: &[(String, u64, Vec<u8>)],
+) -> std::collections::BTreeMap<String, Vec<serde_json::Value>> {
+    let mut map: std::collections::BTreeMap<String, Vec<serde_json::Value>> = Default::default();
+    for (topic, _, data) in messages {
+        if !(topic.starts_with("/plant/state") || topic.starts_with("/axle/")) {
+            continue;
+        }
+        let mut v: serde_json::Value = serde_json::from_slice(data).expect("JSON message");
+        if let Some(o) = v.as_object_mut() {
+            o.remove("answered_ns");
+        }
+        map.entry(topic.clone()).or_default().push(v);
+    }
+    map
+}
+
+#[test]
+fn a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host() {
+    let Some(hosts) = Hosts::new("a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host")
+    else {
+        return;
+    };
+    // The same rig on one machine.
+    let one = Sandbox::new("remote-reference");
+    let reference = one.run_ok(
+        "rig.toml",
+        &car_config("lockstep", "builtin:hilrig-default", 8.0),
+        Duration::from_secs(120),
+    );
+
+    let a = Sandbox::new("remote-lockstep-a").in_netns(&hosts.a);
+    let b = Sandbox::new("remote-lockstep-b").in_netns(&hosts.b);
+    let config = remote_car("lockstep", 8.0);
+    let (bridge_b, dyno_b) = start_host_b(&b, &config);
+    let path = a.write("rig.toml", &config);
+    let out = a.run(
+        &["run", path.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(180),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    assert_eq!(
+        wait_exit(dyno_b, Duration::from_secs(20), "host B's dyno"),
+        0
+    );
+    assert_eq!(
+        wait_exit(bridge_b, Duration::from_secs(20), "host B's bridge"),
+        0,
+        "{}",
+        log(&b, "bridge.log")
+    );
+    let summary = read_json(&a.dir.join("out/summary.json"));
+    assert_eq!(summary["units"][1]["host"], "stand-b");
+
+    // The summaries agree in everything repeatable, but where the remote unit's own report
+    // stays on its host.
+    let strip = |mut s: serde_json::Value| {
+        s = repeatable_summary(s);
+        // Each side's own config file: the hosts' tables are the difference.
+        for key in ["config", "config_hash"] {
+            s.as_object_mut().unwrap().remove(key);
+        }
+        let u = s["units"][1].as_object_mut().unwrap();
+        for key in [
+            "host",
+            "dyno_energy_absorbed_kwh",
+            "dyno_energy_motoring_kwh",
+        ] {
+            u.remove(key);
+        }
+        s
+    };
+    assert_eq!(strip(summary.clone()), strip(reference.clone()));
+    assert_eq!(summary["outcome"], "completed");
+
+    // The recordings: every state, command and answer, bit for bit (JSON keeps the shortest
+    // round-trip text of each f64), but the wall-clock stamp of relayed answers.
+    let remote = mcap_messages(&a.dir.join("out/run.mcap"));
+    let local = mcap_messages(&one.dir.join("out/run.mcap"));
+    assert_eq!(
+        by_topic(&remote).keys().collect::<Vec<_>>(),
+        by_topic(&local).keys().collect::<Vec<_>>(),
+        "same topics"
+    );
+    let (r, l) = (physics(&remote), physics(&local));
+    assert_eq!(r.keys().collect::<Vec<_>>(), l.keys().collect::<Vec<_>>());
+    for (topic, x) in &r {
+        let y = &l[topic];
+        assert!(x.len() >= 8000, "{topic}: {} messages", x.len());
+        assert_eq!(x.len(), y.len(), "{topic}");
+        for (i, (p, q)) in x.iter().zip(y).enumerate() {
+            assert_eq!(p, q, "{topic}: message {i} differs");
+        }
+    }
+    for sb in [&one, &a, &b] {
+        sb.assert_no_ipc_leftovers();
+    }
+}
+
+#[test]
+fn a_remote_unit_runs_realtime_at_1_khz() {
+    let Some(hosts) = Hosts::new("a_remote_unit_runs_realtime_at_1_khz") else {
+        return;
+    };
+    let a = Sandbox::new("remote-realtime-a").in_netns(&hosts.a);
+    let b = Sandbox::new("remote-realtime-b").in_netns(&hosts.b);
+    let config = remote_car("realtime", 8.0);
+    let (bridge_b, dyno_b) = start_host_b(&b, &config);
+    let path = a.write("rig.toml", &config);
+    let out = a.run(
+        &["run", path.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    assert_eq!(
+        wait_exit(dyno_b, Duration::from_secs(20), "host B's dyno"),
+        0
+    );
+    assert_eq!(
+        wait_exit(bridge_b, Duration::from_secs(20), "host B's bridge"),
+        0
+    );
+    let summary = read_json(&a.dir.join("out/summary.json"));
+    assert_eq!(summary["outcome"], "completed", "{summary:#}");
+    assert_eq!(summary["ticks"], 8000);
+    assert_eq!(summary["units"][1]["lost"], false);
+    // The remote unit answered: the plant integrated its torque.
+    assert!(
+        summary["units"][1]["energy_kwh_positive"].as_f64().unwrap() > 0.0,
+        "{summary:#}"
+    );
+    // Round trips through both bridges were measured on the plant's clock.
+    assert!(
+        summary["timing"]["loop_round_trip_us"]["count"]
+            .as_u64()
+            .unwrap()
+            > 1000
+    );
+    let dyno_log = log(&b, "dyno.log");
+    assert!(dyno_log.contains("stand in safe state"), "{dyno_log}");
+    for sb in [&a, &b] {
+        sb.assert_no_ipc_leftovers();
+    }
+}
+
+#[test]
+fn cutting_the_link_mid_run_faults_both_sides_under_control() {
+    let Some(hosts) = Hosts::new("cutting_the_link_mid_run_faults_both_sides_under_control") else {
+        return;
+    };
+    let a = Sandbox::new("remote-cut-a").in_netns(&hosts.a);
+    let b = Sandbox::new("remote-cut-b").in_netns(&hosts.b);
+    let config = remote_car("realtime", 30.0);
+    let (bridge_b, dyno_b) = start_host_b(&b, &config);
+    let path = a.write("rig.toml", &config);
+    let run = a.spawn_logged(&["run", path.to_str().unwrap(), "--out", "out"], "run.log");
+    wait_for_line(&b.dir.join("bridge.log"), "is up", Duration::from_secs(60));
+    // Running, and a few seconds into the cycle (the car is moving).
+    wait_for_line(
+        &a.dir.join("out/plant.log"),
+        "running",
+        Duration::from_secs(60),
+    );
+    std::thread::sleep(Duration::from_secs(4));
+    hosts.cut();
+
+    let out = wait_output(run, Duration::from_secs(60), "hilrig run");
+    assert_eq!(out.status.code(), Some(1), "{}", log(&a, "run.log"));
+    let summary = read_json(&a.dir.join("out/summary.json"));
+    assert_eq!(summary["outcome"], "fault");
+    let first = summary["first_fault"]["reason"].as_str().unwrap();
+    assert!(first.contains("unit 'rear' did not answer"), "{first}");
+    assert_eq!(summary["units"][1]["lost"], true);
+    // The plant's side: a controlled stop of the local unit to standstill.
+    assert!(
+        summary["final_speed_kmh"].as_f64().unwrap() < 1.0,
+        "{summary:#}"
+    );
+    let states: Vec<&str> = summary["transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["state"].as_str().unwrap())
+        .collect();
+    assert_eq!(states, ["idle", "armed", "running", "stopping", "fault"]);
+
+    // The stand's side: its watchdog brought the stand to its safe state by itself, and its
+    // bridge ended with a fault naming why.
+    assert_eq!(
+        wait_exit(dyno_b, Duration::from_secs(20), "host B's dyno"),
+        1
+    );
+    let dyno_log = log(&b, "dyno.log");
+    assert!(dyno_log.contains("watchdog"), "{dyno_log}");
+    assert!(dyno_log.contains("safe state"), "{dyno_log}");
+    assert_eq!(
+        wait_exit(bridge_b, Duration::from_secs(20), "host B's bridge"),
+        1
+    );
+    let bridge_log = log(&b, "bridge.log");
+    assert!(bridge_log.contains("unit 'rear' ended"), "{bridge_log}");
+    eprintln!(
+        "link cut: plant: {first} (tick {}); stand: {}",
+        summary["first_fault"]["tick"],
+        dyno_log.lines().last().unwrap_or_default()
+    );
+
+    // Nothing left behind on either host.
+    for sb in [&a, &b] {
+        sb.assert_no_ipc_leftovers();
+        assert!(
+            crate::harness::live_pids_with(sb.dir.to_str().unwrap()).is_empty(),
+            "processes left on {}",
+            sb.dir.display()
+        );
+    }
+}

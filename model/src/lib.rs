@@ -22,7 +22,10 @@
 //! * [`driver`] – a PI + feed-forward driver that turns a cycle into pedals;
 //! * [`cycle`] – drive cycles (CSV, built-in segment tables, O(1) sampling);
 //! * [`pedal`] – open-loop pedal profiles (accelerator/brake over time, no driver);
-//! * [`route`] – grade as a function of distance and friction zones (e.g. an ice patch).
+//! * [`route`] – grade as a function of distance and friction zones (e.g. an ice patch);
+//! * [`energy`] – the energy equipment that feeds the units: diesel-generator set, DC link,
+//!   battery or supercapacitor, brake resistor, the DC circuit's power-flow controller (which
+//!   limits the units when the source cannot supply them) and the energy ledger.
 //!
 //! ## Sign conventions (all modules)
 //! Forward is positive: speeds, accelerations, longitudinal forces on the body and torques that
@@ -36,6 +39,7 @@
 
 pub mod cycle;
 pub mod driver;
+pub mod energy;
 pub mod error;
 pub mod params;
 pub mod pedal;
@@ -47,6 +51,7 @@ pub mod vehicle;
 
 pub use cycle::{Cycle, CycleError, CycleSample};
 pub use driver::{Driver, DriverParams, Pedals};
+pub use energy::{EnergyLedger, EnergyParams, EnergyStep, EnergySystem, UnitLimits};
 pub use error::ModelError;
 pub use params::{AxleParams, DEFAULT_SUB_STEP_MAX_S, TandemBogie, VehicleParams};
 pub use pedal::PedalProfile;

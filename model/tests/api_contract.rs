@@ -1,5 +1,6 @@
-//! The plant's contract: `step` allocates nothing, is deterministic (bit-identical), tolerates
-//! wrong input lengths, and parameter errors name the parameter, value and unit.
+//! The plant's contract: `step` allocates nothing (the vehicle's, and the energy equipment's
+//! `plan` + `step`), is deterministic (bit-identical), tolerates wrong input lengths, and
+//! parameter errors name the parameter, value and unit.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -220,4 +221,52 @@ fn validation_names_parameter_value_and_unit() {
             .contains("axles[0].tyre.relaxation_length_m")
     );
     assert!(Vehicle::new(VehicleParams::example_car(), f64::INFINITY).is_err());
+}
+
+#[test]
+fn energy_equipment_plan_and_step_do_not_allocate() {
+    use hilrig_model::energy::{BatteryParams, StorageParams};
+    use hilrig_model::{EnergyParams, EnergySystem};
+    let battery = StorageParams::Battery(BatteryParams {
+        capacity_ah: 40.0,
+        ocv_empty_v: 600.0,
+        ocv_full_v: 700.0,
+        internal_resistance_ohm: 0.15,
+        soc_min: 0.2,
+        soc_max: 0.9,
+        initial_soc: 0.6,
+        target_soc: 0.6,
+        max_current_a: 300.0,
+        max_discharge_power_w: 150e3,
+        max_charge_power_w: 100e3,
+    });
+    let mut systems = [
+        EnergySystem::new(EnergyParams::truck_6x6()).unwrap(),
+        EnergySystem::new(EnergyParams::truck_6x6_hybrid()).unwrap(),
+        EnergySystem::new(EnergyParams {
+            storage: Some(battery),
+            ..EnergyParams::truck_6x6()
+        })
+        .unwrap(),
+    ];
+    let mut sum = 0.0;
+    ALLOCATIONS.store(0, Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
+    for k in 0..5000 {
+        let p = 200e3 * (k as f64 * 2e-3).sin();
+        let demand = [p, 0.8 * p, -0.3 * p];
+        for s in &mut systems {
+            let limits = s.plan(1e-3, &demand);
+            let actual = [
+                p * limits.scale_for(p),
+                0.8 * p * limits.scale_for(0.8 * p),
+                -0.3 * p * limits.scale_for(-0.3 * p),
+            ];
+            sum += s.step(1e-3, &actual).dc_link_voltage_v;
+            sum += s.ledger().residual_j();
+        }
+    }
+    COUNTING.with(|c| c.set(false));
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0);
+    assert!(sum.is_finite());
 }

@@ -26,6 +26,12 @@
 //!   mechanics (see [`stand`], "Torque mode");
 //! - sensor: delay line, noise from a seeded xorshift, quantisation.
 //!
+//! The power unit also runs without a stand: [`VirtualPowerUnit`] ([`power_unit`]) is the same
+//! unit code stepped by the plant at the shaft speed its virtual wheel imposes, for axles that
+//! have no stand, reporting its torque and its electrical power at the DC link. Both take a
+//! symmetric torque limit from the DC link's power-flow controller
+//! ([`VirtualUnitCommand::torque_limit_nm`], [`Stand::set_pu_torque_limit_nm`]).
+//!
 //! Sign conventions are listed in [`params`]. All quantities are SI and carry their unit in the
 //! name.
 //!
@@ -52,6 +58,7 @@
 pub mod error;
 pub mod induction;
 pub mod params;
+pub mod power_unit;
 mod sensor;
 pub mod stand;
 
@@ -60,4 +67,5 @@ pub use induction::{InductionDiagnostics, InductionParams, SpeedFeedback};
 pub use params::{
     DynoParams, PowerUnitModel, PowerUnitParams, SensorParams, ShaftParams, StandParams,
 };
+pub use power_unit::{VirtualPowerUnit, VirtualUnitCommand, VirtualUnitOutput, VirtualUnitParams};
 pub use stand::{DynoMode, Stand, StandCommand, StandMeasurement, pu_fault};

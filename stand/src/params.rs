@@ -171,6 +171,47 @@ impl PowerUnitParams {
         }
     }
 
+    /// Electrical power at the unit's DC terminals for a torque at a speed, by the envelope's
+    /// constant efficiency, W (positive = drawn from the DC link): `P_m = T·ω`; motoring
+    /// (`P_m ≥ 0`) `P_el = P_m/η`, generating `P_el = P_m·η` (less returned than converted).
+    /// The plant uses it for the electrical demand of a unit it only knows by its torque and
+    /// speed (a physical stand, or a request before it is delivered).
+    pub fn electrical_power_w(&self, torque_nm: f64, speed_radps: f64) -> f64 {
+        let mechanical_w = torque_nm * speed_radps;
+        if mechanical_w >= 0.0 {
+            mechanical_w / self.efficiency
+        } else {
+            mechanical_w * self.efficiency
+        }
+    }
+
+    /// Check every parameter (names are paths inside [`StandParams`], `power_unit.…`).
+    pub fn validate(&self) -> Result<(), StandError> {
+        positive("power_unit.peak_torque_nm", self.peak_torque_nm, "N·m")?;
+        positive("power_unit.max_power_w", self.max_power_w, "W")?;
+        positive("power_unit.max_speed_radps", self.max_speed_radps, "rad/s")?;
+        non_negative(
+            "power_unit.torque_time_constant_s",
+            self.torque_time_constant_s,
+            "s",
+        )?;
+        if !(self.efficiency > 0.0 && self.efficiency <= 1.0) {
+            return Err(StandError::invalid(
+                "power_unit.efficiency",
+                self.efficiency,
+                "-",
+                "must be in (0, 1]: P_el = P_mech/η when motoring",
+            ));
+        }
+        positive("power_unit.inertia_kgm2", self.inertia_kgm2, "kg·m²")?;
+        non_negative(
+            "power_unit.regen_torque_max_nm",
+            self.regen_torque_max_nm,
+            "N·m",
+        )?;
+        Ok(())
+    }
+
     /// Largest delivered torque magnitude the inverter allows at `speed_radps`, N·m: the larger
     /// of the motoring and regenerative envelopes. The lagged torque is clamped to it so that the
     /// delivered torque respects the envelope even while speed moves faster than the lag.
@@ -428,28 +469,7 @@ impl StandParams {
         let sh = &self.shaft;
         let se = &self.sensor;
 
-        positive("power_unit.peak_torque_nm", pu.peak_torque_nm, "N·m")?;
-        positive("power_unit.max_power_w", pu.max_power_w, "W")?;
-        positive("power_unit.max_speed_radps", pu.max_speed_radps, "rad/s")?;
-        non_negative(
-            "power_unit.torque_time_constant_s",
-            pu.torque_time_constant_s,
-            "s",
-        )?;
-        if !(pu.efficiency > 0.0 && pu.efficiency <= 1.0) {
-            return Err(StandError::invalid(
-                "power_unit.efficiency",
-                pu.efficiency,
-                "-",
-                "must be in (0, 1]: P_el = P_mech/η when motoring",
-            ));
-        }
-        positive("power_unit.inertia_kgm2", pu.inertia_kgm2, "kg·m²")?;
-        non_negative(
-            "power_unit.regen_torque_max_nm",
-            pu.regen_torque_max_nm,
-            "N·m",
-        )?;
+        pu.validate()?;
 
         positive("dyno.inertia_kgm2", dy.inertia_kgm2, "kg·m²")?;
         positive("dyno.torque_max_nm", dy.torque_max_nm, "N·m")?;

@@ -13,7 +13,8 @@
 //! 4. power unit: request from pedal/regen through the speed characteristic; then either the
 //!    envelope model (same lag, clamped to the envelope) or the induction model, which runs its
 //!    own electrical steps (20 kHz by default) over the sub-step at the sub-step's starting
-//!    speed and returns its mean air-gap torque;
+//!    speed and returns its mean air-gap torque (the code a [`crate::VirtualPowerUnit`] runs
+//!    too, [`crate::power_unit`]; capped by [`Stand::set_pu_torque_limit_nm`] if set);
 //! 5. mechanics with all torques held over the sub-step (zero-order hold, as a real drive's
 //!    current loop holds its reference between updates):
 //!    - rigid: `(J_pu + J_dy)·α = T_pu − T_dy − T_f`, forward Euler — exact for held torques;
@@ -58,8 +59,9 @@
 //! applying (`StandMeasurement::dyno_torque_nm`) if it wants no bump.
 
 use crate::error::StandError;
-use crate::induction::{InductionDiagnostics, InductionDrive};
+use crate::induction::InductionDiagnostics;
 use crate::params::{FRICTION_SMOOTH_SPEED_RADPS, PU_FRICTION_SHARE, StandParams, clamp_unit};
+use crate::power_unit::{PowerUnitCore, sanitise_torque_limit_nm};
 use crate::sensor::TorqueSensor;
 
 /// Largest setpoint magnitude accepted, rad/s; larger commands are clamped (sanitation only:
@@ -158,9 +160,12 @@ pub struct Stand {
     dyno_speed_radps: f64,
     twist_rad: f64,
 
-    // Actuators.
-    pu_torque_nm: f64,
-    pu_torque_request_nm: f64,
+    // Actuators. The power unit (torque, request, induction drive, its energy books) is the
+    // code a virtual unit runs too.
+    pu: PowerUnitCore,
+    /// Symmetric cap on the PU torque request, N·m (+∞ = none): see
+    /// [`Stand::set_pu_torque_limit_nm`].
+    pu_torque_limit_nm: f64,
     dyno_torque_nm: f64,
 
     // Speed controller: integral term in N·m (= ki·∫e with anti-windup corrections) and the
@@ -172,9 +177,6 @@ pub struct Stand {
     // Encoder acceleration over the last sub-step, rad/s² (for the integrator's tracking).
     dyno_accel_radps2: f64,
 
-    // Induction power unit (None for the envelope model).
-    induction: Option<InductionDrive>,
-
     // Sensor.
     sensor: TorqueSensor,
     shaft_torque_true_nm: f64,
@@ -184,10 +186,6 @@ pub struct Stand {
     time_s: f64,
     dyno_energy_absorbed_j: f64,
     dyno_energy_motoring_j: f64,
-    pu_energy_motoring_j: f64,
-    pu_energy_generating_j: f64,
-    pu_electrical_drawn_j: f64,
-    pu_electrical_returned_j: f64,
     friction_energy_j: f64,
     damping_energy_j: f64,
 }
@@ -224,23 +222,13 @@ impl Stand {
         let sensor = TorqueSensor::new(&params.sensor, shaft_torque_nm);
         // The observer's estimate is clamped to twice the unit's maximum speed: far outside
         // any real operating point, but it keeps a diverging estimate finite.
-        let induction = params.induction().map(|ind| {
-            InductionDrive::new(
-                ind,
-                initial_speed_radps,
-                2.0 * params
-                    .power_unit
-                    .max_speed_radps
-                    .max(initial_speed_radps.abs()),
-            )
-        });
+        let pu = PowerUnitCore::new(&params.power_unit, params.induction(), initial_speed_radps);
         Ok(Stand {
-            induction,
+            pu,
+            pu_torque_limit_nm: f64::INFINITY,
             pu_speed_radps: initial_speed_radps,
             dyno_speed_radps: initial_speed_radps,
             twist_rad,
-            pu_torque_nm: 0.0,
-            pu_torque_request_nm: 0.0,
             dyno_torque_nm,
             integral_nm: -dyno_torque_nm,
             setpoint_radps: initial_speed_radps,
@@ -255,10 +243,6 @@ impl Stand {
             time_s: 0.0,
             dyno_energy_absorbed_j: 0.0,
             dyno_energy_motoring_j: 0.0,
-            pu_energy_motoring_j: 0.0,
-            pu_energy_generating_j: 0.0,
-            pu_electrical_drawn_j: 0.0,
-            pu_electrical_returned_j: 0.0,
             friction_energy_j: 0.0,
             damping_energy_j: 0.0,
             params,
@@ -330,14 +314,14 @@ impl Stand {
         StandMeasurement {
             shaft_speed_radps: self.dyno_speed_radps,
             shaft_torque_nm: self.shaft_torque_measured_nm,
-            pu_torque_nm: self.pu_torque_nm,
-            pu_torque_request_nm: self.pu_torque_request_nm,
+            pu_torque_nm: self.pu.torque_nm(),
+            pu_torque_request_nm: self.pu.torque_request_nm(),
             dyno_torque_nm: self.dyno_torque_nm,
             dyno_energy_absorbed_j: self.dyno_energy_absorbed_j,
             dyno_energy_motoring_j: self.dyno_energy_motoring_j,
-            pu_energy_motoring_j: self.pu_energy_motoring_j,
-            pu_energy_generating_j: self.pu_energy_generating_j,
-            pu_fault_bits: self.induction.as_ref().map_or(0, |d| d.fault_bits()),
+            pu_energy_motoring_j: self.pu.energy_motoring_j(),
+            pu_energy_generating_j: self.pu.energy_generating_j(),
+            pu_fault_bits: self.pu.fault_bits(),
         }
     }
 
@@ -349,9 +333,16 @@ impl Stand {
     /// resumes from the flux estimate it coasted with, which is only as good as it was before
     /// the trip. No effect without faults or on the envelope model.
     pub fn reset_pu_faults(&mut self) {
-        if let Some(d) = self.induction.as_mut() {
-            d.reset_faults();
-        }
+        self.pu.reset_faults();
+    }
+
+    /// Cap the power unit's torque at `±limit` N·m from the next step on, until changed (the
+    /// DC link's power-flow controller limits a unit its source cannot supply; see
+    /// [`crate::power_unit`], "Torque limit"). Symmetric: motoring and braking alike. The
+    /// envelope clamps its request and its delivered torque; the induction model its request.
+    /// `None` removes the limit; negative or NaN means 0.
+    pub fn set_pu_torque_limit_nm(&mut self, limit_nm: Option<f64>) {
+        self.pu_torque_limit_nm = sanitise_torque_limit_nm(limit_nm);
     }
 
     /// The parameters the stand was built with.
@@ -414,34 +405,25 @@ impl Stand {
     /// Electrical energy the PU drew while motoring, J: envelope model `∫ max(0, P_mech)/η dt`;
     /// induction model `∫ max(0, 1.5·Re(us·conj(is))) dt` from the machine equations.
     pub fn pu_electrical_energy_drawn_j(&self) -> f64 {
-        match &self.induction {
-            Some(d) => d.electrical_drawn_j(),
-            None => self.pu_electrical_drawn_j,
-        }
+        self.pu.electrical_drawn_j()
     }
 
     /// Electrical energy the PU returned while generating, J: envelope model
     /// `∫ max(0, −P_mech)·η dt`; induction model `∫ max(0, −1.5·Re(us·conj(is))) dt`.
     pub fn pu_electrical_energy_returned_j(&self) -> f64 {
-        match &self.induction {
-            Some(d) => d.electrical_returned_j(),
-            None => self.pu_electrical_returned_j,
-        }
+        self.pu.electrical_returned_j()
     }
 
     /// Internals of the induction unit (currents, fluxes, voltages, speed estimate, energy
     /// books); `None` for the envelope model.
     pub fn induction_diagnostics(&self) -> Option<InductionDiagnostics> {
-        self.induction.as_ref().map(|d| d.diagnostics())
+        self.pu.induction_diagnostics()
     }
 
     /// Air-gap torque of the power unit right now, N·m: for the induction model the value at
     /// the end of the last electrical step (the measurement reports the sub-step's mean).
     pub fn pu_torque_now_nm(&self) -> f64 {
-        match &self.induction {
-            Some(d) => d.torque_nm(),
-            None => self.pu_torque_nm,
-        }
+        self.pu.torque_now_nm()
     }
 
     /// One sub-step of length `h`; see the module documentation for the order of operations.
@@ -518,21 +500,18 @@ impl Stand {
         self.dyno_torque_nm += dyno_lag * (dyno_cmd_nm - self.dyno_torque_nm);
         self.dyno_torque_nm = self.dyno_torque_nm.clamp(-dyno_limit_nm, dyno_limit_nm);
 
-        // 4. Power unit.
-        if let Some(drive) = self.induction.as_mut() {
-            // The inverter maps the pedal through the characteristic at the speed it knows.
-            let speed_known_radps = drive.controller_speed_radps(self.pu_speed_radps);
-            self.pu_torque_request_nm = pu.torque_request_nm(pedal, regen, speed_known_radps);
-            self.pu_torque_nm = drive.step(h, self.pu_torque_request_nm, self.pu_speed_radps);
-        } else {
-            self.pu_torque_request_nm = pu.torque_request_nm(pedal, regen, self.pu_speed_radps);
-            self.pu_torque_nm += pu_lag * (self.pu_torque_request_nm - self.pu_torque_nm);
-            let pu_limit_nm = pu.delivered_torque_limit_nm(self.pu_speed_radps);
-            self.pu_torque_nm = self.pu_torque_nm.clamp(-pu_limit_nm, pu_limit_nm);
-        }
+        // 4. Power unit, at the sub-step's starting speed (the only one known yet).
+        let t_pu = self.pu.step_torque(
+            pu,
+            h,
+            pedal,
+            regen,
+            self.pu_torque_limit_nm,
+            self.pu_speed_radps,
+            pu_lag,
+        );
 
         // 5. Mechanics with held torques.
-        let t_pu = self.pu_torque_nm;
         let t_dy = self.dyno_torque_nm;
         let j_pu = pu.inertia_kgm2;
         let j_dy = dyno.inertia_kgm2;
@@ -582,12 +561,8 @@ impl Stand {
         //    J·ω_mid·Δω it causes, so the sums balance to round-off.
         let w_pu_mid = 0.5 * (w_pu0 + w_pu1);
         let w_dy_mid = 0.5 * (w_dy0 + w_dy1);
-        let pu_power_w = t_pu * w_pu_mid;
         let dyno_power_w = t_dy * w_dy_mid;
-        self.pu_energy_motoring_j += pu_power_w.max(0.0) * h;
-        self.pu_energy_generating_j += (-pu_power_w).max(0.0) * h;
-        self.pu_electrical_drawn_j += pu_power_w.max(0.0) / pu.efficiency * h;
-        self.pu_electrical_returned_j += (-pu_power_w).max(0.0) * pu.efficiency * h;
+        self.pu.book(pu, h, t_pu, w_pu_mid);
         self.dyno_energy_absorbed_j += dyno_power_w.max(0.0) * h;
         self.dyno_energy_motoring_j += (-dyno_power_w).max(0.0) * h;
         self.friction_energy_j += (f_pu * w_pu_mid + f_dy * w_dy_mid) * h;
@@ -605,7 +580,7 @@ impl Stand {
 
 /// Number of equal sub-steps for a tick of `dt_s` with at most `sub_step_s` each; 0 for
 /// `dt_s ≤ 0` or NaN.
-fn substep_count(dt_s: f64, sub_step_s: f64) -> u64 {
+pub(crate) fn substep_count(dt_s: f64, sub_step_s: f64) -> u64 {
     if dt_s > 0.0 {
         let ratio = dt_s / sub_step_s;
         ((ratio * (1.0 - SUBSTEP_COUNT_SLACK)).ceil() as u64).max(1)
@@ -616,7 +591,7 @@ fn substep_count(dt_s: f64, sub_step_s: f64) -> u64 {
 
 /// Exact discretisation of a first-order lag `τ·ẏ + y = x` with x held over `h`:
 /// `y₁ = y₀ + (1 − e^(−h/τ))·(x − y₀)`. τ = 0 means no lag (factor 1).
-fn lag_factor(h: f64, time_constant_s: f64) -> f64 {
+pub(crate) fn lag_factor(h: f64, time_constant_s: f64) -> f64 {
     if time_constant_s > 0.0 {
         -(-h / time_constant_s).exp_m1()
     } else {

@@ -2,7 +2,10 @@
 //!
 //! The runtime's counting global allocator counts this thread's allocations only.
 
-use hilrig_stand::{DynoMode, ShaftParams, Stand, StandCommand, StandParams};
+use hilrig_stand::{
+    DynoMode, ShaftParams, Stand, StandCommand, StandParams, VirtualPowerUnit, VirtualUnitCommand,
+    VirtualUnitParams,
+};
 
 // The runtime's counting allocator counts per thread, so the test harness's own threads
 // cannot make this test fail.
@@ -38,6 +41,38 @@ fn step_does_not_allocate() {
         sum += rigid.step(1e-3, &cmd).shaft_torque_nm;
         sum += compliant.step(1e-3, &cmd).shaft_torque_nm;
         sum += rigid.measurement().dyno_torque_nm;
+    }
+    let after = hilrig_runtime::alloc::allocations();
+    assert!(sum.is_finite());
+    assert_eq!(after - before, 0, "step allocated {} times", after - before);
+}
+
+#[test]
+fn virtual_unit_step_does_not_allocate() {
+    // The plant steps virtual units inside its hard-timed tick: envelope and induction.
+    let mut envelope = VirtualPowerUnit::new(
+        VirtualUnitParams::from_stand(&StandParams::car_default()),
+        0.0,
+    )
+    .unwrap();
+    let mut induction = VirtualPowerUnit::new(
+        VirtualUnitParams::from_stand(&StandParams::thesis_induction()),
+        10.0,
+    )
+    .unwrap();
+    let before = hilrig_runtime::alloc::allocations();
+    let mut sum = 0.0;
+    for k in 0..2000 {
+        let cmd = VirtualUnitCommand {
+            shaft_speed_radps: (k % 150) as f64,
+            shaft_accel_radps2: 20.0,
+            pedal: if k % 800 < 400 { 0.8 } else { 0.0 },
+            regen: 0.5,
+            torque_limit_nm: (k % 3 == 0).then_some(400.0),
+        };
+        sum += envelope.step(1e-3, &cmd).electrical_power_w;
+        sum += induction.step(1e-3, &cmd).electrical_power_w;
+        sum += envelope.electrical_demand_w(cmd.pedal, cmd.regen, cmd.shaft_speed_radps);
     }
     let after = hilrig_runtime::alloc::allocations();
     assert!(sum.is_finite());

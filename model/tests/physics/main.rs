@@ -12,6 +12,7 @@ mod cycle;
 mod driver;
 mod energy;
 mod energy_cycle;
+mod energy_equipment;
 mod inertia_compensation;
 mod normal_loads;
 mod proptest_finite;

@@ -124,6 +124,8 @@ pub(crate) struct InductionDrive {
     copper_loss_j: f64,
     electrical_drawn_j: f64,
     electrical_returned_j: f64,
+    /// Net electrical energy of the last [`Self::step`], J (`∫ P_el dt` over that sub-step).
+    last_step_electrical_j: f64,
     electrical_steps: u64,
 }
 
@@ -171,6 +173,7 @@ impl InductionDrive {
             copper_loss_j: 0.0,
             electrical_drawn_j: 0.0,
             electrical_returned_j: 0.0,
+            last_step_electrical_j: 0.0,
             electrical_steps: 0,
         }
     }
@@ -194,6 +197,7 @@ impl InductionDrive {
         let he = h_s / n as f64;
         let omega_r_radps = self.pole_pairs_f * speed_radps;
         let mut torque_sum_nm = 0.0;
+        let mut electrical_j = 0.0;
         for _ in 0..n {
             let is_a = self.machine.is_a;
             self.psi_at_sample_wb = self.machine.psi_r_wb;
@@ -225,12 +229,14 @@ impl InductionDrive {
             };
             torque_sum_nm += torque_nm;
             self.electrical_energy_j += p_el_w * he;
+            electrical_j += p_el_w * he;
             self.electrical_drawn_j += p_el_w.max(0.0) * he;
             self.electrical_returned_j += (-p_el_w).max(0.0) * he;
             self.mechanical_energy_j += torque_nm * speed_radps * he;
             self.copper_loss_j += loss_w * he;
         }
         self.electrical_steps += n;
+        self.last_step_electrical_j = electrical_j;
         torque_sum_nm / n as f64
     }
 
@@ -264,6 +270,22 @@ impl InductionDrive {
     /// Electrical energy returned to the DC link, `∫ max(0, −P_el) dt`, J.
     pub(crate) fn electrical_returned_j(&self) -> f64 {
         self.electrical_returned_j
+    }
+
+    /// Net electrical energy into the machine over the last [`Self::step`], J (negative when
+    /// it generated).
+    pub(crate) fn last_step_electrical_j(&self) -> f64 {
+        self.last_step_electrical_j
+    }
+
+    /// Copper losses since construction, `∫ 1.5·(Rs·|is|² + Rr·|ir|²) dt`, J.
+    pub(crate) fn copper_loss_j(&self) -> f64 {
+        self.copper_loss_j
+    }
+
+    /// Magnetic energy stored in the machine now, J.
+    pub(crate) fn magnetic_energy_j(&self) -> f64 {
+        self.machine.magnetic_energy_j()
     }
 
     /// Present air-gap torque, N·m.

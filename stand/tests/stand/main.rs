@@ -14,3 +14,4 @@ mod limits;
 mod sensor_torque;
 mod torque_mode;
 mod tracking;
+mod virtual_unit;

@@ -40,6 +40,7 @@ use std::sync::Arc;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
+use zenoh::Wait;
 
 pub use link::zenoh_config;
 
@@ -203,7 +204,16 @@ pub fn run(rig: &Rig, options: &BridgeOptions) -> Result<BridgeOutcome> {
                 options.host,
                 names(units)
             );
-            plant_side::start(rig, units, &session, &shared)?
+            start_relays(
+                rig,
+                units,
+                &session,
+                &shared,
+                [
+                    ("bridge-up", plant_side::up),
+                    ("bridge-down", plant_side::down),
+                ],
+            )?
         }
         Role::Units(units) => {
             eprintln!(
@@ -213,7 +223,16 @@ pub fn run(rig: &Rig, options: &BridgeOptions) -> Result<BridgeOutcome> {
                 rig.plant_host.as_deref().unwrap_or("?"),
                 names(units)
             );
-            unit_side::start(rig, units, &session, &shared)?
+            start_relays(
+                rig,
+                units,
+                &session,
+                &shared,
+                [
+                    ("bridge-down", unit_side::down),
+                    ("bridge-up", unit_side::up),
+                ],
+            )?
         }
     };
     // Installed after the ports exist (iceoryx2 replaces handlers when it creates them).
@@ -284,8 +303,64 @@ pub(crate) fn unit_of_key(rig: &Rig, units: &[usize], key: &str) -> Option<usize
     units.iter().copied().find(|&u| rig.units[u].id == id)
 }
 
+/// One relay thread's body: `ready` gets `Ok` once its services exist (or the error).
+pub(crate) type Relay = fn(
+    &Rig,
+    &[usize],
+    &zenoh::Session,
+    &Shared,
+    &std::sync::mpsc::Sender<Result<()>>,
+) -> Result<()>;
+
+/// Starts a side's two relay threads. The first creates the single-writer services that make
+/// this bridge the only one for its units (a second bridge, or a process of the wrong role,
+/// is refused there); the second starts once it is ready. Either ending ends the bridge.
+pub(crate) fn start_relays(
+    rig: &Rig,
+    units: &[usize],
+    session: &zenoh::Session,
+    shared: &Arc<Shared>,
+    relays: [(&str, Relay); 2],
+) -> Result<Vec<std::thread::JoinHandle<Result<()>>>> {
+    let mut threads = Vec::new();
+    for (name, relay) in relays {
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<()>>();
+        let (rig, units, session, shared) =
+            (rig.clone(), units.to_vec(), session.clone(), shared.clone());
+        threads.push(
+            std::thread::Builder::new()
+                .name(name.into())
+                .spawn(move || {
+                    let result = relay(&rig, &units, &session, &shared, &ready_tx);
+                    if let Err(e) = &result {
+                        let _ = ready_tx.send(Err(anyhow!("{e:#}")));
+                    }
+                    shared.request_stop();
+                    result
+                })?,
+        );
+        ready_rx
+            .recv()
+            .map_err(|_| anyhow!("the {name} thread ended before it was ready"))??;
+    }
+    Ok(threads)
+}
+
 /// How long a side keeps relaying after the rig's end, so the last answers get through.
 pub(crate) const LINGER: Duration = Duration::from_millis(300);
+
+/// Sends one encoded message for unit `unit` (Zenoh copies it; the bridge is off the hard-timed
+/// path).
+pub(crate) fn put(
+    publisher: &zenoh::pubsub::Publisher<'_>,
+    bytes: &[u8],
+    unit: &str,
+) -> Result<()> {
+    publisher
+        .put(bytes.to_vec())
+        .wait()
+        .map_err(|e| anyhow!("cannot send for unit '{unit}': {e}"))
+}
 
 /// An iceoryx2 error as text.
 pub(crate) fn ipc<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> anyhow::Error + '_ {

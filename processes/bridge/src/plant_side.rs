@@ -6,7 +6,7 @@
 //!   answer blackboard (stamped with this host's clock, so the plant's round trip is measured on
 //!   one clock) and wakes the plant, publishes each hello as the unit's own.
 
-use crate::{LINGER, Shared, ipc, unit_key, unit_of_key};
+use crate::{LINGER, Shared, ipc, put, unit_key, unit_of_key};
 use anyhow::{Result, anyhow};
 use hilrig_config::Rig;
 use hilrig_ipc_schema::wire::{self, Message, WireError};
@@ -17,56 +17,13 @@ use hilrig_ipc_schema::{
 use hilrig_runtime::{clock, node};
 use iceoryx2::port::reader::EntryHandle;
 use iceoryx2::prelude::EventId;
-use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::qos::{CongestionControl, Priority};
 
-type Threads = Vec<std::thread::JoinHandle<Result<()>>>;
-
 /// How often the down thread checks that the plant still runs.
 const ALIVE_CHECK: Duration = Duration::from_millis(100);
-
-pub(crate) fn start(
-    rig: &Rig,
-    units: &[usize],
-    session: &zenoh::Session,
-    shared: &Arc<Shared>,
-) -> Result<Threads> {
-    // The up thread creates the units' answer blackboards before anything else, as a dyno
-    // does: a second bridge (or a local dyno for a remote unit) is refused here.
-    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<()>>();
-    let up = {
-        let (rig, units, session, shared) =
-            (rig.clone(), units.to_vec(), session.clone(), shared.clone());
-        std::thread::Builder::new()
-            .name("bridge-up".into())
-            .spawn(move || {
-                let result = up(&rig, &units, &session, &shared, &ready_tx);
-                if let Err(e) = &result {
-                    let _ = ready_tx.send(Err(anyhow!("{e:#}")));
-                    shared.request_stop();
-                }
-                result
-            })?
-    };
-    ready_rx
-        .recv()
-        .map_err(|_| anyhow!("the up thread ended before it was ready"))??;
-    let down = {
-        let (rig, units, session, shared) =
-            (rig.clone(), units.to_vec(), session.clone(), shared.clone());
-        std::thread::Builder::new()
-            .name("bridge-down".into())
-            .spawn(move || {
-                let result = down(&rig, &units, &session, &shared);
-                shared.request_stop();
-                result
-            })?
-    };
-    Ok(vec![up, down])
-}
 
 /// A remote unit's setpoint blackboard (the plant creates it) and its entry.
 struct Setpoint {
@@ -74,7 +31,13 @@ struct Setpoint {
     entry: EntryHandle<Ipc, u64, AxleCommand>,
 }
 
-fn down(rig: &Rig, units: &[usize], session: &zenoh::Session, shared: &Shared) -> Result<()> {
+pub(crate) fn down(
+    rig: &Rig,
+    units: &[usize],
+    session: &zenoh::Session,
+    shared: &Shared,
+    ready: &std::sync::mpsc::Sender<Result<()>>,
+) -> Result<()> {
     let node = node::create("bridge-down")?;
     let services = RigServices::new(&node, &rig.name);
     let tick = services
@@ -100,6 +63,7 @@ fn down(rig: &Rig, units: &[usize], session: &zenoh::Session, shared: &Shared) -
                 .map_err(|e| anyhow!("cannot publish to unit '{}': {e}", rig.units[u].id))?,
         );
     }
+    let _ = ready.send(Ok(()));
     let mut setpoints: Vec<Option<Setpoint>> = units.iter().map(|_| None).collect();
     let mut sent: Vec<Option<(u64, u32)>> = vec![None; units.len()];
     let mut ended: Vec<bool> = vec![false; units.len()];
@@ -142,7 +106,7 @@ fn down(rig: &Rig, units: &[usize], session: &zenoh::Session, shared: &Shared) -
             for (i, &u) in units.iter().enumerate() {
                 if fresh_description || resend & (1 << u) != 0 {
                     wire::encode(&Message::Rig(*d), &mut bytes);
-                    put(&publishers[i], &bytes, rig, u)?;
+                    put(&publishers[i], &bytes, &rig.units[u].id)?;
                     shared.relayed(&shared.down);
                 }
             }
@@ -181,7 +145,7 @@ fn down(rig: &Rig, units: &[usize], session: &zenoh::Session, shared: &Shared) -
                 continue;
             }
             wire::encode(&Message::Command(command), &mut bytes);
-            put(&publishers[i], &bytes, rig, u)?;
+            put(&publishers[i], &bytes, &rig.units[u].id)?;
             shared.relayed(&shared.down);
             sent[i] = Some(key);
             if state.is_terminal() {
@@ -194,19 +158,7 @@ fn down(rig: &Rig, units: &[usize], session: &zenoh::Session, shared: &Shared) -
     }
 }
 
-fn put(
-    publisher: &zenoh::pubsub::Publisher<'_>,
-    bytes: &[u8],
-    rig: &Rig,
-    unit: usize,
-) -> Result<()> {
-    publisher
-        .put(bytes.to_vec())
-        .wait()
-        .map_err(|e| anyhow!("cannot send to unit '{}': {e}", rig.units[unit].id))
-}
-
-fn up(
+pub(crate) fn up(
     rig: &Rig,
     units: &[usize],
     session: &zenoh::Session,

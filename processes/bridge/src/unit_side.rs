@@ -8,7 +8,7 @@
 //!   message sent before the other bridge listens is gone). It ends the bridge once every unit
 //!   has ended: after the rig's end, a watchdog or a fault.
 
-use crate::{LINGER, Shared, ipc, unit_key, unit_of_key};
+use crate::{LINGER, Shared, ipc, put, unit_key, unit_of_key};
 use anyhow::{Result, anyhow};
 use hilrig_config::Rig;
 use hilrig_ipc_schema::wire::{self, Message, WireError};
@@ -18,55 +18,12 @@ use hilrig_ipc_schema::{
 };
 use hilrig_runtime::node;
 use iceoryx2::port::reader::EntryHandle;
-use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::qos::{CongestionControl, Priority};
 
-type Threads = Vec<std::thread::JoinHandle<Result<()>>>;
-
-pub(crate) fn start(
-    rig: &Rig,
-    units: &[usize],
-    session: &zenoh::Session,
-    shared: &Arc<Shared>,
-) -> Result<Threads> {
-    // The down thread creates the setpoint blackboards first, as a plant does: a second
-    // bridge for this host, or a plant started here by mistake, is refused there.
-    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<()>>();
-    let down = {
-        let (rig, units, session, shared) =
-            (rig.clone(), units.to_vec(), session.clone(), shared.clone());
-        std::thread::Builder::new()
-            .name("bridge-down".into())
-            .spawn(move || {
-                let result = down(&rig, &units, &session, &shared, &ready_tx);
-                if let Err(e) = &result {
-                    let _ = ready_tx.send(Err(anyhow!("{e:#}")));
-                    shared.request_stop();
-                }
-                result
-            })?
-    };
-    ready_rx
-        .recv()
-        .map_err(|_| anyhow!("the down thread ended before it was ready"))??;
-    let up = {
-        let (rig, units, session, shared) =
-            (rig.clone(), units.to_vec(), session.clone(), shared.clone());
-        std::thread::Builder::new()
-            .name("bridge-up".into())
-            .spawn(move || {
-                let result = up(&rig, &units, &session, &shared);
-                shared.request_stop();
-                result
-            })?
-    };
-    Ok(vec![down, up])
-}
-
-fn down(
+pub(crate) fn down(
     rig: &Rig,
     units: &[usize],
     session: &zenoh::Session,
@@ -173,7 +130,13 @@ const HELLO_REPEAT: Duration = Duration::from_millis(500);
 /// How often the up thread checks that its units' processes still run.
 const ALIVE_CHECK: Duration = Duration::from_millis(100);
 
-fn up(rig: &Rig, units: &[usize], session: &zenoh::Session, shared: &Shared) -> Result<()> {
+pub(crate) fn up(
+    rig: &Rig,
+    units: &[usize],
+    session: &zenoh::Session,
+    shared: &Shared,
+    ready: &std::sync::mpsc::Sender<Result<()>>,
+) -> Result<()> {
     let node = node::create("bridge-up")?;
     let services = RigServices::new(&node, &rig.name);
     let wake = services
@@ -202,6 +165,7 @@ fn up(rig: &Rig, units: &[usize], session: &zenoh::Session, shared: &Shared) -> 
                 .map_err(|e| anyhow!("cannot publish for unit '{}': {e}", rig.units[u].id))?,
         );
     }
+    let _ = ready.send(Ok(()));
     let n = units.len();
     let mut answers: Vec<Option<Answer>> = (0..n).map(|_| None).collect();
     let mut last_answer_ns = vec![0u64; n];
@@ -299,11 +263,4 @@ fn describe_end(status: u32) -> String {
     } else {
         "safe state".to_string()
     }
-}
-
-fn put(publisher: &zenoh::pubsub::Publisher<'_>, bytes: &[u8], unit: &str) -> Result<()> {
-    publisher
-        .put(bytes.to_vec())
-        .wait()
-        .map_err(|e| anyhow!("cannot send for unit '{unit}': {e}"))
 }

@@ -349,6 +349,43 @@ pub(crate) fn start_relays(
 /// How long a side keeps relaying after the rig's end, so the last answers get through.
 pub(crate) const LINGER: Duration = Duration::from_millis(300);
 
+/// A blackboard another process writes (the plant's setpoint, a dyno's answer), kept open, and
+/// its one entry.
+pub(crate) struct Board<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static> {
+    _service: hilrig_ipc_schema::Blackboard,
+    pub(crate) entry: iceoryx2::port::reader::EntryHandle<hilrig_ipc_schema::Ipc, u64, T>,
+}
+
+impl<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static> Board<T> {
+    /// Opens `slot`'s blackboard once its writer has created it (`open` is the `RigServices`
+    /// opener); until then `slot` stays `None`. Any other failure is an error.
+    pub(crate) fn open_into(
+        slot: &mut Option<Board<T>>,
+        open: impl FnOnce() -> Result<hilrig_ipc_schema::Blackboard, hilrig_ipc_schema::OpenError>,
+    ) -> Result<()> {
+        if slot.is_some() {
+            return Ok(());
+        }
+        match open() {
+            Ok(service) => {
+                let entry = service
+                    .reader_builder()
+                    .create()
+                    .map_err(ipc("cannot read a blackboard"))?
+                    .entry::<T>(&hilrig_ipc_schema::ENTRY_KEY)
+                    .map_err(ipc("blackboard entry"))?;
+                *slot = Some(Board {
+                    _service: service,
+                    entry,
+                });
+                Ok(())
+            }
+            Err(e) if e.kind == hilrig_ipc_schema::OpenErrorKind::Missing => Ok(()),
+            Err(e) => Err(anyhow!(e)),
+        }
+    }
+}
+
 /// Sends one encoded message for unit `unit` (Zenoh copies it; the bridge is off the hard-timed
 /// path).
 pub(crate) fn put(

@@ -6,16 +6,15 @@
 //!   answer blackboard (stamped with this host's clock, so the plant's round trip is measured on
 //!   one clock) and wakes the plant, publishes each hello as the unit's own.
 
-use crate::{LINGER, Shared, ipc, put, unit_key, unit_of_key};
+use crate::{Board, LINGER, Shared, ipc, put, unit_key, unit_of_key};
 use anyhow::{Result, anyhow};
 use hilrig_config::Rig;
 use hilrig_ipc_schema::wire::{self, Message, WireError};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, Ipc, OpenErrorKind, RigDescription,
-    RigServices, RigState, wake_event_unit,
+    AxleCommand, AxleFeedback, ENTRY_KEY, OpenErrorKind, RigDescription, RigServices, RigState,
+    wake_event_unit,
 };
 use hilrig_runtime::{clock, node};
-use iceoryx2::port::reader::EntryHandle;
 use iceoryx2::prelude::EventId;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -24,12 +23,6 @@ use zenoh::qos::{CongestionControl, Priority};
 
 /// How often the down thread checks that the plant still runs.
 const ALIVE_CHECK: Duration = Duration::from_millis(100);
-
-/// A remote unit's setpoint blackboard (the plant creates it) and its entry.
-struct Setpoint {
-    _service: Blackboard,
-    entry: EntryHandle<Ipc, u64, AxleCommand>,
-}
 
 pub(crate) fn down(
     rig: &Rig,
@@ -64,7 +57,7 @@ pub(crate) fn down(
         );
     }
     let _ = ready.send(Ok(()));
-    let mut setpoints: Vec<Option<Setpoint>> = units.iter().map(|_| None).collect();
+    let mut setpoints: Vec<Option<Board<AxleCommand>>> = units.iter().map(|_| None).collect();
     let mut sent: Vec<Option<(u64, u32)>> = vec![None; units.len()];
     let mut ended: Vec<bool> = vec![false; units.len()];
     let mut rig_description: Option<RigDescription> = None;
@@ -115,25 +108,8 @@ pub(crate) fn down(
             continue;
         }
         for (i, &u) in units.iter().enumerate() {
-            if setpoints[i].is_none() {
-                let axle_id = &rig.axles[rig.units[u].axle].id;
-                match services.open_axle_setpoint(axle_id) {
-                    Ok(service) => {
-                        let entry = service
-                            .reader_builder()
-                            .create()
-                            .map_err(ipc("cannot read a setpoint"))?
-                            .entry::<AxleCommand>(&ENTRY_KEY)
-                            .map_err(ipc("setpoint entry"))?;
-                        setpoints[i] = Some(Setpoint {
-                            _service: service,
-                            entry,
-                        });
-                    }
-                    Err(e) if e.kind == OpenErrorKind::Missing => continue,
-                    Err(e) => return Err(anyhow!(e)),
-                }
-            }
+            let axle_id = &rig.axles[rig.units[u].axle].id;
+            Board::open_into(&mut setpoints[i], || services.open_axle_setpoint(axle_id))?;
             let Some(setpoint) = &setpoints[i] else {
                 continue;
             };

@@ -8,16 +8,14 @@
 //!   message sent before the other bridge listens is gone). It ends the bridge once every unit
 //!   has ended: after the rig's end, a watchdog or a fault.
 
-use crate::{LINGER, Shared, ipc, put, unit_key, unit_of_key};
+use crate::{Board, LINGER, Shared, ipc, put, unit_key, unit_of_key};
 use anyhow::{Result, anyhow};
 use hilrig_config::Rig;
 use hilrig_ipc_schema::wire::{self, Message, WireError};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, Ipc, OpenErrorKind, RigServices, UnitHello,
-    unit_status,
+    AxleCommand, AxleFeedback, ENTRY_KEY, OpenErrorKind, RigServices, UnitHello, unit_status,
 };
 use hilrig_runtime::node;
-use iceoryx2::port::reader::EntryHandle;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
@@ -119,12 +117,6 @@ pub(crate) fn down(
     Ok(())
 }
 
-/// A local unit's answer blackboard (its dyno creates it) and its entry.
-struct Answer {
-    _service: Blackboard,
-    entry: EntryHandle<Ipc, u64, AxleFeedback>,
-}
-
 /// Hellos are sent again this often until the plant's first command for the unit arrives.
 const HELLO_REPEAT: Duration = Duration::from_millis(500);
 /// How often the up thread checks that its units' processes still run.
@@ -167,7 +159,7 @@ pub(crate) fn up(
     }
     let _ = ready.send(Ok(()));
     let n = units.len();
-    let mut answers: Vec<Option<Answer>> = (0..n).map(|_| None).collect();
+    let mut answers: Vec<Option<Board<AxleFeedback>>> = (0..n).map(|_| None).collect();
     let mut last_answer_ns = vec![0u64; n];
     let mut hello: Vec<Option<(UnitHello, Instant)>> = vec![None; n];
     let mut ended: Vec<Option<String>> = vec![None; n];
@@ -195,24 +187,9 @@ pub(crate) fn up(
                 shared.relayed(&shared.up);
                 *sent_at = Instant::now();
             }
-            if answers[i].is_none() {
-                match services.open_axle_answer(&rig.axles[unit.axle].id) {
-                    Ok(service) => {
-                        let entry = service
-                            .reader_builder()
-                            .create()
-                            .map_err(ipc("cannot read a unit's answers"))?
-                            .entry::<AxleFeedback>(&ENTRY_KEY)
-                            .map_err(ipc("answer entry"))?;
-                        answers[i] = Some(Answer {
-                            _service: service,
-                            entry,
-                        });
-                    }
-                    Err(e) if e.kind == OpenErrorKind::Missing => continue,
-                    Err(e) => return Err(anyhow!(e)),
-                }
-            }
+            Board::open_into(&mut answers[i], || {
+                services.open_axle_answer(&rig.axles[unit.axle].id)
+            })?;
             let Some(answer) = &answers[i] else {
                 continue;
             };

@@ -323,6 +323,24 @@ fn cutting_the_link_mid_run_faults_both_sides_under_control() {
         Duration::from_secs(60),
     );
     std::thread::sleep(Duration::from_secs(4));
+    // Each host's bridge listens on its configured endpoint and nothing else (no scouting
+    // sockets, no other ports): what `ss` lists in each namespace while the rig runs.
+    for (ns, addr) in [(&hosts.a, ADDR_A), (&hosts.b, ADDR_B)] {
+        let out = Command::new("ip")
+            .args(["netns", "exec", ns, "ss", "-H", "-lntu"])
+            .output()
+            .expect("ss");
+        let listening: Vec<String> = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
+            .collect();
+        assert_eq!(listening.len(), 1, "{ns}: {listening:#?}");
+        assert!(
+            listening[0].starts_with("tcp LISTEN")
+                && listening[0].contains(&format!("{addr}:7447")),
+            "{ns}: {listening:#?}"
+        );
+    }
     hosts.cut();
 
     let out = wait_output(run, Duration::from_secs(60), "hilrig run");

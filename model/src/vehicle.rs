@@ -519,10 +519,13 @@ fn sane_grade(grade: f64) -> f64 {
     if grade.is_finite() { grade } else { 0.0 }
 }
 
-/// A finite, non-negative friction scale; non-finite counts as 1 (the tyre's own μ).
+/// A friction scale within 0..=[`crate::MAX_FRICTION_SCALE`]; non-finite counts as 1 (the tyre's
+/// own μ).
 fn sane_friction(scale: f64) -> f64 {
+    // The sub-step is sized for scales up to MAX_FRICTION_SCALE (every route zone is capped
+    // there too); a larger one from a direct caller would make the tyre mode unstable.
     if scale.is_finite() {
-        scale.max(0.0)
+        scale.clamp(0.0, crate::MAX_FRICTION_SCALE)
     } else {
         1.0
     }

@@ -121,6 +121,25 @@ impl Shared {
         self.request_stop();
     }
 
+    /// A message that is not relayed: counted; one from another schema ends the bridge (the
+    /// hosts run different hilrig versions), anything else is logged and ignored.
+    pub(crate) fn refuse(
+        &self,
+        from: &str,
+        what: Result<hilrig_ipc_schema::wire::Message, hilrig_ipc_schema::wire::WireError>,
+    ) {
+        self.refused.fetch_add(1, Ordering::Relaxed);
+        match what {
+            Err(e @ hilrig_ipc_schema::wire::WireError::Schema { .. }) => {
+                self.fail(format!("refused {from}: {e}"))
+            }
+            Err(e) => eprintln!("bridge: a message from {from} was refused: {e}"),
+            Ok(m) => {
+                eprintln!("bridge: {from} sent a message of the other direction ({m:?}); ignored")
+            }
+        }
+    }
+
     pub(crate) fn relayed(&self, counter: &AtomicU64) {
         counter.fetch_add(1, Ordering::Relaxed);
         let _ = self.first_relay_ns.compare_exchange(
@@ -345,6 +364,26 @@ pub(crate) fn start_relays(
     }
     Ok(threads)
 }
+
+/// The publisher of unit `unit`'s `direction` key: reliable, blocking (lockstep needs every
+/// message), express (no batching delay), real-time priority.
+pub(crate) fn relay_publisher(
+    session: &zenoh::Session,
+    rig: &Rig,
+    unit: usize,
+    direction: &str,
+) -> Result<zenoh::pubsub::Publisher<'static>> {
+    session
+        .declare_publisher(unit_key(rig, unit, direction))
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .priority(zenoh::qos::Priority::RealTime)
+        .express(true)
+        .wait()
+        .map_err(|e| anyhow!("cannot publish for unit '{}': {e}", rig.units[unit].id))
+}
+
+/// How often a side checks that the processes it stands in for still run.
+pub(crate) const ALIVE_CHECK: Duration = Duration::from_millis(100);
 
 /// How long a side keeps relaying after the rig's end, so the last answers get through.
 pub(crate) const LINGER: Duration = Duration::from_millis(300);

@@ -3,7 +3,6 @@
 use crate::{Role, Shared};
 use anyhow::{Result, anyhow};
 use hilrig_config::Rig;
-use std::collections::BTreeSet;
 use std::time::Duration;
 use zenoh::Wait;
 use zenoh::sample::SampleKind;
@@ -92,9 +91,6 @@ pub(crate) struct Peers {
     prefix: String,
     /// This bridge's own host (its own token is not a peer).
     host: String,
-    up: BTreeSet<String>,
-    /// Hosts seen once (a host that goes after it came is a lost link).
-    seen: BTreeSet<String>,
     endpoints: Vec<String>,
 }
 
@@ -117,8 +113,6 @@ impl Peers {
             subscriber,
             prefix,
             host: host.to_string(),
-            up: BTreeSet::new(),
-            seen: BTreeSet::new(),
             endpoints: peers_of(rig, host),
         })
     }
@@ -136,15 +130,9 @@ impl Peers {
         if host == self.host {
             return;
         }
-        let host = host.to_string();
         match sample.kind() {
-            SampleKind::Put => {
-                eprintln!("bridge: link to host '{host}' is up");
-                self.seen.insert(host.clone());
-                self.up.insert(host);
-            }
+            SampleKind::Put => eprintln!("bridge: link to host '{host}' is up"),
             SampleKind::Delete => {
-                self.up.remove(&host);
                 let side = match role {
                     Role::Plant(_) => "the plant stops the rig within the unit's budget",
                     Role::Units(_) => "each unit's watchdog brings its stand to its safe state",

@@ -6,10 +6,10 @@
 //!   answer blackboard (stamped with this host's clock, so the plant's round trip is measured on
 //!   one clock) and wakes the plant, publishes each hello as the unit's own.
 
-use crate::{Board, LINGER, Shared, ipc, put, unit_key, unit_of_key};
+use crate::{ALIVE_CHECK, Board, LINGER, Shared, ipc, put, relay_publisher, unit_of_key};
 use anyhow::{Result, anyhow};
 use hilrig_config::Rig;
-use hilrig_ipc_schema::wire::{self, Message, WireError};
+use hilrig_ipc_schema::wire::{self, Message};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, ENTRY_KEY, OpenErrorKind, RigDescription, RigServices, RigState,
     wake_event_unit,
@@ -19,10 +19,6 @@ use iceoryx2::prelude::EventId;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
-use zenoh::qos::{CongestionControl, Priority};
-
-/// How often the down thread checks that the plant still runs.
-const ALIVE_CHECK: Duration = Duration::from_millis(100);
 
 pub(crate) fn down(
     rig: &Rig,
@@ -46,15 +42,7 @@ pub(crate) fn down(
         .map_err(ipc("cannot subscribe to the rig description"))?;
     let mut publishers = Vec::new();
     for &u in units {
-        publishers.push(
-            session
-                .declare_publisher(unit_key(rig, u, "down"))
-                .congestion_control(CongestionControl::Block)
-                .priority(Priority::RealTime)
-                .express(true)
-                .wait()
-                .map_err(|e| anyhow!("cannot publish to unit '{}': {e}", rig.units[u].id))?,
-        );
+        publishers.push(relay_publisher(session, rig, u, "down")?);
     }
     let _ = ready.send(Ok(()));
     let mut setpoints: Vec<Option<Board<AxleCommand>>> = units.iter().map(|_| None).collect();
@@ -213,25 +201,14 @@ pub(crate) fn up(
                 shared.resend_description.fetch_or(1 << u, Ordering::AcqRel);
                 shared.relayed(&shared.up);
             }
-            Ok(other) => {
-                shared.refused.fetch_add(1, Ordering::Relaxed);
-                eprintln!(
-                    "bridge: unit '{}' sent a message that only a plant sends ({other:?}); ignored",
-                    unit.id
-                );
-            }
-            Err(e @ WireError::Schema { .. }) => {
-                shared.refused.fetch_add(1, Ordering::Relaxed);
-                shared.fail(format!(
-                    "refused unit '{}' (host '{}'): {e}",
+            other => shared.refuse(
+                &format!(
+                    "unit '{}' (host '{}')",
                     unit.id,
                     unit.host.as_deref().unwrap_or("?")
-                ));
-            }
-            Err(e) => {
-                shared.refused.fetch_add(1, Ordering::Relaxed);
-                eprintln!("bridge: a message from unit '{}' was refused: {e}", unit.id);
-            }
+                ),
+                other,
+            ),
         }
     }
     // The last answers stay readable for a moment after the plant's end.

@@ -8,10 +8,10 @@
 //!   message sent before the other bridge listens is gone). It ends the bridge once every unit
 //!   has ended: after the rig's end, a watchdog or a fault.
 
-use crate::{Board, LINGER, Shared, ipc, put, unit_key, unit_of_key};
+use crate::{ALIVE_CHECK, Board, LINGER, Shared, ipc, put, relay_publisher, unit_of_key};
 use anyhow::{Result, anyhow};
 use hilrig_config::Rig;
-use hilrig_ipc_schema::wire::{self, Message, WireError};
+use hilrig_ipc_schema::wire::{self, Message};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, ENTRY_KEY, OpenErrorKind, RigServices, UnitHello, unit_status,
 };
@@ -19,7 +19,6 @@ use hilrig_runtime::node;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
-use zenoh::qos::{CongestionControl, Priority};
 
 pub(crate) fn down(
     rig: &Rig,
@@ -92,23 +91,13 @@ pub(crate) fn down(
                     .map_err(ipc("cannot publish the rig description"))?;
                 shared.relayed(&shared.down);
             }
-            Ok(other) => {
-                shared.refused.fetch_add(1, Ordering::Relaxed);
-                eprintln!(
-                    "bridge: the plant's host sent a message only a unit sends ({other:?}); ignored"
-                );
-            }
-            Err(e @ WireError::Schema { .. }) => {
-                shared.refused.fetch_add(1, Ordering::Relaxed);
-                shared.fail(format!(
-                    "refused the plant's host '{}': {e}",
+            other => shared.refuse(
+                &format!(
+                    "the plant's host '{}'",
                     rig.plant_host.as_deref().unwrap_or("?")
-                ));
-            }
-            Err(e) => {
-                shared.refused.fetch_add(1, Ordering::Relaxed);
-                eprintln!("bridge: a message from the plant's host was refused: {e}");
-            }
+                ),
+                other,
+            ),
         }
     }
     // The dyno reads its last command (a terminal state) before the blackboard may go.
@@ -119,8 +108,6 @@ pub(crate) fn down(
 
 /// Hellos are sent again this often until the plant's first command for the unit arrives.
 const HELLO_REPEAT: Duration = Duration::from_millis(500);
-/// How often the up thread checks that its units' processes still run.
-const ALIVE_CHECK: Duration = Duration::from_millis(100);
 
 pub(crate) fn up(
     rig: &Rig,
@@ -147,15 +134,7 @@ pub(crate) fn up(
                 .create()
                 .map_err(ipc("cannot subscribe to a unit's hello"))?,
         );
-        publishers.push(
-            session
-                .declare_publisher(unit_key(rig, u, "up"))
-                .congestion_control(CongestionControl::Block)
-                .priority(Priority::RealTime)
-                .express(true)
-                .wait()
-                .map_err(|e| anyhow!("cannot publish for unit '{}': {e}", rig.units[u].id))?,
-        );
+        publishers.push(relay_publisher(session, rig, u, "up")?);
     }
     let _ = ready.send(Ok(()));
     let n = units.len();

@@ -124,31 +124,23 @@ pub fn cleanup_dead_nodes() -> Result<()> {
 /// Whether the process `pid` still has a live iceoryx2 node named `name` in this prefix (a
 /// killed process's node reads dead at once, even before its parent reaps it).
 pub fn is_alive(name: &str, pid: u32) -> Result<bool> {
-    let config = ipc_config()?;
-    let mut alive = false;
-    Node::<Ipc>::list(&config, |state| {
-        if let NodeState::Alive(view) = &state
-            && let Some(details) = view.details()
-            && details.name().as_str() == name
-            && u32::try_from(details.process_id().value()).ok() == Some(pid)
-        {
-            alive = true;
-            return CallbackProgression::Stop;
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| anyhow::anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
-    Ok(alive)
+    find_alive(name, Some(pid))
 }
 
 /// Whether any process has a live iceoryx2 node named `name` in this prefix.
 pub fn is_any_alive(name: &str) -> Result<bool> {
+    find_alive(name, None)
+}
+
+/// A live node named `name` (of process `pid`, if given) in this prefix.
+fn find_alive(name: &str, pid: Option<u32>) -> Result<bool> {
     let config = ipc_config()?;
     let mut alive = false;
     Node::<Ipc>::list(&config, |state| {
         if let NodeState::Alive(view) = &state
             && let Some(details) = view.details()
             && details.name().as_str() == name
+            && pid.is_none_or(|p| u32::try_from(details.process_id().value()).ok() == Some(p))
         {
             alive = true;
             return CallbackProgression::Stop;

@@ -347,6 +347,12 @@ fn unit_words(suffix: &str) -> Option<&'static str> {
         "h" => "H",
         "n" => "N",
         "us" => "µs",
+        "v" => "V",
+        "a" => "A",
+        "ah" => "A·h",
+        "ohm" => "Ω",
+        "f" => "F",
+        "mf" => "mF",
         _ => return None,
     })
 }

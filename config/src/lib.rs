@@ -16,6 +16,7 @@
 //! ```
 
 mod can;
+mod energy;
 mod error;
 mod hosts;
 pub mod raw;
@@ -23,6 +24,7 @@ mod resolve;
 mod safety;
 
 pub use can::{BUILTIN_DBCS, DEFAULT_READING_TIMEOUT_S};
+pub use energy::{ENERGY_PRESETS, EnergyPreset};
 pub use error::{ConfigError, ConfigErrors};
 pub use hosts::Host;
 pub use resolve::*;
@@ -39,6 +41,14 @@ pub const BUILTIN_RIGS: &[(&str, &str)] = &[
         include_str!("../rigs/awd-car-induction.toml"),
     ),
     ("awd-car-can", include_str!("../rigs/awd-car-can.toml")),
+    (
+        "truck-6x6-energy",
+        include_str!("../rigs/truck-6x6-energy.toml"),
+    ),
+    (
+        "mining-dump-truck",
+        include_str!("../rigs/mining-dump-truck.toml"),
+    ),
 ];
 
 /// The rig `hilrig run` uses without a config: the 2-axle AWD car on the default cycle.

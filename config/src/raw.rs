@@ -38,6 +38,142 @@ pub struct RawRig {
     /// `[[host]]`: the computers of a rig whose stands are not all on the plant's machine.
     #[serde(default)]
     pub host: Vec<RawHost>,
+    /// `[energy]`: the energy equipment the units draw from (genset, DC link, storage, brake
+    /// resistor, power-flow controller).
+    pub energy: Option<RawEnergy>,
+}
+
+/// `[energy]`: the rig's energy equipment. Every unit draws from and returns to its DC link.
+///
+/// Either a `preset` whose values the sub-tables override key by key, or (without a preset)
+/// at least `[energy.genset]` and `[energy.dc_link]` with every key. Values are in the unit
+/// their key names (kW, V, mF, …); `crate::energy` turns them into the model's SI
+/// [`hilrig_model::energy::EnergyParams`].
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEnergy {
+    /// Start from a preset: `"truck_6x6"`, `"truck_6x6_hybrid"` or `"mining_dump_truck"`.
+    pub preset: Option<String>,
+    /// `"power_flow"` (default: the power-flow controller holds the link voltage, shares power
+    /// between genset and storage, limits the units) or `"open_loop"` (no controller, for
+    /// comparison: genset commanded the units' demand, storage idle, units never limited).
+    pub dispatch: Option<String>,
+    /// `[energy.genset]`: the diesel-generator set (required without a preset).
+    pub genset: Option<RawGenset>,
+    /// `[energy.dc_link]`: the DC link's capacitor bank and voltage window (required without
+    /// a preset).
+    pub dc_link: Option<RawDcLink>,
+    /// `[energy.storage]`: a battery or supercapacitor bank on the link (optional).
+    pub storage: Option<RawStorage>,
+    /// `[energy.brake_resistor]`: the brake chopper and its resistor (optional).
+    pub brake_resistor: Option<RawBrakeResistor>,
+    /// `[energy.power_flow]`: the controller's tuning (default: the model's default tuning).
+    pub power_flow: Option<RawPowerFlow>,
+}
+
+/// `[energy.genset]`: the diesel-generator set as the DC link sees it.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawGenset {
+    /// Largest electrical power delivered to the DC link (engine rating × generator
+    /// efficiency), kW (> 0).
+    pub max_power_kw: Option<f64>,
+    /// First-order lag of the delivered power behind its command, s (0..=1000; 0 = none).
+    pub time_constant_s: Option<f64>,
+    /// Brake-specific fuel consumption of the engine, taken as constant, g/kWh (100..=1000).
+    pub bsfc_g_per_kwh: Option<f64>,
+    /// Generator + rectifier efficiency, engine shaft → DC link (0 < η ≤ 1).
+    pub generator_efficiency: Option<f64>,
+}
+
+/// `[energy.dc_link]`: the capacitor bank every converter hangs on, and the inverters' trip
+/// voltages.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawDcLink {
+    /// Capacitance, mF (a link bank is millifarads; > 0, ≤ 10⁶ mF).
+    pub capacitance_mf: Option<f64>,
+    /// Nominal voltage, what the power-flow controller holds, V (> min_voltage_v).
+    pub nominal_voltage_v: Option<f64>,
+    /// Undervoltage trip of the inverters, V (> 0).
+    pub min_voltage_v: Option<f64>,
+    /// Overvoltage trip of the inverters, V (> nominal_voltage_v, ≤ 100 kV).
+    pub max_voltage_v: Option<f64>,
+}
+
+/// `[energy.storage]`: `kind` and that kind's keys. One flat table rather than a tagged enum, so
+/// a preset's storage can be adjusted without repeating its kind, unknown keys keep their
+/// position and "did you mean" in the error, and the other kind's keys get a reason of their
+/// own.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawStorage {
+    /// `"battery"`, `"supercap"`, or `"none"` (removes a preset's storage). Default: the
+    /// preset's kind; required when there is no preset storage.
+    pub kind: Option<String>,
+    /// Battery: capacity, A·h (> 0).
+    pub capacity_ah: Option<f64>,
+    /// Battery: open-circuit voltage at SOC 0, V (> 0).
+    pub ocv_empty_v: Option<f64>,
+    /// Battery: open-circuit voltage at SOC 1, V (≥ ocv_empty_v).
+    pub ocv_full_v: Option<f64>,
+    /// Battery: internal resistance, Ω (> 0).
+    pub internal_resistance_ohm: Option<f64>,
+    /// Battery: lowest allowed state of charge (0 ≤ soc_min < soc_max).
+    pub soc_min: Option<f64>,
+    /// Battery: highest allowed state of charge (≤ 1).
+    pub soc_max: Option<f64>,
+    /// Battery: state of charge at the start of a run (within the window; default target_soc).
+    pub initial_soc: Option<f64>,
+    /// Battery: state of charge the controller steers back to (within the window).
+    pub target_soc: Option<f64>,
+    /// Battery: discharge power limit at the terminals, kW (> 0).
+    pub max_discharge_power_kw: Option<f64>,
+    /// Battery: charge power limit at the terminals, kW (> 0).
+    pub max_charge_power_kw: Option<f64>,
+    /// Supercapacitor: capacitance, F (> 0; a bank is farads, unlike the link's mF).
+    pub capacitance_f: Option<f64>,
+    /// Supercapacitor: equivalent series resistance, Ω (> 0).
+    pub esr_ohm: Option<f64>,
+    /// Supercapacitor: lowest allowed voltage, V (> 0).
+    pub min_voltage_v: Option<f64>,
+    /// Supercapacitor: rated (highest allowed) voltage, V (> min_voltage_v).
+    pub max_voltage_v: Option<f64>,
+    /// Supercapacitor: voltage at the start of a run, V (within the window; default
+    /// target_voltage_v).
+    pub initial_voltage_v: Option<f64>,
+    /// Supercapacitor: voltage the controller steers back to, V (within the window).
+    pub target_voltage_v: Option<f64>,
+    /// Supercapacitor: power limit at the terminals, both directions, kW (> 0).
+    pub max_power_kw: Option<f64>,
+    /// Either kind: current limit, both directions, A (> 0).
+    pub max_current_a: Option<f64>,
+}
+
+/// `[energy.brake_resistor]`: the chopper that burns what would take the link above its
+/// threshold.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawBrakeResistor {
+    /// `"resistor"` (default) or `"none"` (removes a preset's resistor).
+    pub kind: Option<String>,
+    /// Resistance, Ω (> 0).
+    pub resistance_ohm: Option<f64>,
+    /// Power rating (continuous, for a descent), kW (> 0).
+    pub max_power_kw: Option<f64>,
+    /// Link voltage above which the chopper conducts, V (between the link's nominal and
+    /// maximum voltage).
+    pub threshold_voltage_v: Option<f64>,
+}
+
+/// `[energy.power_flow]`: the power-flow controller's tuning.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawPowerFlow {
+    /// Time constant of the link voltage's return to nominal, s (0 < τ ≤ 10; default 0.02).
+    pub voltage_time_constant_s: Option<f64>,
+    /// Time constant of the storage's return to its target charge, s (> 0; default 30).
+    pub storage_recharge_time_constant_s: Option<f64>,
 }
 
 /// `[[host]]`: one computer of the rig and where its bridge listens for the others (Zenoh).
@@ -337,7 +473,9 @@ pub struct RawCan {
 pub struct RawUnit {
     pub id: String,
     /// `"sim"`: a simulated stand (power unit envelope + shaft + speed-controlled dyno);
-    /// `"can"`: a stand reached over CAN (`[unit.can]`).
+    /// `"can"`: a stand reached over CAN (`[unit.can]`); `"virtual"`: no stand and no process,
+    /// the plant steps the power unit inside its own tick (the `sim` power-unit keys apply;
+    /// the dyno, CAN, process and link keys are refused).
     pub backend: String,
     /// Simulated power unit: `"envelope"` (default: torque-speed envelope, first-order lag) or
     /// `"induction"` (the thesis's 170 kW dq induction machine under rotor-flux-oriented
@@ -358,7 +496,8 @@ pub struct RawUnit {
     pub max_speed_rpm: Option<f64>,
     pub torque_time_constant_s: Option<f64>,
     pub efficiency: Option<f64>,
-    /// Power-unit rotor inertia ahead of the shaft sensor, kg·m² (`backend = "sim"`).
+    /// Power-unit rotor inertia ahead of the shaft sensor, kg·m² (`backend = "sim"` and
+    /// `"virtual"`).
     pub inertia_kgm2: Option<f64>,
     /// The same for `backend = "can"`, kg·m² (required there: the plant's inertia
     /// compensation uses it, and a real stand's rotor has no safe default).

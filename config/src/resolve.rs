@@ -68,6 +68,10 @@ pub enum Backend {
     Sim(StandParams),
     /// A stand reached over CAN (`backend = "can"`, `[unit.can]`).
     Can(CanUnit),
+    /// No stand: the plant runs the power unit's model inside its own tick
+    /// (`backend = "virtual"`), the same model a simulated stand holds, at the speed the
+    /// virtual wheel imposes. No dyno process runs for it.
+    Virtual(hilrig_stand::VirtualUnitParams),
 }
 
 /// A `backend = "can"` unit: how its dyno process reaches the stand and what the frames mean.
@@ -180,7 +184,10 @@ pub struct Timing {
     pub plant: Realtime,
 }
 
-/// One unit: a power unit on its own stand, run by its own dyno process.
+/// One unit: a power unit on its own stand, run by its own dyno process — or, with
+/// `backend = "virtual"`, stepped by the plant inside its tick, without stand or process (then
+/// the process and link fields below hold their defaults and mean nothing: the config refuses
+/// their keys).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Unit {
     /// Unit id (`hilrig dyno --unit ID`).
@@ -244,7 +251,13 @@ impl Unit {
         match &self.backend {
             Backend::Sim(stand) => &stand.power_unit,
             Backend::Can(can) => &can.power_unit,
+            Backend::Virtual(v) => &v.power_unit,
         }
+    }
+
+    /// Whether the plant runs this unit itself (`backend = "virtual"`): no process, no IPC.
+    pub fn is_virtual(&self) -> bool {
+        matches!(self.backend, Backend::Virtual(_))
     }
 }
 
@@ -335,6 +348,10 @@ pub struct Rig {
     pub hosts: Vec<crate::Host>,
     /// The host the plant runs on (`[rig] plant_host`); `None` on a one-machine rig.
     pub plant_host: Option<String>,
+    /// The energy equipment every unit draws from and returns to (`[energy]`): genset, DC link,
+    /// storage, brake resistor and the power-flow controller. `None`: the units are fed by an
+    /// ideal supply and never limited.
+    pub energy: Option<hilrig_model::energy::EnergyParams>,
     /// The file this came from.
     pub source: Source,
 }
@@ -939,13 +956,19 @@ pub(crate) fn resolve(
 
     // [[host]], [rig] plant_host, [[unit]] host
     let hosts = crate::hosts::resolve_hosts(&mut c, &raw.host);
-    let unit_hosts: Vec<Option<&str>> = raw.unit.iter().map(|u| u.host.as_deref()).collect();
+    // A virtual unit has no process to place (its `host` is refused with the unit).
+    let unit_hosts: Vec<Option<&str>> = raw
+        .unit
+        .iter()
+        .map(|u| u.host.as_deref().filter(|_| u.backend != "virtual"))
+        .collect();
     let plant_host = crate::hosts::resolve_plant_host(
         &mut c,
         raw.rig.plant_host.as_deref(),
         &hosts,
         &unit_hosts,
     );
+    let energy = crate::energy::resolve_energy(&mut c, raw.energy.as_ref());
     if !c.errors.is_empty() {
         return Err(ConfigErrors(c.errors));
     }
@@ -969,6 +992,7 @@ pub(crate) fn resolve(
         limits,
         hosts,
         plant_host,
+        energy,
         source: Source {
             label: file.to_string(),
             text: text.to_string(),
@@ -1159,15 +1183,33 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
             Backend::Sim(resolve_stand(c, key, u, "inertia_kgm2", u.inertia_kgm2)?)
         }
         "can" => Backend::Can(crate::can::resolve_can(c, key, u, context)?),
+        "virtual" => {
+            refuse_virtual_keys(c, key, u);
+            // The stand's dyno is dropped: it is sized from the unit, never from `[unit.dyno]`
+            // (refused above), so no dyno rule can fail for it.
+            let stand = resolve_stand_with_dyno(
+                c,
+                key,
+                u,
+                "inertia_kgm2",
+                u.inertia_kgm2,
+                &crate::raw::RawDyno::default(),
+            )?;
+            Backend::Virtual(hilrig_stand::VirtualUnitParams::from_stand(&stand))
+        }
         other => {
             c.fail(
                 &k("backend"),
-                format!("'{other}' is not a backend: use \"sim\" or \"can\""),
+                format!("'{other}' is not a backend: use \"sim\", \"can\" or \"virtual\""),
             );
             return None;
         }
     };
-    let dyno_mode = match u.dyno.mode.as_deref() {
+    // A virtual unit has no process, dyno or link: those keys were refused, and its values are
+    // the defaults (unused), so a refused key is not reported twice.
+    let is_virtual = matches!(backend, Backend::Virtual(_));
+    let own = |given: Option<f64>| if is_virtual { None } else { given };
+    let dyno_mode = match u.dyno.mode.as_deref().filter(|_| !is_virtual) {
         None | Some("speed") => DynoMode::Speed,
         Some("torque") => DynoMode::Torque,
         Some(other) => {
@@ -1182,6 +1224,7 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
     let pu = match &backend {
         Backend::Sim(stand) => &stand.power_unit,
         Backend::Can(can) => &can.power_unit,
+        Backend::Virtual(v) => &v.power_unit,
     };
     let torque_limit_nm = c.num(
         &k("torque_limit_nm"),
@@ -1207,11 +1250,12 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
     };
     let stale_feedback_ticks = u
         .stale_feedback_ticks
+        .filter(|_| !is_virtual)
         .unwrap_or(context.stale_feedback_ticks);
     if stale_feedback_ticks == 0 {
         c.fail(&k("stale_feedback_ticks"), "must be at least 1 tick, got 0");
     }
-    let latency_budget_ticks = u.latency_budget_ticks.unwrap_or(0);
+    let latency_budget_ticks = u.latency_budget_ticks.filter(|_| !is_virtual).unwrap_or(0);
     if latency_budget_ticks >= stale_feedback_ticks {
         c.fail(
             &k("latency_budget_ticks"),
@@ -1224,7 +1268,7 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
     Some(Unit {
         torque_limit_nm,
         speed_limit_radps,
-        host: u.host.clone(),
+        host: u.host.clone().filter(|_| !is_virtual),
         latency_budget_ticks,
         stale_feedback_ticks,
         id: u.id.clone(),
@@ -1233,7 +1277,7 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
         dyno_mode,
         watchdog_s: c.num(
             &k("watchdog_s"),
-            u.watchdog_s,
+            own(u.watchdog_s),
             0.1,
             "s",
             "between 0.005 and 10 s",
@@ -1241,13 +1285,13 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
         ),
         safe_ramp_radps2: c.num(
             &k("safe_ramp_radps2"),
-            u.safe_ramp_radps2,
+            own(u.safe_ramp_radps2),
             200.0,
             "rad/s²",
             "> 0 rad/s²",
             |x| x > 0.0,
         ),
-        wake: match u.wake.as_deref() {
+        wake: match u.wake.as_deref().filter(|_| !is_virtual) {
             None | Some("event") => UnitWake::Event,
             Some("busy_poll") => UnitWake::BusyPoll,
             Some(other) => {
@@ -1259,11 +1303,96 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
             }
         },
         realtime: Realtime {
-            cpu: u.cpu,
-            fifo_priority: fifo_priority(c, &k("fifo_priority"), u.fifo_priority),
+            cpu: u.cpu.filter(|_| !is_virtual),
+            fifo_priority: fifo_priority(
+                c,
+                &k("fifo_priority"),
+                u.fifo_priority.filter(|_| !is_virtual),
+            ),
             lock_memory: context.lock_memory,
         },
     })
+}
+
+/// Refuses, each at its key, what means nothing for a unit the plant steps itself
+/// (`backend = "virtual"`): it has no stand (no dyno, no CAN), no process (no host, wake mode,
+/// CPU or priority, no watchdog or safe-state ramp) and no link to the plant (never late, never
+/// stale).
+fn refuse_virtual_keys(c: &mut Check, key: &str, u: &RawUnit) {
+    const NO_DYNO: &str = "a virtual unit has no stand and no dynamometer: the plant runs its \
+        power unit at the virtual wheel's speed; remove [unit.dyno] (or use \
+        backend = \"sim\" for a simulated stand with its dyno)";
+    const NO_PROCESS: &str = "a virtual unit has no process of its own: it steps inside the \
+        plant's tick, on the plant's thread ([timing] plant_cpu and \
+        plant_fifo_priority apply to it); remove this key";
+    const NO_LINK: &str = "a virtual unit answers inside the tick that commands it, so it is \
+        never late and never stale; remove this key";
+    let d = &u.dyno;
+    let refused: [(bool, &str, &str); 16] = [
+        (d.mode.is_some(), "dyno.mode", NO_DYNO),
+        (d.inertia_kgm2.is_some(), "dyno.inertia_kgm2", NO_DYNO),
+        (d.torque_max_nm.is_some(), "dyno.torque_max_nm", NO_DYNO),
+        (d.power_max_kw.is_some(), "dyno.power_max_kw", NO_DYNO),
+        (
+            d.torque_time_constant_s.is_some(),
+            "dyno.torque_time_constant_s",
+            NO_DYNO,
+        ),
+        (
+            d.speed_bandwidth_radps.is_some(),
+            "dyno.speed_bandwidth_radps",
+            NO_DYNO,
+        ),
+        (
+            u.can.is_some(),
+            "can",
+            "a virtual unit has no stand to reach over CAN: [unit.can] belongs to backend = \
+             \"can\"; remove it",
+        ),
+        (
+            u.rotor_inertia_kgm2.is_some(),
+            "rotor_inertia_kgm2",
+            "a virtual unit's rotor inertia is `inertia_kgm2`, as for backend = \"sim\" \
+             (`rotor_inertia_kgm2` is for backend = \"can\")",
+        ),
+        (
+            u.host.is_some(),
+            "host",
+            "a virtual unit runs inside the plant, on the plant's host: there is no process to \
+             place on another computer; remove `host` (or use backend = \"sim\" or \"can\" \
+             for a unit on a stand there)",
+        ),
+        (u.wake.is_some(), "wake", NO_PROCESS),
+        (u.cpu.is_some(), "cpu", NO_PROCESS),
+        (u.fifo_priority.is_some(), "fifo_priority", NO_PROCESS),
+        (
+            u.watchdog_s.is_some(),
+            "watchdog_s",
+            "a virtual unit has no process that could lose the plant: it steps inside the \
+             plant's tick and stops with it; remove `watchdog_s`",
+        ),
+        (
+            u.safe_ramp_radps2.is_some(),
+            "safe_ramp_radps2",
+            "a virtual unit has no dyno to ramp down in a safe state: at a torque-off its \
+             torque request goes to 0 inside the plant; remove `safe_ramp_radps2`",
+        ),
+        (
+            u.latency_budget_ticks.is_some(),
+            "latency_budget_ticks",
+            NO_LINK,
+        ),
+        (
+            u.stale_feedback_ticks.is_some(),
+            "stale_feedback_ticks",
+            NO_LINK,
+        ),
+    ];
+    for (given, field, reason) in refused {
+        if given {
+            c.fail(&format!("{key}.{field}"), reason);
+        }
+    }
 }
 
 /// The simulated stand of a unit (`backend = "sim"`, or `backend = "can"` with
@@ -1274,6 +1403,18 @@ pub(crate) fn resolve_stand(
     u: &RawUnit,
     inertia_key: &str,
     inertia_kgm2: Option<f64>,
+) -> Option<StandParams> {
+    resolve_stand_with_dyno(c, key, u, inertia_key, inertia_kgm2, &u.dyno)
+}
+
+/// [`resolve_stand`] with the dyno overrides `dy` instead of the unit's `[unit.dyno]`.
+fn resolve_stand_with_dyno(
+    c: &mut Check,
+    key: &str,
+    u: &RawUnit,
+    inertia_key: &str,
+    inertia_kgm2: Option<f64>,
+    dy: &crate::raw::RawDyno,
 ) -> Option<StandParams> {
     let k = |f: &str| format!("{key}.{f}");
     let induction = match u.model.as_deref() {
@@ -1339,7 +1480,6 @@ pub(crate) fn resolve_stand(
     } else {
         StandParams::for_power_unit(pu)
     };
-    let dy = &u.dyno;
     stand.dyno.inertia_kgm2 = c.num(
         &k("dyno.inertia_kgm2"),
         dy.inertia_kgm2,

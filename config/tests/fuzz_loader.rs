@@ -36,6 +36,13 @@ fn consistent(rig: &Rig) -> Result<(), TestCaseError> {
         prop_assert!(axle.unit.is_none_or(|u| u < rig.units.len()));
     }
     prop_assert!(rig.safety.stop_decel_mps2 > 0.0 && rig.safety.stop_decel_mps2 <= 15.0);
+    // The energy equipment is what the plant can build: the model's own validation passes.
+    if let Some(energy) = &rig.energy {
+        prop_assert!(energy.validate().is_ok(), "{:?}", energy);
+    }
+    for unit in rig.units.iter().filter(|u| u.is_virtual()) {
+        prop_assert!(unit.host.is_none() && unit.latency_budget_ticks == 0);
+    }
     for limit in &rig.limits {
         match limit.channel {
             Channel::Vehicle(_) => {}
@@ -170,10 +177,84 @@ fn mutate(text: &str, mutations: &[Mutation]) -> String {
     lines.join("\n")
 }
 
+/// A rig with virtual units and every `[energy]` table, so that mutations reach that code too.
+const VIRTUAL_HYBRID: &str = r#"
+[rig]
+name = "virtual-hybrid"
+rate_hz = 1000
+
+[vehicle]
+mass_kg = 24000.0
+
+[[axle]]
+id = "front"
+unit = "front"
+wheel_radius_m = 0.53
+inertia_kgm2 = 35.0
+gear_ratio = 5.0
+
+[[axle]]
+id = "rear"
+unit = "rear"
+wheel_radius_m = 0.53
+inertia_kgm2 = 35.0
+gear_ratio = 5.0
+
+[[unit]]
+id = "front"
+backend = "virtual"
+model = "induction"
+
+[[unit]]
+id = "rear"
+backend = "virtual"
+peak_torque_nm = 1900.0
+max_power_kw = 170.0
+max_speed_rpm = 2600.0
+inertia_kgm2 = 1.5
+
+[energy]
+preset = "truck_6x6_hybrid"
+dispatch = "power_flow"
+
+[energy.genset]
+max_power_kw = 370.0
+time_constant_s = 0.8
+bsfc_g_per_kwh = 200.0
+generator_efficiency = 0.95
+
+[energy.dc_link]
+capacitance_mf = 6.0
+nominal_voltage_v = 750.0
+min_voltage_v = 600.0
+max_voltage_v = 900.0
+
+[energy.storage]
+kind = "supercap"
+capacitance_f = 15.75
+esr_ohm = 0.072
+min_voltage_v = 250.0
+max_voltage_v = 500.0
+initial_voltage_v = 400.0
+target_voltage_v = 400.0
+max_current_a = 500.0
+max_power_kw = 200.0
+
+[energy.brake_resistor]
+resistance_ohm = 1.3
+max_power_kw = 510.0
+threshold_voltage_v = 820.0
+
+[energy.power_flow]
+voltage_time_constant_s = 0.02
+storage_recharge_time_constant_s = 30.0
+"#;
+
 fn builtin_text() -> impl Strategy<Value = &'static str> {
     prop_oneof![
         3 => Just(BUILTIN_RIGS[0].1),
         1 => prop::sample::select(BUILTIN_RIGS).prop_map(|(_, text)| text),
+        1 => Just(VIRTUAL_HYBRID),
     ]
 }
 
@@ -246,6 +327,9 @@ const SECTIONS: &[(&str, &[&str])] = &[
             "safe_ramp_radps2",
             "torque_limit_nm",
             "speed_limit_rpm",
+            "host",
+            "latency_budget_ticks",
+            "stale_feedback_ticks",
         ],
     ),
     (
@@ -317,6 +401,65 @@ const SECTIONS: &[(&str, &[&str])] = &[
             "on_unit_lost",
         ],
     ),
+    ("[energy]", &["preset", "dispatch"]),
+    (
+        "[energy.genset]",
+        &[
+            "max_power_kw",
+            "time_constant_s",
+            "bsfc_g_per_kwh",
+            "generator_efficiency",
+        ],
+    ),
+    (
+        "[energy.dc_link]",
+        &[
+            "capacitance_mf",
+            "nominal_voltage_v",
+            "min_voltage_v",
+            "max_voltage_v",
+        ],
+    ),
+    (
+        "[energy.storage]",
+        &[
+            "kind",
+            "capacity_ah",
+            "ocv_empty_v",
+            "ocv_full_v",
+            "internal_resistance_ohm",
+            "soc_min",
+            "soc_max",
+            "initial_soc",
+            "target_soc",
+            "max_discharge_power_kw",
+            "max_charge_power_kw",
+            "capacitance_f",
+            "esr_ohm",
+            "min_voltage_v",
+            "max_voltage_v",
+            "initial_voltage_v",
+            "target_voltage_v",
+            "max_power_kw",
+            "max_current_a",
+        ],
+    ),
+    (
+        "[energy.brake_resistor]",
+        &[
+            "kind",
+            "resistance_ohm",
+            "max_power_kw",
+            "threshold_voltage_v",
+        ],
+    ),
+    (
+        "[energy.power_flow]",
+        &[
+            "voltage_time_constant_s",
+            "storage_recharge_time_constant_s",
+        ],
+    ),
     (
         "[[limit]]",
         &[
@@ -339,6 +482,17 @@ const WORDS: &[&str] = &[
     "awd-car",
     "sim",
     "can",
+    "virtual",
+    "truck_6x6",
+    "truck_6x6_hybrid",
+    "mining_dump_truck",
+    "power_flow",
+    "open_loop",
+    "battery",
+    "supercap",
+    "resistor",
+    "none",
+    "stand-b",
     "lockstep",
     "realtime",
     "warn",
@@ -445,6 +599,7 @@ fn value() -> impl Strategy<Value = String> {
 fn typed_value(key: &'static str) -> BoxedStrategy<String> {
     const INTEGERS: &[&str] = &[
         "stale_feedback_ticks",
+        "latency_budget_ticks",
         "overrun_limit",
         "spin_us",
         "plant_cpu",
@@ -471,6 +626,10 @@ fn typed_value(key: &'static str) -> BoxedStrategy<String> {
         "interface",
         "dbc",
         "tyre",
+        "host",
+        "preset",
+        "dispatch",
+        "kind",
     ];
     let right = if INTEGERS.contains(&key) {
         prop_oneof![
@@ -576,7 +735,11 @@ fn car_extension() -> impl Strategy<Value = String> {
     let appendable: Vec<usize> = SECTIONS
         .iter()
         .enumerate()
-        .filter(|(_, (h, _))| h.starts_with("[[") || ["[timing]", "[safety]", "[road]"].contains(h))
+        .filter(|(_, (h, _))| {
+            h.starts_with("[[")
+                || h.starts_with("[energy")
+                || ["[timing]", "[safety]", "[road]"].contains(h)
+        })
         .map(|(i, _)| i)
         .collect();
     prop::collection::vec(prop::sample::select(appendable), 1..5)
@@ -669,6 +832,17 @@ proptest! {
         );
         check(&pedal_car)?;
     }
+}
+
+#[test]
+fn the_virtual_hybrid_loads_as_the_preset() {
+    // The mutation base is a valid rig (else its mutations would only test refusals).
+    let rig = parse(VIRTUAL_HYBRID, LABEL, None).unwrap();
+    assert!(rig.units.iter().all(|u| u.is_virtual()));
+    assert_eq!(
+        rig.energy,
+        Some(hilrig_model::energy::EnergyParams::truck_6x6_hybrid())
+    );
 }
 
 #[test]

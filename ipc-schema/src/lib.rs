@@ -30,7 +30,7 @@ pub use services::*;
 
 /// Version of every type in this crate; part of each unit's hello and of the rig description,
 /// so a unit built from another schema is refused with a message that names both versions.
-pub const SCHEMA_VERSION: u32 = 3;
+pub const SCHEMA_VERSION: u32 = 4;
 
 /// Most axles a rig can have (a fixed bound keeps every message fixed-size).
 pub const MAX_AXLES: usize = 8;

@@ -69,8 +69,8 @@ impl RigState {
 ///
 /// Also published for undriven axles (nobody listens but loggers), so every axle's wheel state
 /// is recorded the same way.
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleCommand/v3")]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::AxleCommand/v4")]
 #[repr(C)]
 pub struct AxleCommand {
     /// Tick this command belongs to; the unit echoes it in its feedback.
@@ -113,6 +113,38 @@ pub struct AxleCommand {
     pub dyno_mode: u32,
     /// Zero; keeps the layout explicit.
     pub reserved: u32,
+    /// Symmetric limit on the power unit's torque from the DC link's power-flow controller,
+    /// N·m (≥ 0; caps motoring and regenerating alike): the source cannot supply (or the link
+    /// absorb) what the unit's request needs this tick. `+∞` (recorded as `null`): not
+    /// limited, which is every tick of a rig without `[energy]` equipment.
+    pub pu_torque_limit_nm: f64,
+}
+
+impl Default for AxleCommand {
+    /// Every field 0 (tick 0, state idle, no pedal), except the torque limit: not limited.
+    fn default() -> Self {
+        AxleCommand {
+            tick: 0,
+            time_s: 0.0,
+            rig_state: 0,
+            axle_index: 0,
+            shaft_speed_setpoint_radps: 0.0,
+            shaft_accel_setpoint_radps2: 0.0,
+            pedal: 0.0,
+            regen: 0.0,
+            brake: 0.0,
+            omega_radps: 0.0,
+            slip: 0.0,
+            fx_n: 0.0,
+            fz_n: 0.0,
+            brake_torque_nm: 0.0,
+            shaft_torque_used_nm: 0.0,
+            dyno_torque_setpoint_nm: 0.0,
+            dyno_mode: 0,
+            reserved: 0,
+            pu_torque_limit_nm: f64::INFINITY,
+        }
+    }
 }
 
 /// Values of [`AxleCommand::dyno_mode`].
@@ -140,8 +172,8 @@ pub mod unit_status {
 /// One unit → plant, every tick it received a command: blackboard `hilrig/<rig>/axle/<axle>/answer`.
 /// The plant republishes what it consumed each tick on `hilrig/<rig>/axle/<axle>/feedback` for
 /// loggers, with [`AxleFeedback::consumed_tick`] set.
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleFeedback/v3")]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::AxleFeedback/v4")]
 #[repr(C)]
 pub struct AxleFeedback {
     /// The command tick this answers (the plant checks freshness with it).
@@ -169,6 +201,11 @@ pub struct AxleFeedback {
     pub dyno_energy_absorbed_j: f64,
     /// Energy the dyno delivered to the shaft since the unit started, J.
     pub dyno_energy_motoring_j: f64,
+    /// Electrical power the power unit drew from its supply over the tick, W (positive drawn,
+    /// negative returned): measured by a power analyser, or a simulated unit's model. NaN when
+    /// the unit does not know it; the plant then estimates it from `pu_torque_nm`, the shaft
+    /// speed and the unit's efficiency.
+    pub pu_electrical_power_w: f64,
     /// `CLOCK_MONOTONIC` when the unit published this answer, ns (same clock as the plant's on
     /// one machine: the plant's loop round-trip measurement).
     pub answered_ns: u64,
@@ -178,9 +215,32 @@ pub struct AxleFeedback {
     pub consumed_tick: u64,
 }
 
+impl Default for AxleFeedback {
+    /// Every field 0, except the electrical power: not known (NaN).
+    fn default() -> Self {
+        AxleFeedback {
+            tick_echo: 0,
+            status: 0,
+            unit_index: 0,
+            shaft_speed_radps: 0.0,
+            shaft_torque_nm: 0.0,
+            shaft_accel_radps2: 0.0,
+            shaft_speed_setpoint_radps: 0.0,
+            pu_torque_request_nm: 0.0,
+            pu_torque_nm: 0.0,
+            dyno_torque_nm: 0.0,
+            dyno_energy_absorbed_j: 0.0,
+            dyno_energy_motoring_j: 0.0,
+            pu_electrical_power_w: f64::NAN,
+            answered_ns: 0,
+            consumed_tick: 0,
+        }
+    }
+}
+
 /// Plant → loggers, every tick. Service `hilrig/<rig>/plant/state`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantState/v3")]
+#[type_name("hilrig::PlantState/v4")]
 #[repr(C)]
 pub struct PlantState {
     /// Tick number, from 0.
@@ -214,7 +274,7 @@ pub struct PlantState {
 /// A unit → plant, once at start and whenever it (re)starts. Service
 /// `hilrig/<rig>/unit/<unit>/hello`, history 1.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::UnitHello/v3")]
+#[type_name("hilrig::UnitHello/v4")]
 #[repr(C)]
 pub struct UnitHello {
     /// The unit's id, as in the config.
@@ -244,7 +304,7 @@ pub struct AxleInfo {
 /// Plant → anyone, history 1: what this rig is, so a logger attaching later discovers the axles
 /// and units from the plant itself instead of guessing. Service `hilrig/<rig>/rig`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigDescription/v3")]
+#[type_name("hilrig::RigDescription/v4")]
 #[repr(C)]
 pub struct RigDescription {
     /// Rig name.
@@ -267,7 +327,7 @@ pub struct RigDescription {
 
 /// Plant → anyone, on every state change, history 1. Service `hilrig/<rig>/status`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigStatus/v3")]
+#[type_name("hilrig::RigStatus/v4")]
 #[repr(C)]
 pub struct RigStatus {
     /// [`RigState::to_wire`].
@@ -288,7 +348,7 @@ pub struct RigStatus {
 /// lockstep runs as fast as its processes allow, and a recording of a lockstep run must hold
 /// every tick to be bit-for-bit repeatable. In realtime mode nothing waits for any logger.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::LoggerProgress/v3")]
+#[type_name("hilrig::LoggerProgress/v4")]
 #[repr(C)]
 pub struct LoggerProgress {
     /// Highest plant tick whose state the logger has received, or `u64::MAX` before the first.
@@ -303,7 +363,7 @@ pub struct LoggerProgress {
 /// Percentiles are computed at the end of the run (they walk the histogram); this carries the
 /// counters and the maxima so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantTiming/v3")]
+#[type_name("hilrig::PlantTiming/v4")]
 #[repr(C)]
 pub struct PlantTiming {
     /// Tick at which these counters were taken.
@@ -320,6 +380,56 @@ pub struct PlantTiming {
     pub compute_max_ns: u64,
     /// Largest loop round trip so far, ns.
     pub round_trip_max_ns: u64,
+}
+
+/// Plant → loggers, every tick of a rig with `[energy]` equipment: the DC circuit (genset, DC
+/// link, storage, brake resistor) and the power-flow controller's limits. Service
+/// `hilrig/<rig>/plant/energy`. Powers are means over the tick; the energies are the run's
+/// books so far, so a recording's last sample is its energy balance.
+///
+/// Signs: unit power positive drawn from the link; storage power positive discharging into it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("hilrig::PlantEnergy/v4")]
+#[repr(C)]
+pub struct PlantEnergy {
+    /// Tick number.
+    pub tick: u64,
+    /// Simulated time at the end of the tick, s.
+    pub time_s: f64,
+    /// DC link voltage, V.
+    pub dc_link_voltage_v: f64,
+    /// The genset's power command, W.
+    pub genset_command_w: f64,
+    /// Electrical power the genset delivered to the link, W.
+    pub genset_power_w: f64,
+    /// Fuel power burnt, W (lower heating value).
+    pub fuel_power_w: f64,
+    /// Storage power at its terminals, W (positive discharging; 0 without storage).
+    pub storage_power_w: f64,
+    /// Storage state of charge 0..1 (NaN without storage).
+    pub storage_soc: f64,
+    /// Power the brake resistor dissipated, W.
+    pub brake_resistor_power_w: f64,
+    /// Net electrical power of all units, W (positive drawn).
+    pub units_power_w: f64,
+    /// Electrical power of each unit, W, by unit index (positive drawn).
+    pub unit_power_w: [f64; MAX_AXLES],
+    /// Share of their demand the motoring units may draw for the next tick, 0..1 (1 = free).
+    pub motoring_scale: f64,
+    /// Share of their demand the regenerating units may return for the next tick, 0..1.
+    pub generating_scale: f64,
+    /// Fuel energy burnt so far, J.
+    pub fuel_j: f64,
+    /// Energy delivered to the units so far, J.
+    pub delivered_j: f64,
+    /// Energy the units returned so far, J.
+    pub recuperated_j: f64,
+    /// Change of stored energy (link and storage) so far, J.
+    pub stored_j: f64,
+    /// Energy dissipated so far (genset losses, storage losses, brake resistor), J.
+    pub dissipated_j: f64,
+    /// Energy the units drew from an empty link so far, J (0 unless it collapsed).
+    pub unserved_j: f64,
 }
 
 /// Text of a [`RigEvent`]'s reason or a control response, bytes.
@@ -370,7 +480,7 @@ pub mod reaction {
 /// `hilrig/<rig>/events`. Recorded, so the samples before and after the event are in the same
 /// file; state changes themselves are on [`RigStatus`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigEvent/v3")]
+#[type_name("hilrig::RigEvent/v4")]
 #[repr(C)]
 pub struct RigEvent {
     /// Tick at which it was seen.
@@ -407,7 +517,7 @@ pub mod control_command {
 
 /// Anyone → plant, request-response service `hilrig/<rig>/control` (`hilrig stop`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::ControlRequest/v3")]
+#[type_name("hilrig::ControlRequest/v4")]
 #[repr(C)]
 pub struct ControlRequest {
     /// [`control_command`].
@@ -420,7 +530,7 @@ pub struct ControlRequest {
 
 /// Plant → the requester of a [`ControlRequest`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::ControlResponse/v3")]
+#[type_name("hilrig::ControlResponse/v4")]
 #[repr(C)]
 pub struct ControlResponse {
     /// 1 when the plant took the request, 0 when it refused it (see `message`).

@@ -27,8 +27,8 @@
 //! `axle/<axle>/command` and `axle/<axle>/feedback` from a side thread, off its hard-timed path.
 
 use crate::{
-    AxleCommand, AxleFeedback, ControlRequest, ControlResponse, LoggerProgress, PlantState,
-    PlantTiming, RigDescription, RigEvent, RigStatus, UnitHello,
+    AxleCommand, AxleFeedback, ControlRequest, ControlResponse, LoggerProgress, PlantEnergy,
+    PlantState, PlantTiming, RigDescription, RigEvent, RigStatus, UnitHello,
 };
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::blackboard::{BlackboardCreateError, BlackboardOpenError};
@@ -307,6 +307,12 @@ impl<'node> RigServices<'node> {
     /// `hilrig/<rig>/plant/timing`: live timing counters, 10 Hz. Publisher: the plant.
     pub fn plant_timing(&self) -> Result<PubSub<PlantTiming>, OpenError> {
         self.pubsub("plant/timing", 1)
+    }
+
+    /// `hilrig/<rig>/plant/energy`: the DC circuit and its books, every tick of a rig with
+    /// `[energy]` equipment. Publisher: the plant (its side thread).
+    pub fn plant_energy(&self) -> Result<PubSub<PlantEnergy>, OpenError> {
+        self.pubsub("plant/energy", 1)
     }
 
     /// `hilrig/<rig>/axle/<axle>/command`: setpoint and wheel state, every tick, for loggers.

@@ -258,6 +258,7 @@ fields!(AxleCommand {
     dyno_torque_setpoint_nm,
     dyno_mode,
     reserved,
+    pu_torque_limit_nm,
 });
 
 fields!(AxleFeedback {
@@ -273,6 +274,7 @@ fields!(AxleFeedback {
     dyno_torque_nm,
     dyno_energy_absorbed_j,
     dyno_energy_motoring_j,
+    pu_electrical_power_w,
     answered_ns,
     consumed_tick,
 });

@@ -127,13 +127,32 @@ const HILL_18: SegmentTable = &[
     (2.0, 0.0, 0.0),    // standstill
 ];
 
+/// "haul-18": a loaded mining dump truck's haul over a ridge: up an 18 % ramp at the crawl a
+/// diesel-electric truck of its class climbs at (8 km/h on ≈ 1 MW at the wheels, 237 t), over
+/// the crest, and down the 18 % on the other side at 15 km/h, braked electrically (the driver's
+/// brake goes to the traction motors as regeneration when `[driver] regen_share` says so).
+/// 118 s, 0.4 km.
+const HAUL_18: SegmentTable = &[
+    (2.0, 0.0, 0.0),     // standstill
+    (8.0, 8.0, 0.0),     // launch (0.28 m/s²)
+    (6.0, 8.0, 0.18),    // grade ramps up (3 %/s)
+    (30.0, 8.0, 0.18),   // climb
+    (6.0, 8.0, 0.0),     // crest
+    (6.0, 10.0, -0.18),  // over the top
+    (6.0, 15.0, -0.18),  // let it roll up to descent speed
+    (34.0, 15.0, -0.18), // descend on electric braking
+    (6.0, 15.0, 0.0),    // back to the flat
+    (12.0, 0.0, 0.0),    // stop (0.35 m/s²)
+    (2.0, 0.0, 0.0),     // standstill
+];
+
 const KMH_TO_MPS: f64 = 1.0 / 3.6;
 const MPH_TO_MPS: f64 = 0.44704;
 
 impl Cycle {
     /// Names accepted by [`Cycle::builtin`].
     pub const BUILTIN_NAMES: &'static [&'static str] =
-        &["hilrig-default", "accel-brake", "hill-18"];
+        &["hilrig-default", "accel-brake", "hill-18", "haul-18"];
 
     /// A cycle from `(time_s, speed_mps, grade)` points: at least 2, times finite, ≥ 0 and
     /// strictly increasing, speeds finite and ≥ 0, grades finite.
@@ -227,6 +246,7 @@ impl Cycle {
             "hilrig-default" => HILRIG_DEFAULT,
             "accel-brake" => ACCEL_BRAKE,
             "hill-18" => HILL_18,
+            "haul-18" => HAUL_18,
             _ => return None,
         };
         let mut points = Vec::with_capacity(table.len() + 1);

@@ -2,13 +2,30 @@
 //! dyno process, and checks that it computes what was recorded, bit for bit.
 //!
 //! Why: a problem seen on the rig must be reproducible at a desk. The recording holds every
-//! answer the plant consumed, tick by tick (`/axle/<axle>/feedback` with its `consumed_tick`),
-//! the config text, and every command and state the plant computed from them. Replay builds the
-//! plant's own tick computation ([`hilrig_plant::core::PlantCore`], the code the plant process
-//! runs) from the recorded config and feeds it those answers; every command and state it
+//! answer the plant consumed, tick by tick (`/axle/<axle>/feedback` with its `consumed_tick`,
+//! a virtual unit's as a stand's), the config text, and every command and state the plant
+//! computed from them. Replay builds the plant's own tick computation
+//! ([`hilrig_plant::core::PlantCore`], the code the plant process runs) from the recorded config
+//! and feeds it those answers (their shaft torque, speed and acceleration, and the electrical
+//! power each unit drew, [`hilrig_plant::core::unit_electrical_power_w`]); every value it
 //! computes must equal the recorded one exactly (floats are recorded in shortest round-trip
-//! form, so equal means equal bits). The first difference is reported with its tick, topic and
-//! field — where a changed model, a changed build or an altered recording shows itself.
+//! form, so equal means equal bits; a recorded `null` matches any non-finite value). The first
+//! difference is reported with its tick, topic and field — where a changed model, a changed
+//! build or an altered recording shows itself.
+//!
+//! Compared, every tick, in this order:
+//! - `/plant/state`: time, speed, distance, acceleration, grade, pedals and target speed;
+//! - `/plant/energy` (rigs with `[energy]` equipment): the DC circuit — time, link voltage,
+//!   genset command and power, fuel power, storage power and state of charge, brake-resistor
+//!   power, the units' net power and each unit's (`unit_power_w_<unit index>`, the rig's units
+//!   only), the power-flow controller's motoring and generating scales, and the energy books
+//!   (fuel, delivered, recuperated, stored, dissipated, unserved). Before the commands: the
+//!   torque limits the commands carry come from it;
+//! - `/axle/<axle>/command`, per axle: the setpoints, pedals, wheel and tyre values, torques,
+//!   the dyno mode and the power unit's torque limit (`pu_torque_limit_nm`, `null` = none).
+//!
+//! A tick without its energy sample or command is a broken recording (an error, not a
+//! difference), and so are energy samples from a rig whose config has no `[energy]`.
 //!
 //! What the plant decided from the clock and from supervision is taken from the recording as
 //! input, not recomputed: whether an answer was on time (its echo is the previous tick), and
@@ -16,10 +33,10 @@
 //! status says it did).
 
 use hilrig_config::Rig;
-use hilrig_ipc_schema::{AxleFeedback, MAX_AXLES, RigState};
+use hilrig_ipc_schema::{AxleFeedback, MAX_AXLES, MAX_UNITS, PlantEnergy, RigState};
 use hilrig_model::AxleInput;
-use hilrig_plant::core::{PlantCore, StopRamp, TickOutput, apply_answer};
-use hilrig_report::recording::{Recording, Table, command_topic, feedback_topic};
+use hilrig_plant::core::{PlantCore, StopRamp, TickOutput, apply_answer, unit_electrical_power_w};
+use hilrig_report::recording::{Recording, TOPIC_ENERGY, Table, command_topic, feedback_topic};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -33,9 +50,9 @@ pub struct ReplayError(pub String);
 pub struct Difference {
     /// Plant tick.
     pub tick: u64,
-    /// Recorded topic (`/axle/front/command`, `/plant/state`).
+    /// Recorded topic (`/axle/front/command`, `/plant/state`, `/plant/energy`).
     pub topic: String,
-    /// Field.
+    /// Field (`unit_power_w_2`: element 2 of an array field).
     pub field: String,
     /// What the recording holds (NaN for a recorded `null`).
     pub recorded: f64,
@@ -70,6 +87,7 @@ const COMMAND_FIELDS: &[&str] = &[
     "shaft_torque_used_nm",
     "dyno_torque_setpoint_nm",
     "dyno_mode",
+    "pu_torque_limit_nm",
 ];
 const STATE_FIELDS: &[&str] = &[
     "time_s",
@@ -80,6 +98,27 @@ const STATE_FIELDS: &[&str] = &[
     "pedal",
     "brake",
     "target_speed_mps",
+];
+
+/// Fields compared per energy sample (then `unit_power_w_<i>` for each of the rig's units).
+const ENERGY_FIELDS: &[&str] = &[
+    "time_s",
+    "dc_link_voltage_v",
+    "genset_command_w",
+    "genset_power_w",
+    "fuel_power_w",
+    "storage_power_w",
+    "storage_soc",
+    "brake_resistor_power_w",
+    "units_power_w",
+    "motoring_scale",
+    "generating_scale",
+    "fuel_j",
+    "delivered_j",
+    "recuperated_j",
+    "stored_j",
+    "dissipated_j",
+    "unserved_j",
 ];
 
 /// Row index per tick of a table with a tick column.
@@ -123,6 +162,7 @@ fn command_value(c: &hilrig_ipc_schema::AxleCommand, field: &str) -> f64 {
         "shaft_torque_used_nm" => c.shaft_torque_used_nm,
         "dyno_torque_setpoint_nm" => c.dyno_torque_setpoint_nm,
         "dyno_mode" => f64::from(c.dyno_mode),
+        "pu_torque_limit_nm" => c.pu_torque_limit_nm,
         _ => f64::NAN,
     }
 }
@@ -137,6 +177,29 @@ fn state_value(s: &hilrig_ipc_schema::PlantState, field: &str) -> f64 {
         "pedal" => s.pedal,
         "brake" => s.brake,
         "target_speed_mps" => s.target_speed_mps,
+        _ => f64::NAN,
+    }
+}
+
+fn energy_value(e: &PlantEnergy, field: &str) -> f64 {
+    match field {
+        "time_s" => e.time_s,
+        "dc_link_voltage_v" => e.dc_link_voltage_v,
+        "genset_command_w" => e.genset_command_w,
+        "genset_power_w" => e.genset_power_w,
+        "fuel_power_w" => e.fuel_power_w,
+        "storage_power_w" => e.storage_power_w,
+        "storage_soc" => e.storage_soc,
+        "brake_resistor_power_w" => e.brake_resistor_power_w,
+        "units_power_w" => e.units_power_w,
+        "motoring_scale" => e.motoring_scale,
+        "generating_scale" => e.generating_scale,
+        "fuel_j" => e.fuel_j,
+        "delivered_j" => e.delivered_j,
+        "recuperated_j" => e.recuperated_j,
+        "stored_j" => e.stored_j,
+        "dissipated_j" => e.dissipated_j,
+        "unserved_j" => e.unserved_j,
         _ => f64::NAN,
     }
 }
@@ -204,6 +267,35 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
         let t = table(&feedback_topic(&rig.axles[unit.axle].id))?;
         feedback.push((t, rows_by(t, "consumed_tick")?));
     }
+    // The DC circuit: every tick of a rig with `[energy]`, none without (the logger records the
+    // topic on every rig, empty without `[energy]`).
+    let label = &rig.source.label;
+    let energy = match (&rig.energy, rec.table(TOPIC_ENERGY)) {
+        (Some(_), None) => {
+            return Err(ReplayError(format!(
+                "{shown}: no {TOPIC_ENERGY} topic, but {label} has [energy] equipment: replay \
+                 needs the config the run used"
+            )));
+        }
+        (Some(_), Some(t)) if t.is_empty() => {
+            return Err(ReplayError(format!(
+                "{shown}: {TOPIC_ENERGY} holds no samples, but {label} has [energy] equipment: \
+                 replay needs the config the run used"
+            )));
+        }
+        (Some(_), Some(t)) => Some((t, rows_by(t, "tick")?)),
+        (None, Some(t)) if !t.is_empty() => {
+            return Err(ReplayError(format!(
+                "{shown}: {TOPIC_ENERGY} holds {} samples of a DC circuit, but {label} has no \
+                 [energy] equipment: replay needs the config the run used",
+                t.len()
+            )));
+        }
+        (None, _) => None,
+    };
+    let unit_power_fields: Vec<String> = (0..rig.units.len())
+        .map(|ui| format!("unit_power_w_{ui}"))
+        .collect();
     // Where a controlled stop began: the first `stopping` status.
     let stop_at_s = rec.table("/rig/status").and_then(|t| {
         let states = t.numbers("state")?;
@@ -227,6 +319,7 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
         shaft_speed_radps: f64::NAN,
         ..AxleInput::default()
     }; MAX_AXLES];
+    let mut unit_power_w = [0.0; MAX_UNITS];
     let mut ramp: Option<StopRamp> = None;
     let mut speed_at_stop: Option<f64> = None;
     let mut compared = 0u64;
@@ -246,11 +339,13 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
                 shaft_torque_nm: number(t, "shaft_torque_nm", row),
                 shaft_speed_radps: number(t, "shaft_speed_radps", row),
                 shaft_accel_radps2: number(t, "shaft_accel_radps2", row),
+                pu_electrical_power_w: number(t, "pu_electrical_power_w", row),
                 consumed_tick: tick,
                 ..AxleFeedback::default()
             });
             let on_time = answer.is_some_and(|a| a.tick_echo + 1 == tick);
             apply_answer(&mut inputs[unit.axle], answer.as_ref(), on_time);
+            unit_power_w[ui] = unit_electrical_power_w(unit, answer.as_ref());
         }
         let state_row = state_rows[&tick];
         let rig_state = commands
@@ -268,6 +363,7 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
             &rig,
             tick,
             &mut inputs,
+            &unit_power_w,
             rig_state,
             ramp.filter(|_| rig_state == RigState::Stopping),
             number(states, "deadline_misses", state_row) as u64,
@@ -283,6 +379,11 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
                 replayed,
             })
         };
+        let found = |compared: u64, d: Difference| ReplayReport {
+            ticks: tick + 1,
+            values_compared: compared,
+            first_difference: Some(d),
+        };
         for field in STATE_FIELDS {
             compared += 1;
             if let Some(d) = differ(
@@ -291,11 +392,36 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
                 number(states, field, state_row),
                 state_value(&out.state, field),
             ) {
-                return Ok(ReplayReport {
-                    ticks: tick + 1,
-                    values_compared: compared,
-                    first_difference: Some(d),
-                });
+                return Ok(found(compared, d));
+            }
+        }
+        if let Some((t, rows)) = &energy {
+            let Some(&row) = rows.get(&tick) else {
+                return Err(ReplayError(format!(
+                    "{shown}: {} has no sample for tick {tick}",
+                    t.topic
+                )));
+            };
+            let Some(e) = &out.energy else {
+                return Err(ReplayError(format!(
+                    "{label}: the plant computed no DC circuit for tick {tick} although the rig \
+                     has [energy] equipment"
+                )));
+            };
+            let fields = ENERGY_FIELDS
+                .iter()
+                .map(|f| (*f, energy_value(e, f)))
+                .chain(
+                    unit_power_fields
+                        .iter()
+                        .zip(e.unit_power_w)
+                        .map(|(f, w)| (f.as_str(), w)),
+                );
+            for (field, replayed) in fields {
+                compared += 1;
+                if let Some(d) = differ(t.topic.clone(), field, number(t, field, row), replayed) {
+                    return Ok(found(compared, d));
+                }
             }
         }
         for (ai, (t, rows)) in commands.iter().enumerate() {
@@ -313,11 +439,7 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
                     number(t, field, row),
                     command_value(&out.commands[ai], field),
                 ) {
-                    return Ok(ReplayReport {
-                        ticks: tick + 1,
-                        values_compared: compared,
-                        first_difference: Some(d),
-                    });
+                    return Ok(found(compared, d));
                 }
             }
         }
@@ -328,3 +450,6 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
         first_difference: None,
     })
 }
+
+#[cfg(test)]
+mod tests;

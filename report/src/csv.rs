@@ -6,7 +6,9 @@
 //! `speed_mps` → `speed [m/s]`, `shaft_torque_nm` → `shaft_torque [N·m]`, `fz_n` → `fz [N]` —
 //! and a field without one (`pedal`, `slip`, `tick`, counts and codes) keeps its name. The
 //! messages' own `time_s` field is the log time (the logger logs each message at it) and is not
-//! repeated. Element `i` of an array field `late_feedback` is column `late_feedback_i`.
+//! repeated. Element `i` of an array field `late_feedback` is column `late_feedback_i`, with the
+//! array's unit if its name declares one: element `i` of `unit_power_w` (W) is
+//! `unit_power_i [W]`.
 //!
 //! Cells: numbers in Rust's shortest round-trip form (`0.1`, `6000`; −0 as `0`), an empty cell for a
 //! missing or non-finite value (JSON `null`); text quoted as RFC 4180 says (in double quotes
@@ -14,7 +16,7 @@
 //! doubled). Files are UTF-8 (units such as `m/s²`), lines end in `\n`. File names are the topic
 //! with `/` as `_` (`/axle/front/command` → `axle_front_command.csv`).
 
-use crate::recording::{Column, Recording, Table, Values, unit_of};
+use crate::recording::{Column, Recording, Table, Values, column_unit};
 use std::borrow::Cow;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -45,9 +47,10 @@ pub struct ExportError {
 /// Header of the log-time column.
 pub const TIME_HEADER: &str = "time [s]";
 
-/// The header cell of a field: `speed_mps` → `speed [m/s]`, `pedal` → `pedal`.
+/// The header cell of a field: `speed_mps` → `speed [m/s]`, `pedal` → `pedal`, an array's
+/// element `unit_power_w_2` → `unit_power_2 [W]`.
 pub fn header(field: &str) -> String {
-    match unit_of(field) {
+    match column_unit(field) {
         Some((stem, unit)) => format!("{stem} [{unit}]"),
         None => field.to_string(),
     }
@@ -228,6 +231,9 @@ mod tests {
         assert_eq!(header("wake_lateness_max_ns"), "wake_lateness_max [ns]");
         assert_eq!(header("pedal"), "pedal");
         assert_eq!(header("late_feedback_3"), "late_feedback_3");
+        assert_eq!(header("dc_link_voltage_v"), "dc_link_voltage [V]");
+        assert_eq!(header("unit_power_w_3"), "unit_power_3 [W]");
+        assert_eq!(header("storage_soc"), "storage_soc");
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! `hilrig report`: one self-contained HTML page about a run — the metrics table and SVG plots
-//! of what a test engineer checks after a cycle.
+//! of what a test engineer checks after a cycle, and for a rig with `[energy]` equipment an
+//! "Energy: DC circuit" section (the energy balance and the circuit's plots, [`crate::energy`]).
 //!
 //! Self-contained means the page loads nothing: styles are inline, plots are inline SVG
 //! ([`crate::svg`]), and the only script is the small inline check at the end. That check
@@ -7,6 +8,7 @@
 //! `getBBox`); it writes the results into the page (`data-rendered` on each plot and a JSON
 //! line in `#render-check`), so a headless browser's DOM dump proves the plots were drawn.
 
+use crate::energy::{self, EnergyMetrics};
 use crate::metrics::Metrics;
 use crate::recording::{
     FileEnd, Recording, TOPIC_STATE, TOPIC_TIMING, Table, command_topic, feedback_topic,
@@ -14,9 +16,14 @@ use crate::recording::{
 use crate::svg::{self, Plot, Series, escape};
 use std::fmt::Write;
 
-/// Ids of the plots a page of `rec` holds, in page order (what a check should find rendered).
+/// Ids of the plots a page of `rec` holds, in page order (what a check should find rendered):
+/// the [`plots`], then the DC circuit's ([`energy::plots`], rigs with `[energy]` only).
 pub fn plot_ids(rec: &Recording) -> Vec<String> {
-    plots(rec).into_iter().map(|p| p.id).collect()
+    plots(rec)
+        .into_iter()
+        .chain(energy::plots(rec))
+        .map(|p| p.id)
+        .collect()
 }
 
 fn column(table: Option<&Table>, name: &str) -> Vec<f64> {
@@ -372,6 +379,91 @@ fn row(html: &mut String, name: &str, value: &str) {
     );
 }
 
+/// The "Energy: DC circuit" section of a rig with `[energy]` equipment: the balance of the
+/// last `/plant/energy` sample, then the circuit's plots.
+fn energy_section(h: &mut String, e: &EnergyMetrics, plots: Vec<Plot>) {
+    h.push_str("<h2 id=\"dc-energy\">Energy: DC circuit</h2><table class=\"dc-energy\">");
+    row(
+        h,
+        "books of",
+        &escape(&format!(
+            "tick {}, {} s (the last of {} /plant/energy samples)",
+            e.last_tick.map_or("—".to_string(), |k| k.to_string()),
+            secs(e.last_time_s),
+            e.samples
+        )),
+    );
+    row(h, "fuel [kWh]", &opt(e.fuel_kwh, 4));
+    row(h, "fuel [kg]", &opt(e.fuel_kg, 4));
+    row(h, "delivered to the units [kWh]", &opt(e.delivered_kwh, 4));
+    row(
+        h,
+        "recuperated from the units [kWh]",
+        &opt(e.recuperated_kwh, 4),
+    );
+    row(
+        h,
+        "stored, change (DC link and storage) [kWh]",
+        &opt(e.stored_kwh, 4),
+    );
+    row(
+        h,
+        "dissipated (genset, storage, brake resistor) [kWh]",
+        &opt(e.dissipated_kwh, 4),
+    );
+    row(
+        h,
+        "unserved (drawn from an empty link) [kWh]",
+        &opt(e.unserved_kwh, 4),
+    );
+    row(h, "balance residual [J]", &opt(e.residual_j, 4));
+    row(
+        h,
+        "balance residual [% of delivered]",
+        &opt(e.residual_percent_of_delivered, 3),
+    );
+    let range = format!("{} … {}", opt(e.voltage_min_v, 4), opt(e.voltage_max_v, 4));
+    let range = match e.limits {
+        Some(l) => format!(
+            "{range} (limits {} … {}, nominal {})",
+            fmt_sig(l.min_voltage_v, 4),
+            fmt_sig(l.max_voltage_v, 4),
+            fmt_sig(l.nominal_voltage_v, 4)
+        ),
+        None => range,
+    };
+    row(h, "DC link voltage, lowest … highest [V]", &escape(&range));
+    row(
+        h,
+        "samples with the units limited: motoring / regenerating",
+        &format!(
+            "{} / {}",
+            e.motoring_limited_samples, e.generating_limited_samples
+        ),
+    );
+    h.push_str(
+        "</table><p class=\"meta\">Energies are the plant's books up to the last sample. \
+         Balance residual = fuel + recuperated + unserved − (delivered + stored + dissipated): \
+         0 to round-off when the books are consistent. Fuel mass at the lower heating value of \
+         diesel the genset model uses. Signs: unit power positive drawn from the link, storage \
+         power positive discharging into it.</p>",
+    );
+    for plot in plots {
+        figure(h, &plot);
+    }
+}
+
+/// One plot as a captioned figure.
+fn figure(h: &mut String, plot: &Plot) {
+    let _ = write!(
+        h,
+        "<figure id=\"plot-{}\"><figcaption>{}</figcaption>{}</figure>",
+        escape(&plot.id),
+        escape(&plot.title),
+        svg::render(plot)
+    );
+}
+
 /// The whole page.
 pub fn render(rec: &Recording, m: &Metrics) -> String {
     let info = &rec.info;
@@ -574,13 +666,11 @@ pub fn render(rec: &Recording, m: &Metrics) -> String {
     // plots
     h.push_str("<h2 id=\"plots\">Plots</h2>");
     for plot in plots(rec) {
-        let _ = write!(
-            h,
-            "<figure id=\"plot-{}\"><figcaption>{}</figcaption>{}</figure>",
-            escape(&plot.id),
-            escape(&plot.title),
-            svg::render(&plot)
-        );
+        figure(&mut h, &plot);
+    }
+
+    if let Some(e) = &m.energy {
+        energy_section(&mut h, e, energy::plots(rec));
     }
 
     // status timeline and the recording itself

@@ -5,13 +5,15 @@
 //! truncated file (logger killed) still yields every complete chunk — into typed per-topic
 //! tables; replay and identification tools are meant to start there too. [`metrics`] computes
 //! the figures `summary.json` also gives (speed error, shaft energy, missed periods, faults)
-//! from the recording alone; [`svg`] draws decimated line plots; [`html`] lays out the page;
+//! from the recording alone, and [`energy`] the DC circuit's balance of a rig with `[energy]`
+//! equipment; [`svg`] draws decimated line plots; [`html`] lays out the page;
 //! [`csv`] writes the tables.
 //!
 //! The `hilrig` command calls [`export_command`] and [`report_command`]: they print what they
 //! did and return a [`Failure`] that says which exit code applies.
 
 pub mod csv;
+pub mod energy;
 pub mod html;
 pub mod metrics;
 pub mod recording;
@@ -131,6 +133,19 @@ pub fn report_command(input: &Path, dir: &Path) -> Result<ReportOutput, Failure>
                 a.axle
             );
         }
+    }
+    if let Some(e) = &m.energy {
+        let kwh = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4}"));
+        println!(
+            "  DC circuit: fuel {} kWh ({} kg), delivered {} kWh, recuperated {} kWh, \
+             balance residual {} % of delivered",
+            kwh(e.fuel_kwh),
+            e.fuel_kg.map_or("—".to_string(), |v| format!("{v:.4}")),
+            kwh(e.delivered_kwh),
+            kwh(e.recuperated_kwh),
+            e.residual_percent_of_delivered
+                .map_or("—".to_string(), |v| format!("{v:.3e}"))
+        );
     }
     println!(
         "  missed periods {}, faults {}",

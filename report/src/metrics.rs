@@ -13,7 +13,9 @@
 //!   answers lockstep collects after the last step are left out), positive (driving) and
 //!   negative (braking, regeneration)
 //!   summed apart; friction-brake energy Σ `brake_torque_nm` · |`omega_radps`| · Δt over the
-//!   axle's commands of running ticks.
+//!   axle's commands of running ticks;
+//! - the DC circuit's energy balance (rigs with `[energy]`): the books of the last
+//!   `/plant/energy` sample ([`crate::energy`]).
 
 use crate::recording::{
     Recording, TOPIC_STATE, TOPIC_STATUS, TOPIC_TIMING, Values, command_topic, feedback_topic,
@@ -127,6 +129,8 @@ pub struct Metrics {
     pub status: Vec<StatusEvent>,
     /// The status entries that are faults.
     pub faults: Vec<StatusEvent>,
+    /// The DC circuit's energy balance (`/plant/energy`); `None` for a rig without `[energy]`.
+    pub energy: Option<crate::energy::EnergyMetrics>,
 }
 
 /// What the recorded config says about the cycle.
@@ -393,5 +397,6 @@ pub fn compute(rec: &Recording) -> Metrics {
         },
         status,
         faults,
+        energy: crate::energy::compute(rec),
     }
 }

@@ -11,7 +11,8 @@
 //! its topic's [`Table`], in the order the schema lists them, numbers as `f64` (JSON `null`,
 //! which the logger writes for a non-finite float, reads as NaN), strings as text, and a numeric
 //! array `name: [a, b, …]` as columns `name_0`, `name_1`, …. Units come from the field names,
-//! the project's convention: `speed_mps` is in m/s, `shaft_torque_nm` in N·m ([`unit_of`]).
+//! the project's convention: `speed_mps` is in m/s, `shaft_torque_nm` in N·m ([`unit_of`]); an
+//! array's elements have the array's unit (`unit_power_w_2` is in W, [`column_unit`]).
 
 use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use std::borrow::Cow;
@@ -25,6 +26,10 @@ pub const TOPIC_STATE: &str = "/plant/state";
 pub const TOPIC_STATUS: &str = "/rig/status";
 /// Live timing counters (realtime runs only, 10 Hz).
 pub const TOPIC_TIMING: &str = "/plant/timing";
+/// The DC circuit (genset, DC link, storage, brake resistor, the units' electrical power and
+/// the energy books), every tick of a rig with `[energy]` equipment. The logger records the
+/// topic on every rig; without `[energy]` it has no messages.
+pub const TOPIC_ENERGY: &str = "/plant/energy";
 
 /// The command topic of an axle.
 pub fn command_topic(axle: &str) -> String {
@@ -245,7 +250,7 @@ impl Table {
         };
         self.columns.push(Column {
             name: name.to_string(),
-            unit: unit_of(name).map(|(_, u)| u),
+            unit: column_unit(name).map(|(_, u)| u),
             description: description.to_string(),
             values,
         });
@@ -625,6 +630,7 @@ const UNIT_SUFFIXES: &[(&str, &str)] = &[
     ("_kj", "kJ"),
     ("_j", "J"),
     ("_w", "W"),
+    ("_v", "V"),
     ("_ns", "ns"),
     ("_us", "µs"),
     ("_ms", "ms"),
@@ -646,6 +652,22 @@ pub fn unit_of(field: &str) -> Option<(&str, &'static str)> {
             .filter(|stem| !stem.is_empty())
             .map(|stem| (stem, *unit))
     })
+}
+
+/// The unit of a column, with the column's name without it: the field's ([`unit_of`]), or for
+/// element `i` of an array field (column `name_i`) the array's — `unit_power_w_3` →
+/// `("unit_power_3", "W")`, `dc_link_voltage_v` → `("dc_link_voltage", "V")`. `None` when
+/// neither declares one (`late_feedback_3`, `pedal`).
+pub fn column_unit(column: &str) -> Option<(Cow<'_, str>, &'static str)> {
+    if let Some((stem, unit)) = unit_of(column) {
+        return Some((Cow::Borrowed(stem), unit));
+    }
+    let (array, index) = column.rsplit_once('_')?;
+    if index.is_empty() || !index.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let (stem, unit) = unit_of(array)?;
+    Some((Cow::Owned(format!("{stem}_{index}")), unit))
 }
 
 /// One JSON value of a message field, as the tables keep it.
@@ -862,6 +884,21 @@ mod tests {
         assert_eq!(unit_of("pedal"), None);
         assert_eq!(unit_of("deadline_misses"), None);
         assert_eq!(unit_of("_s"), None);
+        assert_eq!(unit_of("dc_link_voltage_v"), Some(("dc_link_voltage", "V")));
+        assert_eq!(unit_of("storage_soc"), None);
+    }
+
+    #[test]
+    fn array_elements_have_the_array_unit() {
+        let unit = |c: &str| column_unit(c).map(|(stem, u)| (stem.into_owned(), u));
+        assert_eq!(unit("unit_power_w_3"), Some(("unit_power_3".into(), "W")));
+        assert_eq!(unit("unit_power_w_12"), Some(("unit_power_12".into(), "W")));
+        assert_eq!(unit("speed_mps"), Some(("speed".into(), "m/s")));
+        assert_eq!(unit("area_m2"), Some(("area".into(), "m²")));
+        assert_eq!(unit("late_feedback_3"), None);
+        assert_eq!(unit("unit_power_w_"), None);
+        assert_eq!(unit("w_3"), None);
+        assert_eq!(unit("motoring_scale"), None);
     }
 
     #[test]

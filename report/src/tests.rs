@@ -3,6 +3,7 @@
 //! compute by hand.
 
 use crate::csv;
+use crate::energy;
 use crate::html;
 use crate::metrics;
 use crate::recording::{FileEnd, OpenError, Recording};
@@ -109,6 +110,43 @@ fn config_text() -> String {
 /// Four ticks at 10 Hz of a two-axle rig: `front` driven by unit `fu`, `rear` undriven. The
 /// rig faults at 0.3 s. With `config`, the metadata carries a config text.
 fn synthetic(config: bool) -> Vec<u8> {
+    synthetic_with(config, None)
+}
+
+/// What `/plant/energy` a synthetic recording holds.
+#[derive(Clone, Copy, PartialEq)]
+enum EnergyData {
+    /// The channel, as a rig without `[energy]` leaves it: no message.
+    Empty,
+    /// The genset and brake resistor of `truck_6x6` (the config, with `config`, says so).
+    Diesel,
+    /// Also a storage, with a state of charge.
+    Hybrid,
+}
+
+/// The [`config_text`] with `[energy]` equipment (`preset`).
+fn energy_config_text(preset: &str) -> String {
+    let text = format!("{}\n[energy]\npreset = \"{preset}\"\n", config_text());
+    let rig = hilrig_config::parse(&text, "t", None).unwrap();
+    assert!(rig.energy.is_some());
+    text
+}
+
+/// Books of the synthetic DC circuit's last sample (tick 3), J: fuel 2 kWh, delivered 0.7 kWh,
+/// recuperated 0.1 kWh, stored −1800 J, nothing unserved, and the dissipation that leaves a
+/// residual of exactly 36 J.
+const LAST_BOOKS: [(&str, f64); 6] = [
+    ("fuel_j", 7.2e6),
+    ("delivered_j", 2.52e6),
+    ("recuperated_j", 0.36e6),
+    ("stored_j", -1800.0),
+    ("dissipated_j", 5_041_764.0),
+    ("unserved_j", 0.0),
+];
+
+/// As [`synthetic`], with `/plant/energy` as `energy` says (`None`: no such topic at all, as in
+/// a recording of an older logger).
+fn synthetic_with(config: bool, energy: Option<EnergyData>) -> Vec<u8> {
     let mut w = Writer::new(1 << 20);
     let number = "number";
     let integer = "integer";
@@ -175,7 +213,89 @@ fn synthetic(config: bool) -> Vec<u8> {
             ("consumed_tick", integer),
         ],
     );
-    let text = config_text();
+    if let Some(data) = energy {
+        let number = "number";
+        w.channel(
+            "/plant/energy",
+            "hilrig.PlantEnergy",
+            &[
+                ("tick", integer),
+                ("time_s", number),
+                ("dc_link_voltage_v", number),
+                ("genset_command_w", number),
+                ("genset_power_w", number),
+                ("fuel_power_w", number),
+                ("storage_power_w", number),
+                ("storage_soc", number),
+                ("brake_resistor_power_w", number),
+                ("units_power_w", number),
+                ("unit_power_w", "array"),
+                ("motoring_scale", number),
+                ("generating_scale", number),
+                ("fuel_j", number),
+                ("delivered_j", number),
+                ("recuperated_j", number),
+                ("stored_j", number),
+                ("dissipated_j", number),
+                ("unserved_j", number),
+            ],
+        );
+        if data != EnergyData::Empty {
+            let voltage = [750.0, 745.5, 760.0, 752.0];
+            let genset = [50e3, 80e3, 60e3, 10e3];
+            let storage = if data == EnergyData::Hybrid {
+                [0.0, 20e3, -30e3, -5e3]
+            } else {
+                [0.0; 4]
+            };
+            let soc = if data == EnergyData::Hybrid {
+                ["0.6", "0.59", "0.6", "0.61"]
+            } else {
+                ["null"; 4]
+            };
+            let resistor = [0.0, 0.0, 1000.0, 500.0];
+            let units = [[40e3, 10e3], [70e3, 25e3], [-20e3, -15e3], [5e3, 2.5e3]];
+            let motoring = [1.0, 0.8, 1.0, 1.0];
+            let generating = [1.0, 1.0, 1.0, 0.5];
+            for k in 0..4 {
+                let t = (k + 1) as f64 / RATE_HZ;
+                // Cumulative books: the earlier samples' are smaller, only the last one counts.
+                let books: Vec<String> = LAST_BOOKS
+                    .iter()
+                    .map(|(name, j)| format!("\"{name}\":{}", j * (k + 1) as f64 / 4.0))
+                    .collect();
+                w.message(
+                    "/plant/energy",
+                    t,
+                    &format!(
+                        "{{\"tick\":{k},\"time_s\":{t},\"dc_link_voltage_v\":{},\
+                         \"genset_command_w\":{},\"genset_power_w\":{},\"fuel_power_w\":{},\
+                         \"storage_power_w\":{},\"storage_soc\":{},\"brake_resistor_power_w\":{},\
+                         \"units_power_w\":{},\"unit_power_w\":[{},{},0,0,0,0,0,0],\
+                         \"motoring_scale\":{},\"generating_scale\":{},{}}}",
+                        voltage[k],
+                        genset[k] * 1.1,
+                        genset[k],
+                        genset[k] * 2.5,
+                        storage[k],
+                        soc[k],
+                        resistor[k],
+                        units[k][0] + units[k][1],
+                        units[k][0],
+                        units[k][1],
+                        motoring[k],
+                        generating[k],
+                        books.join(",")
+                    ),
+                );
+            }
+        }
+    }
+    let text = match energy {
+        Some(EnergyData::Hybrid) => energy_config_text("truck_6x6_hybrid"),
+        Some(EnergyData::Diesel) => energy_config_text("truck_6x6"),
+        _ => config_text(),
+    };
     let mut meta = vec![
         ("rig", "synth"),
         ("mode", "lockstep"),
@@ -540,4 +660,237 @@ fn report_page_is_self_contained_with_every_plot() {
     assert!(page.contains("2023-11-14 22:13:20 UTC"));
     assert!(page.contains("<b>fault</b>"));
     assert!(page.contains("lost 2 samples"));
+}
+
+/// The plots a recording without `[energy]` shows, in page order.
+const BASE_PLOTS: [&str; 9] = [
+    "speed",
+    "speed-error",
+    "shaft-speed-front",
+    "shaft-torque",
+    "wheel-slip",
+    "normal-load",
+    "pedals",
+    "loop-timing",
+    "loop-timing-maxima",
+];
+
+#[test]
+fn energy_section_has_the_balance_of_the_last_sample_and_the_circuit_plots() {
+    let rec = open(&synthetic_with(true, Some(EnergyData::Diesel)));
+    let table = rec.table("/plant/energy").unwrap();
+    assert_eq!(table.len(), 4);
+    // The array's elements are columns with the array's unit.
+    assert_eq!(table.numbers("unit_power_w_1").unwrap()[1], 25e3);
+    assert_eq!(table.column("unit_power_w_1").unwrap().unit, Some("W"));
+    assert_eq!(table.column("dc_link_voltage_v").unwrap().unit, Some("V"));
+    assert!(
+        table
+            .numbers("storage_soc")
+            .unwrap()
+            .iter()
+            .all(|x| x.is_nan())
+    );
+
+    let m = metrics::compute(&rec);
+    let e = m.energy.as_ref().expect("energy metrics");
+    assert_eq!(e.samples, 4);
+    assert_eq!(e.last_tick, Some(3));
+    assert!(close(e.last_time_s, 0.4));
+    assert!(close(e.fuel_kwh.unwrap(), 2.0), "{e:?}");
+    assert!(close(
+        e.fuel_kg.unwrap(),
+        7.2e6 / hilrig_model::energy::DIESEL_LOWER_HEATING_VALUE_J_PER_KG
+    ));
+    assert!(close(e.delivered_kwh.unwrap(), 0.7));
+    assert!(close(e.recuperated_kwh.unwrap(), 0.1));
+    assert!(close(e.stored_kwh.unwrap(), -1800.0 / 3.6e6));
+    assert!(close(e.dissipated_kwh.unwrap(), 5_041_764.0 / 3.6e6));
+    assert_eq!(e.unserved_kwh, Some(0.0));
+    // fuel + recuperated + unserved − (delivered + stored + dissipated), of the last sample.
+    assert_eq!(e.residual_j, Some(36.0));
+    assert!(close(
+        e.residual_percent_of_delivered.unwrap(),
+        100.0 * 36.0 / 2.52e6
+    ));
+    assert_eq!(
+        (e.voltage_min_v, e.voltage_max_v),
+        (Some(745.5), Some(760.0))
+    );
+    assert_eq!(
+        (e.motoring_limited_samples, e.generating_limited_samples),
+        (1, 1)
+    );
+    let limits = e.limits.expect("limits from the recorded config");
+    assert_eq!(
+        (
+            limits.min_voltage_v,
+            limits.nominal_voltage_v,
+            limits.max_voltage_v
+        ),
+        (600.0, 750.0, 900.0)
+    );
+    assert_eq!(limits.chopper_threshold_v, Some(820.0));
+
+    // The page: the section, its table and its plots (no storage: no charge plot).
+    let page = html::render(&rec, &m);
+    let ids = html::plot_ids(&rec);
+    let mut expected: Vec<&str> = BASE_PLOTS.to_vec();
+    expected.extend([
+        "dc-link-voltage",
+        "dc-power",
+        "unit-electrical-power",
+        "power-flow-scale",
+    ]);
+    assert_eq!(ids, expected);
+    for id in &ids {
+        assert!(page.contains(&format!("data-plot=\"{id}\"")), "{id}");
+    }
+    let start = page.find("<h2 id=\"dc-energy\">").expect("energy section");
+    let section = &page[start..page[start..].find("<h2 id=\"status\">").unwrap() + start];
+    for (name, value) in [
+        ("fuel [kWh]", "2.000"),
+        ("fuel [kg]", &crate::html::fmt_sig(e.fuel_kg.unwrap(), 4)),
+        ("delivered to the units [kWh]", "0.7000"),
+        ("recuperated from the units [kWh]", "0.1000"),
+        ("unserved (drawn from an empty link) [kWh]", "0"),
+        ("balance residual [J]", "36.00"),
+        ("balance residual [% of delivered]", "0.00143"),
+    ] {
+        let cell = format!("<tr><th>{name}</th><td class=\"n\">{value}</td></tr>");
+        assert!(section.contains(&cell), "{cell} not in\n{section}");
+    }
+    assert!(section.contains("745.5 … 760.0 (limits 600.0 … 900.0, nominal 750.0)"));
+    assert!(section.contains("tick 3, 0.400 s (the last of 4 /plant/energy samples)"));
+    for id in [
+        "dc-link-voltage",
+        "dc-power",
+        "unit-electrical-power",
+        "power-flow-scale",
+    ] {
+        assert!(section.contains(&format!("data-plot=\"{id}\"")), "{id}");
+    }
+    // The voltage with the config's limits; the units by the config's ids; no storage line.
+    let plots = energy::plots(&rec);
+    let labels = |id: &str| -> Vec<String> {
+        plots
+            .iter()
+            .find(|p| p.id == id)
+            .unwrap()
+            .series
+            .iter()
+            .map(|s| s.label.clone())
+            .collect()
+    };
+    assert_eq!(
+        labels("dc-link-voltage"),
+        ["DC link", "nominal", "min", "max", "chopper threshold"]
+    );
+    assert_eq!(labels("unit-electrical-power"), ["front", "rear"]);
+    assert_eq!(
+        labels("dc-power"),
+        [
+            "genset",
+            "genset command",
+            "brake resistor",
+            "units, net (+ drawn)"
+        ]
+    );
+    let unit_power = &plots[2].series[1].y;
+    assert_eq!(unit_power, &[10.0, 25.0, -15.0, 2.5]);
+}
+
+#[test]
+fn energy_with_storage_plots_its_charge_also_without_a_config() {
+    let rec = open(&synthetic_with(false, Some(EnergyData::Hybrid)));
+    let m = metrics::compute(&rec);
+    let e = m.energy.as_ref().unwrap();
+    assert_eq!(e.limits, None);
+    assert_eq!(e.residual_j, Some(36.0));
+    let plots = energy::plots(&rec);
+    let ids: Vec<&str> = plots.iter().map(|p| p.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "dc-link-voltage",
+            "dc-power",
+            "storage-soc",
+            "unit-electrical-power",
+            "power-flow-scale"
+        ]
+    );
+    // Without a config: the voltage alone, the units by index (one axle has a unit).
+    assert_eq!(plots[0].series.len(), 1);
+    assert_eq!(plots[2].series[0].y, [60.0, 59.0, 60.0, 61.0]);
+    assert_eq!(plots[3].series.len(), 1);
+    assert_eq!(plots[3].series[0].label, "unit 0");
+    assert!(
+        plots[1]
+            .series
+            .iter()
+            .any(|s| s.label.starts_with("storage"))
+    );
+    let page = html::render(&rec, &m);
+    assert!(page.contains("data-plot=\"storage-soc\""));
+    assert!(
+        page.contains("745.5 … 760.0</td>"),
+        "no limits without a config"
+    );
+}
+
+#[test]
+fn no_energy_section_without_energy_samples() {
+    // No topic at all (an older recording), and the empty channel of a rig without [energy].
+    for energy in [None, Some(EnergyData::Empty)] {
+        let rec = open(&synthetic_with(true, energy));
+        assert_eq!(
+            rec.table("/plant/energy").map(|t| t.len()),
+            energy.map(|_| 0)
+        );
+        let m = metrics::compute(&rec);
+        assert_eq!(m.energy, None);
+        assert!(energy::plots(&rec).is_empty());
+        assert_eq!(html::plot_ids(&rec), BASE_PLOTS);
+        let page = html::render(&rec, &m);
+        assert!(!page.contains("id=\"dc-energy\""));
+        assert!(!page.contains("data-plot=\"dc-link-voltage\""));
+    }
+}
+
+#[test]
+fn csv_export_writes_the_energy_topic_with_units() {
+    let rec = open(&synthetic_with(true, Some(EnergyData::Diesel)));
+    let dir = temp_dir("csv-energy");
+    let files = csv::export(&rec, &dir).unwrap();
+    let energy = files.iter().find(|f| f.topic == "/plant/energy").unwrap();
+    assert_eq!(energy.rows, 4);
+    assert_eq!(energy.path.file_name().unwrap(), "plant_energy.csv");
+    let text = std::fs::read_to_string(&energy.path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines[0],
+        "time [s],tick,dc_link_voltage [V],genset_command [W],genset_power [W],fuel_power [W],\
+         storage_power [W],storage_soc,brake_resistor_power [W],units_power [W],\
+         motoring_scale,generating_scale,fuel [J],delivered [J],recuperated [J],stored [J],\
+         dissipated [J],unserved [J],unit_power_0 [W],unit_power_1 [W],unit_power_2 [W],\
+         unit_power_3 [W],unit_power_4 [W],unit_power_5 [W],unit_power_6 [W],unit_power_7 [W]"
+    );
+    assert_eq!(lines.len(), 5);
+    // The last row: its books, an empty cell for the state of charge (null: no storage).
+    assert_eq!(
+        lines[4],
+        "0.4,3,752,11000,10000,25000,0,,500,7500,1,0.5,7200000,2520000,360000,-1800,5041764,0,\
+         5000,2500,0,0,0,0,0,0"
+    );
+    // A rig without [energy]: the file is there, with the header only.
+    let rec = open(&synthetic_with(true, Some(EnergyData::Empty)));
+    let dir_empty = temp_dir("csv-energy-empty");
+    let files = csv::export(&rec, &dir_empty).unwrap();
+    let energy = files.iter().find(|f| f.topic == "/plant/energy").unwrap();
+    assert_eq!(energy.rows, 0);
+    let text = std::fs::read_to_string(&energy.path).unwrap();
+    assert_eq!(text.lines().count(), 1);
+    assert!(text.starts_with("time [s],tick,dc_link_voltage [V],"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&dir_empty);
 }

@@ -42,7 +42,9 @@ fn drive(cycle: &str, through_stands: bool) -> Trace {
         .iter()
         .map(|u| match &u.backend {
             Backend::Sim(p) => p.clone(),
-            Backend::Can(_) => unreachable!("the built-in car's units are simulated"),
+            Backend::Can(_) | Backend::Virtual(_) => {
+                unreachable!("the built-in car's units are simulated stands")
+            }
         })
         .collect();
     let mut stands: Vec<Stand> = stand_params
@@ -181,7 +183,9 @@ fn dyno_follows_wheel_spin_on_ice_with_five_times_the_inertia() {
         .iter()
         .map(|u| match &u.backend {
             Backend::Sim(p) => Stand::new(p.clone(), 0.0).unwrap(),
-            Backend::Can(_) => unreachable!("the built-in car's units are simulated"),
+            Backend::Can(_) | Backend::Virtual(_) => {
+                unreachable!("the built-in car's units are simulated stands")
+            }
         })
         .collect();
     let mut inputs = vec![AxleInput::default(); rig.axles.len()];

@@ -163,6 +163,12 @@ fn builtin_cycles_keep_their_promises() {
                 assert!((gmax - 0.18).abs() < 1e-12);
                 assert!((30.0..=50.0).contains(&c.duration_s()));
             }
+            "haul-18" => {
+                assert!((gmax - 0.18).abs() < 1e-12);
+                assert!(pts.iter().any(|p| p.2 < -0.17));
+                assert!((vmax * 3.6 - 15.0).abs() < 1e-9);
+                assert!((100.0..=130.0).contains(&c.duration_s()));
+            }
             _ => unreachable!(),
         }
     }

@@ -26,6 +26,9 @@ pub struct Answer {
     /// Shaft acceleration over the tick, rad/s², forward positive: from the stand's own step
     /// (`sim`) or from successive speed readings (`can`).
     pub shaft_accel_radps2: f64,
+    /// Electrical power the power unit drew over the tick, W (positive drawn): the simulated
+    /// unit's model; NaN for a CAN stand, which reports no DC power (the plant estimates it).
+    pub pu_electrical_power_w: f64,
 }
 
 /// The unit faulted on its own: its stand cannot be trusted (stale readings, fault bits, a
@@ -114,6 +117,14 @@ impl StandBackend {
         match &unit.backend {
             Backend::Sim(params) => Ok(StandBackend::Sim(SimBackend::new(params.clone()))),
             Backend::Can(can) => Ok(StandBackend::Can(CanBackend::open(rig, can)?)),
+            Backend::Virtual(_) => Err(Refusal {
+                exit_code: hilrig_runtime::exit::CONFIG,
+                message: format!(
+                    "{}: unit '{}' is virtual (backend = \"virtual\"): the plant runs it, no dyno \
+                     process does",
+                    rig.source.label, unit.id
+                ),
+            }),
         }
     }
 
@@ -126,12 +137,18 @@ impl StandBackend {
         }
     }
 
-    /// Advances the stand by one plant period holding `cmd` and returns what it measured.
-    /// Allocates nothing, takes no lock, does no I/O besides the CAN frames.
-    pub fn step(&mut self, period_s: f64, cmd: &StandCommand) -> Result<Answer, UnitFault> {
+    /// Advances the stand by one plant period holding `cmd`, the power unit's torque capped at
+    /// `±pu_torque_limit_nm` (the DC link's limit, N·m; +∞ = none), and returns what it
+    /// measured. Allocates nothing, takes no lock, does no I/O besides the CAN frames.
+    pub fn step(
+        &mut self,
+        period_s: f64,
+        cmd: &StandCommand,
+        pu_torque_limit_nm: f64,
+    ) -> Result<Answer, UnitFault> {
         match self {
-            StandBackend::Sim(sim) => sim.step(period_s, cmd),
-            StandBackend::Can(can) => can.step(period_s, cmd),
+            StandBackend::Sim(sim) => sim.step(period_s, cmd, pu_torque_limit_nm),
+            StandBackend::Can(can) => can.step(period_s, cmd, pu_torque_limit_nm),
         }
     }
 
@@ -184,7 +201,12 @@ impl SimBackend {
         }
     }
 
-    fn step(&mut self, period_s: f64, cmd: &StandCommand) -> Result<Answer, UnitFault> {
+    fn step(
+        &mut self,
+        period_s: f64,
+        cmd: &StandCommand,
+        pu_torque_limit_nm: f64,
+    ) -> Result<Answer, UnitFault> {
         let stand = match &mut self.stand {
             Some(s) => s,
             None => match Stand::new(self.params.clone(), cmd.shaft_speed_setpoint_radps) {
@@ -197,7 +219,13 @@ impl SimBackend {
             },
         };
         let speed_before_radps = stand.measurement().shaft_speed_radps;
+        let electrical_before_j =
+            stand.pu_electrical_energy_drawn_j() - stand.pu_electrical_energy_returned_j();
+        stand.set_pu_torque_limit_nm(Some(pu_torque_limit_nm));
         let m = stand.step(period_s, cmd);
+        let electrical_j = stand.pu_electrical_energy_drawn_j()
+            - stand.pu_electrical_energy_returned_j()
+            - electrical_before_j;
         if m.pu_fault_bits != 0 {
             // The inverter tripped (its pulses are off): the power unit cannot follow.
             return Err(UnitFault {
@@ -215,6 +243,7 @@ impl SimBackend {
         Ok(Answer {
             measurement: m,
             shaft_accel_radps2: (m.shaft_speed_radps - speed_before_radps) / period_s,
+            pu_electrical_power_w: electrical_j / period_s,
         })
     }
 

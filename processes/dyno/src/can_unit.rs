@@ -551,7 +551,12 @@ impl CanBackend {
 
     /// One plant tick: see the module docs. Never allocates.
     #[allow(clippy::needless_update)] // as in `measurement`
-    pub(crate) fn step(&mut self, period_s: f64, cmd: &StandCommand) -> Result<Answer, UnitFault> {
+    pub(crate) fn step(
+        &mut self,
+        period_s: f64,
+        cmd: &StandCommand,
+        pu_torque_limit_nm: f64,
+    ) -> Result<Answer, UnitFault> {
         let now = self.clock.tick();
         self.started_at.get_or_insert(now);
         self.drain(now)?;
@@ -562,9 +567,16 @@ impl CanBackend {
             .filter(|s| s.age(now) <= self.reading_timeout)
             .map(|s| s.value);
         let speed_radps = fresh_speed.unwrap_or(cmd.shaft_speed_setpoint_radps);
+        // The DC link's limit caps the request the inverter is sent (NaN counts as 0).
+        let limit_nm = if pu_torque_limit_nm.is_nan() {
+            0.0
+        } else {
+            pu_torque_limit_nm.max(0.0)
+        };
         let torque_nm = self
             .power_unit
-            .torque_request_nm(cmd.pedal, cmd.regen, speed_radps);
+            .torque_request_nm(cmd.pedal, cmd.regen, speed_radps)
+            .clamp(-limit_nm, limit_nm);
         self.exchange(
             now,
             DynoMode::Speed,
@@ -589,6 +601,7 @@ impl CanBackend {
                     ..StandMeasurement::default()
                 },
                 shaft_accel_radps2: 0.0,
+                pu_electrical_power_w: f64::NAN,
             });
         };
         if self
@@ -618,6 +631,7 @@ impl CanBackend {
         Ok(Answer {
             measurement: self.measurement(),
             shaft_accel_radps2: self.accel_radps2,
+            pu_electrical_power_w: f64::NAN,
         })
     }
 

@@ -227,6 +227,7 @@ fn to_feedback(
         dyno_torque_nm: m.dyno_torque_nm,
         dyno_energy_absorbed_j: m.dyno_energy_absorbed_j,
         dyno_energy_motoring_j: m.dyno_energy_motoring_j,
+        pu_electrical_power_w: f64::NAN,
         answered_ns: clock::now_ns(),
         consumed_tick: 0,
     }
@@ -516,8 +517,17 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                 )
                 .with_backend(&backend));
         }
-        let (m, accel_radps2) = match backend.step(period_s, &to_stand_command(&command)) {
-            Ok(answer) => (answer.measurement, answer.shaft_accel_radps2),
+        let stepped = backend.step(
+            period_s,
+            &to_stand_command(&command),
+            command.pu_torque_limit_nm,
+        );
+        let (m, accel_radps2, electrical_power_w) = match stepped {
+            Ok(answer) => (
+                answer.measurement,
+                answer.shaft_accel_radps2,
+                answer.pu_electrical_power_w,
+            ),
             Err(fault) => {
                 let safe = backend.safe_state(unit.safe_ramp_radps2);
                 answers.publish_final(
@@ -545,6 +555,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             accel_radps2,
             &m,
         );
+        answer.pu_electrical_power_w = electrical_power_w;
         if let Some(inject) = &options.inject {
             inject.apply(&mut answer, unit.torque_limit_nm);
         }

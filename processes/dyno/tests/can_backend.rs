@@ -65,7 +65,7 @@ fn run(backend: &mut StandBackend, ticks: u64) -> Vec<Answer> {
     (0..ticks)
         .map(|k| {
             backend
-                .step(1e-3, &command(k))
+                .step(1e-3, &command(k), f64::INFINITY)
                 .unwrap_or_else(|f| panic!("tick {k}: {}", f.reason))
         })
         .collect()
@@ -177,7 +177,7 @@ fn a_silent_stand_faults_the_unit_when_its_readings_pass_the_timeout() {
     // The last readings arrived at tick 99; at 1 kHz they are older than 20 ms at tick 120.
     let mut faulted_at = None;
     for k in 100..200 {
-        if let Err(f) = backend.step(1e-3, &command(k)) {
+        if let Err(f) = backend.step(1e-3, &command(k), f64::INFINITY) {
             assert!(
                 f.reason.contains("no valid shaft torque reading")
                     && f.reason.contains("interface 'sim'")
@@ -206,7 +206,7 @@ fn fault_bits_fault_the_unit_and_the_safe_state_runs_over_can_in_real_time() {
         .unwrap()
         .set_fault_bits(0, 0x4);
     let f = backend
-        .step(1e-3, &command(1500))
+        .step(1e-3, &command(1500), f64::INFINITY)
         .expect_err("inverter fault bits fault the unit");
     assert!(f.reason.contains("inverter fault bits 0x4"), "{}", f.reason);
     let ramp_radps2 = rig.units[1].safe_ramp_radps2;

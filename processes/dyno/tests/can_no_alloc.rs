@@ -33,11 +33,11 @@ fn a_can_tick_allocates_nothing() {
     };
     // Warm-up outside the count: the first tick builds the simulated stand.
     for k in 0..10 {
-        backend.step(1e-3, &command(k)).unwrap();
+        backend.step(1e-3, &command(k), f64::INFINITY).unwrap();
     }
     let before = alloc::allocations();
     for k in 10..5010 {
-        backend.step(1e-3, &command(k)).unwrap();
+        backend.step(1e-3, &command(k), f64::INFINITY).unwrap();
     }
     let allocations = alloc::allocations() - before;
     let report = backend.report().unwrap();

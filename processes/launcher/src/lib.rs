@@ -265,7 +265,12 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
             &options.out,
         )?);
     }
-    for unit in rig.units.iter().filter(|u| !rig.is_remote(u)) {
+    // Virtual units run inside the plant; remote ones on their own hosts.
+    for unit in rig
+        .units
+        .iter()
+        .filter(|u| !rig.is_remote(u) && !u.is_virtual())
+    {
         let mut dyno_args = vec![
             "dyno".into(),
             options.config.clone(),

@@ -10,12 +10,17 @@
 //! none), `reactions` [same], `transitions` [{`state`, `tick`, `time_s`, `reason`}], `limits`
 //! [{`channel`, `warnings`, `tripped`}], and per unit `rejected` {`non_finite`,
 //! `beyond_limit`, `echo`} and `lost`.
+//!
+//! Energy equipment (rigs with `[energy]`): `energy` {`fuel_kwh`, `delivered_kwh`,
+//! `recuperated_kwh`, `stored_kwh`, `dissipated_kwh`, `residual_kwh`, `relative_residual`,
+//! `tolerance`, `balance_closes`, DC link extremes and limits, `limited_ticks`, `units` […]}
+//! ([`EnergyReport`]); per unit `backend` (`sim`, `can`, `virtual`).
 
 use anyhow::{Context, Result};
 use hilrig_config::{Mode, Rig};
 use hilrig_plant::{
-    LimitReport, PlantReport, ReactionRecord, SpeedError, TimingReport, TransitionRecord,
-    UnitEnergy,
+    EnergyReport, LimitReport, PlantReport, ReactionRecord, SpeedError, TimingReport,
+    TransitionRecord, UnitEnergy,
 };
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -106,6 +111,9 @@ pub struct Summary {
     /// died before it could say).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub logger: Option<LoggerSummary>,
+    /// Where the energy went (rigs with `[energy]` equipment only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub energy: Option<EnergyReport>,
 }
 
 /// The run's recording, as its logger accounted for it.
@@ -177,6 +185,7 @@ impl Summary {
             transitions: Vec::new(),
             limits: Vec::new(),
             logger: None,
+            energy: None,
         };
         match report {
             Some(r) => {
@@ -213,6 +222,7 @@ impl Summary {
                 s.reactions = r.reactions;
                 s.transitions = r.transitions;
                 s.limits = r.limits;
+                s.energy = r.energy;
                 s.final_speed_kmh = r.final_speed_kmh;
                 s.distance_m = r.distance_m;
                 s.realtime_factor = if r.wall_time_s > 0.0 {
@@ -336,8 +346,40 @@ impl Summary {
         );
         for u in self.units.iter().map(|u| &u.energy) {
             out.push_str(&format!(
-                "  unit {:<8} axle {:<8} +{:.3} kWh / {:.3} kWh\n",
-                u.id, u.axle, u.energy_kwh_positive, u.energy_kwh_negative
+                "  unit {:<8} axle {:<8} +{:.3} kWh / {:.3} kWh{}\n",
+                u.id,
+                u.axle,
+                u.energy_kwh_positive,
+                u.energy_kwh_negative,
+                if u.backend == "virtual" {
+                    " (virtual)"
+                } else {
+                    ""
+                }
+            ));
+        }
+        if let Some(e) = &self.energy {
+            out.push_str(&format!(
+                "  energy: fuel {:.3} kWh ({:.2} kg), delivered {:.3} kWh, recuperated {:.3} kWh, \
+                 stored {:.3} kWh, dissipated {:.3} kWh; balance {:+.4} % of delivered ({})\n  \
+                 DC link {:.0}..{:.0} V (limits {:.0}..{:.0} V), units limited on {} ticks\n",
+                e.fuel_kwh,
+                e.fuel_kg,
+                e.delivered_kwh,
+                e.recuperated_kwh,
+                e.stored_kwh,
+                e.dissipated_kwh,
+                100.0 * e.relative_residual,
+                if e.balance_closes {
+                    "closes"
+                } else {
+                    "DOES NOT CLOSE"
+                },
+                e.dc_link_min_voltage_v,
+                e.dc_link_max_voltage_v,
+                e.dc_link_limits_v[0],
+                e.dc_link_limits_v[2],
+                e.limited_ticks,
             ));
         }
         for p in &self.processes {

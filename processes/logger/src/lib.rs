@@ -2,8 +2,9 @@
 //!
 //! It learns the rig from the plant itself: the rig description (history 1) lists the axles and
 //! units, so nothing is guessed from a config. Then it subscribes to the vehicle state, each
-//! axle's command and feedback, and the rig status. History 1 on each service gives a late
-//! logger the latest value at once.
+//! axle's command and feedback, the rig status and events, the live timing counters and the DC
+//! circuit (`/plant/energy`, which only a rig with `[energy]` equipment publishes). History 1 on
+//! each service gives a late logger the latest value at once.
 //!
 //! Two threads, joined by a crossbeam channel: the receive thread (this process's main thread,
 //! which owns the iceoryx2 ports) only copies fixed-size samples into the channel; the writer
@@ -31,8 +32,8 @@ pub use records::Record;
 
 use anyhow::{Result, anyhow, bail};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, Ipc, LoggerProgress, MAX_AXLES, PlantState, PlantTiming,
-    RigDescription, RigEvent, RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER,
+    AxleCommand, AxleFeedback, Ipc, LoggerProgress, MAX_AXLES, PlantEnergy, PlantState,
+    PlantTiming, RigDescription, RigEvent, RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER,
     WAKE_EVENT_LOGGER,
 };
 use hilrig_runtime::{clock, shutdown};
@@ -96,6 +97,9 @@ impl LoggerReport {
 struct Subscriptions {
     state: Subscriber<Ipc, PlantState, ()>,
     timing: Subscriber<Ipc, PlantTiming, ()>,
+    /// The DC circuit, every tick; only a rig with `[energy]` equipment publishes it, so on
+    /// other rigs this subscriber simply never receives (and `/plant/energy` stays empty).
+    energy: Subscriber<Ipc, PlantEnergy, ()>,
     status: Subscriber<Ipc, RigStatus, ()>,
     events: Subscriber<Ipc, RigEvent, ()>,
     commands: Vec<Subscriber<Ipc, AxleCommand, ()>>,
@@ -207,6 +211,14 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
             .buffer_size(256)
             .create()
             .map_err(|e| subscribe_err("plant/timing", &e))?,
+        // Every tick, like the state: the same buffer, so a lockstep plant held within the
+        // logger's reach (by the state's progress) cannot overrun it either.
+        energy: services
+            .plant_energy()?
+            .subscriber_builder()
+            .buffer_size(buffer)
+            .create()
+            .map_err(|e| subscribe_err("plant/energy", &e))?,
         status: services
             .status()?
             .subscriber_builder()
@@ -230,6 +242,9 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         (writer::STATE_TOPIC, writer::STATUS_TOPIC)
     );
     let timing_topic = topics.add("/plant/timing", writer::Kind::Timing);
+    // Always a channel, as `/plant/timing` (which a lockstep plant never publishes): a rig
+    // without `[energy]` leaves it without messages, which every reader takes as "no data".
+    let energy_topic = topics.add("/plant/energy", writer::Kind::Energy);
     let events_topic = topics.add("/rig/events", writer::Kind::Event);
     let mut command_topics = Vec::new();
     let mut feedback_topics = Vec::new();
@@ -356,6 +371,14 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
             send(&tx, Sample::Timing(timing_topic, *s))?;
             if let Some(l) = &mut live {
                 l.offer(timing_topic, pass_ns, || Sample::Timing(timing_topic, *s));
+            }
+        }
+        while let Ok(Some(s)) = subs.energy.receive() {
+            gaps[energy_topic].see(s.tick);
+            got = true;
+            send(&tx, Sample::Energy(energy_topic, *s))?;
+            if let Some(l) = &mut live {
+                l.offer(energy_topic, pass_ns, || Sample::Energy(energy_topic, *s));
             }
         }
         // Events before the status: the status that ends the run comes after its cause.

@@ -7,7 +7,7 @@
 //! which JSON cannot carry, are written as `null`.
 
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, FixedStr, PlantState, PlantTiming, RigEvent, RigStatus,
+    AxleCommand, AxleFeedback, FixedStr, PlantEnergy, PlantState, PlantTiming, RigEvent, RigStatus,
 };
 use std::fmt::Write;
 
@@ -54,6 +54,23 @@ impl<const N: usize> JsonField for [u64; N] {
                 out.push(',');
             }
             out.push_str(itoa::Buffer::new().format(*v));
+        }
+        out.push(']');
+    }
+}
+
+/// A fixed array of floats (per-unit powers of [`PlantEnergy`]): a JSON array of every element,
+/// index = position, each written as a single `f64` is (shortest round-trip text, `null` for a
+/// non-finite value, so the array keeps its length and every element its index).
+impl<const N: usize> JsonField for [f64; N] {
+    const JSON_TYPE: &'static str = "\"array\"";
+    fn write_json(&self, out: &mut String) {
+        out.push('[');
+        for (i, v) in self.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            v.write_json(out);
         }
         out.push(']');
     }
@@ -173,6 +190,7 @@ record!(AxleCommand, "hilrig.AxleCommand", [
     shaft_torque_used_nm: "N·m, torque the plant integrated",
     dyno_torque_setpoint_nm: "N·m, torque mode: load on the shaft, positive absorbing",
     dyno_mode: "0 speed, 1 torque",
+    pu_torque_limit_nm: "N·m, symmetric limit on the unit's torque from the DC link's power flow (motoring and regenerating); null = not limited",
 ]);
 
 record!(AxleFeedback, "hilrig.AxleFeedback", [
@@ -188,6 +206,7 @@ record!(AxleFeedback, "hilrig.AxleFeedback", [
     dyno_torque_nm: "N·m, positive absorbing",
     dyno_energy_absorbed_j: "J",
     dyno_energy_motoring_j: "J",
+    pu_electrical_power_w: "W, drawn from the supply over the tick, positive drawn, negative returned; null = the unit does not know it",
     consumed_tick: "plant tick whose step used this answer (> tick_echo + 1: reused late)",
 ]);
 
@@ -199,6 +218,28 @@ record!(PlantTiming, "hilrig.PlantTiming", [
     wake_lateness_max_ns: "ns",
     compute_max_ns: "ns",
     round_trip_max_ns: "ns",
+]);
+
+record!(PlantEnergy, "hilrig.PlantEnergy", [
+    tick: "plant tick",
+    time_s: "s",
+    dc_link_voltage_v: "V, DC link",
+    genset_command_w: "W, the genset's power command",
+    genset_power_w: "W, electrical power the genset delivered to the link, mean over the tick",
+    fuel_power_w: "W, fuel power burnt (lower heating value), mean over the tick",
+    storage_power_w: "W, at the storage terminals, positive discharging into the link; 0 without storage",
+    storage_soc: "0..1, storage state of charge; null without storage",
+    brake_resistor_power_w: "W, dissipated in the brake resistor, mean over the tick",
+    units_power_w: "W, net electrical power of all units, positive drawn from the link",
+    unit_power_w: "W per unit index, positive drawn from the link",
+    motoring_scale: "0..1, share of their demand the motoring units may draw next tick (1 = not limited)",
+    generating_scale: "0..1, share of their demand the regenerating units may return next tick (1 = not limited)",
+    fuel_j: "J, fuel energy burnt so far",
+    delivered_j: "J, energy delivered to the units so far",
+    recuperated_j: "J, energy the units returned so far",
+    stored_j: "J, change of stored energy (DC link and storage) so far",
+    dissipated_j: "J, genset, storage and brake-resistor losses so far",
+    unserved_j: "J, energy the units drew from an empty link so far (0 unless it collapsed)",
 ]);
 
 record!(RigStatus, "hilrig.RigStatus", [
@@ -248,6 +289,132 @@ mod tests {
                 out.contains(&format!("\"{name}\":")),
                 "{name} missing from sample"
             );
+        }
+    }
+
+    /// Every field of `T`'s record list is in its schema and in an encoded sample.
+    fn assert_complete<T: Record>(sample: &T) -> String {
+        let mut out = String::new();
+        sample.write_json(&mut out);
+        serde_json::from_str::<serde_json::Value>(&out).expect("valid JSON");
+        let schema = T::json_schema();
+        serde_json::from_str::<serde_json::Value>(&schema).expect("valid JSON Schema");
+        for (name, _) in T::columns() {
+            assert!(
+                schema.contains(&format!("\"{name}\"")),
+                "{name} not in schema"
+            );
+            assert!(
+                out.contains(&format!("\"{name}\":")),
+                "{name} not in sample"
+            );
+        }
+        out
+    }
+
+    #[test]
+    fn energy_is_recorded_with_every_field_and_null_for_non_finite() {
+        let mut unit_power_w = [0.0; hilrig_ipc_schema::MAX_AXLES];
+        unit_power_w[0] = 1500.5;
+        unit_power_w[1] = -250.0;
+        unit_power_w[2] = f64::NAN;
+        let energy = PlantEnergy {
+            tick: 9,
+            time_s: 0.01,
+            dc_link_voltage_v: 650.0,
+            storage_soc: f64::NAN,
+            unit_power_w,
+            fuel_j: 1.0e6,
+            ..Default::default()
+        };
+        let out = assert_complete(&energy);
+        assert!(out.starts_with("{\"tick\":9,\"time_s\":0.01,"), "{out}");
+        assert!(out.contains("\"dc_link_voltage_v\":650.0"), "{out}");
+        assert!(out.contains("\"storage_soc\":null"), "{out}");
+        assert!(
+            out.contains("\"unit_power_w\":[1500.5,-250.0,null,0.0,0.0,0.0,0.0,0.0]"),
+            "{out}"
+        );
+        assert!(out.contains("\"fuel_j\":1000000.0"), "{out}");
+        assert_eq!(PlantEnergy::SCHEMA_NAME, "hilrig.PlantEnergy");
+        let schema: serde_json::Value = serde_json::from_str(&PlantEnergy::json_schema()).unwrap();
+        assert_eq!(schema["properties"]["unit_power_w"]["type"], "array");
+        assert_eq!(
+            schema["properties"]["dc_link_voltage_v"]["type"],
+            serde_json::json!(["number", "null"])
+        );
+        // Every field of the wire type is recorded, in declaration order: the pattern names
+        // them all (a field added to the struct fails to compile here until it is listed).
+        let PlantEnergy {
+            tick: _,
+            time_s: _,
+            dc_link_voltage_v: _,
+            genset_command_w: _,
+            genset_power_w: _,
+            fuel_power_w: _,
+            storage_power_w: _,
+            storage_soc: _,
+            brake_resistor_power_w: _,
+            units_power_w: _,
+            unit_power_w: _,
+            motoring_scale: _,
+            generating_scale: _,
+            fuel_j: _,
+            delivered_j: _,
+            recuperated_j: _,
+            stored_j: _,
+            dissipated_j: _,
+            unserved_j: _,
+        } = energy;
+        let wire = [
+            "tick",
+            "time_s",
+            "dc_link_voltage_v",
+            "genset_command_w",
+            "genset_power_w",
+            "fuel_power_w",
+            "storage_power_w",
+            "storage_soc",
+            "brake_resistor_power_w",
+            "units_power_w",
+            "unit_power_w",
+            "motoring_scale",
+            "generating_scale",
+            "fuel_j",
+            "delivered_j",
+            "recuperated_j",
+            "stored_j",
+            "dissipated_j",
+            "unserved_j",
+        ];
+        let recorded: Vec<&str> = PlantEnergy::columns().iter().map(|(n, _)| *n).collect();
+        assert_eq!(recorded, wire);
+    }
+
+    #[test]
+    fn torque_limit_and_electrical_power_record_their_defaults_as_null() {
+        // Not limited (+∞) and not known (NaN): both `null`, the logger's non-finite.
+        let out = assert_complete(&AxleCommand::default());
+        assert!(out.ends_with(",\"pu_torque_limit_nm\":null}"), "{out}");
+        let out = assert_complete(&AxleCommand {
+            pu_torque_limit_nm: 812.5,
+            ..Default::default()
+        });
+        assert!(out.contains("\"pu_torque_limit_nm\":812.5"), "{out}");
+        let out = assert_complete(&AxleFeedback::default());
+        assert!(out.contains("\"pu_electrical_power_w\":null,"), "{out}");
+        let out = assert_complete(&AxleFeedback {
+            pu_electrical_power_w: -3200.0,
+            ..Default::default()
+        });
+        assert!(out.contains("\"pu_electrical_power_w\":-3200.0,"), "{out}");
+        for (name, unit) in AxleCommand::columns()
+            .into_iter()
+            .chain(AxleFeedback::columns())
+        {
+            if name.starts_with("pu_") {
+                assert!(!unit.is_empty(), "{name} has no unit");
+            }
         }
     }
 

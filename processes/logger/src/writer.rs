@@ -6,7 +6,9 @@
 
 use crate::records::Record;
 use anyhow::{Context, Result, anyhow};
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantState, PlantTiming, RigEvent, RigStatus};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, PlantEnergy, PlantState, PlantTiming, RigEvent, RigStatus,
+};
 use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -20,6 +22,8 @@ pub(crate) enum Kind {
     Command,
     Feedback,
     Timing,
+    /// `/plant/energy`: the DC circuit every tick (rigs with `[energy]` equipment only).
+    Energy,
     Event,
 }
 
@@ -54,6 +58,7 @@ pub(crate) fn schema_name(kind: Kind) -> &'static str {
         Kind::Command => AxleCommand::SCHEMA_NAME,
         Kind::Feedback => AxleFeedback::SCHEMA_NAME,
         Kind::Timing => PlantTiming::SCHEMA_NAME,
+        Kind::Energy => PlantEnergy::SCHEMA_NAME,
         Kind::Event => RigEvent::SCHEMA_NAME,
     }
 }
@@ -66,6 +71,7 @@ pub(crate) fn json_schema(kind: Kind) -> String {
         Kind::Command => AxleCommand::json_schema(),
         Kind::Feedback => AxleFeedback::json_schema(),
         Kind::Timing => PlantTiming::json_schema(),
+        Kind::Energy => PlantEnergy::json_schema(),
         Kind::Event => RigEvent::json_schema(),
     }
 }
@@ -80,6 +86,8 @@ pub(crate) enum Sample {
     Feedback(usize, AxleFeedback),
     /// Topic index and the live timing counters.
     Timing(usize, PlantTiming),
+    /// Topic index and the DC circuit of one tick.
+    Energy(usize, PlantEnergy),
     /// Topic index and a supervision event.
     Event(usize, RigEvent),
     /// End of recording, with the samples lost per topic (in topic order).
@@ -122,6 +130,10 @@ pub(crate) fn encode(sample: &Sample, text: &mut String, period_ns: f64) -> Opti
         Sample::Timing(topic, t) => {
             t.write_json(text);
             (*topic, ns(t.time_s))
+        }
+        Sample::Energy(topic, e) => {
+            e.write_json(text);
+            (*topic, ns(e.time_s))
         }
         Sample::Event(topic, e) => {
             e.write_json(text);
@@ -177,6 +189,7 @@ pub(crate) fn spawn(
         Kind::Command,
         Kind::Feedback,
         Kind::Timing,
+        Kind::Energy,
         Kind::Event,
     ] {
         let name = schema_name(kind);
@@ -248,4 +261,93 @@ pub(crate) fn spawn(
         })
         .context("cannot start the MCAP writer thread")?;
     Ok(handle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Messages of a written file: topic, log time in ns, JSON text.
+    type Written = Vec<(String, u64, String)>;
+
+    /// Writes a recording of `samples` on the logger's fixed topics plus `/plant/energy` and
+    /// returns each topic's message count as the file's summary states it, and the messages.
+    fn write(name: &str, samples: Vec<Sample>) -> (BTreeMap<String, u64>, Written) {
+        let mut topics = Topics::default();
+        topics.add("/plant/state", Kind::State);
+        topics.add("/rig/status", Kind::Status);
+        topics.add("/plant/timing", Kind::Timing);
+        topics.add("/plant/energy", Kind::Energy);
+        let path = std::env::temp_dir().join(format!(
+            "hilrig-logger-writer-{}-{name}.mcap",
+            std::process::id()
+        ));
+        let (tx, rx) = crossbeam::channel::bounded(16);
+        let handle = spawn(path.clone(), topics, Vec::new(), 1000.0, rx).unwrap();
+        for s in samples {
+            tx.send(s).unwrap();
+        }
+        tx.send(Sample::End(Vec::new())).unwrap();
+        drop(tx);
+        let written = handle.join().unwrap().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let stats = summary.stats.expect("statistics");
+        let mut counts = BTreeMap::new();
+        for (id, channel) in &summary.channels {
+            let n = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+            counts.insert(channel.topic.clone(), n);
+        }
+        let written: BTreeMap<String, u64> = written.into_iter().collect();
+        assert_eq!(written, counts, "the writer's counts are the file's");
+        let messages = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                (
+                    m.channel.topic.clone(),
+                    m.log_time,
+                    String::from_utf8(m.data.to_vec()).unwrap(),
+                )
+            })
+            .collect();
+        (counts, messages)
+    }
+
+    #[test]
+    fn energy_samples_go_to_their_topic_at_their_time() {
+        let energy = PlantEnergy {
+            tick: 4,
+            time_s: 0.005,
+            dc_link_voltage_v: 640.5,
+            ..Default::default()
+        };
+        let (counts, messages) = write(
+            "energy",
+            vec![
+                Sample::State(PlantState {
+                    tick: 4,
+                    time_s: 0.005,
+                    ..Default::default()
+                }),
+                Sample::Energy(3, energy),
+            ],
+        );
+        assert_eq!(counts["/plant/energy"], 1);
+        let (topic, time, json) = &messages[1];
+        assert_eq!(topic, "/plant/energy");
+        assert_eq!(*time, 5_000_000);
+        assert!(json.starts_with("{\"tick\":4,") && json.contains("\"dc_link_voltage_v\":640.5"));
+    }
+
+    #[test]
+    fn a_rig_without_energy_leaves_an_empty_channel_in_a_readable_file() {
+        // As `/plant/timing` in lockstep: the channel is there, with no message.
+        let (counts, messages) = write("no-energy", vec![Sample::State(PlantState::default())]);
+        assert_eq!(counts["/plant/energy"], 0);
+        assert_eq!(counts["/plant/timing"], 0);
+        assert_eq!(counts["/plant/state"], 1);
+        assert_eq!(messages.len(), 1);
+    }
 }

@@ -2,17 +2,27 @@
 //! speed ramp), the vehicle step with the shaft inputs the units' answers gave, and the commands
 //! and state that step produces.
 //!
+//! With `[energy]` equipment the core also steps the DC circuit each tick
+//! (`hilrig_model::energy`): it books the electrical power of the answers the step used, then
+//! plans the next interval from the units' demand at the new commands and puts the power-flow
+//! controller's limit into each command (`AxleCommand::pu_torque_limit_nm`), which reaches a
+//! stand through its dyno and a virtual unit through the plant's own step.
+//!
 //! The plant's loop wraps it in pacing, supervision and shared memory; `hilrig replay` feeds it
 //! a recording's answers instead and compares what it computes with what was recorded. One
 //! computation for both is what makes a replay mean something.
 
 use anyhow::{Context, Result};
-use hilrig_config::{CycleSpec, Rig};
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, MAX_AXLES, PlantState, RigState, dyno_mode};
+use hilrig_config::{CycleSpec, Rig, Unit};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantEnergy, PlantState, RigState, dyno_mode,
+};
+use hilrig_model::energy::EnergySystem;
 use hilrig_model::{
     AxleCoupling, AxleInput, Cycle, CycleSample, Driver, PedalProfile, Pedals, Vehicle,
     VehicleState,
 };
+use hilrig_stand::PowerUnitParams;
 
 /// A controlled stop's speed ramp: from the speed when it began, down at a constant rate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,6 +76,33 @@ pub struct TickOutput {
     pub commands: [AxleCommand; MAX_AXLES],
     /// The vehicle after the step.
     pub state: PlantState,
+    /// The DC circuit after the step (rigs with `[energy]` only).
+    pub energy: Option<PlantEnergy>,
+}
+
+/// The energy equipment and what the core needs of each unit to plan with it.
+struct EnergyCircuit {
+    system: EnergySystem,
+    /// Per unit: its axle and its power unit (the speed characteristic and efficiency the
+    /// demand is estimated with).
+    units: Vec<(usize, PowerUnitParams)>,
+    /// Ticks on which the controller limited any unit.
+    limited_ticks: u64,
+}
+
+/// Electrical power unit `unit` drew over the interval its answer covers, W (positive drawn):
+/// what it measured (`pu_electrical_power_w`, a power analyser or a simulated unit's model)
+/// or, when it does not know, the estimate from its measured air-gap torque
+/// `T_s + J_u·α` and speed with its efficiency. 0 without a usable answer.
+pub fn unit_electrical_power_w(unit: &Unit, answer: Option<&AxleFeedback>) -> f64 {
+    let Some(a) = answer else { return 0.0 };
+    if a.pu_electrical_power_w.is_finite() {
+        return a.pu_electrical_power_w;
+    }
+    let pu = unit.power_unit();
+    let torque_nm = a.shaft_torque_nm + pu.inertia_kgm2 * a.shaft_accel_radps2;
+    let power_w = pu.electrical_power_w(torque_nm, a.shaft_speed_radps);
+    if power_w.is_finite() { power_w } else { 0.0 }
 }
 
 /// The virtual vehicle, its driver and its cycle, stepped tick by tick.
@@ -78,6 +115,7 @@ pub struct PlantCore {
     dyno_modes: [u32; MAX_AXLES],
     period_s: f64,
     axle_count: usize,
+    energy: Option<EnergyCircuit>,
     /// Speed error against the cycle, over the cycle's length.
     pub errors: ErrorAcc,
 }
@@ -106,7 +144,21 @@ impl PlantCore {
             CycleSpec::Table { cycle, .. } => (Some(cycle.clone()), cycle.duration_s()),
             CycleSpec::Coast => (None, 0.0),
         };
+        let energy = match &rig.energy {
+            None => None,
+            Some(params) => Some(EnergyCircuit {
+                system: EnergySystem::new(params.clone())
+                    .map_err(|e| anyhow::anyhow!("{}: [energy]: {e}", rig.source.label))?,
+                units: rig
+                    .units
+                    .iter()
+                    .map(|u| (u.axle, u.power_unit().clone()))
+                    .collect(),
+                limited_ticks: 0,
+            }),
+        };
         Ok(Self {
+            energy,
             vehicle,
             driver: Driver::new(rig.driver.params.clone()),
             cycle,
@@ -145,16 +197,30 @@ impl PlantCore {
         self.pedal_profile.is_some()
     }
 
+    /// The energy equipment, if the rig has any.
+    pub fn energy(&self) -> Option<&EnergySystem> {
+        self.energy.as_ref().map(|e| &e.system)
+    }
+
+    /// Ticks on which the power-flow controller limited any unit.
+    pub fn energy_limited_ticks(&self) -> u64 {
+        self.energy.as_ref().map_or(0, |e| e.limited_ticks)
+    }
+
     /// Tick `tick`: pedals from the driver (in a controlled stop, `stop`'s ramp with no torque
     /// asked of any unit), one vehicle step of Δ with `inputs` (each axle's shaft torque, speed
-    /// and acceleration from its unit), then each axle's command. `rig_state` goes into the
-    /// commands; `deadline_misses` and `late_feedback` into the state. No allocation.
+    /// and acceleration from its unit), then each axle's command. With energy equipment, the
+    /// DC circuit is stepped with `unit_power_w` (each unit's electrical power from the answer
+    /// the step used, [`unit_electrical_power_w`], by unit index) and the commands carry the
+    /// next interval's torque limits. `rig_state` goes into the commands; `deadline_misses` and
+    /// `late_feedback` into the state. No allocation.
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
         rig: &Rig,
         tick: u64,
         inputs: &mut [AxleInput; MAX_AXLES],
+        unit_power_w: &[f64; MAX_UNITS],
         rig_state: RigState,
         stop: Option<StopRamp>,
         deadline_misses: u64,
@@ -206,6 +272,7 @@ impl PlantCore {
 
         let state = self.vehicle.state();
         let regen = pedals.brake * regen_share;
+        let running = rig_state == RigState::Running;
         let rig_state = rig_state.to_wire();
         let mut commands = [AxleCommand::default(); MAX_AXLES];
         for (ai, axle) in state.axles.iter().take(axle_count).enumerate() {
@@ -228,9 +295,21 @@ impl PlantCore {
                 dyno_torque_setpoint_nm: axle.dyno_torque_setpoint_nm,
                 dyno_mode: self.dyno_modes[ai],
                 reserved: 0,
+                pu_torque_limit_nm: f64::INFINITY,
             };
         }
+        let energy = self.energy.as_mut().map(|circuit| {
+            circuit.step(
+                period_s,
+                tick,
+                state.time_s,
+                unit_power_w,
+                running,
+                &mut commands,
+            )
+        });
         TickOutput {
+            energy,
             commands,
             state: PlantState {
                 tick,
@@ -249,6 +328,67 @@ impl PlantCore {
                 deadline_misses,
                 late_feedback,
             },
+        }
+    }
+}
+
+impl EnergyCircuit {
+    /// One tick of the DC circuit: book the interval just stepped with the units' actual
+    /// powers, then plan the next one from their demand at `commands` (no demand unless the
+    /// rig runs: units produce torque only then) and write each unit's limit into its command.
+    fn step(
+        &mut self,
+        period_s: f64,
+        tick: u64,
+        time_s: f64,
+        unit_power_w: &[f64; MAX_UNITS],
+        running: bool,
+        commands: &mut [AxleCommand; MAX_AXLES],
+    ) -> PlantEnergy {
+        let n = self.units.len();
+        let done = self.system.step(period_s, &unit_power_w[..n]);
+        let mut demand_w = [0.0; MAX_UNITS];
+        let mut request_nm = [0.0; MAX_UNITS];
+        if running {
+            for (ui, (axle, pu)) in self.units.iter().enumerate() {
+                let c = &commands[*axle];
+                let speed_radps = c.shaft_speed_setpoint_radps;
+                request_nm[ui] = pu.torque_request_nm(c.pedal, c.regen, speed_radps);
+                demand_w[ui] = pu.electrical_power_w(request_nm[ui], speed_radps);
+            }
+        }
+        let limits = self.system.plan(period_s, &demand_w[..n]);
+        if limits.is_limiting() {
+            self.limited_ticks += 1;
+        }
+        for (ui, (axle, _)) in self.units.iter().enumerate() {
+            if let Some(limit_nm) = limits.torque_limit_nm(demand_w[ui], request_nm[ui]) {
+                commands[*axle].pu_torque_limit_nm = limit_nm;
+            }
+        }
+        let books = self.system.ledger();
+        let mut unit_w = [0.0; MAX_AXLES];
+        unit_w[..n].copy_from_slice(&unit_power_w[..n]);
+        PlantEnergy {
+            tick,
+            time_s,
+            dc_link_voltage_v: done.dc_link_voltage_v,
+            genset_command_w: done.genset_command_w,
+            genset_power_w: done.genset_power_w,
+            fuel_power_w: done.fuel_power_w,
+            storage_power_w: done.storage_power_w,
+            storage_soc: done.storage_soc.unwrap_or(f64::NAN),
+            brake_resistor_power_w: done.brake_resistor_power_w,
+            units_power_w: done.units_power_w,
+            unit_power_w: unit_w,
+            motoring_scale: limits.motoring_scale,
+            generating_scale: limits.generating_scale,
+            fuel_j: books.fuel_j,
+            delivered_j: books.delivered_j(),
+            recuperated_j: books.recuperated_j(),
+            stored_j: books.stored_j(),
+            dissipated_j: books.dissipated_j(),
+            unserved_j: books.unserved_j,
         }
     }
 }

@@ -22,9 +22,9 @@ use anyhow::{Result, anyhow};
 use crossbeam::queue::ArrayQueue;
 use hilrig_config::Rig;
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, ControlRequest, ControlResponse, FixedStr, Ipc, PlantState,
-    PlantTiming, RigDescription, RigEvent, RigServices, RigState, RigStatus, control_command,
-    event_kind, reaction,
+    AxleCommand, AxleFeedback, ControlRequest, ControlResponse, FixedStr, Ipc, PlantEnergy,
+    PlantState, PlantTiming, RigDescription, RigEvent, RigServices, RigState, RigStatus,
+    control_command, event_kind, reaction,
 };
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
@@ -52,6 +52,8 @@ pub(crate) enum Out {
     State(PlantState),
     /// Live timing counters (realtime only).
     Timing(PlantTiming),
+    /// The DC circuit after a tick (rigs with `[energy]` only).
+    Energy(PlantEnergy),
     /// The command sent to axle `.0` this tick.
     Command(u8, AxleCommand),
     /// The answer of unit `.0` the tick consumed (with `consumed_tick` set).
@@ -108,6 +110,7 @@ struct Publishers {
     status: Publisher<Ipc, RigStatus, ()>,
     state: Publisher<Ipc, PlantState, ()>,
     timing: Publisher<Ipc, PlantTiming, ()>,
+    energy: Publisher<Ipc, PlantEnergy, ()>,
     commands: Vec<Publisher<Ipc, AxleCommand, ()>>,
     feedback: Vec<Publisher<Ipc, AxleFeedback, ()>>,
     events: Publisher<Ipc, RigEvent, ()>,
@@ -176,6 +179,11 @@ impl Publishers {
                 .publisher_builder()
                 .create()
                 .map_err(|e| err("plant/timing", &e))?,
+            energy: services
+                .plant_energy()?
+                .publisher_builder()
+                .create()
+                .map_err(|e| err("plant/energy", &e))?,
             events: services
                 .events()?
                 .publisher_builder()
@@ -196,6 +204,7 @@ impl Publishers {
         let _ = match *out {
             Out::State(s) => self.state.send_copy(s),
             Out::Timing(t) => self.timing.send_copy(t),
+            Out::Energy(e) => self.energy.send_copy(e),
             Out::Command(i, c) => self.commands[i as usize].send_copy(c),
             Out::Feedback(i, f) => self.feedback[i as usize].send_copy(f),
             Out::Status(s) => {
@@ -290,6 +299,7 @@ impl Publishers {
         let _ = self.status.update_connections();
         let _ = self.state.update_connections();
         let _ = self.timing.update_connections();
+        let _ = self.energy.update_connections();
         let _ = self.events.update_connections();
         for p in &self.commands {
             let _ = p.update_connections();

@@ -24,13 +24,18 @@ mod report;
 mod state_machine;
 mod supervise;
 mod timing;
+pub mod virtual_units;
 
 pub use control::{ControlAnswer, ControlCommand, ControlError, request};
-pub use report::{LimitReport, PlantReport, Rejected, SpeedError, UnitEnergy};
+pub use report::{
+    ENERGY_BALANCE_TOLERANCE, EnergyReport, LimitReport, PlantReport, Rejected, SpeedError,
+    UnitElectrical, UnitEnergy,
+};
 pub use state_machine::{ReactionRecord, TransitionRecord};
 pub use timing::{OverrunPolicy, TimingOptions, TimingReport};
 
-use crate::core::{PlantCore, apply_answer};
+use crate::core::{PlantCore, apply_answer, unit_electrical_power_w};
+use crate::virtual_units::VirtualUnits;
 use ::core::fmt::Write;
 use anyhow::{Result, bail};
 use hilrig_config::{InvalidFeedback, Mode, Reaction, Rig};
@@ -189,6 +194,13 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     }
 
     let mut core = PlantCore::new(rig)?;
+    let initial_shaft_speed_radps: Vec<f64> = core
+        .state()
+        .axles
+        .iter()
+        .map(|a| a.shaft_speed_radps)
+        .collect();
+    let mut virtuals = VirtualUnits::new(rig, &initial_shaft_speed_radps)?;
     for unit in &rig.units {
         if core.dyno_mode(unit.axle) == dyno_mode::TORQUE {
             eprintln!(
@@ -216,6 +228,10 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         shaft_speed_radps: f64::NAN,
         ..AxleInput::default()
     }; MAX_AXLES];
+    // Each unit's electrical power from the answer the step uses, W (the DC circuit's books).
+    let mut unit_power_w = [0.0_f64; MAX_UNITS];
+    // Units whose answers travel through shared memory (the loop round trip is theirs).
+    let process_units = rig.units.iter().filter(|u| !u.is_virtual()).count();
     let lockstep_timeout_ns = (rig.lockstep_timeout_s * 1e9) as u64;
     let mut late_total: u64 = 0;
     let mut logger_tick: u64 = u64::MAX;
@@ -273,7 +289,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 if tick > 0 {
                     let wait_logger = options.wait_logger;
                     let result = ports.await_answers(
-                        &live_units(&tracks, unit_count)[..unit_count],
+                        &live_units(&tracks, &virtuals, unit_count)[..unit_count],
                         lockstep_timeout_ns,
                         wait_logger.then_some((&mut logger_tick, tick, LOGGER_WINDOW_TICKS)),
                     );
@@ -360,10 +376,16 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             let axle = unit.axle;
             if track.lost {
                 apply_answer(&mut inputs[axle], None, false);
+                unit_power_w[ui] = 0.0;
                 continue;
             }
             let mut answer = AxleFeedback::default();
-            let fresh = tick > 0 && ports.read_feedback(ui, &mut answer);
+            let fresh = tick > 0
+                && if virtuals.is_virtual(ui) {
+                    virtuals.take(ui, &mut answer)
+                } else {
+                    ports.read_feedback(ui, &mut answer)
+                };
             let expected = tick.wrapping_sub(1);
             let mut on_time = false;
             if fresh && answer.status & unit_status::ENDED != 0 {
@@ -392,6 +414,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 inputs[axle].shaft_torque_nm = 0.0;
                 inputs[axle].shaft_speed_radps = f64::NAN;
                 inputs[axle].shaft_accel_radps2 = 0.0;
+                unit_power_w[ui] = 0.0;
                 continue;
             }
             if fresh {
@@ -461,6 +484,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             let track = &mut tracks[ui];
             let usable = track.seen && !track.lost;
             apply_answer(&mut inputs[axle], usable.then_some(&track.last), on_time);
+            unit_power_w[ui] = unit_electrical_power_w(unit, usable.then_some(&track.last));
             // Every answer the step uses is recorded with the tick that used it: a fresh one,
             // or the last valid one again (late, or after a rejected one). Replay feeds exactly
             // these back.
@@ -476,7 +500,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 }
             }
         }
-        if mode == Mode::Realtime && all_answered && unit_count > 0 {
+        if mode == Mode::Realtime && all_answered && process_units > 0 {
             timing.round_trip_until(answered_ns);
         }
         if sm.end.is_some() {
@@ -489,6 +513,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             rig,
             tick,
             &mut inputs,
+            &unit_power_w,
             sm.state,
             sm.stop_ramp(),
             timing.deadline_misses,
@@ -499,7 +524,13 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         for (ai, command) in out.commands.iter().take(axle_count).enumerate() {
             ports.send_command(ai, command);
         }
+        for (ui, unit) in rig.units.iter().enumerate() {
+            virtuals.answer(ui, ui as u32, &out.commands[unit.axle]);
+        }
         ports.send_state(&out.state);
+        if let Some(energy) = &out.energy {
+            ports.send_energy(energy);
+        }
         let state = core.state();
         ports.notify_tick();
         timing.commands_sent();
@@ -615,14 +646,19 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     if mode == Mode::Lockstep && end_state != RigState::Fault && !report.aborted && tick > 0 {
         let wait_logger = options.wait_logger;
         let _ = ports.await_answers(
-            &live_units(&tracks, unit_count)[..unit_count],
+            &live_units(&tracks, &virtuals, unit_count)[..unit_count],
             lockstep_timeout_ns,
             wait_logger.then_some((&mut logger_tick, tick, 1)),
         );
         // Record those answers as the next tick would have consumed them, so every lockstep
         // recording ends with the answer to its last command.
         for (ui, track) in tracks.iter_mut().enumerate().take(unit_count) {
-            if !track.lost && ports.read_feedback(ui, &mut track.last) {
+            let answered = if virtuals.is_virtual(ui) {
+                virtuals.take(ui, &mut track.last)
+            } else {
+                ports.read_feedback(ui, &mut track.last)
+            };
+            if !track.lost && answered {
                 ports.record_feedback(ui, &track.last, tick);
             }
         }
@@ -709,8 +745,17 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             late_feedback: tracks[ui].late,
             rejected: tracks[ui].rejected,
             lost: tracks[ui].lost,
+            backend: match u.backend {
+                hilrig_config::Backend::Sim(_) => "sim",
+                hilrig_config::Backend::Can(_) => "can",
+                hilrig_config::Backend::Virtual(_) => "virtual",
+            }
+            .to_string(),
         })
         .collect();
+    report.energy = core
+        .energy()
+        .map(|system| EnergyReport::new(rig, system, core.energy_limited_ticks()));
     // Publishes what is still queued for loggers and keeps every port a moment, so units and
     // loggers read the terminal command and state before they disappear.
     ports.finish();
@@ -769,11 +814,16 @@ fn hold_armed(
     }
 }
 
-/// Which units the plant still waits for: every one not lost (fixed size, no allocation).
-fn live_units(tracks: &[UnitTrack; MAX_UNITS], unit_count: usize) -> [bool; MAX_UNITS] {
+/// Which units the plant still waits for: every one not lost whose answers come from another
+/// process (a virtual unit has answered when its step returned). Fixed size, no allocation.
+fn live_units(
+    tracks: &[UnitTrack; MAX_UNITS],
+    virtuals: &VirtualUnits,
+    unit_count: usize,
+) -> [bool; MAX_UNITS] {
     let mut live = [false; MAX_UNITS];
-    for (l, t) in live.iter_mut().zip(tracks).take(unit_count) {
-        *l = !t.lost;
+    for (ui, (l, t)) in live.iter_mut().zip(tracks).take(unit_count).enumerate() {
+        *l = !t.lost && !virtuals.is_virtual(ui);
     }
     live
 }

@@ -9,8 +9,8 @@ use anyhow::{Result, anyhow};
 use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, AxleInfo, Blackboard, ENTRY_KEY, FixedStr, Ipc, LoggerProgress,
-    MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantState, PlantTiming, RigDescription, RigEvent,
-    RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello,
+    MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantEnergy, PlantState, PlantTiming, RigDescription,
+    RigEvent, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello,
 };
 use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
@@ -43,7 +43,8 @@ pub(crate) struct Ports {
     setpoints: Vec<EntryHandleMut<Ipc, u64, AxleCommand>>,
     /// Per unit, from the handshake on.
     answers: Vec<Option<Answer>>,
-    hellos: Vec<Subscriber<Ipc, UnitHello, ()>>,
+    /// Per unit, its hello subscriber; `None` for a virtual unit (the plant runs it).
+    hellos: Vec<Option<Subscriber<Ipc, UnitHello, ()>>>,
     progress: Subscriber<Ipc, LoggerProgress, ()>,
     tick: Notifier<Ipc>,
     wake: Listener<Ipc>,
@@ -131,7 +132,11 @@ impl Ports {
         }
         let mut hellos = Vec::with_capacity(rig.units.len());
         for unit in &rig.units {
-            hellos.push(
+            if unit.is_virtual() {
+                hellos.push(None);
+                continue;
+            }
+            hellos.push(Some(
                 services
                     .unit_hello(&unit.id)?
                     .subscriber_builder()
@@ -140,7 +145,7 @@ impl Ports {
                     .map_err(|e| {
                         anyhow!("cannot subscribe to hello of unit '{}': {e:?}", unit.id)
                     })?,
-            );
+            ));
         }
         let progress = services
             .logger_progress()?
@@ -218,7 +223,10 @@ impl Ports {
         let mut said = vec![false; rig.units.len()];
         loop {
             for (ui, unit) in rig.units.iter().enumerate() {
-                while let Ok(Some(hello)) = self.hellos[ui].receive() {
+                let Some(hellos) = &self.hellos[ui] else {
+                    continue;
+                };
+                while let Ok(Some(hello)) = hellos.receive() {
                     if hello.schema_version != SCHEMA_VERSION {
                         return Err(format!(
                             "unit '{}' (pid {}) speaks schema v{}, this plant v{}: rebuild both \
@@ -273,7 +281,12 @@ impl Ports {
                     }
                 }
             }
-            if self.answers.iter().all(Option::is_some) {
+            if self
+                .answers
+                .iter()
+                .zip(&self.hellos)
+                .all(|(answer, hello)| answer.is_some() || hello.is_none())
+            {
                 return Ok(());
             }
             if shutdown::requested().is_some() {
@@ -284,7 +297,7 @@ impl Ports {
                     .units
                     .iter()
                     .zip(&said)
-                    .filter(|(_, s)| !**s)
+                    .filter(|(u, s)| !**s && !u.is_virtual())
                     .map(|(u, _)| u.id.as_str())
                     .collect();
                 return Err(format!(
@@ -304,6 +317,9 @@ impl Ports {
     pub(crate) fn unit_alive(&self, rig: &Rig, ui: usize) -> bool {
         let pid = self.hello_pids[ui];
         let unit = &rig.units[ui];
+        if unit.is_virtual() {
+            return true;
+        }
         if rig.is_remote(unit) {
             return pid == 0 || hilrig_runtime::node::is_any_alive("bridge-up").unwrap_or(true);
         }
@@ -441,6 +457,11 @@ impl Ports {
         self.fanout.push(Out::State(*state), self.lossless);
     }
 
+    /// Queues the DC circuit's tick for loggers.
+    pub(crate) fn send_energy(&mut self, energy: &PlantEnergy) {
+        self.fanout.push(Out::Energy(*energy), self.lossless);
+    }
+
     /// Queues live timing for loggers.
     pub(crate) fn send_timing(&mut self, timing: &PlantTiming) {
         self.fanout.push(Out::Timing(*timing), self.lossless);
@@ -465,7 +486,7 @@ impl Ports {
         // that allocates: connect now, the units are listening since before their hello.
         let _ = self.tick.update_connections();
         let _ = self.progress.update_connections();
-        for h in &self.hellos {
+        for h in self.hellos.iter().flatten() {
             let _ = h.update_connections();
         }
     }

@@ -33,6 +33,133 @@ pub struct UnitEnergy {
     /// The unit dropped out of the run (lost, left, or its answers refused).
     #[serde(default)]
     pub lost: bool,
+    /// `sim`, `can`, or `virtual` (run by the plant itself, no dyno process).
+    #[serde(default)]
+    pub backend: String,
+}
+
+/// The balance of an energy report must close within this share of the energy delivered to
+/// the units (issue 10: 0.5 %).
+pub const ENERGY_BALANCE_TOLERANCE: f64 = 0.005;
+
+/// Where the energy went over the run, for a rig with `[energy]` equipment. kWh unless the
+/// name says otherwise. The balance: `fuel + recuperated + unserved = delivered + stored +
+/// dissipated`, to `residual_kwh`.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct EnergyReport {
+    /// `power_flow` (the controller) or `open_loop` (none, for comparison).
+    pub dispatch: String,
+    /// Fuel energy burnt, at the lower heating value.
+    pub fuel_kwh: f64,
+    /// Fuel burnt, kg.
+    pub fuel_kg: f64,
+    /// Electrical energy the genset delivered to the DC link.
+    pub genset_output_kwh: f64,
+    /// Energy the units drew from the DC link (all units).
+    pub delivered_kwh: f64,
+    /// Energy the units returned to the DC link (regeneration).
+    pub recuperated_kwh: f64,
+    /// Change of stored energy: DC link and storage.
+    pub stored_kwh: f64,
+    /// Of which in the storage (0 without one).
+    pub storage_stored_kwh: f64,
+    /// Energy dissipated: genset losses, storage losses and the brake resistor.
+    pub dissipated_kwh: f64,
+    /// Of which in the brake resistor.
+    pub brake_resistor_kwh: f64,
+    /// Of which genset (engine and generator) losses.
+    pub genset_loss_kwh: f64,
+    /// Of which storage losses.
+    pub storage_loss_kwh: f64,
+    /// Energy the units drew from an empty link (0 unless it collapsed).
+    pub unserved_kwh: f64,
+    /// `fuel + recuperated + unserved − (delivered + stored + dissipated)`.
+    pub residual_kwh: f64,
+    /// The residual as a share of the energy delivered.
+    pub relative_residual: f64,
+    /// The share it must stay within ([`ENERGY_BALANCE_TOLERANCE`]).
+    pub tolerance: f64,
+    /// Whether it does.
+    pub balance_closes: bool,
+    /// Lowest DC link voltage of the run, V.
+    pub dc_link_min_voltage_v: f64,
+    /// Highest DC link voltage of the run, V.
+    pub dc_link_max_voltage_v: f64,
+    /// The link's limits as configured, V: `[min, nominal, max]`.
+    pub dc_link_limits_v: [f64; 3],
+    /// Time the link spent outside its limits, s.
+    pub time_outside_limits_s: f64,
+    /// Ticks on which the power-flow controller limited the units' torque.
+    pub limited_ticks: u64,
+    /// Per unit, in config order: its electrical energies.
+    pub units: Vec<UnitElectrical>,
+}
+
+/// One unit's electrical energy over the run, kWh.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct UnitElectrical {
+    /// Unit id.
+    pub id: String,
+    /// Drawn from the DC link.
+    pub delivered_kwh: f64,
+    /// Returned to it.
+    pub recuperated_kwh: f64,
+}
+
+impl EnergyReport {
+    pub(crate) fn new(
+        rig: &Rig,
+        system: &hilrig_model::energy::EnergySystem,
+        limited_ticks: u64,
+    ) -> EnergyReport {
+        const J_PER_KWH: f64 = 3.6e6;
+        let l = system.ledger();
+        let link = system.link_stats();
+        let p = system.params();
+        let relative_residual = l.relative_residual();
+        EnergyReport {
+            dispatch: match p.power_flow.mode {
+                hilrig_model::energy::DispatchMode::PowerFlow => "power_flow",
+                hilrig_model::energy::DispatchMode::OpenLoop => "open_loop",
+            }
+            .to_string(),
+            fuel_kwh: l.fuel_j / J_PER_KWH,
+            fuel_kg: l.fuel_kg,
+            genset_output_kwh: l.genset_output_j / J_PER_KWH,
+            delivered_kwh: l.delivered_j() / J_PER_KWH,
+            recuperated_kwh: l.recuperated_j() / J_PER_KWH,
+            stored_kwh: l.stored_j() / J_PER_KWH,
+            storage_stored_kwh: l.storage_stored_j / J_PER_KWH,
+            dissipated_kwh: l.dissipated_j() / J_PER_KWH,
+            brake_resistor_kwh: l.brake_resistor_j / J_PER_KWH,
+            genset_loss_kwh: l.genset_loss_j / J_PER_KWH,
+            storage_loss_kwh: l.storage_loss_j / J_PER_KWH,
+            unserved_kwh: l.unserved_j / J_PER_KWH,
+            residual_kwh: l.residual_j() / J_PER_KWH,
+            relative_residual,
+            tolerance: ENERGY_BALANCE_TOLERANCE,
+            balance_closes: relative_residual.abs() <= ENERGY_BALANCE_TOLERANCE,
+            dc_link_min_voltage_v: link.min_voltage_v,
+            dc_link_max_voltage_v: link.max_voltage_v,
+            dc_link_limits_v: [
+                p.dc_link.min_voltage_v,
+                p.dc_link.nominal_voltage_v,
+                p.dc_link.max_voltage_v,
+            ],
+            time_outside_limits_s: link.time_below_min_s + link.time_above_max_s,
+            limited_ticks,
+            units: rig
+                .units
+                .iter()
+                .enumerate()
+                .map(|(ui, u)| UnitElectrical {
+                    id: u.id.clone(),
+                    delivered_kwh: l.unit_delivered_j[ui] / J_PER_KWH,
+                    recuperated_kwh: l.unit_recuperated_j[ui] / J_PER_KWH,
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Refused answers of one unit, per kind.
@@ -104,6 +231,9 @@ pub struct PlantReport {
     /// Each `[[limit]]`: warnings and whether it tripped.
     #[serde(default)]
     pub limits: Vec<LimitReport>,
+    /// Where the energy went (rigs with `[energy]` equipment only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub energy: Option<EnergyReport>,
     /// Set when a signal stopped the run.
     #[serde(skip)]
     pub aborted: bool,

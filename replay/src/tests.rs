@@ -1,0 +1,590 @@
+//! Replay of synthetic recordings: a rig run through the plant's core with made-up answers, its
+//! commands, states and DC circuit written as the logger writes them (JSON in a minimal MCAP
+//! file, shortest round-trip floats, `null` for non-finite), then replayed as is or altered.
+
+use super::*;
+use hilrig_ipc_schema::AxleCommand;
+
+/// Two driven axles: a stand and a virtual unit (replay treats both alike).
+fn rig_text(energy: &str) -> String {
+    format!(
+        r#"[rig]
+name = "replay-energy"
+mode = "lockstep"
+rate_hz = 1000
+
+[vehicle]
+mass_kg = 24000.0
+
+[[axle]]
+id = "front"
+unit = "front"
+wheel_radius_m = 0.53
+inertia_kgm2 = 35.0
+gear_ratio = 5.0
+
+[[axle]]
+id = "rear"
+unit = "rear"
+wheel_radius_m = 0.53
+inertia_kgm2 = 35.0
+gear_ratio = 5.0
+
+[[unit]]
+id = "front"
+backend = "sim"
+peak_torque_nm = 1900.0
+max_power_kw = 170.0
+max_speed_rpm = 2600.0
+inertia_kgm2 = 1.5
+[unit.dyno]
+inertia_kgm2 = 3.0
+torque_max_nm = 4000.0
+power_max_kw = 260.0
+
+[[unit]]
+id = "rear"
+backend = "virtual"
+peak_torque_nm = 1900.0
+max_power_kw = 170.0
+max_speed_rpm = 2600.0
+inertia_kgm2 = 1.5
+
+[driver]
+initial_speed_kmh = 40.0
+regen_share = 0.6
+pedal_profile = [[0, 0, 0], [0.1, 1, 0], [0.2, 1, 0], [0.25, 0, 1], [0.3, 0, 1]]
+
+{energy}
+"#
+    )
+}
+
+const ENERGY: &str = "[energy]\npreset = \"truck_6x6\"";
+const TICKS: u64 = 300;
+
+/// A JSON field value.
+#[derive(Clone, Debug)]
+enum Json {
+    Num(f64),
+    Arr(Vec<f64>),
+}
+
+fn write_num(x: f64, out: &mut String) {
+    if x.is_finite() {
+        out.push_str(&format!("{x}"));
+    } else {
+        out.push_str("null");
+    }
+}
+
+/// One message: its topic and fields in order.
+#[derive(Clone, Debug)]
+struct Msg {
+    topic: String,
+    fields: Vec<(String, Json)>,
+}
+
+impl Msg {
+    fn new(topic: &str, fields: &[(&str, f64)]) -> Msg {
+        Msg {
+            topic: topic.to_string(),
+            fields: fields
+                .iter()
+                .map(|(k, v)| (k.to_string(), Json::Num(*v)))
+                .collect(),
+        }
+    }
+
+    fn get(&self, name: &str) -> Option<&Json> {
+        self.fields.iter().find(|(k, _)| k == name).map(|(_, v)| v)
+    }
+
+    fn get_mut(&mut self, name: &str) -> &mut Json {
+        self.fields
+            .iter_mut()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v)
+            .unwrap_or_else(|| panic!("{}: no field {name}", self.topic))
+    }
+
+    fn is(&self, topic: &str, tick: u64) -> bool {
+        let key = if topic.ends_with("/feedback") {
+            "consumed_tick"
+        } else {
+            "tick"
+        };
+        self.topic == topic && matches!(self.get(key), Some(Json::Num(t)) if *t == tick as f64)
+    }
+
+    fn json(&self) -> String {
+        let mut out = String::from("{");
+        for (i, (k, v)) in self.fields.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            out.push_str(&format!("\"{k}\":"));
+            match v {
+                Json::Num(x) => write_num(*x, &mut out),
+                Json::Arr(items) => {
+                    out.push('[');
+                    for (j, x) in items.iter().enumerate() {
+                        if j > 0 {
+                            out.push(',');
+                        }
+                        write_num(*x, &mut out);
+                    }
+                    out.push(']');
+                }
+            }
+        }
+        out.push('}');
+        out
+    }
+}
+
+/// The logger's `/plant/energy` message, every field of [`PlantEnergy`] by its own name.
+fn energy_msg(e: &PlantEnergy) -> Msg {
+    let PlantEnergy {
+        tick,
+        time_s,
+        dc_link_voltage_v,
+        genset_command_w,
+        genset_power_w,
+        fuel_power_w,
+        storage_power_w,
+        storage_soc,
+        brake_resistor_power_w,
+        units_power_w,
+        unit_power_w,
+        motoring_scale,
+        generating_scale,
+        fuel_j,
+        delivered_j,
+        recuperated_j,
+        stored_j,
+        dissipated_j,
+        unserved_j,
+    } = *e;
+    let mut m = Msg::new(
+        TOPIC_ENERGY,
+        &[
+            ("tick", tick as f64),
+            ("time_s", time_s),
+            ("dc_link_voltage_v", dc_link_voltage_v),
+            ("genset_command_w", genset_command_w),
+            ("genset_power_w", genset_power_w),
+            ("fuel_power_w", fuel_power_w),
+            ("storage_power_w", storage_power_w),
+            ("storage_soc", storage_soc),
+            ("brake_resistor_power_w", brake_resistor_power_w),
+            ("units_power_w", units_power_w),
+        ],
+    );
+    m.fields
+        .push(("unit_power_w".into(), Json::Arr(unit_power_w.to_vec())));
+    for (k, v) in [
+        ("motoring_scale", motoring_scale),
+        ("generating_scale", generating_scale),
+        ("fuel_j", fuel_j),
+        ("delivered_j", delivered_j),
+        ("recuperated_j", recuperated_j),
+        ("stored_j", stored_j),
+        ("dissipated_j", dissipated_j),
+        ("unserved_j", unserved_j),
+    ] {
+        m.fields.push((k.into(), Json::Num(v)));
+    }
+    m
+}
+
+/// A unit's answer to `c`: it follows the speed setpoint with a torque from the pedal; the
+/// first unit knows its electrical power, the second does not (`null`: replay estimates it).
+fn answer(ui: usize, c: &AxleCommand) -> AxleFeedback {
+    let torque_nm = (1500.0 * c.pedal - 900.0 * c.regen).min(c.pu_torque_limit_nm);
+    AxleFeedback {
+        tick_echo: c.tick,
+        shaft_torque_nm: torque_nm,
+        shaft_speed_radps: c.shaft_speed_setpoint_radps,
+        shaft_accel_radps2: c.shaft_accel_setpoint_radps2,
+        pu_electrical_power_w: if ui == 0 {
+            torque_nm * c.shaft_speed_setpoint_radps / 0.93 + 250.0
+        } else {
+            f64::NAN
+        },
+        ..AxleFeedback::default()
+    }
+}
+
+/// What the plant would record for `TICKS` ticks of the rig `text` describes, every answer on
+/// time.
+fn run(text: &str) -> Vec<Msg> {
+    let rig = hilrig_config::parse(text, "synthetic.toml", None).unwrap();
+    let mut core = PlantCore::new(&rig).unwrap();
+    let mut inputs = [AxleInput {
+        shaft_speed_radps: f64::NAN,
+        ..AxleInput::default()
+    }; MAX_AXLES];
+    let mut unit_power_w = [0.0; MAX_UNITS];
+    let mut pending: Vec<Option<AxleFeedback>> = vec![None; rig.units.len()];
+    let mut msgs = Vec::new();
+    let running = f64::from(RigState::Running.to_wire());
+    for tick in 0..TICKS {
+        for (ui, unit) in rig.units.iter().enumerate() {
+            let a = pending[ui].take().map(|a| AxleFeedback {
+                consumed_tick: tick,
+                ..a
+            });
+            apply_answer(&mut inputs[unit.axle], a.as_ref(), true);
+            unit_power_w[ui] = unit_electrical_power_w(unit, a.as_ref());
+            if let Some(a) = a {
+                msgs.push(Msg::new(
+                    &feedback_topic(&rig.axles[unit.axle].id),
+                    &[
+                        ("tick_echo", a.tick_echo as f64),
+                        ("shaft_speed_radps", a.shaft_speed_radps),
+                        ("shaft_torque_nm", a.shaft_torque_nm),
+                        ("shaft_accel_radps2", a.shaft_accel_radps2),
+                        ("pu_electrical_power_w", a.pu_electrical_power_w),
+                        ("consumed_tick", a.consumed_tick as f64),
+                    ],
+                ));
+            }
+        }
+        let out = core.step(
+            &rig,
+            tick,
+            &mut inputs,
+            &unit_power_w,
+            RigState::Running,
+            None,
+            0,
+            0,
+        );
+        for (ai, axle) in rig.axles.iter().enumerate() {
+            let mut m = Msg::new(
+                &command_topic(&axle.id),
+                &[("tick", tick as f64), ("rig_state", running)],
+            );
+            for f in COMMAND_FIELDS {
+                m.fields.push((
+                    f.to_string(),
+                    Json::Num(command_value(&out.commands[ai], f)),
+                ));
+            }
+            msgs.push(m);
+        }
+        let mut m = Msg::new(
+            "/plant/state",
+            &[
+                ("tick", tick as f64),
+                ("deadline_misses", 0.0),
+                ("late_feedback", 0.0),
+            ],
+        );
+        for f in STATE_FIELDS {
+            m.fields
+                .push((f.to_string(), Json::Num(state_value(&out.state, f))));
+        }
+        msgs.push(m);
+        if let Some(e) = &out.energy {
+            msgs.push(energy_msg(e));
+        }
+        for (ui, unit) in rig.units.iter().enumerate() {
+            pending[ui] = Some(answer(ui, &out.commands[unit.axle]));
+        }
+    }
+    msgs
+}
+
+fn string(out: &mut Vec<u8>, s: &str) {
+    out.extend((s.len() as u32).to_le_bytes());
+    out.extend(s.as_bytes());
+}
+
+fn map(out: &mut Vec<u8>, entries: &[(&str, &str)]) {
+    let mut m = Vec::new();
+    for (k, v) in entries {
+        string(&mut m, k);
+        string(&mut m, v);
+    }
+    out.extend((m.len() as u32).to_le_bytes());
+    out.extend(m);
+}
+
+fn record(out: &mut Vec<u8>, opcode: u8, body: &[u8]) {
+    out.push(opcode);
+    out.extend((body.len() as u64).to_le_bytes());
+    out.extend(body);
+}
+
+/// A minimal MCAP file (no chunks, no summary): the config text as `hilrig` metadata, one JSON
+/// channel per topic of `topics` (in that order, even without messages), then `msgs`.
+fn mcap(config_text: &str, topics: &[String], msgs: &[Msg]) -> Vec<u8> {
+    const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+    let mut out = MAGIC.to_vec();
+    let mut b = Vec::new();
+    string(&mut b, "");
+    string(&mut b, "hilrig-replay tests");
+    record(&mut out, 0x01, &b);
+    for (id, topic) in topics.iter().enumerate() {
+        let mut b = Vec::new();
+        b.extend((id as u16 + 1).to_le_bytes());
+        b.extend(0u16.to_le_bytes()); // no schema
+        string(&mut b, topic);
+        string(&mut b, "json");
+        map(&mut b, &[]);
+        record(&mut out, 0x04, &b);
+    }
+    for (seq, m) in msgs.iter().enumerate() {
+        let id = topics.iter().position(|t| *t == m.topic).unwrap() as u16 + 1;
+        let mut b = Vec::new();
+        b.extend(id.to_le_bytes());
+        b.extend((seq as u32).to_le_bytes());
+        b.extend((seq as u64).to_le_bytes());
+        b.extend((seq as u64).to_le_bytes());
+        b.extend(m.json().as_bytes());
+        record(&mut out, 0x05, &b);
+    }
+    let mut b = Vec::new();
+    string(&mut b, "hilrig");
+    map(&mut b, &[("config_text", config_text)]);
+    record(&mut out, 0x0C, &b);
+    record(&mut out, 0x0F, &0u32.to_le_bytes());
+    let mut b = Vec::new();
+    b.extend(0u64.to_le_bytes());
+    b.extend(0u64.to_le_bytes());
+    b.extend(0u32.to_le_bytes());
+    record(&mut out, 0x02, &b);
+    out.extend(MAGIC);
+    out
+}
+
+/// Every topic the plant records for these rigs (the logger's channels exist on every rig).
+fn topics() -> Vec<String> {
+    let mut t: Vec<String> = ["front", "rear"]
+        .iter()
+        .flat_map(|a| [command_topic(a), feedback_topic(a)])
+        .collect();
+    t.push("/plant/state".into());
+    t.push(TOPIC_ENERGY.into());
+    t
+}
+
+/// Replays `msgs` recorded with `config_text`, from a file of its own named `name`.
+fn replay_of(
+    name: &str,
+    config_text: &str,
+    topics: &[String],
+    msgs: &[Msg],
+) -> Result<ReplayReport, ReplayError> {
+    let dir = std::env::temp_dir().join(format!("hilrig-replay-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    std::fs::write(&path, mcap(config_text, topics, msgs)).unwrap();
+    let result = replay(&path, None);
+    std::fs::remove_dir_all(&dir).unwrap();
+    result
+}
+
+fn energy_at(msgs: &mut [Msg], tick: u64) -> &mut Msg {
+    msgs.iter_mut().find(|m| m.is(TOPIC_ENERGY, tick)).unwrap()
+}
+
+/// Values compared per tick: the state, two commands, and with energy its fields and one power
+/// per unit.
+const PER_TICK: u64 = 8 + 2 * 15;
+const PER_TICK_ENERGY: u64 = PER_TICK + 17 + 2;
+
+#[test]
+fn every_energy_field_but_the_tick_and_the_array_is_compared_by_its_own_name() {
+    let mut fields = energy_msg(&PlantEnergy::default()).fields;
+    let names: Vec<&str> = fields
+        .iter()
+        .map(|(k, _)| k.as_str())
+        .filter(|k| *k != "tick" && *k != "unit_power_w")
+        .collect();
+    assert_eq!(names, ENERGY_FIELDS);
+    // A distinct value in each field: each name reads its own.
+    for (i, (_, v)) in fields.iter_mut().enumerate() {
+        if let Json::Num(x) = v {
+            *x = 1000.0 + i as f64;
+        }
+    }
+    let e = energy_from(&fields);
+    for f in ENERGY_FIELDS {
+        let Some((_, Json::Num(x))) = fields.iter().find(|(k, _)| k == f) else {
+            panic!("{f}")
+        };
+        assert_eq!(energy_value(&e, f), *x, "{f}");
+    }
+}
+
+/// A [`PlantEnergy`] from message fields (the inverse of [`energy_msg`]).
+fn energy_from(fields: &[(String, Json)]) -> PlantEnergy {
+    let n = |name: &str| match fields.iter().find(|(k, _)| k == name) {
+        Some((_, Json::Num(x))) => *x,
+        _ => panic!("{name}"),
+    };
+    PlantEnergy {
+        tick: n("tick") as u64,
+        time_s: n("time_s"),
+        dc_link_voltage_v: n("dc_link_voltage_v"),
+        genset_command_w: n("genset_command_w"),
+        genset_power_w: n("genset_power_w"),
+        fuel_power_w: n("fuel_power_w"),
+        storage_power_w: n("storage_power_w"),
+        storage_soc: n("storage_soc"),
+        brake_resistor_power_w: n("brake_resistor_power_w"),
+        units_power_w: n("units_power_w"),
+        unit_power_w: [0.0; MAX_AXLES],
+        motoring_scale: n("motoring_scale"),
+        generating_scale: n("generating_scale"),
+        fuel_j: n("fuel_j"),
+        delivered_j: n("delivered_j"),
+        recuperated_j: n("recuperated_j"),
+        stored_j: n("stored_j"),
+        dissipated_j: n("dissipated_j"),
+        unserved_j: n("unserved_j"),
+    }
+}
+
+#[test]
+fn an_energy_recording_replays_bit_for_bit() {
+    let text = rig_text(ENERGY);
+    let msgs = run(&text);
+    // The synthetic run exercises the circuit: both units draw power and return it (one
+    // measured, one estimated), the genset burns fuel; storage_soc is null (no storage).
+    let last = msgs.iter().rfind(|m| m.topic == TOPIC_ENERGY).unwrap();
+    let Some(Json::Arr(powers)) = last.get("unit_power_w") else {
+        panic!()
+    };
+    assert!(powers[0] < 0.0 && powers[1] < 0.0, "{powers:?}");
+    let books = |f: &str| match last.get(f) {
+        Some(Json::Num(x)) => *x,
+        _ => panic!("{f}"),
+    };
+    assert!(
+        books("fuel_j") > 0.0 && books("delivered_j") > 0.0 && books("recuperated_j") > 0.0,
+        "{}",
+        last.json()
+    );
+    assert!(books("storage_soc").is_nan());
+    // The full-pedal stretch asks more than the genset gives: the commands carry limits.
+    assert!(msgs.iter().any(|m| m.topic.ends_with("/command")
+        && matches!(m.get("pu_torque_limit_nm"), Some(Json::Num(x)) if x.is_finite())));
+
+    let report = replay_of("clean", &text, &topics(), &msgs).unwrap();
+    assert_eq!(report.first_difference, None);
+    assert_eq!(report.ticks, TICKS);
+    assert_eq!(report.values_compared, TICKS * PER_TICK_ENERGY);
+}
+
+#[test]
+fn an_altered_energy_value_is_caught_at_its_tick_and_field() {
+    let text = rig_text(ENERGY);
+    let clean = run(&text);
+
+    // One ulp on the link voltage.
+    let mut msgs = clean.clone();
+    let Json::Num(v) = energy_at(&mut msgs, 123).get_mut("dc_link_voltage_v") else {
+        panic!()
+    };
+    let original = *v;
+    *v = f64::from_bits(v.to_bits() + 1);
+    let altered = *v;
+    let report = replay_of("voltage", &text, &topics(), &msgs).unwrap();
+    assert_eq!(
+        report.first_difference,
+        Some(Difference {
+            tick: 123,
+            topic: TOPIC_ENERGY.into(),
+            field: "dc_link_voltage_v".into(),
+            recorded: altered,
+            replayed: original,
+        })
+    );
+    assert_eq!(report.ticks, 124);
+    assert_eq!(report.values_compared, 123 * PER_TICK_ENERGY + 8 + 2);
+
+    // The second unit's power (estimated from its answer): named by its array element.
+    let mut msgs = clean.clone();
+    let Json::Arr(p) = energy_at(&mut msgs, 200).get_mut("unit_power_w") else {
+        panic!()
+    };
+    p[1] += 1.0;
+    let d = replay_of("unit-power", &text, &topics(), &msgs)
+        .unwrap()
+        .first_difference
+        .unwrap();
+    assert_eq!((d.tick, d.field.as_str()), (200, "unit_power_w_1"));
+
+    // A recorded null where the plant computed a number.
+    let mut msgs = clean.clone();
+    *energy_at(&mut msgs, 7).get_mut("unserved_j") = Json::Num(f64::NAN);
+    let d = replay_of("null", &text, &topics(), &msgs)
+        .unwrap()
+        .first_difference
+        .unwrap();
+    assert_eq!((d.tick, d.field.as_str()), (7, "unserved_j"));
+    assert!(d.recorded.is_nan() && d.replayed == 0.0, "{d:?}");
+
+    // Elements past the rig's units are not the plant's computation: not compared.
+    let mut msgs = clean;
+    let Json::Arr(p) = energy_at(&mut msgs, 50).get_mut("unit_power_w") else {
+        panic!()
+    };
+    p[5] = 1.0;
+    let report = replay_of("spare-element", &text, &topics(), &msgs).unwrap();
+    assert_eq!(report.first_difference, None);
+}
+
+#[test]
+fn a_missing_energy_sample_is_an_error() {
+    let text = rig_text(ENERGY);
+    let mut msgs = run(&text);
+    msgs.retain(|m| !m.is(TOPIC_ENERGY, 50));
+    let e = replay_of("missing", &text, &topics(), &msgs).unwrap_err().0;
+    assert!(
+        e.ends_with("run.mcap: /plant/energy has no sample for tick 50"),
+        "{e}"
+    );
+
+    // No sample at all, or not even the topic: the config says there is a DC circuit.
+    msgs.retain(|m| m.topic != TOPIC_ENERGY);
+    let e = replay_of("none", &text, &topics(), &msgs).unwrap_err().0;
+    assert!(
+        e.contains("/plant/energy holds no samples")
+            && e.contains("(recorded config) has [energy] equipment"),
+        "{e}"
+    );
+    let mut no_topic = topics();
+    no_topic.retain(|t| t != TOPIC_ENERGY);
+    let e = replay_of("no-topic", &text, &no_topic, &msgs)
+        .unwrap_err()
+        .0;
+    assert!(e.contains("no /plant/energy topic"), "{e}");
+}
+
+#[test]
+fn energy_samples_from_a_rig_without_energy_are_an_error() {
+    let msgs = run(&rig_text(ENERGY));
+    let e = replay_of("no-energy-config", &rig_text(""), &topics(), &msgs)
+        .unwrap_err()
+        .0;
+    assert!(
+        e.contains("run.mcap: /plant/energy holds 300 samples")
+            && e.contains("run.mcap (recorded config) has no [energy] equipment"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_rig_without_energy_replays_with_its_empty_energy_topic() {
+    let text = rig_text("");
+    let msgs = run(&text);
+    assert!(msgs.iter().all(|m| m.topic != TOPIC_ENERGY));
+    let report = replay_of("no-energy", &text, &topics(), &msgs).unwrap();
+    assert_eq!(report.first_difference, None);
+    assert_eq!(report.values_compared, TICKS * PER_TICK);
+}

@@ -12,6 +12,7 @@ mod coupling;
 mod determinism;
 mod dyno_modes;
 mod end_to_end;
+mod energy;
 mod faults;
 mod handshake;
 mod identify;

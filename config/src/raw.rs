@@ -413,6 +413,10 @@ pub struct RawDyno {
     pub torque_time_constant_s: Option<f64>,
     /// Closed-loop bandwidth of the speed controller, rad/s (default 50).
     pub speed_bandwidth_radps: Option<f64>,
+    /// Efficiency of the dyno's drive between shaft and supply, 0..1 (default 0.95): how much
+    /// of what the dyno absorbs goes back to the supply in the mutual-load scheme. Used for
+    /// the energy accounting only.
+    pub drive_efficiency: Option<f64>,
 }
 
 /// `[unit.can]`: how a `backend = "can"` unit reaches its stand, and which DBC signals carry

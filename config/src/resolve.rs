@@ -202,6 +202,10 @@ pub struct Unit {
     pub watchdog_s: f64,
     /// Dyno setpoint deceleration in the safe state, rad/s².
     pub safe_ramp_radps2: f64,
+    /// Efficiency of the dyno's drive between shaft and supply (`[unit.dyno]
+    /// drive_efficiency`, 0..1): the mutual-load accounting's share of absorbed energy that
+    /// returns to the supply. Meaningless for a virtual unit.
+    pub dyno_drive_efficiency: f64,
     /// How the unit waits for commands.
     pub wake: UnitWake,
     /// The unit's real-time requests.
@@ -1291,6 +1295,14 @@ fn resolve_unit(c: &mut Check, key: &str, u: &RawUnit, context: &UnitContext) ->
             "> 0 rad/s²",
             |x| x > 0.0,
         ),
+        dyno_drive_efficiency: c.num(
+            &k("dyno.drive_efficiency"),
+            u.dyno.drive_efficiency.filter(|_| !is_virtual),
+            0.95,
+            "",
+            "in (0, 1]",
+            |x| x > 0.0 && x <= 1.0,
+        ),
         wake: match u.wake.as_deref().filter(|_| !is_virtual) {
             None | Some("event") => UnitWake::Event,
             Some("busy_poll") => UnitWake::BusyPoll,
@@ -1328,8 +1340,13 @@ fn refuse_virtual_keys(c: &mut Check, key: &str, u: &RawUnit) {
     const NO_LINK: &str = "a virtual unit answers inside the tick that commands it, so it is \
         never late and never stale; remove this key";
     let d = &u.dyno;
-    let refused: [(bool, &str, &str); 16] = [
+    let refused: [(bool, &str, &str); 17] = [
         (d.mode.is_some(), "dyno.mode", NO_DYNO),
+        (
+            d.drive_efficiency.is_some(),
+            "dyno.drive_efficiency",
+            NO_DYNO,
+        ),
         (d.inertia_kgm2.is_some(), "dyno.inertia_kgm2", NO_DYNO),
         (d.torque_max_nm.is_some(), "dyno.torque_max_nm", NO_DYNO),
         (d.power_max_kw.is_some(), "dyno.power_max_kw", NO_DYNO),

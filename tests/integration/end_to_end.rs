@@ -69,7 +69,30 @@ fn car_rig_runs_end_to_end_in_separate_processes() {
             dyno_kwh <= expected_kwh * 1.002 && dyno_kwh >= expected_kwh * 0.97,
             "dyno absorbed {dyno_kwh} kWh, shaft {shaft_kwh} + rotor {rotor_kwh}: {u}"
         );
+        // Mutual load: the power unit drew at least what it gave the shaft, at most that and
+        // its rotor's kinetic energy at the end over its efficiency (0.92), to 2 %; the
+        // supply lost at least the power unit's conversion losses and the dyno drive's, and
+        // less than the power unit drew.
+        let m = &u["mutual_load"];
+        let pu_drawn = m["pu_drawn_kwh"].as_f64().unwrap();
+        let shaft_pos = u["energy_kwh_positive"].as_f64().unwrap();
+        assert!(
+            pu_drawn >= shaft_pos && pu_drawn <= (shaft_pos + rotor_kwh) / 0.92 * 1.02,
+            "power unit drew {pu_drawn} kWh for {shaft_pos} kWh on the shaft: {m}"
+        );
+        let dissipated = m["dissipated_kwh"].as_f64().unwrap();
+        let lower = 0.08 * shaft_pos + 0.05 * dyno_kwh * 0.97;
+        assert!(
+            dissipated >= lower && dissipated < pu_drawn,
+            "supply lost {dissipated} kWh (at least {lower}): {m}"
+        );
     }
+    let rig_dissipated = summary["mutual_load"]["dissipated_kwh"].as_f64().unwrap();
+    let units_dissipated: f64 = units
+        .iter()
+        .map(|u| u["mutual_load"]["dissipated_kwh"].as_f64().unwrap())
+        .sum();
+    assert!((rig_dissipated - units_dissipated).abs() < 1e-12);
 
     // The recording holds every tick of every topic, with the contract's fields.
     let mcap = summary["mcap"].as_str().unwrap();

@@ -170,6 +170,20 @@ impl StandBackend {
         .unwrap_or_default()
     }
 
+    /// Electrical energy the power unit drew from and returned to its supply so far, J:
+    /// the simulated stand's books (0 before its first step); NaN for a CAN stand.
+    pub fn pu_electrical_energy_j(&self) -> (f64, f64) {
+        match self {
+            StandBackend::Sim(sim) => sim.stand.as_ref().map_or((0.0, 0.0), |s| {
+                (
+                    s.pu_electrical_energy_drawn_j(),
+                    s.pu_electrical_energy_returned_j(),
+                )
+            }),
+            StandBackend::Can(_) => (f64::NAN, f64::NAN),
+        }
+    }
+
     /// The CAN backend, if this is one (tests reach its simulated stand through it).
     pub fn can_mut(&mut self) -> Option<&mut CanBackend> {
         match self {

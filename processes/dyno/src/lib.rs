@@ -173,6 +173,12 @@ pub struct DynoOutcome {
     pub dyno_energy_absorbed_kwh: f64,
     /// Energy the dyno delivered to the shaft over the run (motoring), kWh.
     pub dyno_energy_motoring_kwh: f64,
+    /// Electrical energy the power unit drew from its supply over the run, kWh (a simulated
+    /// stand's model; NaN for a CAN stand, which reports no DC power).
+    pub pu_electrical_drawn_kwh: f64,
+    /// Electrical energy the power unit returned to its supply (regenerating), kWh (NaN for
+    /// a CAN stand).
+    pub pu_electrical_returned_kwh: f64,
 }
 
 impl DynoOutcome {
@@ -180,10 +186,13 @@ impl DynoOutcome {
     /// for CAN, its report.
     fn with_backend(self, backend: &StandBackend) -> Self {
         let m = backend.measurement();
+        let (drawn_j, returned_j) = backend.pu_electrical_energy_j();
         Self {
             can: backend.report(),
             dyno_energy_absorbed_kwh: m.dyno_energy_absorbed_j / 3.6e6,
             dyno_energy_motoring_kwh: m.dyno_energy_motoring_j / 3.6e6,
+            pu_electrical_drawn_kwh: drawn_j / 3.6e6,
+            pu_electrical_returned_kwh: returned_j / 3.6e6,
             ..self
         }
     }
@@ -653,6 +662,8 @@ impl Counters {
             can: None,
             dyno_energy_absorbed_kwh: 0.0,
             dyno_energy_motoring_kwh: 0.0,
+            pu_electrical_drawn_kwh: 0.0,
+            pu_electrical_returned_kwh: 0.0,
         }
     }
 

@@ -380,7 +380,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         &mcap,
         started.elapsed().as_secs_f64(),
     );
-    summary.add_unit_reports(&out_dir);
+    summary.add_unit_reports(&out_dir, rig);
     if options.log {
         summary.add_logger_report(&out_dir, &mcap);
     }

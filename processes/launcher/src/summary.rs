@@ -45,10 +45,55 @@ pub struct UnitSummary {
     /// Energy the unit's dyno delivered to the shaft (motoring), kWh.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dyno_energy_motoring_kwh: Option<f64>,
+    /// The stand's mutual-load account (simulated stands: their power unit's DC energy is
+    /// known); absent for virtual units and for CAN stands.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mutual_load: Option<MutualLoad>,
     /// The host the unit ran on, when not the plant's (`[[unit]] host`, through the bridges);
     /// its own report stays on that host.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub host: Option<String>,
+}
+
+/// A stand's energy in the mutual-load scheme (the thesis's two-machine stand): the power unit
+/// and the dynamometer share the laboratory's supply, so what the dyno absorbs goes back to it
+/// (less its drive's losses) and the supply provides only what is dissipated. kWh.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct MutualLoad {
+    /// The power unit's electrical energy from the supply.
+    pub pu_drawn_kwh: f64,
+    /// The power unit's electrical energy back to the supply (regenerating).
+    pub pu_returned_kwh: f64,
+    /// Mechanical energy the dyno absorbed from the shaft.
+    pub dyno_absorbed_kwh: f64,
+    /// Mechanical energy the dyno delivered to the shaft (motoring).
+    pub dyno_motoring_kwh: f64,
+    /// The dyno drive's efficiency assumed (`[unit.dyno] drive_efficiency`).
+    pub dyno_drive_efficiency: f64,
+    /// Drawn from the supply: `pu_drawn + dyno_motoring/η_d`.
+    pub drawn_from_supply_kwh: f64,
+    /// Returned to the supply: `pu_returned + η_d·dyno_absorbed`.
+    pub returned_to_supply_kwh: f64,
+    /// What the supply really provided, drawn − returned: the stand's losses (power unit,
+    /// dyno drive, friction; the shaft ends at rest), dissipated as heat.
+    pub dissipated_kwh: f64,
+}
+
+impl MutualLoad {
+    fn new(pu_drawn: f64, pu_returned: f64, absorbed: f64, motoring: f64, eta: f64) -> Self {
+        let drawn = pu_drawn + motoring / eta;
+        let returned = pu_returned + eta * absorbed;
+        MutualLoad {
+            pu_drawn_kwh: pu_drawn,
+            pu_returned_kwh: pu_returned,
+            dyno_absorbed_kwh: absorbed,
+            dyno_motoring_kwh: motoring,
+            dyno_drive_efficiency: eta,
+            drawn_from_supply_kwh: drawn,
+            returned_to_supply_kwh: returned,
+            dissipated_kwh: drawn - returned,
+        }
+    }
 }
 
 /// One child process of the run.
@@ -114,6 +159,23 @@ pub struct Summary {
     /// Where the energy went (rigs with `[energy]` equipment only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub energy: Option<EnergyReport>,
+    /// The stands' supply in the mutual-load scheme, summed over the simulated stands (absent
+    /// without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mutual_load: Option<RigMutualLoad>,
+}
+
+/// The laboratory supply of all stands of the run (their [`MutualLoad`]s summed), kWh.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct RigMutualLoad {
+    /// Stands accounted for.
+    pub stands: usize,
+    /// Drawn from the supply by power units and motoring dynos.
+    pub drawn_from_supply_kwh: f64,
+    /// Returned to it by regenerating power units and absorbing dynos.
+    pub returned_to_supply_kwh: f64,
+    /// Dissipated: what the supply really provided.
+    pub dissipated_kwh: f64,
 }
 
 /// The run's recording, as its logger accounted for it.
@@ -186,6 +248,7 @@ impl Summary {
             limits: Vec::new(),
             logger: None,
             energy: None,
+            mutual_load: None,
         };
         match report {
             Some(r) => {
@@ -215,6 +278,7 @@ impl Summary {
                         can: None,
                         dyno_energy_absorbed_kwh: None,
                         dyno_energy_motoring_kwh: None,
+                        mutual_load: None,
                     })
                     .collect();
                 s.end_reason = r.end_reason;
@@ -241,8 +305,9 @@ impl Summary {
     }
 
     /// Adds each unit's own report (`dyno-<id>.json`: hot-path allocations, real-time grant,
-    /// CAN counters).
-    pub fn add_unit_reports(&mut self, dir: &Path) {
+    /// CAN counters, energy books) and the stands' mutual-load accounts (per unit, and the
+    /// rig's total in `mutual_load`).
+    pub fn add_unit_reports(&mut self, dir: &Path, rig: &Rig) {
         for unit in &mut self.units {
             let u = &unit.energy;
             let path = dir.join(format!("dyno-{}.json", u.id));
@@ -273,6 +338,31 @@ impl Summary {
             }
             unit.dyno_energy_absorbed_kwh = v["dyno_energy_absorbed_kwh"].as_f64();
             unit.dyno_energy_motoring_kwh = v["dyno_energy_motoring_kwh"].as_f64();
+            let eta = rig
+                .unit(&u.id)
+                .map_or(0.95, |(_, r)| r.dyno_drive_efficiency);
+            if let (Some(drawn), Some(returned), Some(absorbed), Some(motoring)) = (
+                v["pu_electrical_drawn_kwh"].as_f64(),
+                v["pu_electrical_returned_kwh"].as_f64(),
+                unit.dyno_energy_absorbed_kwh,
+                unit.dyno_energy_motoring_kwh,
+            ) {
+                unit.mutual_load = Some(MutualLoad::new(drawn, returned, absorbed, motoring, eta));
+            }
+        }
+        let stands: Vec<&MutualLoad> = self
+            .units
+            .iter()
+            .filter_map(|u| u.mutual_load.as_ref())
+            .collect();
+        if !stands.is_empty() {
+            let sum = |f: fn(&MutualLoad) -> f64| stands.iter().map(|m| f(m)).sum::<f64>();
+            self.mutual_load = Some(RigMutualLoad {
+                stands: stands.len(),
+                drawn_from_supply_kwh: sum(|m| m.drawn_from_supply_kwh),
+                returned_to_supply_kwh: sum(|m| m.returned_to_supply_kwh),
+                dissipated_kwh: sum(|m| m.dissipated_kwh),
+            });
         }
     }
 

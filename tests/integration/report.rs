@@ -359,3 +359,52 @@ fn check_in_browser(sb: &Sandbox, page: &Path, expected: &[String]) {
             .join(", ")
     );
 }
+
+#[test]
+fn the_report_of_a_rig_with_energy_equipment_draws_its_dc_circuit() {
+    // The mining dump truck: a virtual unit on a diesel-electric transmission (plant only).
+    let sb = Sandbox::new("report-energy");
+    let summary = sb.run_ok(
+        "mining.toml",
+        &include_str!("../../config/rigs/mining-dump-truck.toml")
+            .replace("[run]\n", "[run]\nduration_s = 20.0\n"),
+        Duration::from_secs(120),
+    );
+    assert_eq!(summary["outcome"], "completed", "{summary:#}");
+    let mcap = PathBuf::from(summary["mcap"].as_str().unwrap());
+    let rec = hilrig_report::recording::Recording::open(&mcap).unwrap();
+    let m = hilrig_report::metrics::compute(&rec);
+    let e = m.energy.as_ref().expect("energy metrics");
+    // The report's books are the summary's, from the last recorded sample.
+    let delivered = summary["energy"]["delivered_kwh"].as_f64().unwrap();
+    let report_delivered = e.delivered_kwh.unwrap();
+    assert!(
+        relative_close(report_delivered, delivered, 1e-9),
+        "report {report_delivered} kWh, summary {delivered} kWh"
+    );
+    assert!(e.residual_percent_of_delivered.unwrap().abs() < 0.5);
+    let voltage_min = e.voltage_min_v.unwrap();
+    assert!((1200.0..=1800.0).contains(&voltage_min), "{voltage_min} V");
+
+    let out = sb.run(
+        &["report", mcap.to_str().unwrap(), "--out", "report"],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    let expected_plots = hilrig_report::html::plot_ids(&rec);
+    for id in [
+        "dc-link-voltage",
+        "dc-power",
+        "unit-electrical-power",
+        "power-flow-scale",
+    ] {
+        assert!(
+            expected_plots.iter().any(|p| p == id),
+            "{id}: {expected_plots:?}"
+        );
+    }
+    let page = std::fs::read_to_string(sb.dir.join("report/report.html")).unwrap();
+    assert!(page.contains("Energy: DC circuit"));
+    check_in_browser(&sb, &sb.dir.join("report/report.html"), &expected_plots);
+    sb.assert_no_ipc_leftovers();
+}

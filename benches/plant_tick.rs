@@ -29,13 +29,7 @@ struct Tick {
 impl Tick {
     fn new(rig: Rig) -> Tick {
         let core = PlantCore::new(&rig).expect("core");
-        let speeds: Vec<f64> = core
-            .state()
-            .axles
-            .iter()
-            .map(|a| a.shaft_speed_radps)
-            .collect();
-        let virtuals = VirtualUnits::new(&rig, &speeds).expect("virtual units");
+        let virtuals = VirtualUnits::new(&rig, core.state()).expect("virtual units");
         Tick {
             rig,
             core,

@@ -194,13 +194,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     }
 
     let mut core = PlantCore::new(rig)?;
-    let initial_shaft_speed_radps: Vec<f64> = core
-        .state()
-        .axles
-        .iter()
-        .map(|a| a.shaft_speed_radps)
-        .collect();
-    let mut virtuals = VirtualUnits::new(rig, &initial_shaft_speed_radps)?;
+    let mut virtuals = VirtualUnits::new(rig, core.state())?;
     for unit in &rig.units {
         if core.dyno_mode(unit.axle) == dyno_mode::TORQUE {
             eprintln!(

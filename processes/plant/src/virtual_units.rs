@@ -24,6 +24,7 @@
 use anyhow::{Result, anyhow};
 use hilrig_config::{Backend, Rig};
 use hilrig_ipc_schema::{AxleCommand, AxleFeedback, MAX_UNITS, RigState, unit_status};
+use hilrig_model::VehicleState;
 use hilrig_stand::{VirtualPowerUnit, VirtualUnitCommand};
 
 /// The rig's virtual units, by unit index, and each one's answer not yet consumed.
@@ -36,18 +37,19 @@ pub struct VirtualUnits {
 }
 
 impl VirtualUnits {
-    /// Builds every `backend = "virtual"` unit of `rig` at the shaft speed its axle starts
-    /// with (`initial_shaft_speed_radps[axle]`, rad/s).
-    pub fn new(rig: &Rig, initial_shaft_speed_radps: &[f64]) -> Result<VirtualUnits> {
+    /// Builds every `backend = "virtual"` unit of `rig` at the shaft speed its axle has in
+    /// `vehicle` (the plant's state before its first tick).
+    pub fn new(rig: &Rig, vehicle: &VehicleState) -> Result<VirtualUnits> {
         let units = rig
             .units
             .iter()
             .map(|unit| match &unit.backend {
-                Backend::Virtual(params) => {
-                    VirtualPowerUnit::new(params.clone(), initial_shaft_speed_radps[unit.axle])
-                        .map(|u| Some((u, params.power_unit.inertia_kgm2)))
-                        .map_err(|e| anyhow!("{}: unit '{}': {e}", rig.source.label, unit.id))
-                }
+                Backend::Virtual(params) => VirtualPowerUnit::new(
+                    params.clone(),
+                    vehicle.axles[unit.axle].shaft_speed_radps,
+                )
+                .map(|u| Some((u, params.power_unit.inertia_kgm2)))
+                .map_err(|e| anyhow!("{}: unit '{}': {e}", rig.source.label, unit.id)),
                 _ => Ok(None),
             })
             .collect::<Result<Vec<_>>>()?;

@@ -30,7 +30,6 @@ fn sim_only_keys(u: &RawUnit) -> Vec<&'static str> {
             "magnetising_inductance_h",
         ),
         (u.torque_time_constant_s.is_some(), "torque_time_constant_s"),
-        (u.efficiency.is_some(), "efficiency"),
         (d.inertia_kgm2.is_some(), "dyno.inertia_kgm2"),
         (d.torque_max_nm.is_some(), "dyno.torque_max_nm"),
         (d.power_max_kw.is_some(), "dyno.power_max_kw"),

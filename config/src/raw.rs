@@ -500,6 +500,10 @@ pub struct RawUnit {
     pub max_speed_rpm: Option<f64>,
     pub torque_time_constant_s: Option<f64>,
     pub efficiency: Option<f64>,
+    /// Efficiency over speed and torque instead of the constant `efficiency`:
+    /// `{ speeds_rpm = [...], torques_nm = [...], efficiency = [[...], ...] }`, one row per
+    /// speed. Also for `backend = "can"`: the plant's estimate of a stand's DC power.
+    pub efficiency_map: Option<RawEfficiencyMap>,
     /// Power-unit rotor inertia ahead of the shaft sensor, kg·m² (`backend = "sim"` and
     /// `"virtual"`).
     pub inertia_kgm2: Option<f64>,
@@ -529,6 +533,19 @@ pub struct RawUnit {
     pub dyno: RawDyno,
     /// `[unit.can]`, for `backend = "can"`.
     pub can: Option<RawCan>,
+}
+
+/// `[[unit]] efficiency_map`: η on a grid of shaft speeds (rows) and torques (columns),
+/// bilinear between the points, read at |T| and |ω|.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEfficiencyMap {
+    /// Shaft speeds, rpm (≥ 0, strictly increasing, at least 2).
+    pub speeds_rpm: Vec<f64>,
+    /// Shaft torques, N·m (≥ 0, strictly increasing, at least 2).
+    pub torques_nm: Vec<f64>,
+    /// One row per speed, one efficiency (0..1] per torque.
+    pub efficiency: Vec<Vec<f64>>,
 }
 
 /// `[driver]`

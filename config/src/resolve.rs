@@ -6,7 +6,7 @@ use hilrig_model::{
     AxleCoupling, AxleParams, Cycle, DriverParams, FrictionZone, MAX_AXLES, ModelError,
     PedalProfile, RoadLoad, Route, TandemBogie, TyreCurve, TyreParams, VehicleParams, ZoneFriction,
 };
-use hilrig_stand::{DynoMode, PowerUnitParams, StandParams};
+use hilrig_stand::{DynoMode, EfficiencyMap, PowerUnitParams, StandError, StandParams};
 use std::path::Path;
 
 /// How the plant paces its ticks.
@@ -104,6 +104,9 @@ pub struct DbcSource {
 }
 
 /// The CAN interface of a unit.
+// Resolved once per process: the variants' size difference is of no consequence (as for
+// `Backend`).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum CanInterface {
     /// `interface = "sim"`: a simulated stand inside the dyno process, behind an in-memory
@@ -1452,6 +1455,7 @@ fn resolve_stand_with_dyno(
             (u.max_speed_rpm.is_some(), "max_speed_rpm"),
             (u.torque_time_constant_s.is_some(), "torque_time_constant_s"),
             (u.efficiency.is_some(), "efficiency"),
+            (u.efficiency_map.is_some(), "efficiency_map"),
             (inertia_kgm2.is_some(), inertia_key),
             (u.regen_torque_max_nm.is_some(), "regen_torque_max_nm"),
         ] {
@@ -1615,6 +1619,7 @@ pub(crate) fn resolve_power_unit(
             "in (0, 1]",
             |x| x > 0.0 && x <= 1.0,
         ),
+        efficiency_map: resolve_efficiency_map(c, key, u),
         inertia_kgm2: c.num(
             &k(inertia_key),
             inertia_kgm2,
@@ -1632,6 +1637,41 @@ pub(crate) fn resolve_power_unit(
             |x| x >= 0.0,
         ),
     }
+}
+
+/// `[[unit]] efficiency_map`, checked by the stand's own rules; errors name the key under
+/// `efficiency_map` with speeds in rpm, as written.
+fn resolve_efficiency_map(c: &mut Check, key: &str, u: &RawUnit) -> Option<EfficiencyMap> {
+    let raw = u.efficiency_map.as_ref()?;
+    if u.efficiency.is_some() {
+        c.fail(
+            &format!("{key}.efficiency_map"),
+            "give `efficiency` (constant) or `efficiency_map`, not both",
+        );
+        return None;
+    }
+    let rpm_to_radps = std::f64::consts::PI / 30.0;
+    let speeds_radps = raw.speeds_rpm.iter().map(|n| n * rpm_to_radps).collect();
+    EfficiencyMap::new(speeds_radps, raw.torques_nm.clone(), raw.efficiency.clone())
+        .map_err(|e| {
+            let StandError::InvalidParameter {
+                parameter,
+                value,
+                unit,
+                requirement,
+            } = e;
+            let field = parameter.rsplit('.').next().unwrap_or(parameter);
+            let (field, value, unit) = if field == "speeds_radps" {
+                ("speeds_rpm", value / rpm_to_radps, "rpm")
+            } else {
+                (field, value, unit)
+            };
+            c.fail(
+                &format!("{key}.efficiency_map.{field}"),
+                format!("{requirement}, got {value} {unit}"),
+            );
+        })
+        .ok()
 }
 
 fn fifo_priority(c: &mut Check, key: &str, value: Option<i32>) -> Option<i32> {

@@ -55,6 +55,7 @@
 
 #![warn(missing_docs)]
 
+pub mod efficiency;
 pub mod error;
 pub mod induction;
 pub mod params;
@@ -62,6 +63,7 @@ pub mod power_unit;
 mod sensor;
 pub mod stand;
 
+pub use efficiency::EfficiencyMap;
 pub use error::StandError;
 pub use induction::{InductionDiagnostics, InductionParams, SpeedFeedback};
 pub use params::{

@@ -11,6 +11,7 @@
 //! Why the defaults are what they are is written next to [`PowerUnitParams::car_default`],
 //! [`DynoParams::sized_for`] and [`DynoParams::tune_speed_loop`].
 
+use crate::efficiency::EfficiencyMap;
 use crate::error::StandError;
 use crate::induction::InductionParams;
 
@@ -62,6 +63,9 @@ pub struct PowerUnitParams {
     /// Constant electrical↔mechanical efficiency (0 < η ≤ 1). Motoring: `P_el = P_mech/η`;
     /// generating: `P_el = P_mech·η`. Only affects the electrical energy bookkeeping.
     pub efficiency: f64,
+    /// Efficiency over torque and speed; when given it replaces `efficiency` everywhere
+    /// ([`PowerUnitParams::efficiency_at`]).
+    pub efficiency_map: Option<EfficiencyMap>,
     /// Rotor inertia ahead of the shaft sensor, kg·m² (> 0).
     pub inertia_kgm2: f64,
     /// Braking (generating) torque magnitude at `regen = 1`, N·m (≥ 0); also limited by the
@@ -85,6 +89,7 @@ impl PowerUnitParams {
             max_speed_radps: 1400.0,
             torque_time_constant_s: 5e-3,
             efficiency: 0.92,
+            efficiency_map: None,
             inertia_kgm2: 0.05,
             regen_torque_max_nm: 250.0,
         }
@@ -113,6 +118,7 @@ impl PowerUnitParams {
             max_speed_radps: 190.0,
             torque_time_constant_s: 3e-3,
             efficiency: 0.94,
+            efficiency_map: None,
             inertia_kgm2: 3.0,
             regen_torque_max_nm: 170e3 / base_radps,
         }
@@ -171,17 +177,27 @@ impl PowerUnitParams {
         }
     }
 
+    /// The efficiency at `torque_nm` and `speed_radps` (0 < η ≤ 1): the map's if there is one,
+    /// else the constant `efficiency`. No allocation.
+    pub fn efficiency_at(&self, torque_nm: f64, speed_radps: f64) -> f64 {
+        match &self.efficiency_map {
+            Some(map) => map.at(torque_nm, speed_radps),
+            None => self.efficiency,
+        }
+    }
+
     /// Electrical power at the unit's DC terminals for a torque at a speed, by the envelope's
-    /// constant efficiency, W (positive = drawn from the DC link): `P_m = T·ω`; motoring
-    /// (`P_m ≥ 0`) `P_el = P_m/η`, generating `P_el = P_m·η` (less returned than converted).
-    /// The plant uses it for the electrical demand of a unit it only knows by its torque and
-    /// speed (a physical stand, or a request before it is delivered).
+    /// efficiency there ([`Self::efficiency_at`]), W (positive = drawn from the DC link):
+    /// `P_m = T·ω`; motoring (`P_m ≥ 0`) `P_el = P_m/η`, generating `P_el = P_m·η` (less
+    /// returned than converted). The plant uses it for the electrical demand of a unit it only
+    /// knows by its torque and speed (a physical stand, or a request before it is delivered).
     pub fn electrical_power_w(&self, torque_nm: f64, speed_radps: f64) -> f64 {
         let mechanical_w = torque_nm * speed_radps;
+        let eta = self.efficiency_at(torque_nm, speed_radps);
         if mechanical_w >= 0.0 {
-            mechanical_w / self.efficiency
+            mechanical_w / eta
         } else {
-            mechanical_w * self.efficiency
+            mechanical_w * eta
         }
     }
 

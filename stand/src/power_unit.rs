@@ -158,15 +158,15 @@ impl PowerUnitCore {
         speed_mid_radps: f64,
     ) -> f64 {
         let power_w = torque_nm * speed_mid_radps;
+        let eta = pu.efficiency_at(torque_nm, speed_mid_radps);
         self.energy_motoring_j += power_w.max(0.0) * h;
         self.energy_generating_j += (-power_w).max(0.0) * h;
-        self.electrical_drawn_j += power_w.max(0.0) / pu.efficiency * h;
-        self.electrical_returned_j += (-power_w).max(0.0) * pu.efficiency * h;
+        self.electrical_drawn_j += power_w.max(0.0) / eta * h;
+        self.electrical_returned_j += (-power_w).max(0.0) * eta * h;
         match &self.induction {
             Some(drive) => drive.last_step_electrical_j(),
             None => {
                 // Motoring: P_el − P_m = P_m·(1/η − 1); generating: |P_m| − |P_el| = |P_m|·(1 − η).
-                let eta = pu.efficiency;
                 self.loss_j += if power_w >= 0.0 {
                     power_w * (1.0 / eta - 1.0) * h
                 } else {

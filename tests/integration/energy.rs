@@ -423,3 +423,55 @@ fn the_mining_dump_truck_climbs_18_percent_and_descends_on_electric_braking() {
     assert!(peak_genset_w > 0.95 * 1133e3, "{peak_genset_w} W");
     sb.assert_no_ipc_leftovers();
 }
+
+#[test]
+fn a_can_stands_dc_power_is_estimated_through_its_efficiency_map() {
+    // The CAN car (its simulated stands behind the frames report no DC power) on the truck's
+    // transmission; the front unit's efficiency rises with torque, 0.7 at rest to 0.9 at 300 N·m.
+    let config = include_str!("../../config/rigs/awd-car-can.toml")
+        .replace(
+            "cycle = \"builtin:hilrig-default\"",
+            "cycle = \"builtin:accel-brake\"",
+        )
+        .replace("[run]\n", "[run]\nduration_s = 5.0\n")
+        .replacen(
+            "rotor_inertia_kgm2 = 0.05",
+            "rotor_inertia_kgm2 = 0.05\nefficiency_map = { speeds_rpm = [0, 20000], \
+             torques_nm = [0, 300], efficiency = [[0.7, 0.9], [0.7, 0.9]] }",
+            1,
+        )
+        .replace("[driver]", "[energy]\npreset = \"truck_6x6\"\n\n[driver]");
+    let sb = Sandbox::new("energy-map");
+    let s = sb.run_ok("can.toml", &config, Duration::from_secs(240));
+    assert_eq!(s["outcome"], "completed", "{s:#}");
+    let messages = mcap_messages(std::path::Path::new(s["mcap"].as_str().unwrap()));
+    let energy = topic_json(&messages, "/plant/energy");
+    let feedback = topic_json(&messages, "/axle/front/feedback");
+    let rotor_kgm2 = 0.05;
+    let mut checked = 0;
+    for a in &feedback {
+        let tick = a["consumed_tick"].as_u64().unwrap() as usize;
+        let Some(e) = energy.get(tick) else { continue };
+        assert_eq!(e["tick"].as_u64().unwrap() as usize, tick);
+        assert!(
+            a["pu_electrical_power_w"].is_null(),
+            "a CAN stand reports no DC power"
+        );
+        let torque_nm = f(&a["shaft_torque_nm"]) + rotor_kgm2 * f(&a["shaft_accel_radps2"]);
+        let mechanical_w = torque_nm * f(&a["shaft_speed_radps"]);
+        let eta = 0.7 + 0.2 * (torque_nm.abs() / 300.0).min(1.0);
+        let expected_w = if mechanical_w >= 0.0 {
+            mechanical_w / eta
+        } else {
+            mechanical_w * eta
+        };
+        let booked_w = f(&e["unit_power_w"][0]);
+        assert!(
+            (booked_w - expected_w).abs() <= 1e-9 * expected_w.abs().max(1.0),
+            "tick {tick}: booked {booked_w} W, the map gives {expected_w} W"
+        );
+        checked += 1;
+    }
+    assert!(checked > 4000, "{checked} ticks checked");
+    sb.assert_no_ipc_leftovers();
+}

@@ -222,6 +222,7 @@ fn truck_unit() -> VirtualPowerUnit {
         max_speed_radps: 2600.0 * std::f64::consts::PI / 30.0,
         torque_time_constant_s: 0.01,
         efficiency: 0.93,
+        efficiency_map: None,
         inertia_kgm2: 1.5,
         regen_torque_max_nm: 1500.0,
     };
@@ -572,6 +573,7 @@ fn mining_unit() -> VirtualPowerUnit {
         max_speed_radps: 300.0,
         torque_time_constant_s: 0.02,
         efficiency: 0.94,
+        efficiency_map: None,
         inertia_kgm2: 20.0,
         regen_torque_max_nm: 7000.0,
     };

@@ -226,9 +226,12 @@ fn a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host() {
             "host",
             "dyno_energy_absorbed_kwh",
             "dyno_energy_motoring_kwh",
+            "mutual_load",
         ] {
             u.remove(key);
         }
+        // The rig's mutual-load total sums the stands whose reports are here.
+        s.as_object_mut().unwrap().remove("mutual_load");
         s
     };
     assert_eq!(strip(summary.clone()), strip(reference.clone()));

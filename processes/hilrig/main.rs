@@ -804,11 +804,56 @@ fn run(command: Cmd) -> Result<i32> {
                 rig.source.hash
             );
             for axle in &rig.axles {
+                let unit = axle.unit.map(|u| &rig.units[u]);
                 println!(
                     "  axle {:<8} unit {}",
                     axle.id,
-                    axle.unit
-                        .map_or("(undriven)".to_string(), |u| rig.units[u].id.clone())
+                    unit.map_or("(undriven)".to_string(), |u| {
+                        let place = match (&u.backend, &u.host) {
+                            (hilrig_config::Backend::Virtual(_), _) => {
+                                "virtual: the plant runs it".to_string()
+                            }
+                            (hilrig_config::Backend::Can(c), _) => {
+                                format!("CAN, interface {}", c.interface_name())
+                            }
+                            (_, Some(host)) if rig.is_remote(u) => {
+                                format!("simulated stand on host {host}")
+                            }
+                            _ => "simulated stand".to_string(),
+                        };
+                        format!("{:<8} ({place})", u.id)
+                    })
+                );
+            }
+            if let Some(e) = &rig.energy {
+                println!(
+                    "  energy: genset {:.0} kW, DC link {:.0} V ({:.0}–{:.0} V, {:.1} mF), {}, {}, {}",
+                    e.genset.max_power_w / 1e3,
+                    e.dc_link.nominal_voltage_v,
+                    e.dc_link.min_voltage_v,
+                    e.dc_link.max_voltage_v,
+                    e.dc_link.capacitance_f * 1e3,
+                    match &e.storage {
+                        None => "no storage".to_string(),
+                        Some(hilrig_model::energy::StorageParams::Battery(_)) => {
+                            "a battery".to_string()
+                        }
+                        Some(hilrig_model::energy::StorageParams::Supercap(c)) => {
+                            format!("a {:.2} F supercapacitor bank", c.capacitance_f)
+                        }
+                    },
+                    e.brake_resistor
+                        .as_ref()
+                        .map_or("no brake resistor".to_string(), |b| format!(
+                            "brake resistor {:.0} kW",
+                            b.max_power_w / 1e3
+                        )),
+                    match e.power_flow.mode {
+                        hilrig_model::energy::DispatchMode::PowerFlow => "power-flow controller",
+                        hilrig_model::energy::DispatchMode::OpenLoop => {
+                            "open loop (no controller)"
+                        }
+                    }
                 );
             }
             Ok(exit::OK)

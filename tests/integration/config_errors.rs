@@ -114,3 +114,23 @@ fn csv_cycle_resolves_from_the_config_folder() {
     let out = sb.run(&["check", path.to_str().unwrap()], Duration::from_secs(20));
     assert!(out.status.success(), "{}", describe(&out));
 }
+
+#[test]
+fn check_says_where_each_unit_runs_and_what_feeds_them() {
+    let sb = Sandbox::new("cfg-check-energy");
+    let out = sb.run(
+        &["check", "builtin:truck-6x6-energy"],
+        Duration::from_secs(20),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("unit front    (simulated stand)"), "{said}");
+    assert!(
+        said.contains("unit rear     (virtual: the plant runs it)"),
+        "{said}"
+    );
+    assert!(
+        said.contains("energy: genset 370 kW, DC link 750 V (600–900 V, 6.0 mF), no storage"),
+        "{said}"
+    );
+}

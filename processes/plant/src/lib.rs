@@ -647,12 +647,15 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         // Record those answers as the next tick would have consumed them, so every lockstep
         // recording ends with the answer to its last command.
         for (ui, track) in tracks.iter_mut().enumerate().take(unit_count) {
+            if track.lost {
+                continue;
+            }
             let answered = if virtuals.is_virtual(ui) {
                 virtuals.take(ui, &mut track.last)
             } else {
                 ports.read_feedback(ui, &mut track.last)
             };
-            if !track.lost && answered {
+            if answered {
                 ports.record_feedback(ui, &track.last, tick);
             }
         }

@@ -2,7 +2,10 @@
 //! refused, and the message names the file, the exact key and why (and, for TOML errors, the
 //! line and column).
 
-use hilrig_config::{BUILTIN_RIGS, ConfigError, ConfigErrors, parse};
+mod common;
+
+use common::{named, refused};
+use hilrig_config::{BUILTIN_RIGS, parse};
 
 fn car() -> String {
     BUILTIN_RIGS
@@ -23,35 +26,6 @@ fn edit(from: &str, to: &str) -> String {
 /// The car with `extra` appended.
 fn append(extra: &str) -> String {
     format!("{}\n{extra}\n", car())
-}
-
-/// Parses `text` as `label`, which must be refused.
-fn refused(label: &str, text: &str) -> ConfigErrors {
-    match parse(text, label, None) {
-        Ok(_) => panic!("{label}: a broken config was accepted"),
-        Err(e) => e,
-    }
-}
-
-/// The error at `key` whose reason has every word of `words`; asserts its message names the
-/// file label and the key, and prints it.
-fn named<'a>(errors: &'a ConfigErrors, label: &str, key: &str, words: &[&str]) -> &'a ConfigError {
-    let Some(e) = errors
-        .0
-        .iter()
-        .find(|e| e.key == key && words.iter().all(|w| e.reason.contains(w)))
-    else {
-        panic!("{label}: no error at `{key}` mentioning {words:?}:\n{errors}");
-    };
-    let message = e.to_string();
-    println!("{message}");
-    assert_eq!(e.file, label);
-    assert!(message.starts_with(label), "names the file: {message}");
-    assert!(
-        message.contains(&format!(": {key}: ")),
-        "names the key: {message}"
-    );
-    e
 }
 
 #[test]

@@ -3,6 +3,9 @@
 //! the keys' units, explicit sections); each broken one is refused with the file, the exact key
 //! and a reason.
 
+mod common;
+
+use common::{named, refused};
 use hilrig_config::{Backend, ConfigError, ConfigErrors, ENERGY_PRESETS, Rig, parse};
 use hilrig_model::energy::{
     BatteryParams, BrakeResistorParams, DcLinkParams, DispatchMode, EnergyParams, GensetParams,
@@ -44,34 +47,6 @@ model = "induction"
 
 fn load(label: &str, text: &str) -> Rig {
     parse(text, label, None).unwrap_or_else(|e| panic!("{label} was refused:\n{e}"))
-}
-
-fn refused(label: &str, text: &str) -> ConfigErrors {
-    match parse(text, label, None) {
-        Ok(_) => panic!("{label}: a broken config was accepted"),
-        Err(e) => e,
-    }
-}
-
-/// The error at `key` whose reason has every word of `words`; asserts its message names the
-/// file label and the key, and prints it.
-fn named<'a>(errors: &'a ConfigErrors, label: &str, key: &str, words: &[&str]) -> &'a ConfigError {
-    let Some(e) = errors
-        .0
-        .iter()
-        .find(|e| e.key == key && words.iter().all(|w| e.reason.contains(w)))
-    else {
-        panic!("{label}: no error at `{key}` mentioning {words:?}:\n{errors}");
-    };
-    let message = e.to_string();
-    println!("{message}");
-    assert_eq!(e.file, label);
-    assert!(message.starts_with(label), "names the file: {message}");
-    assert!(
-        message.contains(&format!(": {key}: ")),
-        "names the key: {message}"
-    );
-    e
 }
 
 /// `named`, and it is the only error: nothing else is reported for the same mistake.

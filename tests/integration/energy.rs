@@ -96,6 +96,20 @@ fn a_truck_with_a_virtual_axle_and_genset_agrees_with_the_fully_virtual_truck() 
     // The genset (370 kW) cannot feed three 170 kW motors on the launch: the controller
     // limited them in both runs.
     let (me, fe) = (&mixed["energy"], &fully["energy"]);
+    for (name, s) in [("mixed", &mixed), ("fully virtual", &fully)] {
+        let e = &s["energy"];
+        eprintln!(
+            "{name}: fuel {:.4} kWh, delivered {:.4} kWh, distance {:.2} m, speed error rms \
+             {:.3} km/h, DC link {:.1}..{:.1} V, limited on {} ticks",
+            f(&e["fuel_kwh"]),
+            f(&e["delivered_kwh"]),
+            f(&s["distance_m"]),
+            f(&s["speed_error_kmh"]["rms"]),
+            f(&e["dc_link_min_voltage_v"]),
+            f(&e["dc_link_max_voltage_v"]),
+            e["limited_ticks"]
+        );
+    }
     assert!(me["limited_ticks"].as_u64().unwrap() > 1000, "{me:#}");
     assert!(fe["limited_ticks"].as_u64().unwrap() > 1000, "{fe:#}");
 

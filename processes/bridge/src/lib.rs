@@ -313,13 +313,18 @@ pub(crate) fn unit_key(rig: &Rig, unit: usize, direction: &str) -> String {
     )
 }
 
-/// The unit index a key `hilrig/<rig>/unit/<id>/<direction>` names, among `units`.
-pub(crate) fn unit_of_key(rig: &Rig, units: &[usize], key: &str) -> Option<usize> {
+/// The unit a key `hilrig/<rig>/unit/<id>/<direction>` names, among `units`: its position in
+/// `units` and its index in the rig.
+pub(crate) fn unit_of_key(rig: &Rig, units: &[usize], key: &str) -> Option<(usize, usize)> {
     let id = key
         .strip_prefix(&format!("hilrig/{}/unit/", rig.name))?
         .split('/')
         .next()?;
-    units.iter().copied().find(|&u| rig.units[u].id == id)
+    units
+        .iter()
+        .copied()
+        .enumerate()
+        .find(|&(_, u)| rig.units[u].id == id)
 }
 
 /// One relay thread's body: `ready` gets `Ok` once its services exist (or the error).

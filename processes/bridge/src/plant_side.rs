@@ -177,14 +177,10 @@ pub(crate) fn up(
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(10)) else {
             continue;
         };
-        let Some(u) = unit_of_key(rig, units, sample.key_expr().as_str()) else {
+        let Some((i, u)) = unit_of_key(rig, units, sample.key_expr().as_str()) else {
             shared.refused.fetch_add(1, Ordering::Relaxed);
             continue;
         };
-        let i = units
-            .iter()
-            .position(|&x| x == u)
-            .expect("u is one of units");
         let unit = &rig.units[u];
         match wire::decode(&sample.payload().to_bytes()) {
             Ok(Message::Feedback(mut answer)) => {

@@ -70,14 +70,10 @@ pub(crate) fn down(
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(10)) else {
             continue;
         };
-        let Some(u) = unit_of_key(rig, units, sample.key_expr().as_str()) else {
+        let Some((i, u)) = unit_of_key(rig, units, sample.key_expr().as_str()) else {
             // Another host's unit: not for this bridge.
             continue;
         };
-        let i = units
-            .iter()
-            .position(|&x| x == u)
-            .expect("u is one of units");
         match wire::decode(&sample.payload().to_bytes()) {
             Ok(Message::Command(command)) => {
                 setpoints[i].1.update_with_copy(command);

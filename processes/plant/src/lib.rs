@@ -374,12 +374,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                 continue;
             }
             let mut answer = AxleFeedback::default();
-            let fresh = tick > 0
-                && if virtuals.is_virtual(ui) {
-                    virtuals.take(ui, &mut answer)
-                } else {
-                    ports.read_feedback(ui, &mut answer)
-                };
+            let fresh = tick > 0 && read_answer(&mut ports, &mut virtuals, ui, &mut answer);
             let expected = tick.wrapping_sub(1);
             let mut on_time = false;
             if fresh && answer.status & unit_status::ENDED != 0 {
@@ -650,12 +645,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
             if track.lost {
                 continue;
             }
-            let answered = if virtuals.is_virtual(ui) {
-                virtuals.take(ui, &mut track.last)
-            } else {
-                ports.read_feedback(ui, &mut track.last)
-            };
-            if answered {
+            if read_answer(&mut ports, &mut virtuals, ui, &mut track.last) {
                 ports.record_feedback(ui, &track.last, tick);
             }
         }
@@ -808,6 +798,21 @@ fn hold_armed(
             apply(ports, sm.enter(RigState::Armed, 0, 0.0, &reason), 0, 0.0);
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// Unit `ui`'s newest answer into `out`: a virtual unit's from the plant's own step, any
+/// other's from its answer blackboard. True if one arrived since the last read.
+fn read_answer(
+    ports: &mut Ports,
+    virtuals: &mut VirtualUnits,
+    ui: usize,
+    out: &mut AxleFeedback,
+) -> bool {
+    if virtuals.is_virtual(ui) {
+        virtuals.take(ui, out)
+    } else {
+        ports.read_feedback(ui, out)
     }
 }
 

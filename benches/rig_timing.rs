@@ -1,13 +1,17 @@
-//! Whole-rig timing, multi-process, with a logger attached (real `hilrig run`):
-//! 1. realtime loop quality at 1, 5 and 10 kHz with 2 and 4 simulated units: missed periods,
-//!    wake lateness and loop round-trip percentiles;
+//! Whole-rig timing, multi-process (real `hilrig run`):
+//! 0. the machine's floor: a bare absolute-deadline loop, no IPC, at 1 and 10 kHz;
+//! 1. realtime loop quality at 1, 5 and 10 kHz with 2 and 4 simulated units and a logger:
+//!    missed periods, wake lateness and loop round-trip percentiles;
 //! 2. lockstep throughput: simulated seconds per wall second for the 2-axle car and the 3-axle
-//!    truck on a long cycle.
+//!    truck on a long cycle, the hand-off by polling and by sleeping side by side, with the
+//!    logger and without.
 //!
 //! `cargo bench --bench rig_timing` prints the README's tables. `HILRIG_BENCH_SECONDS` sets the
 //! realtime run length (default 60 s), `HILRIG_BENCH_LOCKSTEP_S` the lockstep cycle length
-//! (default 1800 s). Under `cargo test --benches` it runs a short smoke pass.
+//! (default 1800 s), `HILRIG_BENCH_ONLY=realtime|lockstep` runs one part. Under
+//! `cargo test --benches` it runs a short smoke pass.
 
+use hilrig_runtime::clock;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -83,7 +87,7 @@ fn long_cycle_csv(length_s: f64) -> String {
     out
 }
 
-fn run_rig(dir: &Path, name: &str, config: &str) -> serde_json::Value {
+fn run_rig(dir: &Path, name: &str, config: &str, extra: &[&str]) -> serde_json::Value {
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, config).unwrap();
     let out = dir.join(name);
@@ -94,6 +98,7 @@ fn run_rig(dir: &Path, name: &str, config: &str) -> serde_json::Value {
             "--out",
             out.to_str().unwrap(),
         ])
+        .args(extra)
         .env("HILRIG_IPC_PREFIX", format!("hbr{}_", std::process::id()))
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -154,6 +159,75 @@ fn main() {
         "(`cargo bench --bench rig_timing`; realtime runs: plant SCHED_FIFO 80, units 70, mlockall, timer slack 1 ns)"
     );
 
+    // `HILRIG_BENCH_ONLY=realtime` or `=lockstep` runs one of the two tables.
+    let only = std::env::var("HILRIG_BENCH_ONLY").ok();
+    let only = only.as_deref();
+    if only.is_none_or(|o| o == "realtime") {
+        realtime(&dir, realtime_s);
+    }
+
+    if only.is_none_or(|o| o == "lockstep") {
+        lockstep(&dir, lockstep_s);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The machine's own floor: a bare loop on the plant's clock (`clock_nanosleep` to absolute
+/// deadlines, SCHED_FIFO 80, mlockall, timer slack 1 ns), no IPC, no model, nothing else of
+/// hilrig running. Missed periods are counted from the clock as the plant counts them. What
+/// this loop misses, no rig on this machine can meet.
+fn bare_loop(rate_hz: u32, duration_s: f64) -> (u64, u64, [u64; 4]) {
+    let period_ns = 1_000_000_000 / u64::from(rate_hz);
+    let ticks = (duration_s * f64::from(rate_hz)) as usize;
+    std::thread::spawn(move || {
+        let param = libc::sched_param { sched_priority: 80 };
+        // SAFETY: pid 0 = this thread; a valid sched_param; mlockall and prctl have no
+        // memory-safety preconditions. Refusals only make the floor worse, never better.
+        unsafe {
+            libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
+            libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE);
+            libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
+        }
+        let mut lateness_ns = Vec::with_capacity(ticks);
+        let mut missed = 0u64;
+        let mut deadline = clock::now_ns() + period_ns;
+        while lateness_ns.len() < ticks {
+            clock::sleep_until_ns(deadline);
+            let late = clock::now_ns().saturating_sub(deadline);
+            lateness_ns.push(late);
+            let behind = late / period_ns;
+            missed += behind;
+            deadline += (behind + 1) * period_ns;
+        }
+        lateness_ns.sort_unstable();
+        let at =
+            |q: f64| lateness_ns[((q * lateness_ns.len() as f64) as usize).min(ticks - 1)] / 1000;
+        (
+            ticks as u64,
+            missed,
+            [at(0.5), at(0.99), at(0.999), lateness_ns[ticks - 1] / 1000],
+        )
+    })
+    .join()
+    .expect("bare loop thread")
+}
+
+/// Realtime loop quality at 1, 5 and 10 kHz with 2 and 4 units, logger attached.
+fn realtime(dir: &Path, realtime_s: f64) {
+    println!(
+        "\nthe machine's floor: a bare absolute-deadline loop (SCHED_FIFO 80, mlockall), nothing else of hilrig running, {realtime_s} s per rate"
+    );
+    println!("| rate | ticks | missed periods | wake lateness p50/p99/p99.9/max µs |");
+    println!("|---|---|---|---|");
+    for rate in [1000u32, 10000] {
+        let (ticks, missed, [p50, p99, p999, max]) = bare_loop(rate, realtime_s);
+        println!(
+            "| {} kHz | {ticks} | {missed} ({:.3} %) | {p50} / {p99} / {p999} / {max} |",
+            rate / 1000,
+            100.0 * missed as f64 / (ticks + missed).max(1) as f64
+        );
+    }
+
     println!("\nrealtime, logger attached, {realtime_s} s per run");
     println!(
         "| units | rate | outcome | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | round trip p50/p99/p99.9 µs | late answers | logger: samples lost, CPU of one core, MB/min |"
@@ -164,9 +238,10 @@ fn main() {
         for rate in [1000u32, 5000, 10000] {
             let name = format!("rt-{units}-{rate}");
             let s = run_rig(
-                &dir,
+                dir,
                 &name,
                 &with(base, "realtime", rate, "builtin:hilrig-default", realtime_s),
+                &[],
             );
             let t = &s["timing"];
             let w = &t["wake_lateness_us"];
@@ -193,27 +268,62 @@ fn main() {
             );
         }
     }
+}
 
+/// Lockstep throughput on a long cycle, the two hand-offs side by side: polling with yields
+/// (the default, `[timing] lockstep_yield_us = 1000`) and sleeping on the events (`= 0`), with
+/// the logger attached and without.
+fn lockstep(dir: &Path, lockstep_s: f64) {
+    println!("\nlockstep throughput, {lockstep_s} s cycle (the default cycle repeated)");
     println!(
-        "\nlockstep throughput, logger attached, {lockstep_s} s cycle (the default cycle repeated)"
+        "| rig | hand-off | logger | simulated s | wall s | × real time | waits ended awake / after sleeping | CPU s: plant, units, logger | logger MB/min |"
     );
-    println!("| rig | simulated s | wall s | × real time | logger CPU s, MB/min |");
-    println!("|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     std::fs::write(dir.join("long.csv"), long_cycle_csv(lockstep_s)).unwrap();
     for (name, base) in [("awd-car", CAR), ("truck-6x6", TRUCK)] {
-        let s = run_rig(
-            &dir,
-            &format!("ls-{name}"),
-            &with(base, "lockstep", 1000, "long.csv", lockstep_s),
-        );
-        let sim = s["sim_time_s"].as_f64().unwrap_or(0.0);
-        let wall = s["wall_time_s"].as_f64().unwrap_or(f64::NAN);
-        let (_, logger_cpu, mb_per_min) = logger_figures(&s);
-        println!(
-            "| {name} | {sim:.0} | {wall:.1} | {:.1} | {:.0} s, {mb_per_min:.0} |",
-            sim / wall,
-            logger_cpu * wall / 100.0
-        );
+        for (handoff, yield_us, logger) in [
+            ("poll, yielding (default)", 1000, true),
+            ("poll, yielding (default)", 1000, false),
+            ("sleep on events", 0, true),
+        ] {
+            let config = with(base, "lockstep", 1000, "long.csv", lockstep_s)
+                + &format!("\n[timing]\nlockstep_yield_us = {yield_us}\n");
+            let run = format!("ls-{name}-{yield_us}-{logger}");
+            let s = run_rig(dir, &run, &config, if logger { &[] } else { &["--no-log"] });
+            let sim = s["sim_time_s"].as_f64().unwrap_or(0.0);
+            let wall = s["wall_time_s"].as_f64().unwrap_or(f64::NAN);
+            let (_, _, mb_per_min) = logger_figures(&s);
+            let cpu = |role: &str| -> f64 {
+                s["processes"]
+                    .as_array()
+                    .map(|ps| {
+                        ps.iter()
+                            .filter(|p| p["role"] == role)
+                            .filter_map(|p| p["cpu_s"].as_f64())
+                            .sum()
+                    })
+                    .unwrap_or(0.0)
+            };
+            let t = &s["timing"];
+            println!(
+                "| {name} | {handoff} | {} | {sim:.0} | {wall:.1} | {:.1} | {} / {} | {:.1}, {:.1}, {} | {} |",
+                if logger { "yes" } else { "no" },
+                sim / wall,
+                t["lockstep_waits_awake"],
+                t["lockstep_waits_slept"],
+                cpu("plant"),
+                cpu("dyno"),
+                if logger {
+                    format!("{:.1}", cpu("logger"))
+                } else {
+                    "—".into()
+                },
+                if logger {
+                    format!("{mb_per_min:.0}")
+                } else {
+                    "—".into()
+                },
+            );
+        }
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }

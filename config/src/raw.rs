@@ -236,6 +236,9 @@ pub struct RawTiming {
     pub overrun_limit: Option<u64>,
     /// Busy-wait this long before each deadline instead of sleeping to it, µs (default 0).
     pub spin_us: Option<u64>,
+    /// Lockstep: how long a waiting process polls, yielding the CPU, before it sleeps on its
+    /// event, µs (default 1000; 0: always sleep).
+    pub lockstep_yield_us: Option<u64>,
     /// Pin the plant's loop to this CPU.
     pub plant_cpu: Option<usize>,
     /// SCHED_FIFO priority 1..=99 for the plant's loop.

@@ -176,6 +176,12 @@ pub enum OverrunPolicy {
     FaultAfterBudget(u64),
 }
 
+/// `[timing] lockstep_yield_us` when not given, µs: a lockstep hand-off takes 10–40 µs, so a
+/// waiter still waiting after a millisecond waits for something slow.
+pub const DEFAULT_LOCKSTEP_YIELD_US: u64 = 1000;
+/// The largest `[timing] lockstep_yield_us`, µs.
+pub const MAX_LOCKSTEP_YIELD_US: u64 = 100_000;
+
 /// `[timing]`, resolved.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Timing {
@@ -183,6 +189,10 @@ pub struct Timing {
     pub overrun_policy: OverrunPolicy,
     /// Deadline spin, µs.
     pub spin_us: u64,
+    /// Lockstep: how long the plant (waiting for the units' answers) and each unit (waiting
+    /// for the next command) poll, yielding the CPU between polls, before they sleep on their
+    /// event, µs. 0: always sleep.
+    pub lockstep_yield_us: u64,
     /// The plant's real-time requests.
     pub plant: Realtime,
 }
@@ -1710,6 +1720,20 @@ fn resolve_timing(c: &mut Check, t: &crate::raw::RawTiming) -> Timing {
     Timing {
         overrun_policy,
         spin_us: t.spin_us.unwrap_or(0),
+        lockstep_yield_us: match t.lockstep_yield_us {
+            None => DEFAULT_LOCKSTEP_YIELD_US,
+            Some(us) if us > MAX_LOCKSTEP_YIELD_US => {
+                c.fail(
+                    "timing.lockstep_yield_us",
+                    format!(
+                        "{us} µs: at most {MAX_LOCKSTEP_YIELD_US} µs (a wait longer than that \
+                         is for something slow, and sleeping is right then)"
+                    ),
+                );
+                DEFAULT_LOCKSTEP_YIELD_US
+            }
+            Some(us) => us,
+        },
         plant: Realtime {
             cpu: t.plant_cpu,
             fifo_priority: fifo_priority(c, "timing.plant_fifo_priority", t.plant_fifo_priority),

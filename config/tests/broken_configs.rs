@@ -257,6 +257,22 @@ fn rate_out_of_range() {
 }
 
 #[test]
+fn lockstep_yield_defaults_to_a_millisecond_and_is_bounded() {
+    let rig = parse(&car(), "car.toml", None).expect("the built-in car parses");
+    assert_eq!(rig.timing.lockstep_yield_us, 1000);
+    let off = parse(&append("[timing]\nlockstep_yield_us = 0"), "off.toml", None).unwrap();
+    assert_eq!(off.timing.lockstep_yield_us, 0);
+    let label = "broken/yield.toml";
+    let e = refused(label, &append("[timing]\nlockstep_yield_us = 200000"));
+    named(
+        &e,
+        label,
+        "timing.lockstep_yield_us",
+        &["200000 µs", "at most 100000 µs"],
+    );
+}
+
+#[test]
 fn unit_driving_no_axle() {
     let label = "broken/orphan-unit.toml";
     let e = refused(

@@ -38,6 +38,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use iceoryx2::service::port_factory::{blackboard, event, publish_subscribe, request_response};
 use std::fmt;
+use std::time::{Duration, Instant};
 
 /// The iceoryx2 service flavour every hilrig process uses (inter-process, single-threaded ports).
 pub type Ipc = ipc::Service;
@@ -71,6 +72,9 @@ pub const fn wake_event_unit(unit_index: usize) -> usize {
 pub const WAKE_EVENT_LOGGER: usize = 32;
 /// Largest event id used on any hilrig event service.
 pub const MAX_EVENT_ID: usize = 63;
+/// How long opening a blackboard that iceoryx2 reports as corrupted is retried: a creator
+/// still setting it up takes microseconds; longer is a real error.
+const BLACKBOARD_SETTLE: Duration = Duration::from_millis(500);
 
 /// Why a service could not be opened, with the service name, for people.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -251,28 +255,46 @@ impl<'node> RigServices<'node> {
 
     fn open_blackboard(&self, tail: &str) -> Result<Blackboard, OpenError> {
         let (full, name) = self.name(tail)?;
-        self.node
-            .service_builder(&name)
-            .blackboard_opener::<u64>()
-            .open()
-            .map_err(|e| OpenError {
-                service: full,
-                kind: if e == BlackboardOpenError::DoesNotExist {
-                    OpenErrorKind::Missing
-                } else {
-                    OpenErrorKind::Other
-                },
-                reason: match e {
-                    BlackboardOpenError::DoesNotExist => {
-                        "its writer has not created it".to_string()
-                    }
-                    BlackboardOpenError::IncompatibleKeys => format!(
-                        "the entry layout differs from this build's (hilrig schema v{})",
-                        crate::SCHEMA_VERSION
-                    ),
-                    other => format!("{other:?}"),
-                },
-            })
+        // iceoryx2 0.10 reports a blackboard whose creator is still setting it up (between its
+        // static and its dynamic parts) as corrupted; seen once in hundreds of parallel test
+        // runs. A creator takes microseconds, so only a state that lasts is an error.
+        let settle_until = Instant::now() + BLACKBOARD_SETTLE;
+        let opened = loop {
+            match self
+                .node
+                .service_builder(&name)
+                .blackboard_opener::<u64>()
+                .open()
+            {
+                Err(BlackboardOpenError::ServiceInCorruptedState)
+                    if Instant::now() < settle_until =>
+                {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                other => break other,
+            }
+        };
+        opened.map_err(|e| OpenError {
+            service: full,
+            kind: if e == BlackboardOpenError::DoesNotExist {
+                OpenErrorKind::Missing
+            } else {
+                OpenErrorKind::Other
+            },
+            reason: match e {
+                BlackboardOpenError::DoesNotExist => "its writer has not created it".to_string(),
+                BlackboardOpenError::ServiceInCorruptedState => format!(
+                    "ServiceInCorruptedState: still half-created after {} ms (a creator \
+                         that crashed? `hilrig` cleans up dead nodes at start)",
+                    BLACKBOARD_SETTLE.as_millis()
+                ),
+                BlackboardOpenError::IncompatibleKeys => format!(
+                    "the entry layout differs from this build's (hilrig schema v{})",
+                    crate::SCHEMA_VERSION
+                ),
+                other => format!("{other:?}"),
+            },
+        })
     }
 
     /// Creates `hilrig/<rig>/axle/<axle>/setpoint`, the blackboard of the plant's newest

@@ -30,6 +30,7 @@ use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, FixedStr, Ipc, OpenErrorKind, RigServices,
     RigState, SCHEMA_VERSION, UnitHello, dyno_mode, unit_status, wake_event_unit,
 };
+use hilrig_runtime::handoff::{NoPolling, YieldPoll};
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, exit, shutdown};
 use hilrig_stand::{DynoMode, StandCommand, StandMeasurement};
@@ -319,6 +320,10 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
     };
     shutdown::install();
     let grant = realtime::apply(&options.realtime);
+    // Decided now, on the thread that waits, after its scheduling class is set; used only once
+    // the plant's description says lockstep.
+    let lockstep_poll = YieldPoll::for_this_thread(rig.timing.lockstep_yield_us);
+    let mut handoff = YieldPoll::never(NoPolling::Realtime);
     let mut counters = Counters {
         unit: unit.id.clone(),
         realtime: grant.line(),
@@ -340,10 +345,11 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
         })
         .map_err(|e| anyhow!("cannot send hello: {e:?}"))?;
     eprintln!(
-        "dyno[{}]: unit '{}' on axle '{axle_id}' ready (pid {}); waiting for the plant",
+        "dyno[{}]: unit '{}' on axle '{axle_id}' ready (pid {}); waiting for the plant; {}",
         rig.name,
         unit.id,
-        std::process::id()
+        std::process::id(),
+        lockstep_poll.describe()
     );
 
     let period_s = rig.period_s();
@@ -375,6 +381,8 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             10_000_000
         };
         match options.wake {
+            // Lockstep: the next command usually follows the answer within tens of µs.
+            Wake::Event if last_tick.is_some() && handoff.again(last_fresh_ns) => {}
             // The event's timed wait is only as fine as the kernel's socket timeout (a few ms
             // per wait here): near the watchdog's deadline the unit sleeps in 1 ms steps on the
             // high-resolution clock instead, so the watchdog fires at its budget, not a few
@@ -495,6 +503,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             }
             if mode == Mode::Lockstep {
                 watchdog_ns = watchdog_ns.max(((rig.lockstep_timeout_s + 1.0) * 1e9) as u64);
+                handoff = lockstep_poll;
             }
             if let Err(refusal) = backend.check_mode(mode) {
                 answers.publish_final(

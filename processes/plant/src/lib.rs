@@ -44,9 +44,10 @@ use hilrig_ipc_schema::{
     event_kind, reaction, unit_status,
 };
 use hilrig_model::AxleInput;
+use hilrig_runtime::handoff::{NoPolling, YieldPoll};
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, shutdown};
-use ports::{AwaitTimeout, Ports};
+use ports::{AwaitTimeout, Handoff, Ports};
 use state_machine::{Cause, Publish, Record, StateMachine};
 use supervise::{LimitOutcome, LimitWatch, Reason, channel_value, check_answer};
 use timing::{LoopTiming, Notice, Reporter};
@@ -232,6 +233,14 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
 
     let grant = realtime::apply(&options.realtime);
     eprintln!("plant[{}]: {}", rig.name, grant.line());
+    let handoff = match mode {
+        Mode::Lockstep => YieldPoll::for_this_thread(rig.timing.lockstep_yield_us),
+        Mode::Realtime => YieldPoll::never(NoPolling::Realtime),
+    };
+    if mode == Mode::Lockstep {
+        eprintln!("plant[{}]: {}", rig.name, handoff.describe());
+    }
+    let (mut waits_awake, mut waits_slept) = (0u64, 0u64);
     let reporter = Reporter::start(&rig.name);
     let mut timing = LoopTiming::new(options.timing, rig.rate_hz);
     let timing_every_ticks = ((rig.rate_hz / 10.0).round() as u64).max(1);
@@ -285,10 +294,12 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
                     let result = ports.await_answers(
                         &live_units(&tracks, &virtuals, unit_count)[..unit_count],
                         lockstep_timeout_ns,
+                        &handoff,
                         wait_logger.then_some((&mut logger_tick, tick, LOGGER_WINDOW_TICKS)),
                     );
                     match result {
-                        Ok(()) => {}
+                        Ok(Handoff::Awake) => waits_awake += 1,
+                        Ok(Handoff::Slept) => waits_slept += 1,
                         Err(AwaitTimeout::Units(missing)) => {
                             for (ui, unit) in rig.units.iter().enumerate() {
                                 if missing & (1 << ui) != 0 && !tracks[ui].lost {
@@ -637,6 +648,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         let _ = ports.await_answers(
             &live_units(&tracks, &virtuals, unit_count)[..unit_count],
             lockstep_timeout_ns,
+            &handoff,
             wait_logger.then_some((&mut logger_tick, tick, 1)),
         );
         // Record those answers as the next tick would have consumed them, so every lockstep
@@ -702,6 +714,11 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         ipc_allocations_at_tick_end - ipc_allocations_at_start,
         ports.fanout_dropped(),
     );
+    if mode == Mode::Lockstep {
+        report.timing.lockstep_handoff = handoff.describe();
+        report.timing.lockstep_waits_awake = waits_awake;
+        report.timing.lockstep_waits_slept = waits_slept;
+    }
     drop(reporter);
     report.late_feedback = late_total;
     report.final_speed_kmh = core.state().speed_mps * 3.6;

@@ -12,6 +12,7 @@ use hilrig_ipc_schema::{
     MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantEnergy, PlantState, PlantTiming, RigDescription,
     RigEvent, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello,
 };
+use hilrig_runtime::handoff::YieldPoll;
 use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
@@ -35,6 +36,15 @@ pub(crate) enum AwaitTimeout {
 struct Answer {
     _service: Blackboard,
     entry: EntryHandle<Ipc, u64, AxleFeedback>,
+}
+
+/// How a lockstep wait ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Handoff {
+    /// Everything was there, or came while the plant polled.
+    Awake,
+    /// The plant slept on its wake event at least once.
+    Slept,
 }
 
 pub(crate) struct Ports {
@@ -380,16 +390,19 @@ impl Ports {
     }
 
     /// Lockstep: blocks until every unit marked `live` has written an answer since the last
-    /// read (and, with a logger to wait for, until the logger is within its window). Returns
+    /// read (and, with a logger to wait for, until the logger is within its window). Polls
+    /// within `poll`'s budget, then sleeps on the wake event; says which ended it. Returns
     /// early on a termination request (the loop handles it). No allocation: a timeout says who
     /// in a bit mask.
     pub(crate) fn await_answers(
         &mut self,
         live: &[bool],
         timeout_ns: u64,
+        poll: &YieldPoll,
         mut logger: Option<(&mut u64, u64, u64)>,
-    ) -> Result<(), AwaitTimeout> {
+    ) -> Result<Handoff, AwaitTimeout> {
         let start = clock::now_ns();
+        let mut slept = false;
         loop {
             // A unit writes exactly one answer per command (or its last one, when it leaves):
             // any fresh write is its answer, and the tick judges whether it is a good one.
@@ -422,7 +435,11 @@ impl Ports {
                 }
             }
             if all || shutdown::requested().is_some() {
-                return Ok(());
+                return Ok(if slept {
+                    Handoff::Slept
+                } else {
+                    Handoff::Awake
+                });
             }
             let waited = clock::now_ns().saturating_sub(start);
             if waited > timeout_ns {
@@ -433,7 +450,11 @@ impl Ports {
                     AwaitTimeout::Logger
                 });
             }
+            if poll.again(start) {
+                continue;
+            }
             let slice = Duration::from_nanos((timeout_ns - waited).min(50_000_000));
+            slept = true;
             let _ = self.wake.timed_wait(|_| {}, slice);
         }
     }

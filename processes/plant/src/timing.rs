@@ -86,6 +86,14 @@ pub struct TimingReport {
     /// Items for loggers (states, commands, answers, timing) the fan-out queue had no room for
     /// (realtime only; lockstep waits instead). Loggers count the same gaps per topic.
     pub logger_items_dropped: u64,
+    /// Lockstep: what the plant's wait for the units' answers does (polls, yielding the CPU,
+    /// for up to `[timing] lockstep_yield_us`, then sleeps on its event); empty in realtime.
+    pub lockstep_handoff: String,
+    /// Lockstep waits that ended without sleeping: the answers were there, or came while the
+    /// plant polled.
+    pub lockstep_waits_awake: u64,
+    /// Lockstep waits that slept on the wake event at least once.
+    pub lockstep_waits_slept: u64,
 }
 
 /// What the reporter thread is told (fixed size, `Copy`).
@@ -273,6 +281,9 @@ impl LoopTiming {
             ipc_loans,
             ipc_allocations,
             logger_items_dropped,
+            lockstep_handoff: String::new(),
+            lockstep_waits_awake: 0,
+            lockstep_waits_slept: 0,
         }
     }
 }

@@ -13,10 +13,12 @@
 //! - [`alloc`]: a counting global allocator, the evidence that hard-timed loops allocate nothing.
 //! - [`histogram`]: latency histograms that record without allocating.
 //! - [`realtime`]: CPU pinning, SCHED_FIFO and mlockall, requested and reported.
+//! - [`handoff`]: lockstep waits that poll, yielding the CPU, before they sleep on an event.
 
 pub mod alloc;
 pub mod clock;
 pub mod exit;
+pub mod handoff;
 pub mod histogram;
 pub mod node;
 pub mod realtime;

@@ -1,6 +1,7 @@
 //! Round trip plant → dyno → plant, side by side: iceoryx2 as the rig uses it (blackboards for
 //! setpoint and answer, event-driven and busy-poll), iceoryx2 publish-subscribe (the alternative
-//! data path, which allocates per sample in 0.10), UDP on loopback and a Unix domain socket —
+//! data path, which allocates per sample in 0.10), UDP on loopback (blocking, and busy-polling a
+//! non-blocking socket, like against like with iceoryx2's busy-poll) and a Unix domain socket —
 //! same payloads (the real `AxleCommand` out, `AxleFeedback`
 //! back), same process layout (this process is the plant; a child process, this same binary,
 //! is the dyno), same pacing (one round trip per 1 ms tick, as the plant does at 1 kHz).
@@ -42,16 +43,18 @@ enum Transport {
     IceoryxBusyPoll,
     IceoryxPubSubEvent,
     Udp,
+    UdpBusyPoll,
     UnixSocket,
     RemoteBridge,
 }
 
 impl Transport {
-    const ALL: [Transport; 6] = [
+    const ALL: [Transport; 7] = [
         Transport::IceoryxEvent,
         Transport::IceoryxBusyPoll,
         Transport::IceoryxPubSubEvent,
         Transport::Udp,
+        Transport::UdpBusyPoll,
         Transport::UnixSocket,
         Transport::RemoteBridge,
     ];
@@ -61,6 +64,7 @@ impl Transport {
             Transport::IceoryxBusyPoll => "iceoryx2 blackboard, busy-poll",
             Transport::IceoryxPubSubEvent => "iceoryx2 publish-subscribe, event-driven",
             Transport::Udp => "UDP loopback",
+            Transport::UdpBusyPoll => "UDP loopback, busy-poll (non-blocking receive in a loop)",
             Transport::UnixSocket => "Unix domain socket",
             Transport::RemoteBridge => {
                 "remote unit: iceoryx2 ⇄ hilrig bridge ⇄ Zenoh TCP loopback ⇄ hilrig bridge ⇄ iceoryx2"
@@ -73,15 +77,10 @@ impl Transport {
             Transport::IceoryxBusyPoll => "iox-poll",
             Transport::IceoryxPubSubEvent => "iox-pubsub",
             Transport::Udp => "udp",
+            Transport::UdpBusyPoll => "udp-poll",
             Transport::UnixSocket => "uds",
             Transport::RemoteBridge => "remote",
         }
-    }
-    fn is_iceoryx(self) -> bool {
-        matches!(
-            self,
-            Transport::IceoryxEvent | Transport::IceoryxBusyPoll | Transport::IceoryxPubSubEvent
-        )
     }
     fn is_event_driven(self) -> bool {
         matches!(
@@ -260,8 +259,10 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
             }
             std::thread::sleep(Duration::from_millis(50));
         }
-        Transport::Udp => {
+        Transport::Udp | Transport::UdpBusyPoll => {
             let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+            let busy = transport == Transport::UdpBusyPoll;
+            socket.set_nonblocking(busy).unwrap();
             std::fs::write(
                 parent_dir.join("udp-port"),
                 socket.local_addr().unwrap().port().to_string(),
@@ -269,7 +270,15 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
             .unwrap();
             let mut buf = [0u8; 512];
             for _ in 0..samples {
-                let (n, from) = socket.recv_from(&mut buf).unwrap();
+                let (n, from) = loop {
+                    match socket.recv_from(&mut buf) {
+                        Ok(got) => break got,
+                        Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                            core::hint::spin_loop()
+                        }
+                        Err(e) => panic!("udp echo: {e}"),
+                    }
+                };
                 let c: AxleCommand = from_bytes(&buf[..n]);
                 socket.send_to(as_bytes(&answer(&c)), from).unwrap();
             }
@@ -438,7 +447,7 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
                 }
             }
         }
-        Transport::Udp => {
+        Transport::Udp | Transport::UdpBusyPoll => {
             wait_for_file(&dir.join("udp-port"));
             let port: u16 = std::fs::read_to_string(dir.join("udp-port"))
                 .unwrap()
@@ -447,6 +456,9 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
                 .unwrap();
             let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
             socket.connect(("127.0.0.1", port)).unwrap();
+            socket
+                .set_nonblocking(transport == Transport::UdpBusyPoll)
+                .unwrap();
             let mut buf = [0u8; 512];
             let mut next = clock::now_ns();
             for k in 0..samples + warmup {
@@ -455,7 +467,15 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
                 command.tick = k;
                 let sent = clock::now_ns();
                 socket.send(as_bytes(&command)).unwrap();
-                let n = socket.recv(&mut buf).unwrap();
+                let n = loop {
+                    match socket.recv(&mut buf) {
+                        Ok(n) => break n,
+                        Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                            core::hint::spin_loop()
+                        }
+                        Err(e) => panic!("udp plant: {e}"),
+                    }
+                };
                 let f: AxleFeedback = from_bytes(&buf[..n]);
                 assert_eq!(f.tick_echo, k);
                 if k >= warmup {
@@ -585,17 +605,28 @@ fn main() {
         );
         results.push((t, p));
     }
-    let udp = results
-        .iter()
-        .find(|(t, _)| *t == Transport::Udp)
-        .map(|(_, p)| p.p99)
-        .unwrap_or(0.0);
-    for (t, p) in &results {
-        if t.is_iceoryx() && p.p99 > 0.0 {
+    let p99 = |which: Transport| {
+        results
+            .iter()
+            .find(|(t, _)| *t == which)
+            .map(|(_, p)| p.p99)
+    };
+    // Like against like (sleeping against sleeping, spinning against spinning), and the rig's
+    // busy-poll against the UDP a rig would otherwise block on.
+    for (iox, udp) in [
+        (Transport::IceoryxEvent, Transport::Udp),
+        (Transport::IceoryxPubSubEvent, Transport::Udp),
+        (Transport::IceoryxBusyPoll, Transport::UdpBusyPoll),
+        (Transport::IceoryxBusyPoll, Transport::Udp),
+    ] {
+        if let (Some(a), Some(b)) = (p99(iox), p99(udp))
+            && a > 0.0
+        {
             println!(
-                "{}: p99 {:.1}× lower than UDP loopback",
-                t.name(),
-                udp / p.p99
+                "{}: p99 {:.1}× lower than {}",
+                iox.name(),
+                b / a,
+                udp.name()
             );
         }
     }

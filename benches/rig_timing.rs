@@ -8,7 +8,8 @@
 //!
 //! `cargo bench --bench rig_timing` prints the README's tables. `HILRIG_BENCH_SECONDS` sets the
 //! realtime run length (default 60 s), `HILRIG_BENCH_LOCKSTEP_S` the lockstep cycle length
-//! (default 1800 s), `HILRIG_BENCH_ONLY=realtime|lockstep` runs one part. Under
+//! (default 1800 s), `HILRIG_BENCH_ONLY=realtime|lockstep` runs one part,
+//! `HILRIG_BENCH_UNITS=2,4` and `HILRIG_BENCH_RATES=1000,5000,10000` pick realtime rows. Under
 //! `cargo test --benches` it runs a short smoke pass.
 
 use hilrig_runtime::clock;
@@ -127,6 +128,19 @@ fn logger_figures(s: &serde_json::Value) -> (u64, f64, f64) {
     (lost, 100.0 * cpu_s / wall_s, bytes / 1e6 / sim_min)
 }
 
+/// CPU time the hypervisor has taken from this machine's CPUs since boot ("steal" in
+/// `/proc/stat`), ms: time in which no process of the guest ran, whatever its priority.
+fn stolen_ms() -> u64 {
+    let stat = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+    // SAFETY: sysconf has no memory effects.
+    let ticks_per_s = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as u64;
+    stat.lines()
+        .find(|l| l.starts_with("cpu "))
+        .and_then(|l| l.split_whitespace().nth(8))
+        .and_then(|v| v.parse::<u64>().ok())
+        .map_or(0, |ticks| ticks * 1000 / ticks_per_s)
+}
+
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .unwrap_or_default()
@@ -217,44 +231,65 @@ fn realtime(dir: &Path, realtime_s: f64) {
     println!(
         "\nthe machine's floor: a bare absolute-deadline loop (SCHED_FIFO 80, mlockall), nothing else of hilrig running, {realtime_s} s per rate"
     );
-    println!("| rate | ticks | missed periods | wake lateness p50/p99/p99.9/max µs |");
-    println!("|---|---|---|---|");
+    println!(
+        "| rate | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | CPU stolen by the hypervisor, ms |"
+    );
+    println!("|---|---|---|---|---|");
     for rate in [1000u32, 10000] {
+        let stolen_before = stolen_ms();
         let (ticks, missed, [p50, p99, p999, max]) = bare_loop(rate, realtime_s);
         println!(
-            "| {} kHz | {ticks} | {missed} ({:.3} %) | {p50} / {p99} / {p999} / {max} |",
+            "| {} kHz | {ticks} | {missed} ({:.3} %) | {p50} / {p99} / {p999} / {max} | {} |",
             rate / 1000,
-            100.0 * missed as f64 / (ticks + missed).max(1) as f64
+            100.0 * missed as f64 / (ticks + missed).max(1) as f64,
+            stolen_ms() - stolen_before
         );
     }
 
     println!("\nrealtime, logger attached, {realtime_s} s per run");
     println!(
-        "| units | rate | outcome | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | round trip p50/p99/p99.9 µs | late answers | logger: samples lost, CPU of one core, MB/min |"
+        "| units | rate | outcome | ticks | missed periods | wake lateness p50/p99/p99.9/max µs | round trip p50/p99/p99.9 µs | late answers | logger: samples lost, CPU of one core, MB/min | CPU stolen by the hypervisor, ms |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    // `HILRIG_BENCH_UNITS=4` and `HILRIG_BENCH_RATES=10000` measure only those rows.
+    let wanted = |var: &str, value: &str| {
+        std::env::var(var)
+            .map(|list| list.split(',').any(|v| v.trim() == value))
+            .unwrap_or(true)
+    };
     let rigs = [("2", CAR.to_string()), ("4", four_axle())];
-    for (units, base) in &rigs {
-        for rate in [1000u32, 5000, 10000] {
-            let name = format!("rt-{units}-{rate}");
-            let s = run_rig(
-                dir,
-                &name,
-                &with(base, "realtime", rate, "builtin:hilrig-default", realtime_s),
-                &[],
-            );
+    for (units, base) in rigs.iter().filter(|(u, _)| wanted("HILRIG_BENCH_UNITS", u)) {
+        // At 1 kHz also with the deadline's final spin (`[timing] spin_us = 150`), which
+        // trades 15 % of a core for the sleep's wake-up.
+        for (rate, spin_us) in [(1000u32, 0u32), (1000, 150), (5000, 0), (10000, 0)] {
+            if !wanted("HILRIG_BENCH_RATES", &rate.to_string()) {
+                continue;
+            }
+            let name = format!("rt-{units}-{rate}-{spin_us}");
+            let mut config = with(base, "realtime", rate, "builtin:hilrig-default", realtime_s);
+            if spin_us > 0 {
+                config = config.replace("[timing]\n", &format!("[timing]\nspin_us = {spin_us}\n"));
+            }
+            let stolen_before = stolen_ms();
+            let s = run_rig(dir, &name, &config, &[]);
+            let stolen = stolen_ms() - stolen_before;
             let t = &s["timing"];
             let w = &t["wake_lateness_us"];
             let r = &t["loop_round_trip_us"];
-            if name == "rt-2-1000" {
+            if name == "rt-2-1000-0" {
                 println!("<!-- grant: {} -->", t["realtime"]);
             }
             let ticks = s["ticks"].as_u64().unwrap_or(0);
             let missed = s["deadline_misses"].as_u64().unwrap_or(0);
             let (lost, logger_cpu, mb_per_min) = logger_figures(&s);
             println!(
-                "| {units} | {} kHz | {} | {ticks} | {missed} ({:.3} %) | {:.0} / {:.0} / {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {} | {lost}, {logger_cpu:.0} %, {mb_per_min:.0} |",
+                "| {units} | {} kHz{} | {} | {ticks} | {missed} ({:.3} %) | {:.0} / {:.0} / {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {} | {lost}, {logger_cpu:.0} %, {mb_per_min:.0} | {stolen} |",
                 rate / 1000,
+                if spin_us > 0 {
+                    format!(", spin {spin_us} µs")
+                } else {
+                    String::new()
+                },
                 s["outcome"].as_str().unwrap_or("?"),
                 100.0 * missed as f64 / (ticks + missed).max(1) as f64,
                 w["p50"].as_f64().unwrap_or(0.0),

@@ -128,17 +128,8 @@ fn logger_figures(s: &serde_json::Value) -> (u64, f64, f64) {
     (lost, 100.0 * cpu_s / wall_s, bytes / 1e6 / sim_min)
 }
 
-/// CPU time the hypervisor has taken from this machine's CPUs since boot ("steal" in
-/// `/proc/stat`), ms: time in which no process of the guest ran, whatever its priority.
 fn stolen_ms() -> u64 {
-    let stat = std::fs::read_to_string("/proc/stat").unwrap_or_default();
-    // SAFETY: sysconf has no memory effects.
-    let ticks_per_s = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as u64;
-    stat.lines()
-        .find(|l| l.starts_with("cpu "))
-        .and_then(|l| l.split_whitespace().nth(8))
-        .and_then(|v| v.parse::<u64>().ok())
-        .map_or(0, |ticks| ticks * 1000 / ticks_per_s)
+    hilrig_runtime::realtime::cpu_stolen_ms().unwrap_or(0)
 }
 
 fn machine() -> String {

@@ -223,6 +223,11 @@ fn realtime_mode_keeps_its_period_and_completes() {
         "{t:#}"
     );
     assert_eq!(t["deadline_misses"], summary["deadline_misses"]);
+    // What the hypervisor took meanwhile: the run's share of /proc/stat's steal, at most the
+    // run's wall time on every CPU.
+    let stolen_ms = t["cpu_stolen_ms"].as_u64().expect("steal time reported");
+    let cpus = std::thread::available_parallelism().unwrap().get() as f64;
+    assert!(stolen_ms as f64 <= wall * 1000.0 * cpus, "{t:#}");
     assert_hot_paths_allocate_nothing(&summary, 2);
     sb.assert_no_ipc_leftovers();
 }

@@ -173,6 +173,7 @@ fn tail(path: &Path, lines: usize) -> String {
 /// Runs the rig; returns the summary (already written to `out/summary.json`) and the exit code.
 pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     let started = Instant::now();
+    let stolen_at_start = hilrig_runtime::realtime::cpu_stolen_ms();
     std::fs::create_dir_all(&options.out).with_context(|| {
         format!(
             "cannot create the output folder '{}'",
@@ -380,6 +381,9 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         &mcap,
         started.elapsed().as_secs_f64(),
     );
+    summary.timing.cpu_stolen_ms = stolen_at_start
+        .zip(hilrig_runtime::realtime::cpu_stolen_ms())
+        .map(|(start, end)| end.saturating_sub(start));
     summary.add_unit_reports(&out_dir, rig);
     if options.log {
         summary.add_logger_report(&out_dir, &mcap);

@@ -206,6 +206,10 @@ pub struct Timing {
     pub unit_ipc_allocations: std::collections::BTreeMap<String, u64>,
     /// Real-time grant per unit id.
     pub unit_realtime: std::collections::BTreeMap<String, String>,
+    /// CPU time the hypervisor took from this machine during the run, ms (`/proc/stat` steal,
+    /// all CPUs; 0 on bare metal, null where unknown): time in which no process ran, whatever
+    /// its priority, and so a cause of missed periods no setting can remove.
+    pub cpu_stolen_ms: Option<u64>,
 }
 
 impl Summary {
@@ -434,6 +438,13 @@ impl Summary {
             self.deadline_misses,
             self.late_feedback,
         );
+        if let Some(ms) = self.timing.cpu_stolen_ms.filter(|&ms| ms > 0)
+            && self.mode == "realtime"
+        {
+            out.push_str(&format!(
+                "  the hypervisor took {ms} ms of CPU from this machine during the run\n"
+            ));
+        }
         for u in self.units.iter().map(|u| &u.energy) {
             out.push_str(&format!(
                 "  unit {:<8} axle {:<8} +{:.3} kWh / {:.3} kWh{}\n",

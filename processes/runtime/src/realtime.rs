@@ -104,9 +104,39 @@ pub fn apply(request: &RealtimeRequest) -> RealtimeGrant {
     grant
 }
 
+/// CPU time the hypervisor has taken from this machine's CPUs since boot, ms: the `steal`
+/// column of `/proc/stat`, time in which no process of this machine ran, whatever its priority.
+/// A difference over a run says how much of its timing the machine itself lost. `None` where
+/// the kernel does not report it.
+pub fn cpu_stolen_ms() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    // SAFETY: sysconf has no memory effects.
+    let ticks_per_s = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    if ticks_per_s <= 0 {
+        return None;
+    }
+    // "cpu  user nice system idle iowait irq softirq steal …", in clock ticks.
+    let ticks: u64 = stat
+        .lines()
+        .find(|l| l.starts_with("cpu "))?
+        .split_whitespace()
+        .nth(8)?
+        .parse()
+        .ok()?;
+    Some(ticks * 1000 / ticks_per_s as u64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stolen_cpu_only_grows() {
+        // Linux has reported steal time since 2.6.11; it is 0 on bare metal.
+        let before = cpu_stolen_ms().expect("/proc/stat reports steal time");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        assert!(cpu_stolen_ms().unwrap() >= before);
+    }
 
     #[test]
     fn timer_slack_is_always_asked_for() {

@@ -9,6 +9,9 @@
 
 use std::hint::black_box;
 
+#[path = "../tests/integration/rig_text.rs"]
+mod rig_text;
+
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use hilrig_config::Rig;
 use hilrig_ipc_schema::{AxleFeedback, MAX_AXLES, MAX_UNITS, RigState};
@@ -84,22 +87,7 @@ fn rig(name: &str, virtual_units: bool, energy: bool) -> Rig {
         text = text.replace("[energy]\npreset = \"truck_6x6\"\n", "");
     }
     if virtual_units {
-        text = text.replace("backend = \"sim\"", "backend = \"virtual\"");
-        let mut out = Vec::new();
-        let mut in_dyno = false;
-        for line in text.lines() {
-            if line.starts_with("[unit.dyno]") {
-                in_dyno = true;
-                continue;
-            }
-            if in_dyno && (line.trim().is_empty() || line.starts_with('[')) {
-                in_dyno = false;
-            }
-            if !in_dyno {
-                out.push(line);
-            }
-        }
-        text = out.join("\n");
+        text = rig_text::all_virtual(&text);
     }
     hilrig_config::parse(&text, name, None).expect("rig")
 }

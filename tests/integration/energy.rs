@@ -4,6 +4,7 @@
 //! is not without it); the mining dump truck climbs 18 % and descends on electric braking.
 
 use crate::harness::*;
+use crate::rig_text::all_virtual;
 use serde_json::Value;
 use std::time::Duration;
 
@@ -21,26 +22,6 @@ fn truck(cycle: &str, duration_s: f64) -> String {
             &format!("cycle = \"{cycle}\""),
         )
         .replace("[run]\n", &format!("[run]\nduration_s = {duration_s}\n"))
-}
-
-/// `config` with every unit virtual: `backend = "virtual"` and no `[unit.dyno]` tables.
-fn all_virtual(config: &str) -> String {
-    let mut out = Vec::new();
-    let mut in_dyno = false;
-    let config = config.replace("backend = \"sim\"", "backend = \"virtual\"");
-    for line in config.lines() {
-        if line.starts_with("[unit.dyno]") {
-            in_dyno = true;
-            continue;
-        }
-        if in_dyno && (line.trim().is_empty() || line.starts_with('[')) {
-            in_dyno = false;
-        }
-        if !in_dyno {
-            out.push(line);
-        }
-    }
-    out.join("\n") + "\n"
 }
 
 fn f(v: &Value) -> f64 {

@@ -5,6 +5,7 @@
 //! tests in parallel cannot see each other, and checks that it leaves no shared memory behind.
 
 mod harness;
+mod rig_text;
 
 mod can_backend;
 mod config_errors;

@@ -274,22 +274,10 @@ mod tests {
             accel_mps2: f64::NAN,
             ..Default::default()
         };
-        let mut out = String::new();
-        state.write_json(&mut out);
+        let out = assert_complete(&state);
         assert!(out.starts_with("{\"tick\":7,"));
         assert!(out.contains("\"speed_mps\":1.5"));
         assert!(out.contains("\"accel_mps2\":null"));
-        let schema = PlantState::json_schema();
-        for (name, _) in PlantState::columns() {
-            assert!(
-                schema.contains(&format!("\"{name}\"")),
-                "{name} missing from schema"
-            );
-            assert!(
-                out.contains(&format!("\"{name}\":")),
-                "{name} missing from sample"
-            );
-        }
     }
 
     /// Every field of `T`'s record list is in its schema and in an encoded sample.

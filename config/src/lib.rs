@@ -14,45 +14,31 @@
 //! assert_eq!(rig.axles.len(), 2);
 //! assert_eq!(rig.units.len(), 2);
 //! ```
+//!
+//! Where things are: the resolved types live in `rig/` (all re-exported here), the checks in
+//! `resolve/` (one file per section), every value a file may leave out in [`defaults`], the
+//! file as written in [`raw`], and what ships inside the crate (rigs, DBCs, energy presets) in
+//! `builtin.rs`.
 
-mod can;
-mod energy;
+#![warn(missing_docs)]
+
+mod builtin;
+pub mod defaults;
 mod error;
-mod hosts;
 pub mod raw;
 mod resolve;
-mod safety;
+mod rig;
 
-pub use can::{BUILTIN_DBCS, DEFAULT_READING_TIMEOUT_S};
-pub use energy::{ENERGY_PRESETS, EnergyPreset};
+pub use builtin::{BUILTIN_DBCS, BUILTIN_RIGS, ENERGY_PRESETS, EnergyPreset};
+// The names other crates know these defaults by.
+pub use defaults::{
+    LOCKSTEP_YIELD_US as DEFAULT_LOCKSTEP_YIELD_US, READING_TIMEOUT_S as DEFAULT_READING_TIMEOUT_S,
+    RIG as DEFAULT_RIG,
+};
 pub use error::{ConfigError, ConfigErrors};
-pub use hosts::Host;
-pub use resolve::*;
-pub use safety::*;
+pub use rig::*;
 
 use std::path::Path;
-
-/// Built-in rigs, by name: what `builtin:NAME` loads. The files are also under `config/rigs/`.
-pub const BUILTIN_RIGS: &[(&str, &str)] = &[
-    ("awd-car", include_str!("../rigs/awd-car.toml")),
-    ("truck-6x6", include_str!("../rigs/truck-6x6.toml")),
-    (
-        "awd-car-induction",
-        include_str!("../rigs/awd-car-induction.toml"),
-    ),
-    ("awd-car-can", include_str!("../rigs/awd-car-can.toml")),
-    (
-        "truck-6x6-energy",
-        include_str!("../rigs/truck-6x6-energy.toml"),
-    ),
-    (
-        "mining-dump-truck",
-        include_str!("../rigs/mining-dump-truck.toml"),
-    ),
-];
-
-/// The rig `hilrig run` uses without a config: the 2-axle AWD car on the default cycle.
-pub const DEFAULT_RIG: &str = "builtin:awd-car";
 
 /// 64-bit FNV-1a of the config text: equal text, equal hash, on every machine and build.
 pub fn config_hash(text: &str) -> u64 {

@@ -10,10 +10,14 @@ use serde::Deserialize;
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawRig {
+    /// `[rig]`: name, pacing and the plant's host.
     pub rig: RawRigSection,
+    /// `[vehicle]`: mass, centre of gravity and road load.
     pub vehicle: RawVehicle,
+    /// `[[axle]]`: the axles, front to rear or in any order (`x_m` places them).
     #[serde(default)]
     pub axle: Vec<RawAxle>,
+    /// `[[unit]]`: the power units, each on its stand or virtual.
     #[serde(default)]
     pub unit: Vec<RawUnit>,
     /// `[[bogie]]`: load-equalising tandem bogies.
@@ -22,8 +26,10 @@ pub struct RawRig {
     /// `[road]`: grade profile and friction zones along the route.
     #[serde(default)]
     pub road: RawRoad,
+    /// `[driver]`: the driver model, its cycle or open-loop pedals.
     #[serde(default)]
     pub driver: RawDriver,
+    /// `[run]`: when a run ends.
     #[serde(default)]
     pub run: RawRun,
     /// `[timing]`: overrun policy and real-time scheduling of the plant.
@@ -269,8 +275,11 @@ pub struct RawRigSection {
 #[derive(Debug, Deserialize, Clone, Copy)]
 #[serde(deny_unknown_fields)]
 pub struct RawRoadLoad {
+    /// Constant term A, N.
     pub a_n: f64,
+    /// Linear term B, N/(m/s).
     pub b_n_per_mps: f64,
+    /// Quadratic term C, N/(m/s)².
     pub c_n_per_mps2: f64,
 }
 
@@ -279,8 +288,11 @@ pub struct RawRoadLoad {
 #[derive(Debug, Deserialize, Clone, Copy)]
 #[serde(deny_unknown_fields)]
 pub struct RawRoadLoadEpa {
+    /// Constant term A, lbf.
     pub a_lbf: f64,
+    /// Linear term B, lbf/mph.
     pub b_lbf_per_mph: f64,
+    /// Quadratic term C, lbf/mph².
     pub c_lbf_per_mph2: f64,
 }
 
@@ -289,8 +301,11 @@ pub struct RawRoadLoadEpa {
 #[derive(Debug, Deserialize, Clone, Copy)]
 #[serde(deny_unknown_fields)]
 pub struct RawRoadLoadWltp {
+    /// Constant term f0, N.
     pub f0_n: f64,
+    /// Linear term f1, N/(km/h).
     pub f1_n_per_kmh: f64,
+    /// Quadratic term f2, N/(km/h)².
     pub f2_n_per_kmh2: f64,
 }
 
@@ -298,6 +313,7 @@ pub struct RawRoadLoadWltp {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawBogie {
+    /// The ids of the two axles the bogie joins.
     pub axles: Vec<String>,
 }
 
@@ -356,21 +372,34 @@ pub struct RawVehicle {
 #[derive(Debug, Deserialize, Clone)]
 #[serde(untagged)]
 pub enum RawTyre {
+    /// A tyre preset by name (`"dry_asphalt"`, `"ice"`, …).
     Preset(String),
+    /// A curve given by its numbers.
     Table(RawTyreTable),
 }
 
+/// A tyre curve by its numbers: `{ mu_max, slip_at_peak }` (a Magic Formula through that
+/// peak), Magic Formula `{ b, c, d, e }` or Burckhardt `{ c1, c2, c3 }`; no mix.
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct RawTyreTable {
+    /// Peak friction coefficient μ, dimensionless (0..=3).
     pub mu_max: Option<f64>,
+    /// Slip at the peak, dimensionless (0.005..=1).
     pub slip_at_peak: Option<f64>,
+    /// Magic Formula stiffness factor B.
     pub b: Option<f64>,
+    /// Magic Formula shape factor C.
     pub c: Option<f64>,
+    /// Magic Formula peak factor D.
     pub d: Option<f64>,
+    /// Magic Formula curvature factor E.
     pub e: Option<f64>,
+    /// Burckhardt c1 of μ(κ) = c1·(1 − e^(−c2·κ)) − c3·κ.
     pub c1: Option<f64>,
+    /// Burckhardt c2 (see `c1`).
     pub c2: Option<f64>,
+    /// Burckhardt c3 (see `c1`).
     pub c3: Option<f64>,
 }
 
@@ -378,11 +407,13 @@ pub struct RawTyreTable {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawAxle {
+    /// Axle id (service and channel names use it): letters, digits, `-`, `_`.
     pub id: String,
     /// Id of the `[[unit]]` that drives this axle; absent = undriven.
     pub unit: Option<String>,
     /// Position from the CG, forward positive, m.
     pub x_m: Option<f64>,
+    /// Wheel radius, m (0.1..=2).
     pub wheel_radius_m: f64,
     /// The axle's virtual rotating inertia at the wheel (both wheels + driveline after the
     /// shaft sensor), kg·m².
@@ -391,10 +422,13 @@ pub struct RawAxle {
     pub gear_ratio: Option<f64>,
     /// Gear efficiency in both directions (default 0.97); the two keys below override it.
     pub gear_efficiency: Option<f64>,
+    /// Gear efficiency when the unit drives the wheel (default `gear_efficiency`).
     pub gear_efficiency_drive: Option<f64>,
+    /// Gear efficiency when the wheel drives the unit (default `gear_efficiency`).
     pub gear_efficiency_overrun: Option<f64>,
     /// Friction brake torque at full brake, whole axle, N·m.
     pub brake_torque_max_nm: Option<f64>,
+    /// Tyre curve: a preset name or a table (default `"dry_asphalt"`).
     pub tyre: Option<RawTyre>,
     /// Tyre relaxation length, m (default 0.3).
     pub relaxation_length_m: Option<f64>,
@@ -410,9 +444,13 @@ pub struct RawDyno {
     /// measured torque drives the virtual wheel — the thesis's method) or `"torque"` (it applies
     /// the road's load torque computed by the plant, the measured speed drives the wheel).
     pub mode: Option<String>,
+    /// Dyno inertia, kg·m² (default: sized from the unit).
     pub inertia_kgm2: Option<f64>,
+    /// Dyno torque limit, N·m (default: sized from the unit; above its peak torque).
     pub torque_max_nm: Option<f64>,
+    /// Dyno power limit, kW (default: sized from the unit).
     pub power_max_kw: Option<f64>,
+    /// Dyno torque lag, first-order time constant, s (default: the stand's).
     pub torque_time_constant_s: Option<f64>,
     /// Closed-loop bandwidth of the speed controller, rad/s (default 50).
     pub speed_bandwidth_radps: Option<f64>,
@@ -446,7 +484,9 @@ pub struct RawCan {
     pub dyno_accel_setpoint: Option<hilrig_can::SignalName>,
     /// Sent: the dyno drive's mode selector, with the three values below (DBC units).
     pub dyno_mode: hilrig_can::SignalName,
+    /// Mode value for speed control, in the signal's DBC unit.
     pub dyno_mode_speed_value: f64,
+    /// Mode value for torque control, in the signal's DBC unit.
     pub dyno_mode_torque_value: f64,
     /// Sent after the safe-state ramp, when given.
     pub dyno_mode_standby_value: Option<f64>,
@@ -478,6 +518,7 @@ pub struct RawCan {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawUnit {
+    /// Unit id (`hilrig dyno --unit ID`, service names): letters, digits, `-`, `_`.
     pub id: String,
     /// `"sim"`: a simulated stand (power unit envelope + shaft + speed-controlled dyno);
     /// `"can"`: a stand reached over CAN (`[unit.can]`); `"virtual"`: no stand and no process,
@@ -498,10 +539,15 @@ pub struct RawUnit {
     pub cpu: Option<usize>,
     /// SCHED_FIFO priority 1..=99 for the unit's loop.
     pub fifo_priority: Option<i32>,
+    /// Peak shaft torque of the power unit, N·m (default: the model's).
     pub peak_torque_nm: Option<f64>,
+    /// Maximum power, kW (default: the model's).
     pub max_power_kw: Option<f64>,
+    /// Maximum shaft speed, rpm (default: the model's).
     pub max_speed_rpm: Option<f64>,
+    /// Torque lag, first-order time constant, s (default: the model's; 0..=1).
     pub torque_time_constant_s: Option<f64>,
+    /// Constant efficiency between shaft and supply, (0, 1] (default: the model's).
     pub efficiency: Option<f64>,
     /// Efficiency over speed and torque instead of the constant `efficiency`:
     /// `{ speeds_rpm = [...], torques_nm = [...], efficiency = [[...], ...] }`, one row per
@@ -513,6 +559,7 @@ pub struct RawUnit {
     /// The same for `backend = "can"`, kg·m² (required there: the plant's inertia
     /// compensation uses it, and a real stand's rotor has no safe default).
     pub rotor_inertia_kgm2: Option<f64>,
+    /// Largest regenerative torque, N·m (default: the model's; 0: no regeneration).
     pub regen_torque_max_nm: Option<f64>,
     /// No fresh command for this long → the unit holds its stand safe by itself, s (default 0.1).
     pub watchdog_s: Option<f64>,
@@ -532,6 +579,7 @@ pub struct RawUnit {
     pub latency_budget_ticks: Option<u64>,
     /// Realtime: this unit's staleness budget, ticks (default `[rig] stale_feedback_ticks`).
     pub stale_feedback_ticks: Option<u64>,
+    /// `[unit.dyno]`: the simulated dynamometer's overrides and how the dyno is run.
     #[serde(default)]
     pub dyno: RawDyno,
     /// `[unit.can]`, for `backend = "can"`.
@@ -562,8 +610,9 @@ pub struct RawDriver {
     pub pedal_profile: Option<toml::Value>,
     /// Vehicle and wheels start rolling at this speed, km/h (default 0).
     pub initial_speed_kmh: Option<f64>,
-    /// PI gains on the speed error (defaults 0.5 per m/s, 0.05 per m).
+    /// Proportional gain on the speed error, pedal per m/s (default 0.5).
     pub kp_per_mps: Option<f64>,
+    /// Integral gain on the speed error, pedal per m (default 0.05).
     pub ki_per_m: Option<f64>,
     /// Share of the brake pedal sent to the units as regeneration, 0..1 (default 0).
     pub regen_share: Option<f64>,

@@ -52,7 +52,7 @@ pub mod vehicle;
 pub use cycle::{Cycle, CycleError, CycleSample};
 pub use driver::{Driver, DriverParams, Pedals};
 pub use energy::{EnergyLedger, EnergyParams, EnergyStep, EnergySystem, UnitLimits};
-pub use error::ModelError;
+pub use error::{ModelError, Parameter, ParameterItem};
 pub use params::{AxleParams, DEFAULT_SUB_STEP_MAX_S, TandemBogie, VehicleParams};
 pub use pedal::PedalProfile;
 pub use road::{Road, RoadLoad, SMOOTH_SIGN_SPEED_MPS};

@@ -5,7 +5,7 @@
 //! the offending parameter, its value and unit.
 
 use crate::error::check;
-use crate::{GRAVITY_MPS2, MAX_AXLES, ModelError, RoadLoad, TyreCurve, TyreParams};
+use crate::{GRAVITY_MPS2, MAX_AXLES, ModelError, Parameter, RoadLoad, TyreCurve, TyreParams};
 
 /// Default largest internal integration step, s.
 ///
@@ -75,7 +75,7 @@ impl AxleParams {
     }
 
     fn validate(&self, i: usize) -> Result<(), ModelError> {
-        let p = |field: &str| format!("axles[{i}].{field}");
+        let p = |field: &str| Parameter::at("axles", i, field);
         check(
             &|| p("x_m"),
             self.x_m,
@@ -217,7 +217,7 @@ impl VehicleParams {
         }
         let m = self.mass_kg;
         check(
-            &|| "mass_kg".into(),
+            &|| Parameter::top("mass_kg"),
             m,
             "kg",
             m > 0.0 && m <= 1e6,
@@ -225,7 +225,7 @@ impl VehicleParams {
         )?;
         let h = self.cg_height_m;
         check(
-            &|| "cg_height_m".into(),
+            &|| Parameter::top("cg_height_m"),
             h,
             "m",
             (0.0..=10.0).contains(&h),
@@ -234,7 +234,7 @@ impl VehicleParams {
         self.road_load.validate("road_load")?;
         let dt = self.sub_step_max_s;
         check(
-            &|| "sub_step_max_s".into(),
+            &|| Parameter::top("sub_step_max_s"),
             dt,
             "s",
             (1e-7..=0.01).contains(&dt),
@@ -256,7 +256,7 @@ impl VehicleParams {
                 .fold(f64::NEG_INFINITY, f64::max);
             if x_max - x_min < 0.1 {
                 return Err(ModelError::invalid(
-                    "axles[*].x_m",
+                    Parameter::every("axles", "x_m"),
                     x_max - x_min,
                     "m",
                     "axle spread (max x − min x) must be ≥ 0.1 so the pitch balance has a solution",
@@ -266,7 +266,7 @@ impl VehicleParams {
             if x_min > 0.0 || x_max < 0.0 {
                 let value = if x_min > 0.0 { x_min } else { x_max };
                 return Err(ModelError::invalid(
-                    "axles[*].x_m",
+                    Parameter::every("axles", "x_m"),
                     value,
                     "m",
                     "the CG (x = 0) must lie between the rearmost and the foremost axle",
@@ -283,10 +283,10 @@ impl VehicleParams {
         let n = self.axles.len();
         let mut used = [false; MAX_AXLES];
         for (b, bogie) in self.bogies.iter().enumerate() {
-            let name = format!("bogies[{b}].axles");
+            let name = || Parameter::at("bogies", b, "axles");
             if n < 3 {
                 return Err(ModelError::invalid(
-                    name,
+                    name(),
                     n as f64,
                     "axles",
                     "a tandem bogie needs a vehicle with 3 or more axles",
@@ -296,7 +296,7 @@ impl VehicleParams {
             for k in [i, j] {
                 if k >= n {
                     return Err(ModelError::invalid(
-                        name,
+                        name(),
                         k as f64,
                         "index",
                         "names an axle that does not exist",
@@ -304,7 +304,7 @@ impl VehicleParams {
                 }
                 if used[k] {
                     return Err(ModelError::invalid(
-                        name,
+                        name(),
                         k as f64,
                         "index",
                         "this axle is already in another bogie (or named twice)",
@@ -323,7 +323,7 @@ impl VehicleParams {
                 .any(|(k, a)| k != i && k != j && a.x_m >= lo && a.x_m <= hi)
             {
                 return Err(ModelError::invalid(
-                    name,
+                    name(),
                     hi - lo,
                     "m",
                     "the two axles of a bogie must be neighbours: another axle lies between them",
@@ -341,7 +341,7 @@ impl VehicleParams {
             .fold(f64::NEG_INFINITY, f64::max);
         if x_max - x_min < 0.1 || x_min > 0.0 || x_max < 0.0 {
             return Err(ModelError::invalid(
-                "bogies",
+                Parameter::top("bogies"),
                 x_max - x_min,
                 "m",
                 "with the bogies joined, the supports must spread ≥ 0.1 m and the CG (x = 0) \

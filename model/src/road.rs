@@ -112,7 +112,7 @@ impl RoadLoad {
 
     pub(crate) fn validate(&self, prefix: &str) -> Result<(), crate::ModelError> {
         use crate::error::check;
-        let name = |field: &str| format!("{prefix}.{field}");
+        let name = |field: &str| crate::Parameter::top(format!("{prefix}.{field}"));
         match *self {
             RoadLoad::Physical {
                 cd_a_m2,

@@ -28,7 +28,7 @@
 
 use crate::cycle::{clean_field, split_unit};
 use crate::error::check;
-use crate::{CycleError, ModelError, Road, TyreCurve};
+use crate::{CycleError, ModelError, Parameter, Road, TyreCurve};
 
 /// Largest friction scale a zone may give, dimensionless. [`crate::Vehicle::new`] sizes its
 /// sub-step for a tyre mode stiffened by up to this factor.
@@ -112,7 +112,7 @@ impl Route {
     ) -> Result<Route, ModelError> {
         for (i, &(x, g)) in grade_profile.iter().enumerate() {
             check(
-                &|| format!("grade_profile[{i}].distance_m"),
+                &|| Parameter::at("grade_profile", i, "distance_m"),
                 x,
                 "m",
                 true,
@@ -120,14 +120,14 @@ impl Route {
             )?;
             if i > 0 && x <= grade_profile[i - 1].0 {
                 return Err(ModelError::invalid(
-                    format!("grade_profile[{i}].distance_m"),
+                    Parameter::at("grade_profile", i, "distance_m"),
                     x,
                     "m",
                     "distances must be strictly increasing",
                 ));
             }
             check(
-                &|| format!("grade_profile[{i}].grade"),
+                &|| Parameter::at("grade_profile", i, "grade"),
                 g,
                 "-",
                 g.abs() <= 1.0,
@@ -135,9 +135,15 @@ impl Route {
             )?;
         }
         for (i, z) in zones.iter().enumerate() {
-            check(&|| format!("friction[{i}].from_m"), z.from_m, "m", true, "")?;
             check(
-                &|| format!("friction[{i}].to_m"),
+                &|| Parameter::at("friction", i, "from_m"),
+                z.from_m,
+                "m",
+                true,
+                "",
+            )?;
+            check(
+                &|| Parameter::at("friction", i, "to_m"),
                 z.to_m,
                 "m",
                 z.to_m > z.from_m,
@@ -145,14 +151,14 @@ impl Route {
             )?;
             match z.friction {
                 ZoneFriction::Scale(s) => check(
-                    &|| format!("friction[{i}].scale"),
+                    &|| Parameter::at("friction", i, "scale"),
                     s,
                     "-",
                     (0.0..=MAX_FRICTION_SCALE).contains(&s),
                     "must be in [0, 2]",
                 )?,
                 ZoneFriction::Surface { mu_peak } => check(
-                    &|| format!("friction[{i}].surface"),
+                    &|| Parameter::at("friction", i, "surface"),
                     mu_peak,
                     "-",
                     mu_peak > 0.0 && mu_peak <= 3.0,
@@ -167,7 +173,7 @@ impl Route {
             let (a, b) = (&zones[w[0]], &zones[w[1]]);
             if b.from_m < a.to_m {
                 return Err(ModelError::invalid(
-                    format!("friction[{}].from_m", w[1]),
+                    Parameter::at("friction", w[1], "from_m"),
                     b.from_m,
                     "m",
                     "zones must not overlap (this one starts inside another)",

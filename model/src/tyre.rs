@@ -8,8 +8,8 @@
 //! negative when it brakes; μ(κ) is odd, so braking mirrors driving. The *transient* slip state
 //! that feeds these curves is integrated in [`crate::vehicle`].
 
-use crate::ModelError;
 use crate::error::check;
+use crate::{ModelError, Parameter};
 
 /// An adhesion curve μ(κ): longitudinal force / normal load as a function of slip.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -108,14 +108,14 @@ impl TyreCurve {
     /// For κ* = 0.18 this gives B ≈ 10.1, the dry preset.
     pub fn from_peak(mu_max: f64, slip_at_peak: f64) -> Result<TyreCurve, ModelError> {
         check(
-            &|| "mu_max".into(),
+            &|| Parameter::top("mu_max"),
             mu_max,
             "-",
             mu_max > 0.0 && mu_max <= 3.0,
             "must be in (0, 3]",
         )?;
         check(
-            &|| "slip_at_peak".into(),
+            &|| Parameter::top("slip_at_peak"),
             slip_at_peak,
             "-",
             (0.005..=1.0).contains(&slip_at_peak),
@@ -207,8 +207,8 @@ impl TyreCurve {
         Some(if mu < 0.0 { -k } else { k })
     }
 
-    pub(crate) fn validate(&self, prefix: &str) -> Result<(), ModelError> {
-        let name = |field: &str| format!("{prefix}.{field}");
+    pub(crate) fn validate(&self, prefix: &Parameter) -> Result<(), ModelError> {
+        let name = |field: &str| prefix.join(field);
         match *self {
             TyreCurve::MagicFormula { b, c, d, e } => {
                 check(&|| name("b"), b, "-", b > 0.0, "must be > 0")?;
@@ -262,7 +262,7 @@ impl TyreCurve {
             let mu = self.mu(slip);
             if mu.is_nan() || mu < 0.0 {
                 return Err(ModelError::invalid(
-                    prefix.to_string(),
+                    prefix.clone(),
                     slip,
                     "-",
                     "μ(κ) is negative at this slip (check C and E)",
@@ -284,10 +284,10 @@ pub struct TyreParams {
 }
 
 impl TyreParams {
-    pub(crate) fn validate(&self, prefix: &str) -> Result<(), ModelError> {
-        self.curve.validate(&format!("{prefix}.curve"))?;
+    pub(crate) fn validate(&self, prefix: &Parameter) -> Result<(), ModelError> {
+        self.curve.validate(&prefix.join("curve"))?;
         check(
-            &|| format!("{prefix}.relaxation_length_m"),
+            &|| prefix.join("relaxation_length_m"),
             self.relaxation_length_m,
             "m",
             self.relaxation_length_m >= 0.01 && self.relaxation_length_m <= 5.0,
@@ -319,7 +319,7 @@ mod tests {
             let (k, mu) = curve.peak();
             assert!((mu - mu_max).abs() < 0.015, "{name}: μ {mu}");
             assert!((k - slip).abs() < 0.015, "{name}: κ {k}");
-            curve.validate(name).unwrap();
+            curve.validate(&Parameter::top(name)).unwrap();
         }
         let ice = TyreCurve::preset("ice").unwrap();
         assert!((ice.mu(1.0) - 0.05).abs() < 1e-9);
@@ -378,9 +378,9 @@ mod tests {
             c2: 10.0,
             c3: 2.0,
         };
-        match bad.validate("axles[0].tyre.curve") {
+        match bad.validate(&Parameter::at("axles", 0, "tyre.curve")) {
             Err(ModelError::InvalidParameter { parameter, .. }) => {
-                assert_eq!(parameter, "axles[0].tyre.curve.c3")
+                assert_eq!(parameter.to_string(), "axles[0].tyre.curve.c3")
             }
             other => panic!("{other:?}"),
         }
@@ -390,6 +390,6 @@ mod tests {
             d: 1.0,
             e: -2.0,
         };
-        assert!(negative_mf.validate("t").is_err());
+        assert!(negative_mf.validate(&Parameter::top("t")).is_err());
     }
 }

@@ -206,7 +206,9 @@
 use nalgebra::Matrix2;
 
 use crate::error::check;
-use crate::{GRAVITY_MPS2, MAX_AXLES, ModelError, Road, Route, TyreCurve, VehicleParams};
+use crate::{
+    GRAVITY_MPS2, MAX_AXLES, ModelError, Parameter, Road, Route, TyreCurve, VehicleParams,
+};
 
 /// Damping ratio of the wheel–tyre mode at standstill given by the added low-speed damper.
 pub const LOW_SPEED_DAMPING_RATIO: f64 = 0.7;
@@ -537,7 +539,7 @@ impl Vehicle {
     pub fn new(params: VehicleParams, initial_speed_mps: f64) -> Result<Vehicle, ModelError> {
         params.validate()?;
         check(
-            &|| "initial_speed_mps".into(),
+            &|| Parameter::top("initial_speed_mps"),
             initial_speed_mps,
             "m/s",
             initial_speed_mps.abs() <= 200.0,
@@ -714,7 +716,7 @@ impl Vehicle {
     pub fn set_coupling(&mut self, axle: usize, coupling: AxleCoupling) -> Result<(), ModelError> {
         if axle >= self.state.axle_count {
             return Err(ModelError::invalid(
-                format!("axles[{axle}].coupling"),
+                Parameter::at("axles", axle, "coupling"),
                 axle as f64,
                 "index",
                 "names an axle that does not exist",
@@ -724,7 +726,7 @@ impl Vehicle {
         let derived = match coupling {
             AxleCoupling::ShaftTorque => CouplingConst::default(),
             AxleCoupling::ShaftSpeed { dyno_inertia_kgm2 } => {
-                let name = || format!("axles[{axle}].coupling.dyno_inertia_kgm2");
+                let name = || Parameter::at("axles", axle, "coupling.dyno_inertia_kgm2");
                 check(
                     &name,
                     dyno_inertia_kgm2,
@@ -752,7 +754,7 @@ impl Vehicle {
                 let rho_abs = rho_drive.abs().max(rho_overrun.abs());
                 if rho_abs.is_nan() || rho_abs >= 1.0 {
                     return Err(ModelError::invalid(
-                        format!("axles[{axle}].coupling (inertia loop ratio |ρ|)"),
+                        Parameter::at("axles", axle, "coupling (inertia loop ratio |ρ|)"),
                         rho_abs,
                         "-",
                         "torque-mode inertia emulation would be unstable: need \

@@ -5,7 +5,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use hilrig_model::{AxleInput, Cycle, ModelError, Road, Vehicle, VehicleParams};
+use hilrig_model::{AxleInput, Cycle, ModelError, Parameter, Road, Vehicle, VehicleParams};
 
 /// Counts allocations made by this thread's test while `COUNTING` is set.
 struct CountingAllocator;
@@ -181,7 +181,7 @@ fn validation_names_parameter_value_and_unit() {
     assert_eq!(
         e,
         ModelError::InvalidParameter {
-            parameter: "axles[1].wheel_radius_m".into(),
+            parameter: Parameter::at("axles", 1, "wheel_radius_m"),
             value: -0.3,
             unit: "m",
             reason: "must be in [0.05, 3]",

@@ -9,9 +9,9 @@
 //! the storage takes, and rises above it only if the resistor is saturated too — which the
 //! power-flow controller prevents by limiting the units' regeneration.
 
-use crate::ModelError;
 use crate::energy::is_step;
 use crate::error::check;
+use crate::{ModelError, Parameter};
 
 /// The resistor and its chopper.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,7 +38,7 @@ impl BrakeResistorParams {
         nominal_voltage_v: f64,
         max_voltage_v: f64,
     ) -> Result<(), ModelError> {
-        let p = |f: &str| format!("{path}.{f}");
+        let p = |f: &str| Parameter::top(format!("{path}.{f}"));
         check(
             &|| p("resistance_ohm"),
             self.resistance_ohm,

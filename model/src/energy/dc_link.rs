@@ -14,9 +14,9 @@
 //! go below 0 V: energy the devices took from an empty link is booked as *unserved* (on a real
 //! rig the inverters would have tripped long before).
 
-use crate::ModelError;
 use crate::energy::is_step;
 use crate::error::check;
+use crate::{ModelError, Parameter};
 
 /// The capacitor bank and its voltage window.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,7 +43,7 @@ impl DcLinkParams {
     }
 
     pub(crate) fn validate(&self, path: &str) -> Result<(), ModelError> {
-        let p = |f: &str| format!("{path}.{f}");
+        let p = |f: &str| Parameter::top(format!("{path}.{f}"));
         check(
             &|| p("capacitance_f"),
             self.capacitance_f,
@@ -105,7 +105,7 @@ impl DcLink {
     pub fn new(params: DcLinkParams, initial_voltage_v: f64) -> Result<DcLink, ModelError> {
         params.validate("dc_link")?;
         check(
-            &|| "dc_link.initial_voltage_v".into(),
+            &|| Parameter::top("dc_link.initial_voltage_v"),
             initial_voltage_v,
             "V",
             initial_voltage_v >= 0.0,

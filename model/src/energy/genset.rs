@@ -21,9 +21,9 @@
 //! continuous lag delivers, and it is the power the DC link receives over the step, so the
 //! energy books hold for any step length.
 
-use crate::ModelError;
 use crate::energy::is_step;
 use crate::error::check;
+use crate::{ModelError, Parameter};
 
 /// Lower heating value of diesel fuel, J/kg (42.6 MJ/kg: EN 590 / ASTM D975 road diesel, the
 /// usual figure for engine efficiency from a brake-specific fuel consumption).
@@ -64,7 +64,7 @@ impl GensetParams {
     }
 
     pub(crate) fn validate(&self, path: &str) -> Result<(), ModelError> {
-        let p = |f: &str| format!("{path}.{f}");
+        let p = |f: &str| Parameter::top(format!("{path}.{f}"));
         check(
             &|| p("max_power_w"),
             self.max_power_w,

@@ -26,9 +26,9 @@
 //! window (`q_min ≤ q ≤ q_max`, i.e. SOC or voltage limits, reached within one step at most),
 //! and the matched-load maximum `e₀²/(4·R')`.
 
-use crate::ModelError;
 use crate::energy::is_step;
 use crate::error::check;
+use crate::{ModelError, Parameter};
 
 /// A battery (R_int model).
 #[derive(Clone, Debug, PartialEq)]
@@ -90,7 +90,7 @@ pub enum StorageParams {
 
 impl StorageParams {
     pub(crate) fn validate(&self, path: &str) -> Result<(), ModelError> {
-        let p = |f: &str| format!("{path}.{f}");
+        let p = |f: &str| Parameter::top(format!("{path}.{f}"));
         let positive = |name: &str, v: f64, unit: &'static str| {
             check(&|| p(name), v, unit, v > 0.0, "must be > 0")
         };

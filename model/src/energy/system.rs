@@ -3,7 +3,6 @@
 //! See the [module documentation](crate::energy) for the circuit, the controller's equations and
 //! the order of one tick.
 
-use crate::ModelError;
 use crate::energy::MAX_UNITS;
 use crate::energy::brake_resistor::{BrakeResistor, BrakeResistorParams};
 use crate::energy::dc_link::{DcLink, DcLinkParams, LinkStats};
@@ -12,6 +11,7 @@ use crate::energy::is_step;
 use crate::energy::ledger::EnergyLedger;
 use crate::energy::storage::{Storage, StorageParams};
 use crate::error::check;
+use crate::{ModelError, Parameter};
 
 /// How the DC circuit is dispatched.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -86,14 +86,14 @@ impl EnergyParams {
         }
         let c = &self.power_flow;
         check(
-            &|| "power_flow.voltage_time_constant_s".into(),
+            &|| Parameter::top("power_flow.voltage_time_constant_s"),
             c.voltage_time_constant_s,
             "s",
             c.voltage_time_constant_s > 0.0 && c.voltage_time_constant_s <= 10.0,
             "must be in (0, 10]",
         )?;
         check(
-            &|| "power_flow.storage_recharge_time_constant_s".into(),
+            &|| Parameter::top("power_flow.storage_recharge_time_constant_s"),
             c.storage_recharge_time_constant_s,
             "s",
             c.storage_recharge_time_constant_s > 0.0,

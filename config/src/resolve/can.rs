@@ -2,22 +2,17 @@
 //! the signal mapping checked against it here, at config time, so a wrong signal name or a
 //! missing DBC names its key before any process starts.
 
+use crate::builtin::BUILTIN_DBCS;
+use crate::defaults;
 use crate::raw::{RawCan, RawUnit};
-use crate::resolve::{
-    CanInterface, CanUnit, Check, DbcSource, Mode, UnitContext, config_path, resolve_power_unit,
-};
+use crate::resolve::check::Check;
+use crate::resolve::files::config_path;
+use crate::resolve::stand::{resolve_power_unit, resolve_stand};
+use crate::resolve::units::UnitContext;
+use crate::rig::{CanInterface, CanUnit, DbcSource, Mode};
 use hilrig_can::{CanMapping, Database, SetupError, StandInterface};
 use hilrig_stand::PowerUnitParams;
 use std::path::PathBuf;
-
-/// DBC files shipped with hilrig, by name: what `dbc = "builtin:NAME"` loads. The files are
-/// under `config/dbc/`.
-pub const BUILTIN_DBCS: &[(&str, &str)] =
-    &[("hilrig-stand", include_str!("../dbc/hilrig-stand.dbc"))];
-
-/// `reading_timeout_s` when the config gives none, s: 20 readings at 1 kHz, twice a 100 Hz
-/// device's period.
-pub const DEFAULT_READING_TIMEOUT_S: f64 = 0.02;
 
 /// Keys that describe only the simulated stand; a CAN unit on a real interface refuses them.
 fn sim_only_keys(u: &RawUnit) -> Vec<&'static str> {
@@ -149,6 +144,46 @@ pub(crate) fn resolve_can(
         );
         return None;
     };
+    check_unit_keys(c, key, u, raw);
+    let (power_unit, interface) = if raw.interface == "sim" {
+        let stand = resolve_stand(c, key, u, "rotor_inertia_kgm2", u.rotor_inertia_kgm2)?;
+        (
+            stand.power_unit.clone(),
+            CanInterface::Sim {
+                stand,
+                inject_bad_frames_every: raw.inject_bad_frames_every.filter(|n| *n > 0),
+            },
+        )
+    } else {
+        physical_stand(c, key, u, raw, context)
+    };
+    let period_s = context.period_s;
+    let reading_timeout_s = c.num(
+        &k("can.reading_timeout_s"),
+        raw.reading_timeout_s,
+        defaults::READING_TIMEOUT_S.max(defaults::READING_TIMEOUT_TICKS * period_s),
+        "s",
+        &format!("between 0.001 and 10 s and longer than one tick ({period_s} s)"),
+        |x| (0.001..=10.0).contains(&x) && x > period_s,
+    );
+    let (label, text, path) = read_dbc(c, &k("can.dbc"), &raw.dbc, context)?;
+    let mapping = mapping_of(raw, path.clone());
+    let iface = stand_interface(c, key, &text, &path, &mapping)?;
+    check_ranges(c, key, raw, &iface, &power_unit);
+    Some(CanUnit {
+        power_unit,
+        interface,
+        reading_timeout_s,
+        mapping,
+        dbc: DbcSource { label, text },
+    })
+}
+
+/// The unit keys a CAN unit takes differently: `rotor_inertia_kgm2` (required, unless the
+/// simulated stand's induction machine brings its own) instead of `inertia_kgm2`; a valid
+/// interface name; fault injection every N ≥ 1 steps.
+fn check_unit_keys(c: &mut Check, key: &str, u: &RawUnit, raw: &RawCan) {
+    let k = |f: &str| format!("{key}.{f}");
     if u.inertia_kgm2.is_some() {
         c.fail(
             &k("inertia_kgm2"),
@@ -182,94 +217,99 @@ pub(crate) fn resolve_can(
             "must be at least 1 (one malformed frame every N stand steps)",
         );
     }
+}
 
-    let (power_unit, interface) = if simulated {
-        let stand =
-            crate::resolve::resolve_stand(c, key, u, "rotor_inertia_kgm2", u.rotor_inertia_kgm2)?;
-        (
-            stand.power_unit.clone(),
-            CanInterface::Sim {
-                stand,
-                inject_bad_frames_every: raw.inject_bad_frames_every.filter(|n| *n > 0),
-            },
-        )
-    } else {
-        for sim_key in sim_only_keys(u) {
-            c.fail(
-                &k(sim_key),
-                format!(
-                    "describes the simulated stand; a CAN unit on interface '{}' takes only the \
-                     power-unit map (peak_torque_nm, max_power_kw, max_speed_rpm, \
-                     regen_torque_max_nm) and rotor_inertia_kgm2 — remove it, or use [unit.can] \
-                     interface = \"sim\"",
-                    raw.interface
-                ),
-            );
-        }
-        if raw.inject_bad_frames_every.is_some() {
-            c.fail(
-                &k("can.inject_bad_frames_every"),
-                "fault injection is for the simulated stand only (interface = \"sim\")",
-            );
-        }
-        if context.mode == Mode::Lockstep {
-            c.fail(
-                &k("can.interface"),
-                format!(
-                    "interface '{}' reaches a physical stand, which runs in real time; lockstep \
-                     runs as fast as the processes allow and stalls between ticks: set [rig] \
-                     mode = \"realtime\", or use interface = \"sim\" for a repeatable lockstep run",
-                    raw.interface
-                ),
-            );
-        }
-        let pu = resolve_power_unit(
-            c,
-            key,
-            u,
-            "rotor_inertia_kgm2",
-            u.rotor_inertia_kgm2,
-            &PowerUnitParams::car_default(),
+/// A physical stand on a SocketCAN interface: only the power-unit map and rotor inertia, no
+/// simulated stand's keys, no fault injection, and real time.
+fn physical_stand(
+    c: &mut Check,
+    key: &str,
+    u: &RawUnit,
+    raw: &RawCan,
+    context: &UnitContext,
+) -> (PowerUnitParams, CanInterface) {
+    let k = |f: &str| format!("{key}.{f}");
+    for sim_key in sim_only_keys(u) {
+        c.fail(
+            &k(sim_key),
+            format!(
+                "describes the simulated stand; a CAN unit on interface '{}' takes only the \
+                 power-unit map (peak_torque_nm, max_power_kw, max_speed_rpm, \
+                 regen_torque_max_nm) and rotor_inertia_kgm2 — remove it, or use [unit.can] \
+                 interface = \"sim\"",
+                raw.interface
+            ),
         );
-        (
-            pu,
-            CanInterface::SocketCan {
-                name: raw.interface.clone(),
-            },
-        )
-    };
-
-    let period_s = context.period_s;
-    let reading_timeout_s = c.num(
-        &k("can.reading_timeout_s"),
-        raw.reading_timeout_s,
-        DEFAULT_READING_TIMEOUT_S.max(2.0 * period_s),
-        "s",
-        &format!("between 0.001 and 10 s and longer than one tick ({period_s} s)"),
-        |x| (0.001..=10.0).contains(&x) && x > period_s,
+    }
+    if raw.inject_bad_frames_every.is_some() {
+        c.fail(
+            &k("can.inject_bad_frames_every"),
+            "fault injection is for the simulated stand only (interface = \"sim\")",
+        );
+    }
+    if context.mode == Mode::Lockstep {
+        c.fail(
+            &k("can.interface"),
+            format!(
+                "interface '{}' reaches a physical stand, which runs in real time; lockstep \
+                 runs as fast as the processes allow and stalls between ticks: set [rig] \
+                 mode = \"realtime\", or use interface = \"sim\" for a repeatable lockstep run",
+                raw.interface
+            ),
+        );
+    }
+    let pu = resolve_power_unit(
+        c,
+        key,
+        u,
+        "rotor_inertia_kgm2",
+        u.rotor_inertia_kgm2,
+        &PowerUnitParams::car_default(),
     );
+    (
+        pu,
+        CanInterface::SocketCan {
+            name: raw.interface.clone(),
+        },
+    )
+}
 
-    let (label, text, path) = read_dbc(c, &k("can.dbc"), &raw.dbc, context)?;
-    let mapping = mapping_of(raw, path.clone());
-    let setup = Database::from_dbc_text(&text, &path)
-        .and_then(|db| StandInterface::new(&mapping, db))
+/// The DBC parsed and the mapping checked against it, as every process will do; an error at
+/// the mapping key it is about.
+fn stand_interface(
+    c: &mut Check,
+    key: &str,
+    text: &str,
+    path: &std::path::Path,
+    mapping: &CanMapping,
+) -> Option<StandInterface> {
+    let setup = Database::from_dbc_text(text, path)
+        .and_then(|db| StandInterface::new(mapping, db))
         .and_then(|iface| iface.device().map(|_| iface));
-    let iface = match setup {
-        Ok(iface) => iface,
+    match setup {
+        Ok(iface) => Some(iface),
         Err(e) => {
             let role = setup_error_key(&e);
             let key = if role == "readings" {
-                k("can")
+                format!("{key}.can")
             } else {
-                k(&format!("can.{role}"))
+                format!("{key}.can.{role}")
             };
             c.fail(&key, e.to_string());
-            return None;
+            None
         }
-    };
+    }
+}
 
-    // The DBC must carry the unit's whole operating range: a clamped request or setpoint
-    // would silently cut the test.
+/// The DBC must carry the unit's whole operating range: a clamped request or setpoint would
+/// silently cut the test.
+fn check_ranges(
+    c: &mut Check,
+    key: &str,
+    raw: &RawCan,
+    iface: &StandInterface,
+    power_unit: &PowerUnitParams,
+) {
     let limits = iface.command_limits();
     let signal = |n: &hilrig_can::SignalName| format!("{}.{}", n.message, n.signal);
     let (torque_min_nm, torque_max_nm) = limits.pu_torque_request_nm;
@@ -277,7 +317,7 @@ pub(crate) fn resolve_can(
         || (power_unit.regen_torque_max_nm > 0.0 && torque_min_nm > -power_unit.regen_torque_max_nm)
     {
         c.fail(
-            &k("can.pu_torque_request"),
+            &format!("{key}.can.pu_torque_request"),
             format!(
                 "{} carries {torque_min_nm} to {torque_max_nm} N·m, but the unit requests up to \
                  {} N·m (peak_torque_nm) and down to -{} N·m (regen_torque_max_nm): requests \
@@ -291,7 +331,7 @@ pub(crate) fn resolve_can(
     let (_, speed_max_radps) = limits.dyno_speed_setpoint_radps;
     if speed_max_radps < power_unit.max_speed_radps {
         c.fail(
-            &k("can.dyno_speed_setpoint"),
+            &format!("{key}.can.dyno_speed_setpoint"),
             format!(
                 "{} carries at most {speed_max_radps:.1} rad/s, below the unit's max_speed_rpm \
                  ({:.1} rad/s): setpoints would be cut; use a signal with a wider range",
@@ -300,12 +340,4 @@ pub(crate) fn resolve_can(
             ),
         );
     }
-
-    Some(CanUnit {
-        power_unit,
-        interface,
-        reading_timeout_s,
-        mapping,
-        dbc: DbcSource { label, text },
-    })
 }

@@ -143,3 +143,25 @@ pub(crate) fn check(
         Err(ModelError::invalid(parameter(), value, unit, reason))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameters_show_as_their_path() {
+        assert_eq!(Parameter::top("mass_kg").to_string(), "mass_kg");
+        let tyre = Parameter::at("axles", 1, "tyre");
+        assert_eq!(tyre.to_string(), "axles[1].tyre");
+        assert_eq!(
+            tyre.join("curve").join("c3").to_string(),
+            "axles[1].tyre.curve.c3"
+        );
+        assert_eq!(Parameter::every("axles", "x_m").to_string(), "axles[*].x_m");
+        assert_eq!(Parameter::at("bogies", 0, "").to_string(), "bogies[0]");
+        assert_eq!(
+            Parameter::at("bogies", 0, "").join("axles").to_string(),
+            "bogies[0].axles"
+        );
+    }
+}

@@ -118,3 +118,39 @@ pub struct Timing {
     /// The plant's real-time requests.
     pub plant: Realtime,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overrun_policy_reads_and_writes_the_command_line_words() {
+        for (word, policy) in [
+            ("count", OverrunPolicy::Count),
+            ("consecutive:3", OverrunPolicy::FaultAfterConsecutive(3)),
+            ("budget:0", OverrunPolicy::FaultAfterBudget(0)),
+        ] {
+            assert_eq!(word.parse::<OverrunPolicy>(), Ok(policy));
+            assert_eq!(policy.to_string(), word);
+        }
+        // A fault after zero consecutive misses means at the first.
+        assert_eq!(
+            "consecutive:0".parse(),
+            Ok(OverrunPolicy::FaultAfterConsecutive(1))
+        );
+        let refused = |text: &str| text.parse::<OverrunPolicy>().unwrap_err().to_string();
+        assert_eq!(
+            refused("sometimes"),
+            "'sometimes': use count, consecutive:N or budget:N"
+        );
+        assert!(
+            refused("budget:x").starts_with("'x' is not a count: "),
+            "{}",
+            refused("budget:x")
+        );
+        assert_eq!(
+            OverrunPolicy::FaultAfterBudget(7).describe(),
+            "fault after a budget of 7"
+        );
+    }
+}

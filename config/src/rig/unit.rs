@@ -231,3 +231,22 @@ impl Unit {
         matches!(self.backend, Backend::Virtual(_))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wake_reads_and_writes_its_words() {
+        for wake in [UnitWake::Event, UnitWake::BusyPoll] {
+            assert_eq!(wake.as_str().parse(), Ok(wake));
+            assert_eq!(UnitWake::parse(&wake.to_string()), Some(wake));
+        }
+        assert_eq!("busy-poll".parse(), Ok(UnitWake::BusyPoll));
+        assert_eq!(UnitWake::parse("busy-poll"), None, "not a config word");
+        assert_eq!(
+            "spin".parse::<UnitWake>().unwrap_err().to_string(),
+            "'spin' is not a wake mode: use event or busy_poll"
+        );
+    }
+}

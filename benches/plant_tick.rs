@@ -14,18 +14,14 @@ mod rig_text;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use hilrig_config::Rig;
-use hilrig_ipc_schema::{AxleFeedback, MAX_AXLES, MAX_UNITS, RigState};
-use hilrig_model::AxleInput;
-use hilrig_plant::core::{PlantCore, apply_answer, unit_electrical_power_w};
-use hilrig_plant::virtual_units::VirtualUnits;
+use hilrig_ipc_schema::{AxleFeedback, RigState};
+use hilrig_plant_core::{PlantCore, TickContext, VirtualUnits};
 
 /// The plant's tick of `rig`, its units' answers fed back one tick late as the loop does.
 struct Tick {
     rig: Rig,
     core: PlantCore,
     virtuals: VirtualUnits,
-    inputs: [AxleInput; MAX_AXLES],
-    unit_power_w: [f64; MAX_UNITS],
     tick: u64,
 }
 
@@ -37,15 +33,13 @@ impl Tick {
             rig,
             core,
             virtuals,
-            inputs: [AxleInput::default(); MAX_AXLES],
-            unit_power_w: [0.0; MAX_UNITS],
             tick: 0,
         }
     }
 
     /// One tick; a unit that is not virtual answers with a constant 500 N·m.
     fn step(&mut self) {
-        for (ui, unit) in self.rig.units.iter().enumerate() {
+        for ui in 0..self.rig.units.len() {
             let mut answer = AxleFeedback {
                 tick_echo: self.tick.wrapping_sub(1),
                 shaft_torque_nm: 500.0,
@@ -54,19 +48,15 @@ impl Tick {
             if self.virtuals.is_virtual(ui) {
                 self.virtuals.take(ui, &mut answer);
             }
-            apply_answer(&mut self.inputs[unit.axle], Some(&answer), true);
-            self.unit_power_w[ui] = unit_electrical_power_w(unit, Some(&answer));
+            self.core.accept(ui, Some(&answer), true);
         }
-        let out = self.core.step(
-            &self.rig,
-            self.tick,
-            &mut self.inputs,
-            &self.unit_power_w,
-            RigState::Running,
-            None,
-            0,
-            0,
-        );
+        let out = self.core.step(&TickContext {
+            tick: self.tick,
+            rig_state: RigState::Running,
+            stop: None,
+            deadline_misses: 0,
+            late_feedback: 0,
+        });
         for (ui, unit) in self.rig.units.iter().enumerate() {
             self.virtuals
                 .answer(ui, ui as u32, &out.commands[unit.axle]);

@@ -5,9 +5,9 @@
 //! answer the plant consumed, tick by tick (`/axle/<axle>/feedback` with its `consumed_tick`,
 //! a virtual unit's as a stand's), the config text, and every command and state the plant
 //! computed from them. Replay builds the plant's own tick computation
-//! ([`hilrig_plant::core::PlantCore`], the code the plant process runs) from the recorded config
+//! ([`hilrig_plant_core::PlantCore`], the code the plant process runs) from the recorded config
 //! and feeds it those answers (their shaft torque, speed and acceleration, and the electrical
-//! power each unit drew, [`hilrig_plant::core::unit_electrical_power_w`]); every value it
+//! power each unit drew, [`hilrig_plant_core::PlantCore::accept`]); every value it
 //! computes must equal the recorded one exactly (floats are recorded in shortest round-trip
 //! form, so equal means equal bits; a recorded `null` matches any non-finite value). The first
 //! difference is reported with its tick, topic and field — where a changed model, a changed
@@ -33,9 +33,8 @@
 //! status says it did).
 
 use hilrig_config::Rig;
-use hilrig_ipc_schema::{AxleFeedback, MAX_AXLES, MAX_UNITS, PlantEnergy, RigState};
-use hilrig_model::AxleInput;
-use hilrig_plant::core::{PlantCore, StopRamp, TickOutput, apply_answer, unit_electrical_power_w};
+use hilrig_ipc_schema::{AxleFeedback, PlantEnergy, RigState};
+use hilrig_plant_core::{PlantCore, StopRamp, TickContext, TickOutput};
 use hilrig_report::recording::{Recording, TOPIC_ENERGY, Table, command_topic, feedback_topic};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -315,11 +314,6 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
     }
 
     let mut core = PlantCore::new(&rig).map_err(|e| ReplayError(format!("{e:#}")))?;
-    let mut inputs = [AxleInput {
-        shaft_speed_radps: f64::NAN,
-        ..AxleInput::default()
-    }; MAX_AXLES];
-    let mut unit_power_w = [0.0; MAX_UNITS];
     let mut ramp: Option<StopRamp> = None;
     let mut speed_at_stop: Option<f64> = None;
     let mut compared = 0u64;
@@ -332,8 +326,7 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
     };
     note_stop_speed(&core, &mut speed_at_stop);
     for tick in 0..=last_tick {
-        for (ui, unit) in rig.units.iter().enumerate() {
-            let (t, rows) = &feedback[ui];
+        for (ui, (t, rows)) in feedback.iter().enumerate() {
             let answer = rows.get(&tick).map(|&row| AxleFeedback {
                 tick_echo: number(t, "tick_echo", row) as u64,
                 shaft_torque_nm: number(t, "shaft_torque_nm", row),
@@ -344,8 +337,7 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
                 ..AxleFeedback::default()
             });
             let on_time = answer.is_some_and(|a| a.tick_echo + 1 == tick);
-            apply_answer(&mut inputs[unit.axle], answer.as_ref(), on_time);
-            unit_power_w[ui] = unit_electrical_power_w(unit, answer.as_ref());
+            core.accept(ui, answer.as_ref(), on_time);
         }
         let state_row = state_rows[&tick];
         let rig_state = commands
@@ -359,16 +351,13 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
                 decel_mps2: rig.safety.stop_decel_mps2,
             });
         }
-        let out: TickOutput = core.step(
-            &rig,
+        let out: TickOutput = core.step(&TickContext {
             tick,
-            &mut inputs,
-            &unit_power_w,
             rig_state,
-            ramp.filter(|_| rig_state == RigState::Stopping),
-            number(states, "deadline_misses", state_row) as u64,
-            number(states, "late_feedback", state_row) as u64,
-        );
+            stop: ramp.filter(|_| rig_state == RigState::Stopping),
+            deadline_misses: number(states, "deadline_misses", state_row) as u64,
+            late_feedback: number(states, "late_feedback", state_row) as u64,
+        });
         note_stop_speed(&core, &mut speed_at_stop);
         let differ = |topic: String, field: &str, recorded: f64, replayed: f64| {
             (!same(recorded, replayed)).then(|| Difference {

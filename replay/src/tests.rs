@@ -221,11 +221,6 @@ fn answer(ui: usize, c: &AxleCommand) -> AxleFeedback {
 fn run(text: &str) -> Vec<Msg> {
     let rig = hilrig_config::parse(text, "synthetic.toml", None).unwrap();
     let mut core = PlantCore::new(&rig).unwrap();
-    let mut inputs = [AxleInput {
-        shaft_speed_radps: f64::NAN,
-        ..AxleInput::default()
-    }; MAX_AXLES];
-    let mut unit_power_w = [0.0; MAX_UNITS];
     let mut pending: Vec<Option<AxleFeedback>> = vec![None; rig.units.len()];
     let mut msgs = Vec::new();
     let running = f64::from(RigState::Running.to_wire());
@@ -235,8 +230,7 @@ fn run(text: &str) -> Vec<Msg> {
                 consumed_tick: tick,
                 ..a
             });
-            apply_answer(&mut inputs[unit.axle], a.as_ref(), true);
-            unit_power_w[ui] = unit_electrical_power_w(unit, a.as_ref());
+            core.accept(ui, a.as_ref(), true);
             if let Some(a) = a {
                 msgs.push(Msg::new(
                     &feedback_topic(&rig.axles[unit.axle].id),
@@ -251,16 +245,13 @@ fn run(text: &str) -> Vec<Msg> {
                 ));
             }
         }
-        let out = core.step(
-            &rig,
+        let out = core.step(&TickContext {
             tick,
-            &mut inputs,
-            &unit_power_w,
-            RigState::Running,
-            None,
-            0,
-            0,
-        );
+            rig_state: RigState::Running,
+            stop: None,
+            deadline_misses: 0,
+            late_feedback: 0,
+        });
         for (ai, axle) in rig.axles.iter().enumerate() {
             let mut m = Msg::new(
                 &command_topic(&axle.id),

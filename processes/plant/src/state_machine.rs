@@ -19,10 +19,10 @@
 //! ends the run at once: the terminal state in every command tells each unit to bring its stand
 //! to its safe state by itself.
 
-use crate::core::StopRamp;
 use crate::supervise::{Reason, reaction_wire};
 use hilrig_config::{Reaction, Rig};
 use hilrig_ipc_schema::{FixedStr, RigEvent, RigState, event_kind, reaction};
+use hilrig_plant_core::StopRamp;
 use serde::{Deserialize, Serialize};
 
 /// One thing that happened, as kept in the loop (fixed size).

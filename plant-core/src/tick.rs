@@ -1,25 +1,22 @@
-//! The plant's computation for one tick, without any I/O: the driver (or a controlled stop's
-//! speed ramp), the vehicle step with the shaft inputs the units' answers gave, and the commands
-//! and state that step produces.
+//! The plant's computation for one tick: the driver (or a controlled stop's speed ramp), the
+//! vehicle step with the shaft inputs the units' answers gave, and the commands and state that
+//! step produces.
 //!
 //! With `[energy]` equipment the core also steps the DC circuit each tick
 //! (`hilrig_model::energy`): it books the electrical power of the answers the step used, then
 //! plans the next interval from the units' demand at the new commands and puts the power-flow
 //! controller's limit into each command (`AxleCommand::pu_torque_limit_nm`), which reaches a
 //! stand through its dyno and a virtual unit through the plant's own step.
-//!
-//! The plant's loop wraps it in pacing, supervision and shared memory; `hilrig replay` feeds it
-//! a recording's answers instead and compares what it computes with what was recorded. One
-//! computation for both is what makes a replay mean something.
 
+use crate::energy::EnergyCircuit;
 use anyhow::{Context, Result};
-use hilrig_config::{CycleSpec, Rig, Unit};
+use hilrig_config::{CycleSpec, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantEnergy, PlantState, RigState, dyno_mode,
 };
 use hilrig_model::energy::EnergySystem;
 use hilrig_model::{
-    AxleCoupling, AxleInput, Cycle, CycleSample, Driver, PedalProfile, Pedals, Vehicle,
+    AxleCoupling, AxleInput, Cycle, CycleSample, Driver, PedalProfile, Pedals, Route, Vehicle,
     VehicleState,
 };
 use hilrig_stand::PowerUnitParams;
@@ -80,29 +77,40 @@ pub struct TickOutput {
     pub energy: Option<PlantEnergy>,
 }
 
-/// The energy equipment and what the core needs of each unit to plan with it.
-struct EnergyCircuit {
-    system: EnergySystem,
-    /// Per unit: its axle and its power unit (the speed characteristic and efficiency the
-    /// demand is estimated with).
-    units: Vec<(usize, PowerUnitParams)>,
-    /// Ticks on which the controller limited any unit.
-    limited_ticks: u64,
-}
-
-/// Electrical power unit `unit` drew over the interval its answer covers, W (positive drawn):
-/// what it measured (`pu_electrical_power_w`, a power analyser or a simulated unit's model)
-/// or, when it does not know, the estimate from its measured air-gap torque
-/// `T_s + J_u·α` and speed with its efficiency. 0 without a usable answer.
-pub fn unit_electrical_power_w(unit: &Unit, answer: Option<&AxleFeedback>) -> f64 {
+/// Electrical power a unit drew over the interval its answer covers, W (positive drawn): what
+/// it measured (`pu_electrical_power_w`, a power analyser or a simulated unit's model) or, when
+/// it does not know, the estimate from its measured air-gap torque `T_s + J_u·α` and speed with
+/// its power unit's efficiency `pu`. 0 without a usable answer.
+fn unit_electrical_power_w(pu: &PowerUnitParams, answer: Option<&AxleFeedback>) -> f64 {
     let Some(a) = answer else { return 0.0 };
     if a.pu_electrical_power_w.is_finite() {
         return a.pu_electrical_power_w;
     }
-    let pu = unit.power_unit();
     let torque_nm = a.shaft_torque_nm + pu.inertia_kgm2 * a.shaft_accel_radps2;
     let power_w = pu.electrical_power_w(torque_nm, a.shaft_speed_radps);
     if power_w.is_finite() { power_w } else { 0.0 }
+}
+
+/// What a tick needs from outside the computation: where the run is and what the loop counted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickContext {
+    /// The tick number k (the commands carry it; units echo it).
+    pub tick: u64,
+    /// The rig's state, carried in the commands; units produce torque only while `Running`.
+    pub rig_state: RigState,
+    /// In a controlled stop: the ramp the brake follows (no torque is asked of any unit).
+    pub stop: Option<StopRamp>,
+    /// Periods the plant missed so far (realtime), recorded in the state.
+    pub deadline_misses: u64,
+    /// Late answers so far, all units, recorded in the state.
+    pub late_feedback: u64,
+}
+
+/// What the core keeps of each unit: the axle it drives and its power unit (for the electrical
+/// power estimate and the DC circuit's demand).
+pub(crate) struct UnitSlot {
+    pub(crate) axle: usize,
+    pub(crate) power_unit: PowerUnitParams,
 }
 
 /// The virtual vehicle, its driver and its cycle, stepped tick by tick.
@@ -116,6 +124,14 @@ pub struct PlantCore {
     period_s: f64,
     axle_count: usize,
     energy: Option<EnergyCircuit>,
+    route: Route,
+    regen_share: f64,
+    units: Vec<UnitSlot>,
+    /// Each axle's shaft input from the answer accepted for it (speed NaN: no measured speed;
+    /// a torque-mode wheel holds its speed until the first answer).
+    inputs: [AxleInput; MAX_AXLES],
+    /// Each unit's electrical power from the answer accepted for it, W.
+    unit_power_w: [f64; MAX_UNITS],
     /// Speed error against the cycle, over the cycle's length.
     pub errors: ErrorAcc,
 }
@@ -123,6 +139,9 @@ pub struct PlantCore {
 impl PlantCore {
     /// The core of `rig`'s plant, at time 0.
     pub fn new(rig: &Rig) -> Result<Self> {
+        if rig.axles.len() > MAX_AXLES || rig.units.len() > MAX_UNITS {
+            anyhow::bail!("the rig has more axles or units than the schema carries");
+        }
         let mut vehicle = Vehicle::new(rig.vehicle.clone(), rig.driver.initial_speed_mps)
             .context("cannot build the vehicle model")?;
         // Speed-mode dynos (the default) drive their wheel with the measured torque;
@@ -149,11 +168,7 @@ impl PlantCore {
             Some(params) => Some(EnergyCircuit {
                 system: EnergySystem::new(params.clone())
                     .map_err(|e| anyhow::anyhow!("{}: [energy]: {e}", rig.source.label))?,
-                units: rig
-                    .units
-                    .iter()
-                    .map(|u| (u.axle, u.power_unit().clone()))
-                    .collect(),
+                period_s: rig.period_s(),
                 limited_ticks: 0,
             }),
         };
@@ -168,6 +183,21 @@ impl PlantCore {
             dyno_modes,
             period_s: rig.period_s(),
             axle_count: rig.axles.len(),
+            route: rig.route.clone(),
+            regen_share: rig.driver.regen_share,
+            units: rig
+                .units
+                .iter()
+                .map(|u| UnitSlot {
+                    axle: u.axle,
+                    power_unit: u.power_unit().clone(),
+                })
+                .collect(),
+            inputs: [AxleInput {
+                shaft_speed_radps: f64::NAN,
+                ..AxleInput::default()
+            }; MAX_AXLES],
+            unit_power_w: [0.0; MAX_UNITS],
             errors: ErrorAcc::default(),
         })
     }
@@ -207,25 +237,30 @@ impl PlantCore {
         self.energy.as_ref().map_or(0, |e| e.limited_ticks)
     }
 
-    /// Tick `tick`: pedals from the driver (in a controlled stop, `stop`'s ramp with no torque
-    /// asked of any unit), one vehicle step of Δ with `inputs` (each axle's shaft torque, speed
-    /// and acceleration from its unit), then each axle's command. With energy equipment, the
-    /// DC circuit is stepped with `unit_power_w` (each unit's electrical power from the answer
-    /// the step used, [`unit_electrical_power_w`], by unit index) and the commands carry the
-    /// next interval's torque limits. `rig_state` goes into the commands; `deadline_misses` and
-    /// `late_feedback` into the state. No allocation.
-    #[allow(clippy::too_many_arguments)]
-    pub fn step(
-        &mut self,
-        rig: &Rig,
-        tick: u64,
-        inputs: &mut [AxleInput; MAX_AXLES],
-        unit_power_w: &[f64; MAX_UNITS],
-        rig_state: RigState,
-        stop: Option<StopRamp>,
-        deadline_misses: u64,
-        late_feedback: u64,
-    ) -> TickOutput {
+    /// Unit `unit`'s answer for this tick's step (`None`: no usable answer — none yet, or the
+    /// unit is out). It sets the shaft input of the unit's axle: the measured shaft torque and
+    /// acceleration drive a speed-mode wheel; a torque-mode wheel takes the measured speed only
+    /// from an answer `on_time` (to the previous tick; otherwise NaN holds it). It also books the
+    /// unit's electrical power for the DC circuit: measured, or estimated from torque and speed
+    /// with its efficiency. Call it for every unit before [`PlantCore::step`]. No allocation.
+    pub fn accept(&mut self, unit: usize, answer: Option<&AxleFeedback>, on_time: bool) {
+        let slot = &self.units[unit];
+        apply_answer(&mut self.inputs[slot.axle], answer, on_time);
+        self.unit_power_w[unit] = unit_electrical_power_w(&slot.power_unit, answer);
+    }
+
+    /// One tick: pedals from the driver (in a controlled stop, `ctx.stop`'s ramp with no torque
+    /// asked of any unit), one vehicle step of Δ with the accepted shaft inputs, then each
+    /// axle's command. With energy equipment the DC circuit is stepped with the accepted units'
+    /// electrical powers and the commands carry the next interval's torque limits. No allocation.
+    pub fn step(&mut self, ctx: &TickContext) -> TickOutput {
+        let TickContext {
+            tick,
+            rig_state,
+            stop,
+            deadline_misses,
+            late_feedback,
+        } = *ctx;
         let period_s = self.period_s;
         let axle_count = self.axle_count;
         let time_s = self.vehicle.state().time_s;
@@ -247,7 +282,7 @@ impl PlantCore {
             (None, None, Some(profile)) => profile.sample(time_s),
             (None, None, None) => Pedals::default(),
         };
-        let grade = rig
+        let grade = self
             .route
             .grade_at(self.vehicle.state().distance_m)
             .unwrap_or(cycle_grade);
@@ -261,14 +296,18 @@ impl PlantCore {
         let regen_share = if stop_target.is_some() {
             0.0
         } else {
-            rig.driver.regen_share
+            self.regen_share
         };
         let friction_brake = pedals.brake * (1.0 - regen_share);
-        for input in inputs.iter_mut().take(axle_count) {
+        for input in self.inputs.iter_mut().take(axle_count) {
             input.brake = friction_brake;
         }
-        self.vehicle
-            .step_on_route(period_s, &rig.route, cycle_grade, &inputs[..axle_count]);
+        self.vehicle.step_on_route(
+            period_s,
+            &self.route,
+            cycle_grade,
+            &self.inputs[..axle_count],
+        );
 
         let state = self.vehicle.state();
         let regen = pedals.brake * regen_share;
@@ -291,7 +330,7 @@ impl PlantCore {
                 fx_n: axle.fx_n,
                 fz_n: axle.fz_n,
                 brake_torque_nm: axle.brake_torque_nm,
-                shaft_torque_used_nm: inputs[ai].shaft_torque_nm,
+                shaft_torque_used_nm: self.inputs[ai].shaft_torque_nm,
                 dyno_torque_setpoint_nm: axle.dyno_torque_setpoint_nm,
                 dyno_mode: self.dyno_modes[ai],
                 reserved: 0,
@@ -300,10 +339,10 @@ impl PlantCore {
         }
         let energy = self.energy.as_mut().map(|circuit| {
             circuit.step(
-                period_s,
+                &self.units,
                 tick,
                 state.time_s,
-                unit_power_w,
+                &self.unit_power_w,
                 running,
                 &mut commands,
             )
@@ -332,72 +371,11 @@ impl PlantCore {
     }
 }
 
-impl EnergyCircuit {
-    /// One tick of the DC circuit: book the interval just stepped with the units' actual
-    /// powers, then plan the next one from their demand at `commands` (no demand unless the
-    /// rig runs: units produce torque only then) and write each unit's limit into its command.
-    fn step(
-        &mut self,
-        period_s: f64,
-        tick: u64,
-        time_s: f64,
-        unit_power_w: &[f64; MAX_UNITS],
-        running: bool,
-        commands: &mut [AxleCommand; MAX_AXLES],
-    ) -> PlantEnergy {
-        let n = self.units.len();
-        let done = self.system.step(period_s, &unit_power_w[..n]);
-        let mut demand_w = [0.0; MAX_UNITS];
-        let mut request_nm = [0.0; MAX_UNITS];
-        if running {
-            for (ui, (axle, pu)) in self.units.iter().enumerate() {
-                let c = &commands[*axle];
-                let speed_radps = c.shaft_speed_setpoint_radps;
-                request_nm[ui] = pu.torque_request_nm(c.pedal, c.regen, speed_radps);
-                demand_w[ui] = pu.electrical_power_w(request_nm[ui], speed_radps);
-            }
-        }
-        let limits = self.system.plan(period_s, &demand_w[..n]);
-        if limits.is_limiting() {
-            self.limited_ticks += 1;
-        }
-        for (ui, (axle, _)) in self.units.iter().enumerate() {
-            if let Some(limit_nm) = limits.torque_limit_nm(demand_w[ui], request_nm[ui]) {
-                commands[*axle].pu_torque_limit_nm = limit_nm;
-            }
-        }
-        let books = self.system.ledger();
-        let mut unit_w = [0.0; MAX_AXLES];
-        unit_w[..n].copy_from_slice(&unit_power_w[..n]);
-        PlantEnergy {
-            tick,
-            time_s,
-            dc_link_voltage_v: done.dc_link_voltage_v,
-            genset_command_w: done.genset_command_w,
-            genset_power_w: done.genset_power_w,
-            fuel_power_w: done.fuel_power_w,
-            storage_power_w: done.storage_power_w,
-            storage_soc: done.storage_soc.unwrap_or(f64::NAN),
-            brake_resistor_power_w: done.brake_resistor_power_w,
-            units_power_w: done.units_power_w,
-            unit_power_w: unit_w,
-            motoring_scale: limits.motoring_scale,
-            generating_scale: limits.generating_scale,
-            fuel_j: books.fuel_j,
-            delivered_j: books.delivered_j(),
-            recuperated_j: books.recuperated_j(),
-            stored_j: books.stored_j(),
-            dissipated_j: books.dissipated_j(),
-            unserved_j: books.unserved_j,
-        }
-    }
-}
-
 /// What an axle's input is this tick, from the answer the plant consumed (`None`: no usable
 /// answer — none yet, or the unit is out): the measured shaft torque and acceleration drive a
 /// speed-mode wheel; a torque-mode wheel takes the measured speed only from an answer to the
 /// previous tick (NaN holds it).
-pub fn apply_answer(input: &mut AxleInput, answer: Option<&AxleFeedback>, on_time: bool) {
+fn apply_answer(input: &mut AxleInput, answer: Option<&AxleFeedback>, on_time: bool) {
     match answer {
         Some(a) => {
             input.shaft_torque_nm = a.shaft_torque_nm;

@@ -32,8 +32,8 @@
 //! drive the wheel forward are positive. Grade is rise/run, positive uphill. Brake torques and
 //! normal loads are reported as non-negative magnitudes.
 //!
-//! The reference physics is the project's design note (PHYSICS.md); the equations used are
-//! restated beside the code so this crate stands on its own.
+//! The model's equations, sources and sign conventions are collected in `docs/physics.md`; the
+//! equations used are restated beside the code so this crate stands on its own.
 
 #![warn(missing_docs)]
 

@@ -24,8 +24,9 @@
 //!   ([`Vehicle::step_with_axle_friction`]), or looked up every sub-step on a [`Route`] at the
 //!   axle's own position `distance_m + x_m` ([`Vehicle::step_on_route`], which also takes the
 //!   grade from the route's profile at the CG).
-//! * Normal loads with load transfer (PHYSICS §4; 3+ axles by stiffness, tandem bogies as one
-//!   support split 50/50, see [`Vehicle::normal_loads`]), using the acceleration of the
+//! * Normal loads with load transfer (docs/physics.md, "Normal loads and load transfer"; 3+
+//!   axles by stiffness, tandem bogies as one support split 50/50, see
+//!   [`Vehicle::normal_loads`]), using the acceleration of the
 //!   *previous* sub-step: Fz depends on dv/dt, which depends on Fx, which depends on Fz — an algebraic loop.
 //!   Lagging it one sub-step (≤ 0.25 ms) breaks the loop; the loop gain is
 //!   (h/L)·|μ_f − μ_r| < 1, so the lag is a contraction and cannot oscillate.
@@ -45,12 +46,13 @@
 //! back what the sensor could not see using the shaft acceleration *the stand measured* over
 //! the same sample: `T_shaft' = T_s + J_u·α_measured = T_u`, the unit's own (air-gap) torque,
 //! whatever the stand's tracking. The model is then the vehicle with the rotor included,
-//! `(J + G²·J_u)·ω̇ = G·η·T_u − …`, and its input no longer depends on how the stand moved:
-//! the delayed inertia loop above is gone. (An earlier version used the acceleration the model
-//! *commanded*; that equals T_u only while the stand tracks perfectly, and when a dyno falls
-//! behind — wheel spin beyond its torque — the difference J_u·(α* − α) fed back positively and
-//! the virtual wheel ran away.) (The only approximation: a real gear would see the rotor's inertia
-//! torque through η, giving J + η·G²·J_u; the difference is (1 − η)·G²·J_u.)
+//! `(J + G²·J_u)·ω̇ = G·η·T_u − …`, and its input does not depend on how the stand moved:
+//! the delayed inertia loop above does not arise. (The acceleration the model *commanded* would
+//! not do: it equals T_u only while the stand tracks perfectly, and when a dyno falls
+//! behind — wheel spin beyond its torque — the difference J_u·(α* − α) would feed back
+//! positively and run the virtual wheel away.) (The only approximation: a real gear would see
+//! the rotor's inertia torque through η, giving J + η·G²·J_u; the difference is
+//! (1 − η)·G²·J_u.)
 //!
 //! ## Coupling to the stands: [`AxleCoupling`]
 //!
@@ -160,19 +162,19 @@
 //!
 //! ## Low-speed damping
 //!
-//! Linearising at speed v, with u = σ·κ' the tyre deflection and M = J_eff/r² the wheel's
-//! inertia at the road: `M·ü + M·(|v|/σ)·u̇ + k·u = 0`, k = Fz·Cκ·λ/σ. Its damping ratio is
-//! ζ_v = |v|/(2σω_n): 0 at standstill (the undamped ≈ 30 Hz mode PHYSICS §3 warns about). As
-//! MF-Tyre's VXLOW and TMeasy's carcass damping do, we add a Kelvin–Voigt damper on the
-//! deflection rate, `F_damp = c·u̇`, `u̇ = σ·dκ'/dt = (ω·r − v) − |v|·κ'`, with
-//! `c = 2·ζ_low·√(k·M)`, ζ_low = [`LOW_SPEED_DAMPING_RATIO`] = 0.7, faded out with a cosine
-//! between 1 and 4 m/s. M is the mass the tyre spring moves: with the wheel free, the contact
-//! point's velocity v − ω·r couples the wheel (J_eff/r²) and the body's share of the mass
-//! (m·Fz/ΣFz) in series, so M is their reduced mass (≈ J_eff/r²); with the wheel held by its
-//! brake, the wheel moves with the body and M is the body's share — without this a braked car
-//! would rock on its tyres for seconds after stopping (ζ ≈ 0.1). u̇ = 0 in any steady state, so the damper changes no steady slip or
-//! force — only transients at low speed. A braked vehicle on a grade stands on the tyre spring
-//! (deflection F/k ≈ 1–2 mm) instead of creeping, which is what a pure "slip-rate" fix
+//! Linearising at speed v, with u = σ·κ' the tyre deflection and M = J_eff/r² the wheel's inertia
+//! at the road: `M·ü + M·(|v|/σ)·u̇ + k·u = 0`, k = Fz·Cκ·λ/σ. Its damping ratio is ζ_v =
+//! |v|/(2σω_n): 0 at standstill (the undamped ≈ 30 Hz mode of docs/physics.md, "Transient slip").
+//! As MF-Tyre's VXLOW and TMeasy's carcass damping do, we add a Kelvin–Voigt damper on the
+//! deflection rate, `F_damp = c·u̇`, `u̇ = σ·dκ'/dt = (ω·r − v) − |v|·κ'`, with `c =
+//! 2·ζ_low·√(k·M)`, ζ_low = [`LOW_SPEED_DAMPING_RATIO`] = 0.7, faded out with a cosine between 1
+//! and 4 m/s. M is the mass the tyre spring moves: with the wheel free, the contact point's
+//! velocity v − ω·r couples the wheel (J_eff/r²) and the body's share of the mass (m·Fz/ΣFz) in
+//! series, so M is their reduced mass (≈ J_eff/r²); with the wheel held by its brake, the wheel
+//! moves with the body and M is the body's share — without this a braked car would rock on its
+//! tyres for seconds after stopping (ζ ≈ 0.1). u̇ = 0 in any steady state, so the damper changes no
+//! steady slip or force — only transients at low speed. A braked vehicle on a grade stands on the
+//! tyre spring (deflection F/k ≈ 1–2 mm) instead of creeping, which is what a pure "slip-rate" fix
 //! (σ·dκ'/dt + (|v| + v_low)·κ' = …) would do.
 //!
 //! ## Slip limit
@@ -183,8 +185,8 @@
 //! κ = (ωr − v)/max(|v|, |ωr|) for same-sign speeds) and blends smoothly down to the
 //! *saturation slip* at standstill — the smallest slip where μ reaches 99 % of its peak: a
 //! sliding tyre's deflection saturates where its force does. (The arg-max of μ fails for
-//! curves that flatten out: Burckhardt ice peaks at κ = 1, and a car stopped on ice kept a
-//! 3 cm deflection that pushed it backwards at 1 cm/s for seconds.) The force is
+//! curves that flatten out: Burckhardt ice peaks at κ = 1, and a car stopped on ice would keep a
+//! 3 cm deflection that pushes it backwards at 1 cm/s for seconds.) The force is
 //! further limited to λ·Fz·μ_peak (the damper must not exceed adhesion).
 //!
 //! ## Brakes: implicit Coulomb friction with a stick phase
@@ -621,9 +623,9 @@ impl Vehicle {
         Ok(vehicle)
     }
 
-    /// The stiffness solve of PHYSICS §4 for 3+ axles, done once: support j (a free axle, or a
-    /// bogie centre, see [`crate::TandemBogie`]) at x_j with stiffness k_j carries
-    /// F_j = k_j·(z − x_j·φ), where
+    /// The stiffness solve for 3+ axles (docs/physics.md, "Normal loads and load transfer"),
+    /// done once: support j (a free axle, or a bogie centre, see [`crate::TandemBogie`]) at x_j
+    /// with stiffness k_j carries F_j = k_j·(z − x_j·φ), where
     /// `A·[z; φ] = [W; −M]`, `A = [Σk, −Σk·x; Σk·x, −Σk·x²]`, W = m·g·cos θ, M the pitch moment.
     /// With B = A⁻¹ (nalgebra, once): z = B00·W − B01·M, φ = B10·W − B11·M, so
     /// `F_j = k_j·(B00 − x_j·B10)·W + k_j·(x_j·B11 − B01)·M`: two coefficients per support,
@@ -782,7 +784,7 @@ impl Vehicle {
     /// Normal loads per axle, N, for body acceleration `accel_mps2`, speed `speed_mps` (for the
     /// aero pitch moment) and `grade` (rise/run); writes min(out.len(), axle count) entries.
     ///
-    /// 1 axle carries m·g·cos θ. 2 axles: the exact statics of PHYSICS §4,
+    /// 1 axle carries m·g·cos θ. 2 axles: the exact statics (docs/physics.md, "Normal loads"),
     /// `Fz_f = [m·g·cos θ·l_r − m·(a + g·sin θ)·h − F_aero·h]/L`, `Fz_r = m·g·cos θ − Fz_f`.
     /// 3+ axles are statically indeterminate: axle i carries k_i·(z − x_i·φ) (suspension heave z,
     /// pitch φ) and the 2×2 system

@@ -9,7 +9,7 @@
 //! results for identical inputs — so the dyno process can run it inside its hard-timed loop and
 //! tests can compare runs exactly.
 //!
-//! Physics (design PHYSICS §5–6):
+//! Physics (docs/physics.md, "The stand" and "Power units"):
 //! - rigid coupling (thesis assumption): `(J_pu + J_dyno)·dω/dt = T_pu − T_dyno − T_friction`,
 //!   sensor `T_s = T_pu − T_f,pu − J_pu·dω/dt`; optionally a torsional spring-damper between
 //!   two inertias, in which case the sensor reads the spring + damper torque;

@@ -6,7 +6,7 @@
 //! - the power unit's torque is positive when it drives the shaft forward;
 //! - the dyno torque is positive when it acts *against* forward rotation, so that for ω > 0 a
 //!   positive dyno torque brakes (absorbs). The rigid equation of motion is then
-//!   `(J_pu + J_dyno)·dω/dt = T_pu − T_dyno − T_friction` exactly as in PHYSICS §5.
+//!   `(J_pu + J_dyno)·dω/dt = T_pu − T_dyno − T_friction` (docs/physics.md, "Mechanics").
 //!
 //! Why the defaults are what they are is written next to [`PowerUnitParams::car_default`],
 //! [`DynoParams::sized_for`] and [`DynoParams::tune_speed_loop`].

@@ -526,7 +526,7 @@ impl Stand {
         let (w_pu1, w_dy1, shaft_torque_nm, damping_power_w) = if self.params.is_rigid() {
             // (J_pu + J_dy)·α = T_pu − T_dy − T_f. The sensor sits between the PU (with its
             // friction share) and the dyno: J_pu·α = T_pu − T_f,pu − T_s, hence
-            // T_s = T_pu − T_f,pu − J_pu·α (PHYSICS §5 plus the PU-side losses).
+            // T_s = T_pu − T_f,pu − J_pu·α (docs/physics.md, "Mechanics").
             let alpha_radps2 = (t_pu - t_dy - f_pu - f_dy) / (j_pu + j_dy);
             let w1 = w_pu0 + h * alpha_radps2;
             (w1, w1, t_pu - f_pu - j_pu * alpha_radps2, 0.0)

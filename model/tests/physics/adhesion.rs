@@ -1,7 +1,8 @@
 //! Acceleration never exceeds the adhesion bound, and approaches it when the wheels spin.
 //!
 //! Flat road, no road load, 2-axle car with CG height h, lf = 1.3 m, lr = 1.5 m, L = 2.8 m.
-//! With μ the highest adhesion the tyre can give (PHYSICS §4; massless wheels):
+//! With μ the highest adhesion the tyre can give (docs/physics.md, "Normal loads and load
+//! transfer"; massless wheels):
 //! * AWD: ΣFx ≤ μ·ΣFz = μ·m·g ⇒ a ≤ μ·g;
 //! * RWD: m·a = μ·Fz,r = μ·m·(g·lf + a·h)/L ⇒ a ≤ μ·g·lf/(L − μ·h);
 //! * FWD: m·a = μ·Fz,f = μ·m·(g·lr − a·h)/L ⇒ a ≤ μ·g·lr/(L + μ·h).

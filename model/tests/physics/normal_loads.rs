@@ -37,7 +37,7 @@ fn two_axles_exact_formula() {
     ] {
         let theta: f64 = f64::atan(grade);
         let f_aero = p.road_load.aero_force_n(speed);
-        // PHYSICS §4 with the aero height equal to the CG height.
+        // docs/physics.md, "Normal loads and load transfer" (aero acting at the CG height).
         let fz_f = (m * GRAVITY_MPS2 * theta.cos() * lr
             - m * (accel + GRAVITY_MPS2 * theta.sin()) * h
             - f_aero * h)

@@ -7,8 +7,8 @@
 //! allocates for every sample it loans). Nothing here waits on a slower process: the wait for
 //! the next tick has a deadline, and that deadline is the unit's own watchdog.
 //!
-//! Safety is local (ARCHITECTURE.md, "Safety, in layers", layer 1): when the plant says the rig
-//! has stopped or faulted, when no fresh command arrives within the watchdog budget, or on
+//! Safety is local (docs/architecture.md, "Safety, in layers", layer 1): when the plant says
+//! the rig has stopped or faulted, when no fresh command arrives within the watchdog budget, or on
 //! SIGINT/SIGTERM, the unit brings its stand to its safe state by itself — torque request 0,
 //! dyno speed setpoint ramped to 0 at the unit's `safe_ramp_radps2` — and reports it.
 //!

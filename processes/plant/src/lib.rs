@@ -1,6 +1,6 @@
 //! The plant process: the hard-timed loop that steps the virtual vehicle against the units.
 //!
-//! One tick k (ARCHITECTURE.md, "One tick"):
+//! One tick k (docs/architecture.md, "One tick"):
 //! 1. pace: lockstep waits until every unit has answered tick k−1; realtime sleeps until
 //!    `t0 + k·Δ` and never waits for anyone (missed periods are counted from the clock);
 //! 2. read each unit's newest feedback and check its tick echo (late answers are counted and

@@ -5,7 +5,7 @@
 //! short-circuited rotor `0 = Rr·ir + dψr/dt − j·ωr·ψr` (ωr = p·ω_mech), eliminating `ir`:
 //!
 //! ```text
-//! dψr/dt  = (Lm/τr)·is − (1/τr − j·ωr)·ψr                                  (rotor, PHYSICS §6)
+//! dψr/dt  = (Lm/τr)·is − (1/τr − j·ωr)·ψr                                  (rotor)
 //! σLs·dis/dt = us − Rs_eq·is + (Lm/Lr)·(1/τr − j·ωr)·ψr,  Rs_eq = Rs + (Lm/Lr)²·Rr
 //! Te = 1.5·p·(Lm/Lr)·Im(conj(ψr)·is)       (= 1.5·p·(Lm/Lr)·ψr·i_sq in rotor-flux axes)
 //! ```

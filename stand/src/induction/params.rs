@@ -66,7 +66,7 @@ impl InductionMachineParams {
     }
 
     /// Torque per ampere of `i_sq` and weber of rotor flux, `1.5·p·Lm/Lr`, N·m/(A·Wb)
-    /// (PHYSICS §6: `Te = 1.5·p·(Lm/Lr)·ψr·i_sq`).
+    /// (`Te = 1.5·p·(Lm/Lr)·ψr·i_sq`; docs/physics.md, "Induction machine").
     pub fn torque_constant_nm_per_a_wb(&self) -> f64 {
         1.5 * self.pole_pairs as f64 * self.magnetising_inductance_h / self.rotor_inductance_h()
     }
@@ -225,9 +225,9 @@ impl InductionParams {
     /// Lm: Ls = 15.616 mH, Lr = 15.527 mH, σ = 0.072, σLs = 1.125 mH, τr = 0.699 s.
     ///
     /// Choices (not in the thesis):
-    /// - `Lm = 15 mH` (PHYSICS §6: 11–20 mH plausible). With the rated flux below, the no-load
-    ///   current is 87 A peak (62 A rms), ≈ 27 % of the rated current — typical of a 6-pole
-    ///   machine of this size.
+    /// - `Lm = 15 mH` (11–20 mH is plausible for 530 V line-to-line). With the rated flux below,
+    ///   the no-load current is 87 A peak (62 A rms), ≈ 27 % of the rated current — typical of
+    ///   a 6-pole machine of this size.
     /// - `U_dc = 750 V` (≈ √2·530 V, a rectified 530 V supply): `U_max = U_dc/√3 = 433 V` peak
     ///   phase = exactly the rated 530 V line-to-line. The rated point then has to fit inside it.
     /// - `ψr,rated = 1.30 Wb`: at base speed (90.06 rad/s) and rated torque (1888 N·m) the

@@ -1,4 +1,5 @@
-//! The shaft torque sensor against PHYSICS §5: `T_s = T_pu − T_f,pu − J_pu·dω/dt`.
+//! The shaft torque sensor against docs/physics.md, "Mechanics":
+//! `T_s = T_pu − T_f,pu − J_pu·dω/dt`.
 
 use crate::common;
 

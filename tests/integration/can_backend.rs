@@ -305,16 +305,16 @@ fn a_unit_on_an_interface_this_machine_cannot_open_is_refused() {
     );
     match socket_available(&interface) {
         Ok(()) => {
-            println!(
-                "SKIPPED the refusal test: {interface} opens on this machine; running the rig over it"
-            );
+            crate::skipped::skipped(format!(
+                "the refusal test: {interface} opens on this machine; running the rig over it"
+            ));
             run_over_socket(&interface, &config);
         }
         Err(why) => {
-            println!(
-                "SKIPPED the run over {interface}: {why} (create a vcan interface to run it); \
+            crate::skipped::skipped(format!(
+                "the run over {interface}: {why} (create a vcan interface to run it); \
                  checking the refusal instead"
-            );
+            ));
             refused(&interface, &config);
         }
     }

@@ -375,7 +375,9 @@ pub fn python_mcap_available(test: &str) -> bool {
         if std::env::var_os("HILRIG_REQUIRE_PYTHON_MCAP").is_some() {
             panic!("python3 with the `mcap` package is required here (pip install mcap)");
         }
-        eprintln!("SKIPPED {test}: python3 -c 'import mcap' failed (pip install mcap)");
+        crate::skipped::skipped(format!(
+            "{test}: python3 -c 'import mcap' failed (pip install mcap)"
+        ));
     }
     have
 }

@@ -6,6 +6,7 @@
 
 mod harness;
 mod rig_text;
+mod skipped;
 
 mod can_backend;
 mod config_errors;

@@ -92,7 +92,7 @@ impl Hosts {
                 if std::env::var_os("HILRIG_REQUIRE_NETNS").is_some() {
                     panic!("{test}: network namespaces are required here: {e}");
                 }
-                eprintln!("SKIPPED {test}: cannot create network namespaces ({e})");
+                crate::skipped::skipped(format!("{test}: cannot create network namespaces ({e})"));
                 None
             }
         }

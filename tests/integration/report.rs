@@ -276,7 +276,9 @@ fn check_in_browser(sb: &Sandbox, page: &Path, expected: &[String]) {
         if std::env::var("HILRIG_REQUIRE_CHROMIUM").as_deref() == Ok("1") {
             panic!("{CHROMIUM} is missing and HILRIG_REQUIRE_CHROMIUM=1");
         }
-        eprintln!("SKIPPED: browser check of report.html: {CHROMIUM} is not installed");
+        crate::skipped::skipped(format!(
+            "browser check of report.html: {CHROMIUM} is not installed"
+        ));
         return;
     }
     let profile = sb.dir.join("chromium-profile");

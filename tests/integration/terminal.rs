@@ -10,7 +10,7 @@ use std::time::Duration;
 /// Runs `hilrig ARGS` on a pseudo-terminal; returns what the terminal showed.
 fn on_terminal(sb: &Sandbox, args: &[&str]) -> Option<String> {
     if Command::new("script").arg("--version").output().is_err() {
-        eprintln!("SKIPPED: script(1) (util-linux) is not installed");
+        crate::skipped::skipped("script(1) (util-linux) is not installed");
         return None;
     }
     let line = std::iter::once(hilrig_exe().display().to_string())

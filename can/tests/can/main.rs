@@ -4,6 +4,8 @@
 
 #[path = "../common/mod.rs"]
 mod common;
+#[path = "../../../tests/integration/skipped.rs"]
+mod skipped;
 
 mod codec;
 mod decoder_props;

@@ -27,7 +27,7 @@ fn socket_path_over_vcan() {
             let e = SocketCanTransport::open(&ifname).expect_err("cannot open without AF_CAN");
             assert!(matches!(e, TransportError::NoKernelSupport { .. }), "{e:?}");
             assert!(e.to_string().contains("EAFNOSUPPORT"), "{e}");
-            println!("SKIPPED: no AF_CAN in this kernel (EAFNOSUPPORT)");
+            crate::skipped::skipped("no AF_CAN in this kernel (EAFNOSUPPORT)");
             return;
         }
         Err(e) => panic!("probing SocketCAN failed unexpectedly: {e}"),
@@ -36,9 +36,9 @@ fn socket_path_over_vcan() {
     let mut unit = match SocketCanTransport::open(&ifname) {
         Ok(t) => t,
         Err(TransportError::NoSuchInterface { .. }) => {
-            println!(
-                "SKIPPED: AF_CAN present but no interface {ifname} (create a vcan interface to run this test)"
-            );
+            crate::skipped::skipped(format!(
+                "AF_CAN present but no interface {ifname} (create a vcan interface to run this test)"
+            ));
             return;
         }
         Err(e) => panic!("opening {ifname}: {e}"),

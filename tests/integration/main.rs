@@ -20,6 +20,7 @@ mod handshake;
 mod identify;
 mod live_view;
 mod loggers;
+mod readme;
 mod remote;
 mod replay;
 mod report;

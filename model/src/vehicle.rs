@@ -784,7 +784,8 @@ impl Vehicle {
     /// Normal loads per axle, N, for body acceleration `accel_mps2`, speed `speed_mps` (for the
     /// aero pitch moment) and `grade` (rise/run); writes min(out.len(), axle count) entries.
     ///
-    /// 1 axle carries m·g·cos θ. 2 axles: the exact statics (docs/physics.md, "Normal loads"),
+    /// 1 axle carries m·g·cos θ. 2 axles: the exact statics (docs/physics.md, "Normal loads and
+    /// load transfer"),
     /// `Fz_f = [m·g·cos θ·l_r − m·(a + g·sin θ)·h − F_aero·h]/L`, `Fz_r = m·g·cos θ − Fz_f`.
     /// 3+ axles are statically indeterminate: axle i carries k_i·(z − x_i·φ) (suspension heave z,
     /// pitch φ) and the 2×2 system

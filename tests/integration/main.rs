@@ -6,6 +6,7 @@
 
 mod harness;
 mod rig_text;
+mod skipped;
 
 mod can_backend;
 mod config_errors;
@@ -19,6 +20,7 @@ mod handshake;
 mod identify;
 mod live_view;
 mod loggers;
+mod readme;
 mod remote;
 mod replay;
 mod report;

@@ -8,10 +8,14 @@ use serde::{Deserialize, Serialize};
 pub struct Percentiles {
     /// Samples recorded.
     pub count: u64,
+    /// Median, µs.
     pub p50: f64,
+    /// 99th percentile, µs.
     pub p99: f64,
+    /// 99.9th percentile, µs.
     #[serde(rename = "p99_9")]
     pub p999: f64,
+    /// Largest sample, µs.
     pub max: f64,
 }
 

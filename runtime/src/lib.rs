@@ -15,6 +15,8 @@
 //! - [`realtime`]: CPU pinning, SCHED_FIFO and mlockall, requested and reported.
 //! - [`handoff`]: lockstep waits that poll, yielding the CPU, before they sleep on an event.
 
+#![warn(missing_docs)]
+
 pub mod alloc;
 pub mod clock;
 pub mod exit;

@@ -18,7 +18,9 @@ pub struct RealtimeRequest {
 /// What was granted, for the start-up line.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RealtimeGrant {
+    /// What the kernel granted, each as a few words ("CPU 2", "SCHED_FIFO 80", …).
     pub granted: Vec<String>,
+    /// What it refused, each with the reason.
     pub refused: Vec<String>,
 }
 

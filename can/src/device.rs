@@ -17,9 +17,10 @@ use crate::codec::{Database, MAX_SIGNALS_PER_MESSAGE, MessageIndex, SignalCodec}
 use crate::error::{BadFrameCounts, BadFrameKind, FrameError, SetupError};
 use crate::frame::{CAN_MAX_DATA_BYTES, CanFrame, CanId};
 use crate::mapping::{
-    CmdField, CmdMessage, CommandFrames, DynoMode, MAX_COMMAND_MESSAGES, ReadField, StandCommand,
+    CmdField, CmdMessage, CommandFrames, DriveMode, MAX_COMMAND_MESSAGES, ReadField, StandCommand,
     StandInterface,
 };
+use hilrig_stand::DynoMode;
 
 /// The reading frames of one device cycle: a fixed-capacity list (at most
 /// [`MAX_COMMAND_MESSAGES`] messages), reused every cycle.
@@ -259,11 +260,11 @@ impl StandDevice {
                 CmdField::PuTorque => self.command.pu_torque_request_nm = v * c.si_per_unit,
                 CmdField::Mode => {
                     self.command.dyno_mode = if v == self.mode_speed {
-                        DynoMode::Speed
+                        DriveMode::Control(DynoMode::Speed)
                     } else if v == self.mode_torque {
-                        DynoMode::Torque
+                        DriveMode::Control(DynoMode::Torque)
                     } else {
-                        DynoMode::Standby
+                        DriveMode::Standby
                     };
                 }
                 CmdField::Counter(_) => {}

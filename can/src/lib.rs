@@ -66,7 +66,7 @@
 //! assert!(!fresh); // nothing received yet: do not feed back, count towards the watchdog
 //! stand.encode_commands(
 //!     &StandCommand {
-//!         dyno_mode: DynoMode::Speed,
+//!         dyno_mode: DriveMode::Control(DynoMode::Speed),
 //!         dyno_speed_setpoint_radps: 104.7,
 //!         dyno_accel_setpoint_radps2: 0.0,
 //!         dyno_torque_setpoint_nm: 0.0,
@@ -96,8 +96,10 @@ pub use codec::{
 pub use device::{DeviceReadings, ReadingFrames, StandDevice};
 pub use error::{BadFrameCounts, BadFrameKind, FrameError, SetupError};
 pub use frame::{CAN_MAX_DATA_BYTES, CanFrame, CanId};
+/// How a stand's dyno controls the shaft; [`DriveMode::Control`] carries it.
+pub use hilrig_stand::DynoMode;
 pub use mapping::{
-    CanMapping, CommandFrames, CommandLimits, DynoMode, FrameUse, MAX_COMMAND_MESSAGES, Sample,
+    CanMapping, CommandFrames, CommandLimits, DriveMode, FrameUse, MAX_COMMAND_MESSAGES, Sample,
     SignalConstant, SignalName, StandCommand, StandInterface, StandReadings,
 };
 pub use transport::{

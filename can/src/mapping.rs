@@ -14,6 +14,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use hilrig_stand::DynoMode;
 use serde::Deserialize;
 
 use crate::codec::{Database, MAX_SIGNALS_PER_MESSAGE, MessageIndex, SignalCodec};
@@ -131,23 +132,29 @@ impl CanMapping {
     }
 }
 
-/// The dyno drive's control mode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum DynoMode {
-    /// Track a shaft speed setpoint (the method's default).
-    #[default]
-    Speed,
-    /// Apply a torque setpoint.
-    Torque,
+/// What the dyno drive is told to do: control the shaft in a [`DynoMode`] (the stand's own
+/// notion of speed or torque control), or stand by. Sent as the `dyno_mode` signal's value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DriveMode {
+    /// Track the speed setpoint ([`DynoMode::Speed`], the method's default) or apply the torque
+    /// setpoint ([`DynoMode::Torque`]).
+    Control(DynoMode),
     /// Drive in standby (needs `dyno_mode_standby_value`; otherwise encoded as speed mode).
     Standby,
+}
+
+impl Default for DriveMode {
+    /// Speed control.
+    fn default() -> Self {
+        DriveMode::Control(DynoMode::Speed)
+    }
 }
 
 /// What the unit commands on one tick, in SI units.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct StandCommand {
-    /// Dyno control mode.
-    pub dyno_mode: DynoMode,
+    /// Dyno control mode, or standby (the mapping's `dyno_mode` signal).
+    pub dyno_mode: DriveMode,
     /// Shaft speed setpoint, rad/s, forward positive (sent in every mode).
     pub dyno_speed_setpoint_radps: f64,
     /// Derivative of the speed setpoint, rad/s², forward positive (sent when mapped).
@@ -829,8 +836,8 @@ impl StandInterface {
         out: &mut CommandFrames,
     ) -> Result<(), FrameError> {
         let mode_value = match cmd.dyno_mode {
-            DynoMode::Speed => self.mode_speed,
-            DynoMode::Torque => {
+            DriveMode::Control(DynoMode::Speed) => self.mode_speed,
+            DriveMode::Control(DynoMode::Torque) => {
                 if !self
                     .cmd_signals
                     .iter()
@@ -840,7 +847,7 @@ impl StandInterface {
                 }
                 self.mode_torque
             }
-            DynoMode::Standby => self.mode_standby.unwrap_or(self.mode_speed),
+            DriveMode::Standby => self.mode_standby.unwrap_or(self.mode_speed),
         };
         let mut data = [[0u8; CAN_MAX_DATA_BYTES]; MAX_COMMAND_MESSAGES];
         for (d, c) in data.iter_mut().zip(&self.cmd_messages) {

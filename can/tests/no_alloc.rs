@@ -7,7 +7,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use common::{stand, stand_db};
-use hilrig_can::{CanFrame, CanId, CommandFrames, DynoMode, Loopback, StandCommand, Transport};
+use hilrig_can::{
+    CanFrame, CanId, CommandFrames, DriveMode, DynoMode, Loopback, StandCommand, Transport,
+};
 
 struct Counting;
 static ALLOCS: AtomicU64 = AtomicU64::new(0);
@@ -53,9 +55,9 @@ fn encode_decode_and_loopback_do_not_allocate_per_tick() {
     for k in 0..10_000u32 {
         let cmd = StandCommand {
             dyno_mode: if k % 2 == 0 {
-                DynoMode::Speed
+                DriveMode::Control(DynoMode::Speed)
             } else {
-                DynoMode::Torque
+                DriveMode::Control(DynoMode::Torque)
             },
             dyno_speed_setpoint_radps: f64::from(k % 1000) * 0.1,
             dyno_accel_setpoint_radps2: 0.0,

@@ -6,7 +6,9 @@ use crate::common;
 use std::time::Instant;
 
 use common::{stand, stand_db};
-use hilrig_can::{CanFrame, CanId, CommandFrames, Database, DynoMode, FrameError, StandCommand};
+use hilrig_can::{
+    CanFrame, CanId, CommandFrames, Database, DriveMode, DynoMode, FrameError, StandCommand,
+};
 use proptest::prelude::*;
 
 fn db() -> &'static Database {
@@ -133,7 +135,7 @@ proptest! {
         let mut stand = stand();
         let mut out = CommandFrames::default();
         let cmd = StandCommand {
-            dyno_mode: [DynoMode::Speed, DynoMode::Torque, DynoMode::Standby][mode as usize],
+            dyno_mode: [DriveMode::Control(DynoMode::Speed), DriveMode::Control(DynoMode::Torque), DriveMode::Standby][mode as usize],
             dyno_speed_setpoint_radps: speed,
             dyno_accel_setpoint_radps2: 0.0,
             dyno_torque_setpoint_nm: torque,

@@ -9,8 +9,8 @@ use std::time::{Duration, Instant};
 
 use common::stand;
 use hilrig_can::{
-    BadFrameCounts, BadFrameKind, CommandFrames, DeviceReadings, DynoMode, FrameError, Loopback,
-    ReadingFrames, StandCommand, Transport,
+    BadFrameCounts, BadFrameKind, CommandFrames, DeviceReadings, DriveMode, DynoMode, FrameError,
+    Loopback, ReadingFrames, StandCommand, Transport,
 };
 
 const RPM: f64 = PI / 30.0;
@@ -25,9 +25,9 @@ fn commands_and_readings_round_trip_between_unit_and_device() {
     for tick in 0..20u32 {
         let cmd = StandCommand {
             dyno_mode: if tick == 19 {
-                DynoMode::Standby
+                DriveMode::Standby
             } else {
-                DynoMode::Speed
+                DriveMode::Control(DynoMode::Speed)
             },
             dyno_speed_setpoint_radps: 1500.0 * RPM + f64::from(tick),
             dyno_accel_setpoint_radps2: 0.0,

@@ -8,8 +8,9 @@ use std::time::{Duration, Instant};
 
 use common::{data_dir, mapping, neutral_values, stand, stand_db};
 use hilrig_can::{
-    BadFrameCounts, CanFrame, CanId, CanMapping, CommandFrames, DynoMode, FrameError, FrameUse,
-    Loopback, SetupError, SignalName, StandCommand, StandInterface, Transport, TransportError,
+    BadFrameCounts, CanFrame, CanId, CanMapping, CommandFrames, DriveMode, DynoMode, FrameError,
+    FrameUse, Loopback, SetupError, SignalName, StandCommand, StandInterface, Transport,
+    TransportError,
 };
 
 const RPM: f64 = PI / 30.0;
@@ -19,7 +20,7 @@ fn commands_encode_in_dbc_units() {
     let mut stand = stand();
     let mut out = CommandFrames::default();
     let cmd = StandCommand {
-        dyno_mode: DynoMode::Speed,
+        dyno_mode: DriveMode::Control(DynoMode::Speed),
         dyno_speed_setpoint_radps: 3000.0 * RPM,
         dyno_accel_setpoint_radps2: 0.0,
         dyno_torque_setpoint_nm: 0.0,
@@ -45,7 +46,7 @@ fn commands_encode_in_dbc_units() {
     }
     // Torque mode: mode 2 and −250.5 Nm → raw −2505.
     let cmd = StandCommand {
-        dyno_mode: DynoMode::Torque,
+        dyno_mode: DriveMode::Control(DynoMode::Torque),
         dyno_torque_setpoint_nm: -250.5,
         ..cmd
     };
@@ -56,7 +57,7 @@ fn commands_encode_in_dbc_units() {
     stand
         .encode_commands(
             &StandCommand {
-                dyno_mode: DynoMode::Standby,
+                dyno_mode: DriveMode::Standby,
                 ..cmd
             },
             &mut out,
@@ -96,7 +97,7 @@ fn out_of_range_commands_are_refused_not_clamped() {
     m.dyno_torque_setpoint = None;
     let mut s = StandInterface::load(&m, &data_dir()).unwrap();
     let cmd = StandCommand {
-        dyno_mode: DynoMode::Torque,
+        dyno_mode: DriveMode::Control(DynoMode::Torque),
         ..StandCommand::default()
     };
     assert_eq!(

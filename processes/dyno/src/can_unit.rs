@@ -39,9 +39,9 @@
 use std::time::{Duration, Instant};
 
 use hilrig_can::{
-    BadFrameCounts, BadFrameKind, CanFrame, CommandFrames, CommandLimits, DeviceReadings, DynoMode,
-    Loopback, ReadingFrames, Sample, SocketCanTransport, StandDevice, StandInterface, Transport,
-    TransportError,
+    BadFrameCounts, BadFrameKind, CanFrame, CommandFrames, CommandLimits, DeviceReadings,
+    DriveMode, DynoMode, Loopback, ReadingFrames, Sample, SocketCanTransport, StandDevice,
+    StandInterface, Transport, TransportError,
 };
 use hilrig_config::{CanInterface, CanUnit, Mode, Rig};
 use hilrig_runtime::{clock, exit};
@@ -258,8 +258,8 @@ impl<T: Transport> SimulatedStand<T> {
         };
         let speed_radps = stand.measurement().shaft_speed_radps;
         let (pedal, regen) = match c.dyno_mode {
-            DynoMode::Standby => (0.0, 0.0),
-            DynoMode::Speed | DynoMode::Torque => {
+            DriveMode::Standby => (0.0, 0.0),
+            DriveMode::Control(_) => {
                 pedals_for_torque(&self.params.power_unit, c.pu_torque_request_nm, speed_radps)
             }
         };
@@ -279,7 +279,7 @@ impl<T: Transport> SimulatedStand<T> {
             shaft_speed_radps: m.shaft_speed_radps,
             // The stand counts dyno torque positive when braking; CAN, positive driving.
             dyno_torque_nm: -m.dyno_torque_nm,
-            dyno_status_bits: if c.dyno_mode == DynoMode::Standby {
+            dyno_status_bits: if c.dyno_mode == DriveMode::Standby {
                 0
             } else {
                 SIM_STATUS_SPEED_CONTROL
@@ -579,7 +579,7 @@ impl CanBackend {
             .clamp(-limit_nm, limit_nm);
         self.exchange(
             now,
-            DynoMode::Speed,
+            DriveMode::Control(DynoMode::Speed),
             cmd.shaft_speed_setpoint_radps,
             cmd.shaft_accel_setpoint_radps2,
             torque_nm,
@@ -693,7 +693,7 @@ impl CanBackend {
     fn exchange(
         &mut self,
         now: Instant,
-        mode: DynoMode,
+        mode: DriveMode,
         setpoint_radps: f64,
         accel_radps2: f64,
         torque_nm: f64,
@@ -844,7 +844,13 @@ impl CanBackend {
         while steps < max_steps {
             let (next, accel) = ramp_toward_zero(setpoint_radps, ramp_radps2, self.period_s);
             setpoint_radps = next;
-            let _ = self.exchange(now, DynoMode::Speed, setpoint_radps, accel, 0.0);
+            let _ = self.exchange(
+                now,
+                DriveMode::Control(DynoMode::Speed),
+                setpoint_radps,
+                accel,
+                0.0,
+            );
             steps += 1;
             if setpoint_radps == 0.0 {
                 if fresh_speed(self, now).is_some_and(|w| w.abs() < SAFE_SPEED_RADPS) {
@@ -868,7 +874,7 @@ impl CanBackend {
                 clock::sleep_until_ns(deadline_ns);
                 now = self.clock.tick();
                 let _ = self.drain(now);
-                let _ = self.exchange(now, DynoMode::Standby, 0.0, 0.0, 0.0);
+                let _ = self.exchange(now, DriveMode::Standby, 0.0, 0.0, 0.0);
                 steps += 1;
             }
         }

@@ -311,7 +311,8 @@ pub struct RigDescription {
     pub rig_name: FixedStr<RIG_NAME_LEN>,
     /// [`crate::SCHEMA_VERSION`] of the plant.
     pub schema_version: u32,
-    /// 0 = lockstep, 1 = realtime.
+    /// How the plant paces its ticks: [`rig_mode::LOCKSTEP`] or [`rig_mode::REALTIME`]; read it
+    /// with [`RigDescription::is_lockstep`].
     pub mode: u32,
     /// Hash of the rig config text.
     pub config_hash: u64,
@@ -323,6 +324,22 @@ pub struct RigDescription {
     pub axle_count: u32,
     /// The axles, in config order.
     pub axles: [AxleInfo; MAX_AXLES],
+}
+
+impl RigDescription {
+    /// Whether the plant paces this rig in lockstep; any other value reads as realtime. The one
+    /// reading of [`RigDescription::mode`].
+    pub const fn is_lockstep(&self) -> bool {
+        self.mode == rig_mode::LOCKSTEP
+    }
+}
+
+/// Values of [`RigDescription::mode`].
+pub mod rig_mode {
+    /// Every tick waits for every unit's answer: as fast as the processes allow, repeatable.
+    pub const LOCKSTEP: u32 = 0;
+    /// An absolute-time period that waits for nobody; late answers are counted.
+    pub const REALTIME: u32 = 1;
 }
 
 /// Plant → anyone, on every state change, history 1. Service `hilrig/<rig>/status`.

@@ -495,7 +495,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
             // the watchdog only needs to catch a dead plant there.
             let mut mode = rig.mode;
             while let Ok(Some(d)) = description.receive() {
-                mode = if d.mode == 0 {
+                mode = if d.is_lockstep() {
                     Mode::Lockstep
                 } else {
                     Mode::Realtime

@@ -193,7 +193,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
     };
     let axle_count = (description.axle_count as usize).min(MAX_AXLES);
     let buffer = options.buffer_samples.clamp(1, SUBSCRIBER_BUFFER);
-    let lockstep = description.mode == 0;
+    let lockstep = description.is_lockstep();
 
     // 2. subscribe to everything the rig publishes
     let subscribe_err =

@@ -10,7 +10,7 @@ use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, AxleInfo, Blackboard, ENTRY_KEY, FixedStr, Ipc, LoggerProgress,
     MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantEnergy, PlantState, PlantTiming, RigDescription,
-    RigEvent, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello,
+    RigEvent, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello, rig_mode,
 };
 use hilrig_runtime::handoff::YieldPoll;
 use hilrig_runtime::{alloc, clock, shutdown};
@@ -83,8 +83,8 @@ fn describe(rig: &Rig, mode: Mode) -> RigDescription {
         rig_name: FixedStr::new_truncated(&rig.name),
         schema_version: SCHEMA_VERSION,
         mode: match mode {
-            Mode::Lockstep => 0,
-            Mode::Realtime => 1,
+            Mode::Lockstep => rig_mode::LOCKSTEP,
+            Mode::Realtime => rig_mode::REALTIME,
         },
         config_hash: rig.source.hash,
         rate_hz: rig.rate_hz,

@@ -25,7 +25,7 @@ pub use hilrig_can;
 
 use anyhow::{Result, anyhow, bail};
 use backend::StandBackend;
-use hilrig_config::{Mode, Rig};
+use hilrig_config::{Mode, Rig, UnitWake};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, FixedStr, Ipc, OpenErrorKind, RigServices,
     RigState, SCHEMA_VERSION, UnitHello, dyno_mode, unit_status, wake_event_unit,
@@ -41,16 +41,6 @@ use iceoryx2::prelude::*;
 use serde::Serialize;
 use std::time::Duration;
 
-/// How a unit waits for the plant's next command.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Wake {
-    /// Block on the tick event (default): no CPU while waiting, one wake-up latency per tick.
-    #[default]
-    Event,
-    /// Spin on the command subscriber: lowest latency, one core at 100 % — for isolated cores.
-    BusyPoll,
-}
-
 /// How the dyno is started (from the CLI).
 #[derive(Clone, Debug)]
 pub struct DynoOptions {
@@ -58,8 +48,10 @@ pub struct DynoOptions {
     pub unit: String,
     /// Give up when no plant has sent a first command within this time, s.
     pub start_timeout_s: f64,
-    /// How to wait for commands.
-    pub wake: Wake,
+    /// How to wait for commands: block on the tick event (no CPU while waiting, one wake-up
+    /// latency per tick), or spin on the command blackboard (lowest latency, one core at
+    /// 100 % — for isolated cores).
+    pub wake: UnitWake,
     /// CPU pinning, SCHED_FIFO, mlockall.
     pub realtime: RealtimeRequest,
     /// Fault injection for the fault-injection suite (`hilrig dyno --inject`); `None` in use.
@@ -382,16 +374,16 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
         };
         match options.wake {
             // Lockstep: the next command usually follows the answer within tens of µs.
-            Wake::Event if last_tick.is_some() && handoff.again(last_fresh_ns) => {}
+            UnitWake::Event if last_tick.is_some() && handoff.again(last_fresh_ns) => {}
             // The event's timed wait is only as fine as the kernel's socket timeout (a few ms
             // per wait here): near the watchdog's deadline the unit sleeps in 1 ms steps on the
             // high-resolution clock instead, so the watchdog fires at its budget, not a few
             // wake-ups after it. That only happens when the plant has been silent for most of
             // the budget; a command arriving then is still read on the next step.
-            Wake::Event if last_tick.is_some() && slice_ns < fine_ns(watchdog_ns) => {
+            UnitWake::Event if last_tick.is_some() && slice_ns < fine_ns(watchdog_ns) => {
                 std::thread::sleep(Duration::from_nanos(slice_ns.clamp(50_000, 1_000_000)));
             }
-            Wake::Event => {
+            UnitWake::Event => {
                 let _ = tick.timed_wait(
                     |_| {},
                     Duration::from_nanos(
@@ -405,7 +397,7 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
                     ),
                 );
             }
-            Wake::BusyPoll => {
+            UnitWake::BusyPoll => {
                 // Drain the tick event's socket now and then so it cannot fill up.
                 if (last_tick.unwrap_or(0) & 0xff) == 0 {
                     let _ = tick.try_wait(|_| {});

@@ -16,7 +16,8 @@ pub use summary::{LoggerSummary, ProcessRecord, Summary, UnitSummary};
 
 use anyhow::{Context, Result};
 use hilrig_config::{Mode, Rig};
-use hilrig_runtime::{exit, shutdown};
+use hilrig_runtime::exit::{self, Outcome};
+use hilrig_runtime::shutdown;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -389,8 +390,8 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         summary.add_logger_report(&out_dir, &mcap);
     }
     if let Some(signal) = aborted_by {
-        if summary.outcome == "completed" {
-            summary.outcome = "aborted".to_string();
+        if summary.outcome == Outcome::Completed {
+            summary.outcome = Outcome::Aborted;
         }
         summary.end_reason = format!("hilrig run stopped by signal {signal}");
     }
@@ -400,7 +401,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         let told_to_stop = aborted_by.is_some() || term_sent_at.is_some();
         // A plant stopped on request (`hilrig stop`) exits "aborted" after a clean stop.
         let stopped_on_request =
-            p.role == "plant" && code == exit::ABORTED && summary.outcome == "aborted";
+            p.role == "plant" && code == exit::ABORTED && summary.outcome == Outcome::Aborted;
         if code != exit::OK
             && !stopped_on_request
             && !(told_to_stop && (code == exit::ABORTED || code == 128 + libc::SIGTERM))
@@ -417,11 +418,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         eprintln!("hilrig: {e:#}");
     }
     summary.write(&options.out.join("summary.json"))?;
-    let code = match summary.outcome.as_str() {
-        "completed" => exit::OK,
-        "aborted" => exit::ABORTED,
-        _ => exit::FAULT,
-    };
+    let code = summary.outcome.exit_code();
     for p in &procs {
         if p.exit_code != Some(exit::OK) && code == exit::FAULT {
             let t = tail(&p.log, 6);

@@ -22,6 +22,7 @@ use hilrig_plant::{
     EnergyReport, LimitReport, PlantReport, ReactionRecord, SpeedError, TimingReport,
     TransitionRecord, UnitEnergy,
 };
+use hilrig_runtime::exit::Outcome;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -121,7 +122,7 @@ pub struct Summary {
     pub sim_time_s: f64,
     /// Wall time of the whole run, launcher start to end, s.
     pub wall_time_s: f64,
-    pub outcome: String,
+    pub outcome: Outcome,
     pub faults: Vec<String>,
     pub speed_error_kmh: SpeedError,
     pub deadline_misses: u64,
@@ -231,7 +232,7 @@ impl Summary {
             ticks: 0,
             sim_time_s: 0.0,
             wall_time_s,
-            outcome: "fault".to_string(),
+            outcome: Outcome::Fault,
             faults: Vec::new(),
             speed_error_kmh: SpeedError::default(),
             deadline_misses: 0,
@@ -399,7 +400,7 @@ impl Summary {
 
     /// Records a fault and makes the outcome `fault`.
     pub fn add_fault(&mut self, fault: String) {
-        self.outcome = "fault".to_string();
+        self.outcome = Outcome::Fault;
         if self.first_fault.is_none() {
             self.first_fault = Some(ReactionRecord {
                 reaction: "none".to_string(),

@@ -1,6 +1,7 @@
 //! What the plant reports at the end of a run (merged into `summary.json` by `hilrig run`).
 
 use hilrig_config::{Mode, Rig};
+use hilrig_runtime::exit::Outcome;
 use serde::{Deserialize, Serialize};
 
 /// Speed deviation from the cycle over the cycle's length, km/h.
@@ -197,8 +198,8 @@ pub struct PlantReport {
     pub sim_time_s: f64,
     /// Wall time of the plant from start to end, s (includes the handshake).
     pub wall_time_s: f64,
-    /// `completed`, `fault` or `aborted`.
-    pub outcome: String,
+    /// How the run ended.
+    pub outcome: Outcome,
     /// Why the run ended.
     pub end_reason: String,
     /// Every fault, in order, with its simulated time.
@@ -244,21 +245,21 @@ impl PlantReport {
         Self {
             rig: rig.name.clone(),
             mode: mode.name().to_string(),
-            outcome: "completed".to_string(),
+            outcome: Outcome::Completed,
             config_hash: format!("{:016x}", rig.source.hash),
             ..Self::default()
         }
     }
 
     pub(crate) fn fault(&mut self, time_s: f64, reason: &str) {
-        self.outcome = "fault".to_string();
+        self.outcome = Outcome::Fault;
         self.faults.push(format!("t={time_s:.3}s: {reason}"));
     }
 
     /// Final outcome word, accounting for signals.
     pub fn finish(&mut self) {
-        if self.outcome != "fault" && self.aborted {
-            self.outcome = "aborted".to_string();
+        if self.outcome != Outcome::Fault && self.aborted {
+            self.outcome = Outcome::Aborted;
         }
     }
 }

@@ -19,25 +19,16 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// When missed periods become a fault.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum OverrunPolicy {
-    /// Count and report, never fault.
-    CountOnly,
-    /// Fault when this many ticks in a row each missed at least one period.
-    FaultAfterConsecutive(u64),
-    /// Fault when the total of missed periods exceeds this budget.
-    FaultAfterBudget(u64),
-}
+/// When missed periods become a fault: the config's `[timing] overrun_policy`, or `hilrig plant
+/// --overrun-policy`.
+pub use hilrig_config::OverrunPolicy;
 
-impl OverrunPolicy {
-    /// The config word and parameter, for reports.
-    pub fn describe(&self) -> String {
-        match self {
-            OverrunPolicy::CountOnly => "count".to_string(),
-            OverrunPolicy::FaultAfterConsecutive(n) => format!("fault after {n} consecutive"),
-            OverrunPolicy::FaultAfterBudget(n) => format!("fault after a budget of {n}"),
-        }
+/// The policy's words and parameter, for the report.
+fn describe(policy: OverrunPolicy) -> String {
+    match policy {
+        OverrunPolicy::Count => "count".to_string(),
+        OverrunPolicy::FaultAfterConsecutive(n) => format!("fault after {n} consecutive"),
+        OverrunPolicy::FaultAfterBudget(n) => format!("fault after a budget of {n}"),
     }
 }
 
@@ -53,7 +44,7 @@ pub struct TimingOptions {
 impl Default for TimingOptions {
     fn default() -> Self {
         Self {
-            policy: OverrunPolicy::CountOnly,
+            policy: OverrunPolicy::Count,
             spin_ns: 0,
         }
     }
@@ -275,7 +266,7 @@ impl LoopTiming {
             loop_round_trip_us: self.round_trip.percentiles_us(),
             compute_us: self.compute.percentiles_us(),
             deadline_misses: self.deadline_misses,
-            policy: self.options.policy.describe(),
+            policy: describe(self.options.policy),
             realtime,
             hot_path_allocations,
             ipc_loans,

@@ -1,0 +1,44 @@
+//! `hilrig dyno --unit ID`: the dyno process of one unit (`hilrig-dyno`), one per stand.
+
+use super::load;
+use crate::args::DynoArgs;
+use anyhow::Result;
+use hilrig_runtime::exit;
+
+/// Runs the unit's dyno until the rig ends, writes its report; the dyno's exit code.
+pub fn run(args: DynoArgs) -> Result<i32> {
+    hilrig_runtime::shutdown::terminate_with_parent();
+    let rig = match load(&args.config) {
+        Ok(r) => r,
+        Err(code) => return Ok(code),
+    };
+    let unit = args.unit;
+    let Some((_, unit_config)) = rig.unit(&unit) else {
+        let ids: Vec<&str> = rig.units.iter().map(|u| u.id.as_str()).collect();
+        eprintln!(
+            "hilrig: {}: no unit '{unit}' (units: {})",
+            rig.source.label,
+            if ids.is_empty() {
+                "none".to_string()
+            } else {
+                ids.join(", ")
+            }
+        );
+        return Ok(exit::CONFIG);
+    };
+    let outcome = hilrig_dyno::run(
+        &rig,
+        &hilrig_dyno::DynoOptions {
+            unit: unit.clone(),
+            start_timeout_s: args.start_timeout,
+            wake: args.wake.unwrap_or(unit_config.wake),
+            realtime: args.realtime.request(&unit_config.realtime),
+            inject: args.inject,
+        },
+    )?;
+    if let Some(path) = args.result {
+        std::fs::write(&path, serde_json::to_string_pretty(&outcome)? + "\n")?;
+    }
+    eprintln!("dyno[{}]: unit '{unit}': {}", rig.name, outcome.message);
+    Ok(outcome.exit_code)
+}

@@ -1,0 +1,92 @@
+//! `hilrig log --rig NAME`: attaches a logger to a running rig and records it to MCAP
+//! (`hilrig-logger`), with what the recording's metadata says about where it was made.
+
+use crate::args::LogArgs;
+use anyhow::Result;
+use hilrig_runtime::exit;
+
+/// Records until the rig ends, prints what was written and lost; the exit code.
+pub fn run(args: LogArgs) -> Result<i32> {
+    let rig = args.rig;
+    let report = match hilrig_logger::run(&hilrig_logger::LoggerOptions {
+        rig: rig.clone(),
+        out: args.out.clone(),
+        attach_timeout_s: args.attach_timeout,
+        idle_timeout_s: 10.0,
+        metadata: metadata(args.config.as_deref()),
+        buffer_samples: args.buffer_samples as usize,
+        live: args.live.options(),
+    }) {
+        Ok(report) => report,
+        Err(e) if e.is::<hilrig_logger::LiveBindError>() => {
+            eprintln!("logger[{rig}]: {e}");
+            return Ok(exit::CONFIG);
+        }
+        Err(e) => return Err(e),
+    };
+    let written: u64 = report.written.iter().map(|(_, n)| n).sum();
+    let dropped: u64 = report.dropped.iter().map(|(_, n)| n).sum();
+    eprintln!(
+        "logger[{rig}]: {written} messages written to {} ({}); {dropped} samples lost",
+        args.out.display(),
+        report.end_reason
+    );
+    for (topic, n) in report.dropped.iter().filter(|(_, n)| *n > 0) {
+        eprintln!("logger[{rig}]:   {topic}: {n} samples lost");
+    }
+    if let Some(path) = args.result {
+        std::fs::write(
+            &path,
+            serde_json::to_string_pretty(&report.to_json())? + "\n",
+        )?;
+    }
+    if let Some(l) = &report.live {
+        eprintln!(
+            "logger[{rig}]: live view {}: {} samples forwarded, {} sent to clients, {} dropped by the live view only (queue full)",
+            l.url, l.forwarded, l.served, l.dropped
+        );
+    }
+    Ok(exit::OK)
+}
+
+/// The recording's metadata: software, schema, host, start time and, when `config` loads, the
+/// rig config's label and text (a config that does not load is said and left out).
+fn metadata(config: Option<&str>) -> Vec<(String, String)> {
+    let mut metadata = vec![
+        (
+            "software_version".to_string(),
+            format!("hilrig {}", env!("CARGO_PKG_VERSION")),
+        ),
+        (
+            "schema_version".to_string(),
+            hilrig_ipc_schema::SCHEMA_VERSION.to_string(),
+        ),
+        ("host".to_string(), hostname()),
+        ("start_time_unix_s".to_string(), unix_time_s()),
+    ];
+    if let Some(spec) = config {
+        match hilrig_config::load(spec) {
+            Ok(r) => {
+                metadata.push(("config".to_string(), r.source.label.clone()));
+                metadata.push(("config_text".to_string(), r.source.text.clone()));
+            }
+            Err(e) => eprintln!("logger: config '{spec}' not stored: {e}"),
+        }
+    }
+    metadata
+}
+
+/// This machine's name (empty when the kernel does not say).
+fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_default()
+}
+
+/// Now, s since the Unix epoch, to the ms.
+fn unix_time_s() -> String {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| format!("{:.3}", d.as_secs_f64()))
+        .unwrap_or_default()
+}

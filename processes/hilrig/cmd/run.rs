@@ -43,10 +43,10 @@ pub fn run(args: RunArgs) -> Result<i32> {
         inject: args.inject,
     };
     eprintln!(
-        "hilrig: running rig '{}' ({} axles, {} units, {}) → {}",
+        "hilrig: running rig '{}' ({}, {}, {}) → {}",
         rig.name,
-        rig.axles.len(),
-        rig.units.len(),
+        counted(rig.axles.len(), "axle"),
+        counted(rig.units.len(), "unit"),
         options.mode.unwrap_or(rig.mode).name(),
         options.out.display()
     );
@@ -54,4 +54,13 @@ pub fn run(args: RunArgs) -> Result<i32> {
     print!("{}", summary.human());
     println!("  summary: {}", options.out.join("summary.json").display());
     Ok(code)
+}
+
+/// `1 axle`, `2 axles`, `0 axles`.
+fn counted(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
 }

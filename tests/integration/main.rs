@@ -8,6 +8,7 @@ mod harness;
 mod rig_text;
 
 mod can_backend;
+mod cli_args;
 mod config_errors;
 mod coupling;
 mod determinism;

@@ -9,6 +9,7 @@ mod rig_text;
 mod skipped;
 
 mod can_backend;
+mod cli_args;
 mod config_errors;
 mod coupling;
 mod determinism;

@@ -155,7 +155,7 @@ pub struct PlantArgs {
     pub hold: bool,
     /// When missed periods fault the rig: count, consecutive:N or budget:N (default: the
     /// config's [timing] overrun_policy).
-    #[arg(long, value_parser = parse_overrun_policy)]
+    #[arg(long, value_parser = str::parse::<OverrunPolicy>)]
     pub overrun_policy: Option<OverrunPolicy>,
     /// Busy-wait this many µs before each deadline instead of sleeping to it (default: the
     /// config's [timing] spin_us).
@@ -447,18 +447,4 @@ fn parse_run_inject(text: &str) -> Result<(String, String), String> {
         .ok_or_else(|| format!("'{text}': use UNIT:KIND@TICK[+COUNT]"))?;
     hilrig_dyno::Inject::parse(spec)?;
     Ok((unit.to_string(), spec.to_string()))
-}
-
-/// `count`, `consecutive:N` (N of 0 counts as 1) or `budget:N`.
-fn parse_overrun_policy(text: &str) -> Result<OverrunPolicy, String> {
-    let number = |n: &str| {
-        n.parse::<u64>()
-            .map_err(|e| format!("'{n}' is not a count: {e}"))
-    };
-    match text.split_once(':') {
-        None if text == "count" => Ok(OverrunPolicy::Count),
-        Some(("consecutive", n)) => Ok(OverrunPolicy::FaultAfterConsecutive(number(n)?.max(1))),
-        Some(("budget", n)) => Ok(OverrunPolicy::FaultAfterBudget(number(n)?)),
-        _ => Err(format!("'{text}': use count, consecutive:N or budget:N")),
-    }
 }

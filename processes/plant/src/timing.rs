@@ -23,15 +23,6 @@ use std::time::Duration;
 /// --overrun-policy`.
 pub use hilrig_config::OverrunPolicy;
 
-/// The policy's words and parameter, for the report.
-fn describe(policy: OverrunPolicy) -> String {
-    match policy {
-        OverrunPolicy::Count => "count".to_string(),
-        OverrunPolicy::FaultAfterConsecutive(n) => format!("fault after {n} consecutive"),
-        OverrunPolicy::FaultAfterBudget(n) => format!("fault after a budget of {n}"),
-    }
-}
-
 /// Timing options of the plant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TimingOptions {
@@ -266,7 +257,7 @@ impl LoopTiming {
             loop_round_trip_us: self.round_trip.percentiles_us(),
             compute_us: self.compute.percentiles_us(),
             deadline_misses: self.deadline_misses,
-            policy: describe(self.options.policy),
+            policy: self.options.policy.describe(),
             realtime,
             hot_path_allocations,
             ipc_loans,

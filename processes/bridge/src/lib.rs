@@ -35,6 +35,7 @@ mod unit_side;
 
 use anyhow::{Result, anyhow, bail};
 use hilrig_config::Rig;
+use hilrig_results::BridgeReport;
 use hilrig_runtime::{clock, exit, shutdown};
 use std::sync::Arc;
 use std::sync::Mutex;
@@ -51,21 +52,6 @@ pub struct BridgeOptions {
     pub host: String,
     /// Give up when nothing was relayed for this long after start, s.
     pub start_timeout_s: f64,
-}
-
-/// How a bridge ended, for its exit code and its last line.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
-pub struct BridgeOutcome {
-    /// Process exit code ([`hilrig_runtime::exit`]).
-    pub exit_code: i32,
-    /// What happened, for people (one line).
-    pub message: String,
-    /// Messages relayed toward the units (commands and rig descriptions).
-    pub down: u64,
-    /// Messages relayed toward the plant (answers and hellos).
-    pub up: u64,
-    /// Messages refused (not hilrig, another schema, wrong direction or unit).
-    pub refused: u64,
 }
 
 /// State both relay threads share with the main thread.
@@ -202,7 +188,7 @@ pub fn role(rig: &Rig, host: &str) -> Result<Role> {
 }
 
 /// Runs the bridge of `options.host` until the rig ends, its units end, or a signal.
-pub fn run(rig: &Rig, options: &BridgeOptions) -> Result<BridgeOutcome> {
+pub fn run(rig: &Rig, options: &BridgeOptions) -> Result<BridgeReport> {
     let role = role(rig, &options.host)?;
     let config = zenoh_config(rig, &options.host)?;
     let session = link::open(config, rig, &options.host)?;
@@ -296,7 +282,7 @@ pub fn run(rig: &Rig, options: &BridgeOptions) -> Result<BridgeOutcome> {
         (None, None, Some(s)) => (exit::ABORTED, format!("stopped by signal {s}")),
         (None, None, None) => (exit::OK, "the rig ended; every message relayed".to_string()),
     };
-    Ok(BridgeOutcome {
+    Ok(BridgeReport {
         exit_code,
         message,
         down: shared.down.load(Ordering::Relaxed),

@@ -13,10 +13,10 @@
 //! anything behind.
 
 use hilrig_config::{Backend, Mode, Rig, Unit};
+use hilrig_results::{CanReport, SafeState};
 use hilrig_stand::{Stand, StandCommand, StandMeasurement, StandParams};
-use serde::Serialize;
 
-use crate::can_unit::{CanBackend, CanReport};
+use crate::can_unit::CanBackend;
 
 /// One tick's answer from the stand.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -48,47 +48,6 @@ pub struct Refusal {
     /// What is wrong and what to do, for people (one line: the launcher quotes the last line
     /// of a unit's log in `summary.json`).
     pub message: String,
-}
-
-/// How the stand was brought to its safe state.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct SafeState {
-    /// Time the ramp took, s: simulated for `sim`, wall-clock for `can`.
-    pub duration_s: f64,
-    /// Whether the ramp ran in simulated time (`sim` backend).
-    pub simulated: bool,
-    /// Ramp steps (periods) commanded.
-    pub steps: u64,
-    /// Whether the stand was seen (fresh speed reading) below the stop speed at the end.
-    pub reached: bool,
-    /// Whether the dyno drive was sent its standby mode afterwards (CAN, when mapped).
-    pub standby: bool,
-}
-
-impl SafeState {
-    /// For the unit's final message, e.g. "dyno ramped to 0 in 0.24 s real time over CAN".
-    pub fn describe(&self) -> String {
-        if self.simulated {
-            format!("simulated ramp-down {:.2} s", self.duration_s)
-        } else if self.steps == 0 {
-            "the stand was never commanded; nothing sent".to_string()
-        } else {
-            format!(
-                "torque request 0, dyno ramped to 0 over CAN in {:.2} s real time{}{}",
-                self.duration_s,
-                if self.reached {
-                    ""
-                } else {
-                    " (standstill NOT confirmed by the readings)"
-                },
-                if self.standby {
-                    "; dyno drive in standby"
-                } else {
-                    ""
-                }
-            )
-        }
-    }
 }
 
 /// Speed below which the stand counts as stopped in its safe state, rad/s.

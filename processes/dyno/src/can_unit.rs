@@ -44,15 +44,15 @@ use hilrig_can::{
     TransportError,
 };
 use hilrig_config::{CanInterface, CanUnit, Mode, Rig};
+use hilrig_results::{BadFrames, CanReport, SafeState, SimStandReport};
 use hilrig_runtime::{clock, exit};
 use hilrig_stand::params::REGEN_FADE_SPEED_RADPS;
 use hilrig_stand::{
     PowerUnitParams, Stand, StandCommand, StandError, StandMeasurement, StandParams,
 };
-use serde::Serialize;
 
 use crate::backend::{
-    Answer, Refusal, SAFE_RAMP_MAX_S, SAFE_SPEED_RADPS, SafeState, UnitFault, ramp_toward_zero,
+    Answer, Refusal, SAFE_RAMP_MAX_S, SAFE_SPEED_RADPS, UnitFault, ramp_toward_zero,
 };
 
 /// Frames one loopback direction holds: a tick's commands and readings many times over.
@@ -68,97 +68,16 @@ const STANDBY_REPEATS: u32 = 3;
 /// Dyno status bit the simulated stand sets while its drive is in speed control.
 pub const SIM_STATUS_SPEED_CONTROL: u64 = 1 << 0;
 
-/// Rejected frames per kind, as reported.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub struct BadFrames {
-    /// Identifier not in the DBC.
-    pub unknown_id: u64,
-    /// Length differs from the DBC.
-    pub wrong_dlc: u64,
-    /// Remote frame where data was expected.
-    pub remote: u64,
-    /// A signal outside its DBC range.
-    pub out_of_range: u64,
-    /// Anything else.
-    pub other: u64,
-    /// All of them.
-    pub total: u64,
-}
-
-impl From<&BadFrameCounts> for BadFrames {
-    fn from(c: &BadFrameCounts) -> Self {
-        BadFrames {
-            unknown_id: c.unknown_id,
-            wrong_dlc: c.wrong_dlc,
-            remote: c.remote,
-            out_of_range: c.out_of_range,
-            other: c.other,
-            total: c.total(),
-        }
+/// The report's form of the frames a bus end rejected, per kind.
+fn bad_frames(c: &BadFrameCounts) -> BadFrames {
+    BadFrames {
+        unknown_id: c.unknown_id,
+        wrong_dlc: c.wrong_dlc,
+        remote: c.remote,
+        out_of_range: c.out_of_range,
+        other: c.other,
+        total: c.total(),
     }
-}
-
-/// Malformed frames the simulated stand sent on purpose (`inject_bad_frames_every`), per kind.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub struct InjectedFrames {
-    /// One byte short (DLC differs from the DBC).
-    pub wrong_dlc: u64,
-    /// An identifier the DBC does not define.
-    pub unknown_id: u64,
-    /// The torque sensor signal set outside its DBC range.
-    pub out_of_range: u64,
-    /// All of them.
-    pub total: u64,
-}
-
-/// The simulated stand's side of the bus, as reported.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub struct SimStandReport {
-    /// Device cycles (one per plant tick, one per safe-state period).
-    pub steps: u64,
-    /// Reading frames it sent (injected ones included).
-    pub frames_sent: u64,
-    /// Frames it received (the unit's commands).
-    pub frames_received: u64,
-    /// Frames it rejected.
-    pub bad_frames: BadFrames,
-    /// Command frames whose alive counter did not advance by exactly one.
-    pub alive_counter_errors: u64,
-    /// Frames it could not send (queue full).
-    pub send_errors: u64,
-    /// Malformed frames it sent on purpose.
-    pub injected: InjectedFrames,
-}
-
-/// A CAN unit's counters, in its `--result` JSON and in `summary.json` (`units[].can`).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct CanReport {
-    /// Interface name (`"sim"` for the simulated stand).
-    pub interface: String,
-    /// The DBC: resolved path or `builtin:NAME`.
-    pub dbc: String,
-    /// Frames the unit sent.
-    pub frames_sent: u64,
-    /// Frames the unit received, valid or not.
-    pub frames_received: u64,
-    /// Received frames rejected (never used), per kind.
-    pub bad_frames: BadFrames,
-    /// Frames that could not be sent (bus or queue full, interface down).
-    pub send_errors: u64,
-    /// Receive errors other than bus error frames.
-    pub receive_errors: u64,
-    /// Bus error frames (bus-off, error passive, …) received.
-    pub bus_errors: u64,
-    /// Ticks on which a setpoint or the torque request was limited to its DBC signal's range.
-    pub setpoints_limited: u64,
-    /// Ticks whose drain stopped at its frame limit (a flooding bus).
-    pub drains_limited: u64,
-    /// Why the unit faulted, if it did.
-    pub fault: Option<String>,
-    /// How the safe state went, if it was commanded.
-    pub safe_state: Option<SafeState>,
-    /// The simulated stand (`interface = "sim"`).
-    pub sim_stand: Option<SimStandReport>,
 }
 
 /// Pedal and regen (each 0..1) that make [`PowerUnitParams::torque_request_nm`] give
@@ -369,7 +288,7 @@ impl<T: Transport> SimulatedStand<T> {
     /// Counters so far.
     pub fn report(&self) -> SimStandReport {
         SimStandReport {
-            bad_frames: self.device.bad_frames().into(),
+            bad_frames: bad_frames(self.device.bad_frames()),
             alive_counter_errors: self.device.alive_counter_errors(),
             ..self.report
         }
@@ -894,7 +813,7 @@ impl CanBackend {
     /// The counters so far.
     pub(crate) fn report(&self) -> CanReport {
         CanReport {
-            bad_frames: self.iface.bad_frames().into(),
+            bad_frames: bad_frames(self.iface.bad_frames()),
             sim_stand: match &self.link {
                 Link::Sim { stand, .. } => Some(stand.report()),
                 Link::Socket(_) => None,

@@ -30,6 +30,7 @@ use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, FixedStr, Ipc, OpenErrorKind, RigServices,
     RigState, SCHEMA_VERSION, UnitHello, dyno_mode, unit_status, wake_event_unit,
 };
+use hilrig_results::DynoReport;
 use hilrig_runtime::handoff::{NoPolling, YieldPoll};
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, exit, shutdown};
@@ -38,7 +39,6 @@ use iceoryx2::port::reader::EntryHandle;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::port::writer::EntryHandleMut;
 use iceoryx2::prelude::*;
-use serde::Serialize;
 use std::time::Duration;
 
 /// How a unit waits for the plant's next command.
@@ -145,55 +145,22 @@ impl Inject {
     }
 }
 
-/// How a dyno run ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct DynoOutcome {
-    /// Unit id.
-    pub unit: String,
-    /// Exit code for the process ([`hilrig_runtime::exit`]).
-    pub exit_code: i32,
-    /// For people.
-    pub message: String,
-    /// Commands answered.
-    pub ticks: u64,
-    /// Heap allocations between the first and the last answered command.
-    pub hot_path_allocations: u64,
-    /// iceoryx2 samples loaned in that span: 0, answers go through a blackboard.
-    pub ipc_loans: u64,
-    /// Of `hot_path_allocations`, those inside iceoryx2 calls (the plant-wake notify may
-    /// allocate when its listeners change); the rest, which must be 0, are ours.
-    pub ipc_allocations: u64,
-    /// What real-time scheduling was granted.
-    pub realtime: String,
-    /// `backend = "can"`: frames, bad frames per kind, faults, safe state.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub can: Option<can_unit::CanReport>,
-    /// Energy the dyno absorbed from the shaft over the run, kWh: what it fed back to its
-    /// supply or burnt (the thesis: a dyno must dissipate it over long cycles). NaN when a CAN
-    /// stand does not report its dyno torque.
-    pub dyno_energy_absorbed_kwh: f64,
-    /// Energy the dyno delivered to the shaft over the run (motoring), kWh.
-    pub dyno_energy_motoring_kwh: f64,
-    /// Electrical energy the power unit drew from its supply over the run, kWh (a simulated
-    /// stand's model; NaN for a CAN stand, which reports no DC power).
-    pub pu_electrical_drawn_kwh: f64,
-    /// Electrical energy the power unit returned to its supply (regenerating), kWh (NaN for
-    /// a CAN stand).
-    pub pu_electrical_returned_kwh: f64,
+/// Attaching what the backend knows to a unit's report.
+trait WithBackend {
+    /// The same report with the dyno's energy books and, for CAN, its counters.
+    fn with_backend(self, backend: &StandBackend) -> Self;
 }
 
-impl DynoOutcome {
-    /// The same outcome with what the backend knows attached: the dyno's energy books and,
-    /// for CAN, its report.
+impl WithBackend for DynoReport {
     fn with_backend(self, backend: &StandBackend) -> Self {
         let m = backend.measurement();
         let (drawn_j, returned_j) = backend.pu_electrical_energy_j();
         Self {
             can: backend.report(),
-            dyno_energy_absorbed_kwh: m.dyno_energy_absorbed_j / 3.6e6,
-            dyno_energy_motoring_kwh: m.dyno_energy_motoring_j / 3.6e6,
-            pu_electrical_drawn_kwh: drawn_j / 3.6e6,
-            pu_electrical_returned_kwh: returned_j / 3.6e6,
+            dyno_energy_absorbed_kwh: DynoReport::kwh(m.dyno_energy_absorbed_j),
+            dyno_energy_motoring_kwh: DynoReport::kwh(m.dyno_energy_motoring_j),
+            pu_electrical_drawn_kwh: DynoReport::kwh(drawn_j),
+            pu_electrical_returned_kwh: DynoReport::kwh(returned_j),
             ..self
         }
     }
@@ -244,7 +211,7 @@ fn to_feedback(
 }
 
 /// Runs unit `options.unit` of `rig` until the rig ends, the watchdog fires, or a signal.
-pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoOutcome> {
+pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoReport> {
     let (unit_index, unit) = rig.unit(&options.unit).ok_or_else(|| {
         let ids: Vec<&str> = rig.units.iter().map(|u| u.id.as_str()).collect();
         anyhow!(
@@ -655,8 +622,8 @@ impl Counters {
         self.allocations_after_last = now;
     }
 
-    fn outcome(&self, exit_code: i32, message: String) -> DynoOutcome {
-        DynoOutcome {
+    fn outcome(&self, exit_code: i32, message: String) -> DynoReport {
+        DynoReport {
             unit: self.unit.clone(),
             exit_code,
             message,
@@ -669,15 +636,15 @@ impl Counters {
             ipc_allocations: self.ipc_allocations,
             realtime: self.realtime.clone(),
             can: None,
-            dyno_energy_absorbed_kwh: 0.0,
-            dyno_energy_motoring_kwh: 0.0,
-            pu_electrical_drawn_kwh: 0.0,
-            pu_electrical_returned_kwh: 0.0,
+            dyno_energy_absorbed_kwh: Some(0.0),
+            dyno_energy_motoring_kwh: Some(0.0),
+            pu_electrical_drawn_kwh: Some(0.0),
+            pu_electrical_returned_kwh: Some(0.0),
         }
     }
 
     /// The outcome of a unit refused before it started anything.
-    fn refused(unit: &hilrig_config::Unit, refusal: backend::Refusal) -> DynoOutcome {
+    fn refused(unit: &hilrig_config::Unit, refusal: backend::Refusal) -> DynoReport {
         Counters {
             unit: unit.id.clone(),
             ..Counters::default()

@@ -12,10 +12,11 @@
 mod progress;
 mod summary;
 
-pub use summary::{LoggerSummary, ProcessRecord, Summary, UnitSummary};
-
 use anyhow::{Context, Result};
 use hilrig_config::{Mode, Rig};
+use hilrig_results::{
+    BridgeReport, DynoReport, LoggerReport, PlantReport, ProcessRecord, ResultFile, Summary,
+};
 use hilrig_runtime::{exit, shutdown};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -186,12 +187,12 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         .canonicalize()
         .unwrap_or_else(|_| options.out.clone());
     let mcap = out_dir.join("run.mcap");
-    let plant_report = options.out.join("plant.json");
+    let plant_report = options.out.join(PlantReport::FILE_NAME);
     let _ = std::fs::remove_file(&plant_report);
     for unit in &rig.units {
-        let _ = std::fs::remove_file(out_dir.join(format!("dyno-{}.json", unit.id)));
+        let _ = std::fs::remove_file(out_dir.join(DynoReport::file_name(&unit.id)));
     }
-    let _ = std::fs::remove_file(out_dir.join("logger.json"));
+    let _ = std::fs::remove_file(out_dir.join(LoggerReport::FILE_NAME));
     let mode = options.mode.unwrap_or(rig.mode);
     shutdown::install();
     // What a crashed run left behind goes before anything starts, so the children do not race
@@ -209,7 +210,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
             "--config".into(),
             options.config.clone(),
             "--result".into(),
-            out_dir.join("logger.json").display().to_string(),
+            out_dir.join(LoggerReport::FILE_NAME).display().to_string(),
         ];
         if let Some(live) = &options.live {
             logger_args.extend([
@@ -261,7 +262,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
                 "--host".into(),
                 host.clone(),
                 "--result".into(),
-                out_dir.join("bridge.json").display().to_string(),
+                out_dir.join(BridgeReport::FILE_NAME).display().to_string(),
             ],
             &options.out,
         )?);
@@ -279,7 +280,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
             unit.id.clone(),
             "--result".into(),
             out_dir
-                .join(format!("dyno-{}.json", unit.id))
+                .join(DynoReport::file_name(&unit.id))
                 .display()
                 .to_string(),
         ];
@@ -373,7 +374,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
             cpu_s: p.cpu_s,
         })
         .collect();
-    let mut summary = Summary::assemble(
+    let mut summary = summary::assemble(
         rig,
         mode,
         &plant_report,
@@ -384,9 +385,9 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     summary.timing.cpu_stolen_ms = stolen_at_start
         .zip(hilrig_runtime::realtime::cpu_stolen_ms())
         .map(|(start, end)| end.saturating_sub(start));
-    summary.add_unit_reports(&out_dir, rig);
+    summary::add_unit_reports(&mut summary, &out_dir, rig);
     if options.log {
-        summary.add_logger_report(&out_dir, &mcap);
+        summary::add_logger_report(&mut summary, &out_dir, &mcap);
     }
     if let Some(signal) = aborted_by {
         if summary.outcome == "completed" {
@@ -416,7 +417,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     if let Err(e) = hilrig_runtime::node::remove_idle_domain() {
         eprintln!("hilrig: {e:#}");
     }
-    summary.write(&options.out.join("summary.json"))?;
+    summary.write(&options.out.join(Summary::FILE_NAME))?;
     let code = match summary.outcome.as_str() {
         "completed" => exit::OK,
         "aborted" => exit::ABORTED,

@@ -1,517 +1,151 @@
-//! `summary.json`: what happened in a run, for CI and for people.
-//!
-//! Contract fields (other tools rely on them): `rig`, `mode`, `ticks`, `sim_time_s`,
-//! `wall_time_s`, `outcome` (`completed` | `fault` | `aborted`), `faults`, `speed_error_kmh`
-//! {`mean_abs`, `rms`, `max_abs`}, `deadline_misses`, `late_feedback`, `processes` [{`role`,
-//! `unit`, `pid`, `exit_code`}], `units` [{`id`, `axle`, `energy_kwh_positive`,
-//! `energy_kwh_negative`}], `mcap`. More fields may be added, never removed or renamed.
-//!
-//! Faults and reactions: `first_fault` {`reaction`, `tick`, `time_s`, `reason`} (null when
-//! none), `reactions` [same], `transitions` [{`state`, `tick`, `time_s`, `reason`}], `limits`
-//! [{`channel`, `warnings`, `tripped`}], and per unit `rejected` {`non_finite`,
-//! `beyond_limit`, `echo`} and `lost`.
-//!
-//! Energy equipment (rigs with `[energy]`): `energy` {`fuel_kwh`, `delivered_kwh`,
-//! `recuperated_kwh`, `stored_kwh`, `dissipated_kwh`, `residual_kwh`, `relative_residual`,
-//! `tolerance`, `balance_closes`, DC link extremes and limits, `limited_ticks`, `units` […]}
-//! ([`EnergyReport`]); per unit `backend` (`sim`, `can`, `virtual`).
+//! `summary.json` ([`Summary`]) assembled from the files the run's processes left: the plant's
+//! [`PlantReport`], each unit's [`DynoReport`] and the logger's [`LoggerReport`], each read
+//! through its type in `hilrig-results`.
 
-use anyhow::{Context, Result};
 use hilrig_config::{Mode, Rig};
-use hilrig_plant::{
-    EnergyReport, LimitReport, PlantReport, ReactionRecord, SpeedError, TimingReport,
-    TransitionRecord, UnitEnergy,
+use hilrig_results::{
+    DynoReport, LoggerReport, LoggerSummary, MutualLoad, PlantReport, ProcessRecord, ResultFile,
+    RigMutualLoad, SpeedError, Summary, Timing, UnitSummary,
 };
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// One unit in `summary.json`: the plant's account of it (flattened: `id`, `axle`,
-/// `energy_kwh_positive`, `energy_kwh_negative`, `late_feedback`), plus what the unit reported
-/// itself.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct UnitSummary {
-    /// The plant's figures for the unit.
-    #[serde(flatten)]
-    pub energy: UnitEnergy,
-    /// `backend = "can"` units: the unit's CAN counters as in its `dyno-<id>.json`
-    /// (`interface`, `dbc`, `frames_sent`, `frames_received`, `bad_frames` per kind, errors,
-    /// `fault`, `safe_state`, `sim_stand`); absent for other backends.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub can: Option<serde_json::Value>,
-    /// Energy the unit's dyno absorbed from the shaft (regenerated to its supply or burnt),
-    /// kWh, as the unit reported it; absent if the unit did not report.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dyno_energy_absorbed_kwh: Option<f64>,
-    /// Energy the unit's dyno delivered to the shaft (motoring), kWh.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dyno_energy_motoring_kwh: Option<f64>,
-    /// The stand's mutual-load account (simulated stands: their power unit's DC energy is
-    /// known); absent for virtual units and for CAN stands.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mutual_load: Option<MutualLoad>,
-    /// The host the unit ran on, when not the plant's (`[[unit]] host`, through the bridges);
-    /// its own report stays on that host.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub host: Option<String>,
-}
-
-/// A stand's energy in the mutual-load scheme (the thesis's two-machine stand): the power unit
-/// and the dynamometer share the laboratory's supply, so what the dyno absorbs goes back to it
-/// (less its drive's losses) and the supply provides only what is dissipated. kWh.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct MutualLoad {
-    /// The power unit's electrical energy from the supply.
-    pub pu_drawn_kwh: f64,
-    /// The power unit's electrical energy back to the supply (regenerating).
-    pub pu_returned_kwh: f64,
-    /// Mechanical energy the dyno absorbed from the shaft.
-    pub dyno_absorbed_kwh: f64,
-    /// Mechanical energy the dyno delivered to the shaft (motoring).
-    pub dyno_motoring_kwh: f64,
-    /// The dyno drive's efficiency assumed (`[unit.dyno] drive_efficiency`).
-    pub dyno_drive_efficiency: f64,
-    /// Drawn from the supply: `pu_drawn + dyno_motoring/η_d`.
-    pub drawn_from_supply_kwh: f64,
-    /// Returned to the supply: `pu_returned + η_d·dyno_absorbed`.
-    pub returned_to_supply_kwh: f64,
-    /// What the supply really provided, drawn − returned: the stand's losses (power unit,
-    /// dyno drive, friction; the shaft ends at rest), dissipated as heat.
-    pub dissipated_kwh: f64,
-}
-
-impl MutualLoad {
-    fn new(pu_drawn: f64, pu_returned: f64, absorbed: f64, motoring: f64, eta: f64) -> Self {
-        let drawn = pu_drawn + motoring / eta;
-        let returned = pu_returned + eta * absorbed;
-        MutualLoad {
-            pu_drawn_kwh: pu_drawn,
-            pu_returned_kwh: pu_returned,
-            dyno_absorbed_kwh: absorbed,
-            dyno_motoring_kwh: motoring,
-            dyno_drive_efficiency: eta,
-            drawn_from_supply_kwh: drawn,
-            returned_to_supply_kwh: returned,
-            dissipated_kwh: drawn - returned,
+/// Builds the summary from the plant's report (missing report = fault).
+pub fn assemble(
+    rig: &Rig,
+    mode: Mode,
+    plant_report: &Path,
+    processes: Vec<ProcessRecord>,
+    mcap: &Path,
+    wall_time_s: f64,
+) -> Summary {
+    let mut s = Summary {
+        rig: rig.name.clone(),
+        mode: mode.name().to_string(),
+        ticks: 0,
+        sim_time_s: 0.0,
+        wall_time_s,
+        outcome: "fault".to_string(),
+        faults: Vec::new(),
+        speed_error_kmh: SpeedError::default(),
+        deadline_misses: 0,
+        late_feedback: 0,
+        processes,
+        units: Vec::new(),
+        mcap: mcap.display().to_string(),
+        end_reason: String::new(),
+        config: rig.source.label.clone(),
+        config_hash: format!("{:016x}", rig.source.hash),
+        final_speed_kmh: 0.0,
+        distance_m: 0.0,
+        realtime_factor: 0.0,
+        timing: Timing::default(),
+        first_fault: None,
+        reactions: Vec::new(),
+        transitions: Vec::new(),
+        limits: Vec::new(),
+        logger: None,
+        energy: None,
+        mutual_load: None,
+    };
+    match PlantReport::read(plant_report) {
+        Ok(r) => take_plant_report(&mut s, r, rig),
+        Err(_) => {
+            s.faults
+                .push("the plant left no report (it crashed or was killed)".to_string());
+            s.end_reason = "plant failed".to_string();
         }
     }
+    s
 }
 
-/// One child process of the run.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct ProcessRecord {
-    /// `plant`, `dyno`, `logger` or `bridge`.
-    pub role: String,
-    /// Unit id for a dyno, else null.
-    pub unit: Option<String>,
-    /// OS process id.
-    pub pid: u32,
-    /// Exit code (128 + signal when killed by one).
-    pub exit_code: i32,
-    /// User + system CPU time the process used over the run, s.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cpu_s: Option<f64>,
-}
-
-/// The whole summary.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct Summary {
-    pub rig: String,
-    pub mode: String,
-    pub ticks: u64,
-    pub sim_time_s: f64,
-    /// Wall time of the whole run, launcher start to end, s.
-    pub wall_time_s: f64,
-    pub outcome: String,
-    pub faults: Vec<String>,
-    pub speed_error_kmh: SpeedError,
-    pub deadline_misses: u64,
-    pub late_feedback: u64,
-    pub processes: Vec<ProcessRecord>,
-    pub units: Vec<UnitSummary>,
-    /// Path of the recording.
-    pub mcap: String,
-    /// Why the run ended.
-    pub end_reason: String,
-    /// Config as given and its hash.
-    pub config: String,
-    pub config_hash: String,
-    /// Final speed, km/h, and distance, m.
-    pub final_speed_kmh: f64,
-    pub distance_m: f64,
-    /// Simulated seconds per wall second of the plant loop.
-    pub realtime_factor: f64,
-    /// Loop timing: wake lateness, round trip, compute time percentiles (µs), misses, policy,
-    /// real-time grant, hot-path allocations; plus each unit's late answers.
-    pub timing: Timing,
-    /// The first fault: what caused it, when (tick and simulated time), and the reaction it
-    /// got; null when the run had none.
-    pub first_fault: Option<ReactionRecord>,
-    /// Every reaction the plant took (controlled stop, torque-off), in order.
-    pub reactions: Vec<ReactionRecord>,
-    /// Every state the rig went through, with the reason.
-    pub transitions: Vec<TransitionRecord>,
-    /// Each configured `[[limit]]`: warnings and whether it tripped.
-    pub limits: Vec<LimitReport>,
-    /// What the run's logger recorded and lost (absent with `--no-log`, or when the logger
-    /// died before it could say).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub logger: Option<LoggerSummary>,
-    /// Where the energy went (rigs with `[energy]` equipment only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub energy: Option<EnergyReport>,
-    /// The stands' supply in the mutual-load scheme, summed over the simulated stands (absent
-    /// without one).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mutual_load: Option<RigMutualLoad>,
-}
-
-/// The laboratory supply of all stands of the run (their [`MutualLoad`]s summed), kWh.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct RigMutualLoad {
-    /// Stands accounted for.
-    pub stands: usize,
-    /// Drawn from the supply by power units and motoring dynos.
-    pub drawn_from_supply_kwh: f64,
-    /// Returned to it by regenerating power units and absorbing dynos.
-    pub returned_to_supply_kwh: f64,
-    /// Dissipated: what the supply really provided.
-    pub dissipated_kwh: f64,
-}
-
-/// The run's recording, as its logger accounted for it.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct LoggerSummary {
-    /// Messages written, per topic.
-    pub written: std::collections::BTreeMap<String, u64>,
-    /// Samples lost, per topic (ticks missing between the samples received).
-    pub dropped: std::collections::BTreeMap<String, u64>,
-    /// Sum of `dropped`.
-    pub samples_lost: u64,
-    /// Size of the recording, bytes.
-    pub mcap_bytes: u64,
-}
-
-/// The `timing` section.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct Timing {
-    #[serde(flatten)]
-    pub plant: TimingReport,
-    /// Late answers per unit id.
-    pub late_per_unit: std::collections::BTreeMap<String, u64>,
-    /// Heap allocations on each unit's hard-timed path, per unit id.
-    pub unit_hot_path_allocations: std::collections::BTreeMap<String, u64>,
-    /// iceoryx2 loans on each unit's hard-timed path, per unit id.
-    pub unit_ipc_loans: std::collections::BTreeMap<String, u64>,
-    /// Of each unit's hot-path allocations, those inside iceoryx2's send and notify, per unit id.
-    pub unit_ipc_allocations: std::collections::BTreeMap<String, u64>,
-    /// Real-time grant per unit id.
-    pub unit_realtime: std::collections::BTreeMap<String, String>,
-    /// CPU time the hypervisor took from this machine during the run, ms (`/proc/stat` steal,
-    /// all CPUs; 0 on bare metal, null where unknown): time in which no process ran, whatever
-    /// its priority, and so a cause of missed periods no setting can remove.
-    pub cpu_stolen_ms: Option<u64>,
-}
-
-impl Summary {
-    /// Builds the summary from the plant's report (missing report = fault).
-    pub fn assemble(
-        rig: &Rig,
-        mode: Mode,
-        plant_report: &Path,
-        processes: Vec<ProcessRecord>,
-        mcap: &Path,
-        wall_time_s: f64,
-    ) -> Summary {
-        let report: Option<PlantReport> = std::fs::read_to_string(plant_report)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok());
-        let mut s = Summary {
-            rig: rig.name.clone(),
-            mode: mode.name().to_string(),
-            ticks: 0,
-            sim_time_s: 0.0,
-            wall_time_s,
-            outcome: "fault".to_string(),
-            faults: Vec::new(),
-            speed_error_kmh: SpeedError::default(),
-            deadline_misses: 0,
-            late_feedback: 0,
-            processes,
-            units: Vec::new(),
-            mcap: mcap.display().to_string(),
-            end_reason: String::new(),
-            config: rig.source.label.clone(),
-            config_hash: format!("{:016x}", rig.source.hash),
-            final_speed_kmh: 0.0,
-            distance_m: 0.0,
-            realtime_factor: 0.0,
-            timing: Timing::default(),
-            first_fault: None,
-            reactions: Vec::new(),
-            transitions: Vec::new(),
-            limits: Vec::new(),
-            logger: None,
-            energy: None,
+/// The plant's figures into the summary; each unit gets its host when it ran on another.
+fn take_plant_report(s: &mut Summary, r: PlantReport, rig: &Rig) {
+    s.ticks = r.ticks;
+    s.sim_time_s = r.sim_time_s;
+    s.outcome = r.outcome;
+    s.faults = r.faults;
+    s.speed_error_kmh = r.speed_error_kmh;
+    s.deadline_misses = r.deadline_misses;
+    s.late_feedback = r.late_feedback;
+    s.timing.plant = r.timing;
+    s.timing.late_per_unit = r
+        .units
+        .iter()
+        .map(|u| (u.id.clone(), u.late_feedback))
+        .collect();
+    s.units = r
+        .units
+        .into_iter()
+        .map(|energy| UnitSummary {
+            host: rig
+                .unit(&energy.id)
+                .map(|(_, u)| u)
+                .filter(|u| rig.is_remote(u))
+                .and_then(|u| u.host.clone()),
+            energy,
+            can: None,
+            dyno_energy_absorbed_kwh: None,
+            dyno_energy_motoring_kwh: None,
             mutual_load: None,
+        })
+        .collect();
+    s.end_reason = r.end_reason;
+    s.first_fault = r.first_fault;
+    s.reactions = r.reactions;
+    s.transitions = r.transitions;
+    s.limits = r.limits;
+    s.energy = r.energy;
+    s.final_speed_kmh = r.final_speed_kmh;
+    s.distance_m = r.distance_m;
+    s.realtime_factor = if r.wall_time_s > 0.0 {
+        r.sim_time_s / r.wall_time_s
+    } else {
+        0.0
+    };
+}
+
+/// Adds each unit's own report (`dyno-<id>.json` in `dir`: hot-path allocations, real-time
+/// grant, CAN counters, energy books) and the stands' mutual-load accounts (per unit, with the
+/// dyno drive efficiency `rig` resolved for it, and the rig's total in `mutual_load`).
+pub fn add_unit_reports(s: &mut Summary, dir: &Path, rig: &Rig) {
+    for unit in &mut s.units {
+        let id = unit.energy.id.clone();
+        let Ok(d) = DynoReport::read(&dir.join(DynoReport::file_name(&id))) else {
+            continue;
         };
-        match report {
-            Some(r) => {
-                s.ticks = r.ticks;
-                s.sim_time_s = r.sim_time_s;
-                s.outcome = r.outcome;
-                s.faults = r.faults;
-                s.speed_error_kmh = r.speed_error_kmh;
-                s.deadline_misses = r.deadline_misses;
-                s.late_feedback = r.late_feedback;
-                s.timing.plant = r.timing;
-                s.timing.late_per_unit = r
-                    .units
-                    .iter()
-                    .map(|u| (u.id.clone(), u.late_feedback))
-                    .collect();
-                s.units = r
-                    .units
-                    .into_iter()
-                    .map(|energy| UnitSummary {
-                        host: rig
-                            .unit(&energy.id)
-                            .map(|(_, u)| u)
-                            .filter(|u| rig.is_remote(u))
-                            .and_then(|u| u.host.clone()),
-                        energy,
-                        can: None,
-                        dyno_energy_absorbed_kwh: None,
-                        dyno_energy_motoring_kwh: None,
-                        mutual_load: None,
-                    })
-                    .collect();
-                s.end_reason = r.end_reason;
-                s.first_fault = r.first_fault;
-                s.reactions = r.reactions;
-                s.transitions = r.transitions;
-                s.limits = r.limits;
-                s.energy = r.energy;
-                s.final_speed_kmh = r.final_speed_kmh;
-                s.distance_m = r.distance_m;
-                s.realtime_factor = if r.wall_time_s > 0.0 {
-                    r.sim_time_s / r.wall_time_s
-                } else {
-                    0.0
-                };
-            }
-            None => {
-                s.faults
-                    .push("the plant left no report (it crashed or was killed)".to_string());
-                s.end_reason = "plant failed".to_string();
-            }
+        let t = &mut s.timing;
+        t.unit_hot_path_allocations
+            .insert(id.clone(), d.hot_path_allocations);
+        t.unit_ipc_allocations.insert(id.clone(), d.ipc_allocations);
+        t.unit_ipc_loans.insert(id.clone(), d.ipc_loans);
+        t.unit_realtime.insert(id.clone(), d.realtime);
+        unit.can = d.can;
+        unit.dyno_energy_absorbed_kwh = d.dyno_energy_absorbed_kwh;
+        unit.dyno_energy_motoring_kwh = d.dyno_energy_motoring_kwh;
+        if let (Some(drawn), Some(returned), Some(absorbed), Some(motoring), Some((_, config))) = (
+            d.pu_electrical_drawn_kwh,
+            d.pu_electrical_returned_kwh,
+            d.dyno_energy_absorbed_kwh,
+            d.dyno_energy_motoring_kwh,
+            rig.unit(&id),
+        ) {
+            let eta = config.dyno_drive_efficiency;
+            unit.mutual_load = Some(MutualLoad::new(drawn, returned, absorbed, motoring, eta));
         }
-        s
     }
+    s.mutual_load = RigMutualLoad::of(s.units.iter().filter_map(|u| u.mutual_load.as_ref()));
+}
 
-    /// Adds each unit's own report (`dyno-<id>.json`: hot-path allocations, real-time grant,
-    /// CAN counters, energy books) and the stands' mutual-load accounts (per unit, and the
-    /// rig's total in `mutual_load`).
-    pub fn add_unit_reports(&mut self, dir: &Path, rig: &Rig) {
-        for unit in &mut self.units {
-            let u = &unit.energy;
-            let path = dir.join(format!("dyno-{}.json", u.id));
-            let Some(v) = std::fs::read_to_string(&path)
-                .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            else {
-                continue;
-            };
-            if let Some(n) = v["hot_path_allocations"].as_u64() {
-                self.timing
-                    .unit_hot_path_allocations
-                    .insert(u.id.clone(), n);
-            }
-            if let Some(n) = v["ipc_allocations"].as_u64() {
-                self.timing.unit_ipc_allocations.insert(u.id.clone(), n);
-            }
-            if let Some(n) = v["ipc_loans"].as_u64() {
-                self.timing.unit_ipc_loans.insert(u.id.clone(), n);
-            }
-            if let Some(r) = v["realtime"].as_str() {
-                self.timing
-                    .unit_realtime
-                    .insert(u.id.clone(), r.to_string());
-            }
-            if let Some(can) = v.get("can").filter(|c| c.is_object()) {
-                unit.can = Some(can.clone());
-            }
-            unit.dyno_energy_absorbed_kwh = v["dyno_energy_absorbed_kwh"].as_f64();
-            unit.dyno_energy_motoring_kwh = v["dyno_energy_motoring_kwh"].as_f64();
-            let eta = rig
-                .unit(&u.id)
-                .map_or(0.95, |(_, r)| r.dyno_drive_efficiency);
-            if let (Some(drawn), Some(returned), Some(absorbed), Some(motoring)) = (
-                v["pu_electrical_drawn_kwh"].as_f64(),
-                v["pu_electrical_returned_kwh"].as_f64(),
-                unit.dyno_energy_absorbed_kwh,
-                unit.dyno_energy_motoring_kwh,
-            ) {
-                unit.mutual_load = Some(MutualLoad::new(drawn, returned, absorbed, motoring, eta));
-            }
-        }
-        let stands: Vec<&MutualLoad> = self
-            .units
-            .iter()
-            .filter_map(|u| u.mutual_load.as_ref())
-            .collect();
-        if !stands.is_empty() {
-            let sum = |f: fn(&MutualLoad) -> f64| stands.iter().map(|m| f(m)).sum::<f64>();
-            self.mutual_load = Some(RigMutualLoad {
-                stands: stands.len(),
-                drawn_from_supply_kwh: sum(|m| m.drawn_from_supply_kwh),
-                returned_to_supply_kwh: sum(|m| m.returned_to_supply_kwh),
-                dissipated_kwh: sum(|m| m.dissipated_kwh),
-            });
-        }
-    }
-
-    /// Adds the logger's account (`logger.json` in `dir`, written by `hilrig log --result`).
-    pub fn add_logger_report(&mut self, dir: &Path, mcap: &Path) {
-        let Some(v) = std::fs::read_to_string(dir.join("logger.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        else {
-            return;
-        };
-        let counts = |key: &str| -> std::collections::BTreeMap<String, u64> {
-            v[key]
-                .as_object()
-                .map(|m| {
-                    m.iter()
-                        .filter_map(|(k, n)| Some((k.clone(), n.as_u64()?)))
-                        .collect()
-                })
-                .unwrap_or_default()
-        };
-        let dropped = counts("dropped");
-        self.logger = Some(LoggerSummary {
-            written: counts("written"),
-            samples_lost: dropped.values().sum(),
-            dropped,
-            mcap_bytes: std::fs::metadata(mcap).map_or(0, |m| m.len()),
-        });
-    }
-
-    /// Records a fault and makes the outcome `fault`.
-    pub fn add_fault(&mut self, fault: String) {
-        self.outcome = "fault".to_string();
-        if self.first_fault.is_none() {
-            self.first_fault = Some(ReactionRecord {
-                reaction: "none".to_string(),
-                tick: self.ticks,
-                time_s: self.sim_time_s,
-                reason: fault.clone(),
-            });
-        }
-        self.faults.push(fault);
-    }
-
-    /// Writes pretty JSON.
-    pub fn write(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self)?;
-        std::fs::write(path, text + "\n")
-            .with_context(|| format!("cannot write '{}'", path.display()))
-    }
-
-    /// A few lines for people.
-    pub fn human(&self) -> String {
-        let mut out = format!(
-            "rig {} ({}): {} — {}\n  {} ticks, {:.1} s simulated in {:.1} s wall, {:.2} km travelled, final speed {:.1} km/h\n  speed error vs cycle: mean {:.2} km/h, rms {:.2} km/h, max {:.2} km/h\n  deadline misses {}, late unit answers {}\n",
-            self.rig,
-            self.mode,
-            self.outcome,
-            self.end_reason,
-            self.ticks,
-            self.sim_time_s,
-            self.wall_time_s,
-            self.distance_m / 1000.0,
-            // Rounded to the printed precision first, so −0.03 km/h prints as 0.0, not −0.0.
-            (self.final_speed_kmh * 10.0).round() / 10.0 + 0.0,
-            self.speed_error_kmh.mean_abs,
-            self.speed_error_kmh.rms,
-            self.speed_error_kmh.max_abs,
-            self.deadline_misses,
-            self.late_feedback,
-        );
-        if let Some(ms) = self.timing.cpu_stolen_ms.filter(|&ms| ms > 0)
-            && self.mode == "realtime"
-        {
-            out.push_str(&format!(
-                "  the hypervisor took {ms} ms of CPU from this machine during the run\n"
-            ));
-        }
-        for u in self.units.iter().map(|u| &u.energy) {
-            out.push_str(&format!(
-                "  unit {:<8} axle {:<8} +{:.3} kWh / {:.3} kWh{}\n",
-                u.id,
-                u.axle,
-                u.energy_kwh_positive,
-                u.energy_kwh_negative,
-                if u.backend == "virtual" {
-                    " (virtual)"
-                } else {
-                    ""
-                }
-            ));
-        }
-        if let Some(e) = &self.energy {
-            out.push_str(&format!(
-                "  energy: fuel {:.3} kWh ({:.2} kg), delivered {:.3} kWh, recuperated {:.3} kWh, \
-                 stored {:.3} kWh, dissipated {:.3} kWh; balance {:+.4} % of delivered ({})\n  \
-                 DC link {:.0}..{:.0} V (limits {:.0}..{:.0} V), units limited on {} ticks\n",
-                e.fuel_kwh,
-                e.fuel_kg,
-                e.delivered_kwh,
-                e.recuperated_kwh,
-                e.stored_kwh,
-                e.dissipated_kwh,
-                100.0 * e.relative_residual,
-                if e.balance_closes {
-                    "closes"
-                } else {
-                    "DOES NOT CLOSE"
-                },
-                e.dc_link_min_voltage_v,
-                e.dc_link_max_voltage_v,
-                e.dc_link_limits_v[0],
-                e.dc_link_limits_v[2],
-                e.limited_ticks,
-            ));
-        }
-        for p in &self.processes {
-            let cpu = p.cpu_s.map_or(String::new(), |s| format!(", cpu {s:.2} s"));
-            out.push_str(&format!(
-                "  {:<6} {:<8} pid {:<7} exit {}{cpu}\n",
-                p.role,
-                p.unit.as_deref().unwrap_or(""),
-                p.pid,
-                p.exit_code
-            ));
-        }
-        for f in &self.faults {
-            out.push_str(&format!("  FAULT: {f}\n"));
-        }
-        for r in &self.reactions {
-            out.push_str(&format!(
-                "  reaction: {} at t = {:.3} s (tick {}): {}\n",
-                r.reaction, r.time_s, r.tick, r.reason
-            ));
-        }
-        match &self.logger {
-            Some(l) => out.push_str(&format!(
-                "  recording: {} ({} messages, {:.1} MB, {} samples lost)\n",
-                self.mcap,
-                l.written.values().sum::<u64>(),
-                l.mcap_bytes as f64 / 1e6,
-                l.samples_lost
-            )),
-            None => out.push_str(&format!("  recording: {}\n", self.mcap)),
-        }
-        out
-    }
+/// Adds the logger's account (`logger.json` in `dir`, written by `hilrig log --result`) and the
+/// size of its recording `mcap`.
+pub fn add_logger_report(s: &mut Summary, dir: &Path, mcap: &Path) {
+    let Ok(l) = LoggerReport::read(&dir.join(LoggerReport::FILE_NAME)) else {
+        return;
+    };
+    s.logger = Some(LoggerSummary {
+        samples_lost: l.dropped.values().sum(),
+        written: l.written,
+        dropped: l.dropped,
+        mcap_bytes: std::fs::metadata(mcap).map_or(0, |m| m.len()),
+    });
 }

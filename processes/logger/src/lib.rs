@@ -36,6 +36,7 @@ use hilrig_ipc_schema::{
     PlantTiming, RigDescription, RigEvent, RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER,
     WAKE_EVENT_LOGGER,
 };
+use hilrig_results::LoggerReport;
 use hilrig_runtime::{clock, shutdown};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -63,10 +64,10 @@ pub struct LoggerOptions {
     pub live: Option<LiveOptions>,
 }
 
-/// What a logger run recorded.
+/// How a logger run ended: what it recorded and lost per topic, and what its live view did.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct LoggerReport {
-    /// Messages written per topic.
+pub struct LoggerOutcome {
+    /// Messages written per topic, in the recording's topic order.
     pub written: Vec<(String, u64)>,
     /// Samples lost per topic (ticks missing between received samples).
     pub dropped: Vec<(String, u64)>,
@@ -76,21 +77,16 @@ pub struct LoggerReport {
     pub live: Option<LiveReport>,
 }
 
-impl LoggerReport {
-    /// The report as `hilrig log --result` writes it: `written` and `dropped` per topic (JSON
-    /// objects, topic → count), `end_reason`.
-    pub fn to_json(&self) -> serde_json::Value {
-        let per_topic = |counts: &[(String, u64)]| -> serde_json::Map<String, serde_json::Value> {
-            counts
-                .iter()
-                .map(|(topic, n)| (topic.clone(), (*n).into()))
-                .collect()
-        };
-        serde_json::json!({
-            "written": per_topic(&self.written),
-            "dropped": per_topic(&self.dropped),
-            "end_reason": self.end_reason,
-        })
+impl LoggerOutcome {
+    /// The report as `hilrig log --result` writes it (`logger.json`): `written` and `dropped`
+    /// per topic, `end_reason`.
+    pub fn to_json(&self) -> LoggerReport {
+        let per_topic = |counts: &[(String, u64)]| counts.iter().cloned().collect();
+        LoggerReport {
+            dropped: per_topic(&self.dropped),
+            end_reason: self.end_reason.clone(),
+            written: per_topic(&self.written),
+        }
     }
 }
 
@@ -132,7 +128,7 @@ impl GapCounter {
 ///
 /// With a live view, its address is bound first, before any shared memory or file is touched:
 /// an address that cannot be bound returns a [`LiveBindError`] with nothing started.
-pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
+pub fn run(options: &LoggerOptions) -> Result<LoggerOutcome> {
     let live_server = match &options.live {
         Some(live) => {
             let server = live::LiveServer::start(live, &options.rig)?;
@@ -448,7 +444,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
     let written = writer
         .join()
         .map_err(|_| anyhow!("the MCAP writer thread panicked"))??;
-    Ok(LoggerReport {
+    Ok(LoggerOutcome {
         written,
         dropped,
         end_reason,

@@ -27,12 +27,7 @@ mod timing;
 pub mod virtual_units;
 
 pub use control::{ControlAnswer, ControlCommand, ControlError, request};
-pub use report::{
-    ENERGY_BALANCE_TOLERANCE, EnergyReport, LimitReport, PlantReport, Rejected, SpeedError,
-    UnitElectrical, UnitEnergy,
-};
-pub use state_machine::{ReactionRecord, TransitionRecord};
-pub use timing::{OverrunPolicy, TimingOptions, TimingReport};
+pub use timing::{OverrunPolicy, TimingOptions};
 
 use crate::core::{PlantCore, apply_answer, unit_electrical_power_w};
 use crate::virtual_units::VirtualUnits;
@@ -44,12 +39,14 @@ use hilrig_ipc_schema::{
     event_kind, reaction, unit_status,
 };
 use hilrig_model::AxleInput;
+use hilrig_results::{LimitReport, PlantReport, ReactionRecord, Rejected, SpeedError, UnitEnergy};
 use hilrig_runtime::handoff::{NoPolling, YieldPoll};
 use hilrig_runtime::realtime::{self, RealtimeRequest};
 use hilrig_runtime::{alloc, clock, shutdown};
 use ports::{AwaitTimeout, Handoff, Ports};
+use report::{energy_report, new_report};
 use state_machine::{Cause, Publish, Record, StateMachine};
-use supervise::{LimitOutcome, LimitWatch, Reason, channel_value, check_answer};
+use supervise::{CountRejection, LimitOutcome, LimitWatch, Reason, channel_value, check_answer};
 use timing::{LoopTiming, Notice, Reporter};
 
 /// How the plant is started (from the CLI).
@@ -118,7 +115,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     let mut ports = Ports::open(&node, rig, mode)?;
     shutdown::install();
 
-    let mut report = PlantReport::new(rig, mode);
+    let mut report = new_report(rig, mode);
     let mut sm = StateMachine::new(rig);
     apply(
         &mut ports,
@@ -759,7 +756,7 @@ pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
         .collect();
     report.energy = core
         .energy()
-        .map(|system| EnergyReport::new(rig, system, core.energy_limited_ticks()));
+        .map(|system| energy_report(rig, system, core.energy_limited_ticks()));
     // Publishes what is still queued for loggers and keeps every port a moment, so units and
     // loggers read the terminal command and state before they disappear.
     ports.finish();

@@ -23,7 +23,7 @@ use crate::core::StopRamp;
 use crate::supervise::{Reason, reaction_wire};
 use hilrig_config::{Reaction, Rig};
 use hilrig_ipc_schema::{FixedStr, RigEvent, RigState, event_kind, reaction};
-use serde::{Deserialize, Serialize};
+use hilrig_results::{ReactionRecord, TransitionRecord};
 
 /// One thing that happened, as kept in the loop (fixed size).
 #[derive(Clone, Copy, Debug, Default)]
@@ -63,32 +63,6 @@ impl<const N: usize> Book<N> {
     pub(crate) fn iter(&self) -> impl Iterator<Item = &Record> {
         self.items[..self.len].iter()
     }
-}
-
-/// A transition in `summary.json` (`transitions`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct TransitionRecord {
-    /// State entered: `idle`, `armed`, `running`, `stopping`, `stopped` or `fault`.
-    pub state: String,
-    /// Tick at which it was entered.
-    pub tick: u64,
-    /// Simulated time, s.
-    pub time_s: f64,
-    /// Why.
-    pub reason: String,
-}
-
-/// A reaction in `summary.json` (`reactions`), and the first fault (`first_fault`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct ReactionRecord {
-    /// `controlled_stop` or `torque_off`.
-    pub reaction: String,
-    /// Tick at which it was taken.
-    pub tick: u64,
-    /// Simulated time, s.
-    pub time_s: f64,
-    /// What caused it.
-    pub reason: String,
 }
 
 impl Record {

@@ -16,6 +16,7 @@ use core::fmt::Write;
 use hilrig_config::{AxleChannel, Channel, Limit, Reaction, Unit, UnitChannel, VehicleChannel};
 use hilrig_ipc_schema::{AxleFeedback, FixedStr, REASON_LEN, reaction};
 use hilrig_model::VehicleState;
+use hilrig_results::Rejected;
 
 /// A reason for people, formatted without allocation.
 pub(crate) type Reason = FixedStr<REASON_LEN>;
@@ -35,9 +36,14 @@ pub(crate) enum Rejection {
     EchoFromFuture { echo: u64, newest: u64 },
 }
 
-impl crate::Rejected {
+/// Counting rejections into the report's per-kind tally ([`Rejected`]).
+pub(crate) trait CountRejection {
     /// Counts one rejection under its kind.
-    pub(crate) fn count(&mut self, r: &Rejection) {
+    fn count(&mut self, r: &Rejection);
+}
+
+impl CountRejection for Rejected {
+    fn count(&mut self, r: &Rejection) {
         match r {
             Rejection::NonFinite { .. } => self.non_finite += 1,
             Rejection::TorqueBeyondLimit { .. } | Rejection::SpeedBeyondLimit { .. } => {

@@ -12,9 +12,9 @@
 //! never touches the terminal.
 
 use crossbeam::queue::ArrayQueue;
+use hilrig_results::TimingReport;
 use hilrig_runtime::clock;
-use hilrig_runtime::histogram::{LatencyHistogram, Percentiles};
-use serde::{Deserialize, Serialize};
+use hilrig_runtime::histogram::LatencyHistogram;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -57,43 +57,6 @@ impl Default for TimingOptions {
             spin_ns: 0,
         }
     }
-}
-
-/// The `timing` section of the plant report.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct TimingReport {
-    /// Realtime: how late the loop woke after each deadline, µs.
-    pub wake_lateness_us: Percentiles,
-    /// Command published → all units' answers (lockstep: seen by the plant; realtime: the
-    /// units' answer time stamps, same clock), µs.
-    pub loop_round_trip_us: Percentiles,
-    /// Wake → end of publishing, µs.
-    pub compute_us: Percentiles,
-    /// Periods missed, from the clock.
-    pub deadline_misses: u64,
-    /// Policy in force.
-    pub policy: String,
-    /// What real-time scheduling was granted.
-    pub realtime: String,
-    /// Heap allocations in the loop after start-up, counted by the global allocator.
-    pub hot_path_allocations: u64,
-    /// iceoryx2 samples loaned (published) in the loop: 0, the hard-timed data goes through
-    /// blackboards (a publisher in iceoryx2 0.10 allocates for every loan).
-    pub ipc_loans: u64,
-    /// Of `hot_path_allocations`, those made inside iceoryx2 calls (the tick event's notify may
-    /// allocate when its listeners change). The rest — which must be 0 — are ours.
-    pub ipc_allocations: u64,
-    /// Items for loggers (states, commands, answers, timing) the fan-out queue had no room for
-    /// (realtime only; lockstep waits instead). Loggers count the same gaps per topic.
-    pub logger_items_dropped: u64,
-    /// Lockstep: what the plant's wait for the units' answers does (polls, yielding the CPU,
-    /// for up to `[timing] lockstep_yield_us`, then sleeps on its event); empty in realtime.
-    pub lockstep_handoff: String,
-    /// Lockstep waits that ended without sleeping: the answers were there, or came while the
-    /// plant polled.
-    pub lockstep_waits_awake: u64,
-    /// Lockstep waits that slept on the wake event at least once.
-    pub lockstep_waits_slept: u64,
 }
 
 /// What the reporter thread is told (fixed size, `Copy`).

@@ -1,19 +1,8 @@
 //! Latency histograms that record without allocating (hdrhistogram, fixed bounds).
 
 use hdrhistogram::Histogram;
-use serde::{Deserialize, Serialize};
-
-/// Percentiles of a latency distribution, µs.
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct Percentiles {
-    /// Samples recorded.
-    pub count: u64,
-    pub p50: f64,
-    pub p99: f64,
-    #[serde(rename = "p99_9")]
-    pub p999: f64,
-    pub max: f64,
-}
+/// The result files' form of a distribution (`hilrig-results`), which a histogram reports.
+pub use hilrig_results::Percentiles;
 
 /// Nanosecond latencies from 1 ns to 100 s at 3 significant digits; values outside are clamped.
 /// All memory is allocated in [`LatencyHistogram::new`]; [`LatencyHistogram::record_ns`] never

@@ -8,15 +8,15 @@
 //! Keeping each file's type here — imported by the process that writes it and by every reader —
 //! means a renamed or retyped field fails to compile instead of silently reading as missing, and
 //! the launcher need not link the processes whose files it reads. Outside readers of
-//! `summary.json` can depend on this crate alone: it needs nothing but serde.
+//! `summary.json` can depend on this crate alone: it needs nothing but serde and serde_json.
 //!
-//! | file              | type            | written by            | read by                   |
-//! |-------------------|-----------------|-----------------------|---------------------------|
-//! | `plant.json`      | [`PlantReport`] | the plant             | the launcher              |
-//! | `dyno-<id>.json`  | [`DynoReport`]  | each unit's dyno      | the launcher              |
-//! | `logger.json`     | [`LoggerReport`]| the logger            | the launcher              |
-//! | `bridge.json`     | [`BridgeReport`]| the plant host's bridge | people                  |
-//! | `summary.json`    | [`Summary`]     | the launcher          | CI, tests, outside tools  |
+//! | file             | type             | written by              | read by                  |
+//! |------------------|------------------|-------------------------|--------------------------|
+//! | `plant.json`     | [`PlantReport`]  | the plant               | the launcher             |
+//! | `dyno-<id>.json` | [`DynoReport`]   | each unit's dyno        | the launcher             |
+//! | `logger.json`    | [`LoggerReport`] | the logger              | the launcher             |
+//! | `bridge.json`    | [`BridgeReport`] | the plant host's bridge | people                   |
+//! | `summary.json`   | [`Summary`]      | the launcher            | CI, tests, outside tools |
 //!
 //! Every file is pretty-printed JSON with a final newline ([`ResultFile::to_json_text`]). Key
 //! names, nesting and value formats are the contract: fields may be added, never removed or

@@ -8,12 +8,12 @@
 //! computation and to the recording, with the tick that used it — replay feeds exactly these
 //! back.
 
-use crate::report::Rejected;
-use crate::supervise::{Reason, check_answer};
+use crate::supervise::{CountRejection, Reason, check_answer};
 use crate::tick_loop::PlantLoop;
 use core::fmt::Write;
 use hilrig_config::{InvalidFeedback, Mode, Reaction};
 use hilrig_ipc_schema::{AxleFeedback, event_kind, unit_status};
+use hilrig_results::Rejected;
 
 /// Per-unit bookkeeping of the loop (fixed size, no allocation).
 #[derive(Clone, Copy, Debug, Default)]

@@ -1,14 +1,14 @@
 //! The end of a run: lockstep's last answers, the terminal state to every unit and logger, and
 //! the one place that completes the plant's report.
 
-use crate::ReactionRecord;
-use crate::report::{EnergyReport, LimitReport, PlantReport, SpeedError, UnitEnergy};
+use crate::report::energy_report;
 use crate::start::apply;
 use crate::state_machine::{Record, StateMachine};
 use crate::tick_loop::PlantLoop;
 use hilrig_config::{Backend, Mode};
 use hilrig_ipc_schema::RigState;
 use hilrig_plant_core::ErrorAcc;
+use hilrig_results::{LimitReport, PlantReport, ReactionRecord, SpeedError, UnitEnergy};
 use std::time::Instant;
 
 /// How a run ended, as the report tells it.
@@ -202,7 +202,7 @@ impl PlantLoop<'_> {
         report.energy = self
             .core
             .energy()
-            .map(|system| EnergyReport::new(rig, system, self.core.energy_limited_ticks()));
+            .map(|system| energy_report(rig, system, self.core.energy_limited_ticks()));
     }
 }
 

@@ -41,15 +41,11 @@ mod tick_loop;
 mod timing;
 
 pub use control::{ControlAnswer, ControlCommand, ControlError, request};
-pub use report::{
-    ENERGY_BALANCE_TOLERANCE, EnergyReport, LimitReport, PlantReport, Rejected, SpeedError,
-    UnitElectrical, UnitEnergy,
-};
-pub use state_machine::{ReactionRecord, TransitionRecord};
-pub use timing::{OverrunPolicy, TimingOptions, TimingReport};
+pub use timing::{OverrunPolicy, TimingOptions};
 
 use anyhow::Result;
 use hilrig_config::{Mode, Rig};
+use hilrig_results::PlantReport;
 use hilrig_runtime::realtime::RealtimeRequest;
 use start::Start;
 use tick_loop::PlantLoop;

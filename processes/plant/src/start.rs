@@ -3,12 +3,13 @@
 
 use crate::finish::{Ending, complete_report};
 use crate::ports::Ports;
-use crate::report::PlantReport;
+use crate::report::new_report;
 use crate::state_machine::{Publish, StateMachine};
-use crate::{PlantOptions, ReactionRecord};
+use crate::PlantOptions;
 use anyhow::Result;
 use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{Ipc, RigState};
+use hilrig_results::{PlantReport, ReactionRecord};
 use hilrig_runtime::shutdown;
 use iceoryx2::node::Node;
 use std::time::Instant;
@@ -38,7 +39,7 @@ impl<'r> Start<'r> {
             mode,
             ports,
             sm: StateMachine::new(rig),
-            report: PlantReport::new(rig, mode),
+            report: new_report(rig, mode),
             wall_start,
             node,
         };

@@ -7,7 +7,6 @@
 
 use crate::answers::UnitTrack;
 use crate::ports::{AwaitTimeout, Handoff, Ports};
-use crate::report::PlantReport;
 use crate::start::{Start, apply};
 use crate::state_machine::{Cause, Record, StateMachine};
 use crate::supervise::{LimitOutcome, LimitWatch, Reason, channel_value};
@@ -20,6 +19,7 @@ use hilrig_ipc_schema::{
     Ipc, MAX_UNITS, PlantTiming, RigState, control_command, dyno_mode, event_kind, reaction,
 };
 use hilrig_plant_core::{PlantCore, TickContext, TickOutput, VirtualUnits};
+use hilrig_results::PlantReport;
 use hilrig_runtime::handoff::{NoPolling, YieldPoll};
 use hilrig_runtime::realtime::{self, RealtimeGrant};
 use hilrig_runtime::{alloc, clock, shutdown};

@@ -30,7 +30,8 @@
 use crate::error::IdentifyError;
 use crate::record::{AxleRecord, Record, interpolate};
 use hilrig_config::Rig;
-use hilrig_report::recording::{Recording, TOPIC_STATE, Table, command_topic, feedback_topic};
+use hilrig_ipc_schema::recording::{fields, meta, topic};
+use hilrig_report::recording::{Recording, Table};
 use std::path::Path;
 
 impl Record {
@@ -58,19 +59,21 @@ impl Record {
             signal,
             reason: reason.to_string(),
         };
-        let state = rec.table(TOPIC_STATE).ok_or_else(|| {
+        let (state_topic, f) = (topic::PLANT_STATE, fields::PLANT_STATE);
+        let state = rec.table(state_topic).ok_or_else(|| {
             missing(
-                TOPIC_STATE.to_string(),
-                "the recording has no vehicle state (no /plant/state topic)",
+                state_topic.to_string(),
+                &format!("the recording has no vehicle state (no {state_topic} topic)"),
             )
         })?;
-        let speed = state.numbers("speed_mps").ok_or_else(|| {
+        let speed_name = f.speed_mps.name;
+        let speed = state.numbers(speed_name).ok_or_else(|| {
             missing(
-                format!("{TOPIC_STATE} speed_mps"),
-                "the vehicle state has no numeric speed_mps field",
+                format!("{state_topic} {speed_name}"),
+                &format!("the vehicle state has no numeric {speed_name} field"),
             )
         })?;
-        let grade = state.numbers("grade");
+        let grade = state.numbers(f.grade.name);
         let times = state.times_s();
         let mut time_s = Vec::with_capacity(times.len());
         let mut speed_mps = Vec::with_capacity(times.len());
@@ -82,14 +85,14 @@ impl Record {
                 }
                 if t < prev {
                     return Err(missing(
-                        format!("{TOPIC_STATE} log time"),
+                        format!("{state_topic} log time"),
                         &format!("row {i}: log time {t} s goes back from {prev} s"),
                     ));
                 }
             }
             if !speed[i].is_finite() {
                 return Err(missing(
-                    format!("{TOPIC_STATE} speed_mps"),
+                    format!("{state_topic} {speed_name}"),
                     &format!("row {i} (t = {t} s) has no finite speed (null in the file)"),
                 ));
             }
@@ -99,17 +102,20 @@ impl Record {
         }
         let period_s = rec.period_s().ok_or_else(|| {
             missing(
-                "rate_hz".to_string(),
-                "the recording says neither its rate (metadata rate_hz) nor ticks to derive it",
+                meta::RATE_HZ.to_string(),
+                &format!(
+                    "the recording says neither its rate (metadata {}) nor ticks to derive it",
+                    meta::RATE_HZ
+                ),
             )
         })?;
         let mut axles = Vec::new();
         for axle in &rec.info.axles {
-            let topic = feedback_topic(&axle.id);
-            let Some(fb) = rec.table(&topic) else {
+            let feedback = topic::axle_feedback(&axle.id);
+            let Some(fb) = rec.table(&feedback) else {
                 continue; // undriven, or no feedback recorded
             };
-            let (mut speed_at, torque_at) = feedback_series(fb, period_s, &file, &topic)?;
+            let (mut speed_at, torque_at) = feedback_series(fb, period_s, &file, &feedback)?;
             if source == ShaftSpeedSource::PlantModel {
                 speed_at = command_series(rec, &axle.id, &file)?;
             }
@@ -155,18 +161,19 @@ type Series = Vec<(f64, f64)>;
 /// (time, commanded shaft speed) of axle `id`, sorted, one per time (the first: a terminal
 /// command repeats the last tick), non-finite values left out.
 fn command_series(rec: &Recording, id: &str, file: &str) -> Result<Series, IdentifyError> {
-    let topic = command_topic(id);
+    let command = topic::axle_command(id);
+    let setpoint = fields::AXLE_COMMAND.shaft_speed_setpoint_radps.name;
     let missing = |reason: &str| IdentifyError::Signal {
         file: file.to_string(),
-        signal: format!("{topic} shaft_speed_setpoint_radps"),
+        signal: format!("{command} {setpoint}"),
         reason: reason.to_string(),
     };
     let table = rec
-        .table(&topic)
+        .table(&command)
         .ok_or_else(|| missing("the recording has no command topic for this axle"))?;
     let w = table
-        .numbers("shaft_speed_setpoint_radps")
-        .ok_or_else(|| missing("the commands have no numeric shaft_speed_setpoint_radps"))?;
+        .numbers(setpoint)
+        .ok_or_else(|| missing(&format!("the commands have no numeric {setpoint}")))?;
     let mut points: Series = table
         .times_s()
         .into_iter()
@@ -186,15 +193,18 @@ fn feedback_series(
     file: &str,
     topic: &str,
 ) -> Result<(Series, Series), IdentifyError> {
+    let f = fields::AXLE_FEEDBACK;
+    let consumed_name = f.consumed_tick.name;
     let consumed = fb
-        .numbers("consumed_tick")
+        .numbers(consumed_name)
         .ok_or_else(|| IdentifyError::Signal {
             file: file.to_string(),
-            signal: format!("{topic} consumed_tick"),
-            reason: "the feedback has no consumed_tick: its samples cannot be placed in time"
-                .into(),
+            signal: format!("{topic} {consumed_name}"),
+            reason: format!(
+                "the feedback has no {consumed_name}: its samples cannot be placed in time"
+            ),
         })?;
-    let echo = fb.numbers("tick_echo");
+    let echo = fb.numbers(f.tick_echo.name);
     let mut speed_at = Vec::new();
     let mut torque_at = Vec::new();
     for i in 0..fb.len() {
@@ -206,12 +216,12 @@ fn feedback_series(
             .map(|e| e[i] + 1.0)
             .filter(|t| t.is_finite() && *t <= c)
             .unwrap_or(c);
-        if let Some(w) = fb.numbers("shaft_speed_radps").map(|v| v[i])
+        if let Some(w) = fb.numbers(f.shaft_speed_radps.name).map(|v| v[i])
             && w.is_finite()
         {
             speed_at.push((measured_tick * period_s, w));
         }
-        if let Some(t) = fb.numbers("shaft_torque_nm").map(|v| v[i])
+        if let Some(t) = fb.numbers(f.shaft_torque_nm.name).map(|v| v[i])
             && t.is_finite()
         {
             torque_at.push(((c + 0.5) * period_s, t));

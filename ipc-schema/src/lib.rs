@@ -14,13 +14,15 @@
 //! changes.
 //!
 //! Between hosts the same types travel as [`wire`] bytes: field by field, behind the schema
-//! version.
+//! version. What a recording holds of them — topics, field tables, encoding, metadata — is
+//! [`recording`].
 //!
 //! Units: SI, and every field says its unit in its name. Signs: shaft torque positive when the
 //! power unit drives the shaft; speeds positive forward.
 
 mod fixed_str;
 mod messages;
+pub mod recording;
 mod services;
 pub mod wire;
 

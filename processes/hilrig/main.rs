@@ -640,23 +640,24 @@ fn run(command: Cmd) -> Result<i32> {
             result,
             live,
         } => {
+            use hilrig_ipc_schema::recording::meta;
             let mut metadata = vec![
                 (
-                    "software_version".to_string(),
+                    meta::SOFTWARE_VERSION.to_string(),
                     format!("hilrig {}", env!("CARGO_PKG_VERSION")),
                 ),
                 (
-                    "schema_version".to_string(),
+                    meta::SCHEMA_VERSION.to_string(),
                     hilrig_ipc_schema::SCHEMA_VERSION.to_string(),
                 ),
-                ("host".to_string(), hostname()),
-                ("start_time_unix_s".to_string(), unix_time_s()),
+                (meta::HOST.to_string(), hostname()),
+                (meta::START_TIME_UNIX_S.to_string(), unix_time_s()),
             ];
             if let Some(spec) = &config {
                 match hilrig_config::load(spec) {
                     Ok(r) => {
-                        metadata.push(("config".to_string(), r.source.label.clone()));
-                        metadata.push(("config_text".to_string(), r.source.text.clone()));
+                        metadata.push((meta::CONFIG.to_string(), r.source.label.clone()));
+                        metadata.push((meta::CONFIG_TEXT.to_string(), r.source.text.clone()));
                     }
                     Err(e) => eprintln!("logger: config '{spec}' not stored: {e}"),
                 }

@@ -33,10 +33,13 @@
 //! status says it did).
 
 use hilrig_config::Rig;
-use hilrig_ipc_schema::{AxleFeedback, MAX_AXLES, MAX_UNITS, PlantEnergy, RigState};
+use hilrig_ipc_schema::recording::{Field, Recorded, fields, topic};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantEnergy, PlantState, RigState,
+};
 use hilrig_model::AxleInput;
 use hilrig_plant::core::{PlantCore, StopRamp, TickOutput, apply_answer, unit_electrical_power_w};
-use hilrig_report::recording::{Recording, TOPIC_ENERGY, Table, command_topic, feedback_topic};
+use hilrig_report::recording::{Recording, Table, element_column};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -71,55 +74,46 @@ pub struct ReplayReport {
     pub first_difference: Option<Difference>,
 }
 
-/// Fields compared per command and per state: everything the plant computes.
-const COMMAND_FIELDS: &[&str] = &[
-    "time_s",
-    "shaft_speed_setpoint_radps",
-    "shaft_accel_setpoint_radps2",
-    "pedal",
-    "regen",
-    "brake",
-    "omega_radps",
-    "slip",
-    "fx_n",
-    "fz_n",
-    "brake_torque_nm",
-    "shaft_torque_used_nm",
-    "dyno_torque_setpoint_nm",
-    "dyno_mode",
-    "pu_torque_limit_nm",
-];
-const STATE_FIELDS: &[&str] = &[
-    "time_s",
-    "speed_mps",
-    "distance_m",
-    "accel_mps2",
-    "grade",
-    "pedal",
-    "brake",
-    "target_speed_mps",
-];
+/// The recorded fields of `T` the plant computes, in table order: every number but `inputs`
+/// (what the plant takes from the clock, from supervision or as a key) and the arrays.
+fn computed<T: Recorded>(inputs: &[Field<T>]) -> Vec<Field<T>> {
+    let example = T::default();
+    T::FIELDS
+        .iter()
+        .filter(|f| f.number(&example).is_some())
+        .filter(|f| inputs.iter().all(|i| i.name != f.name))
+        .copied()
+        .collect()
+}
 
-/// Fields compared per energy sample (then `unit_power_w_<i>` for each of the rig's units).
-const ENERGY_FIELDS: &[&str] = &[
-    "time_s",
-    "dc_link_voltage_v",
-    "genset_command_w",
-    "genset_power_w",
-    "fuel_power_w",
-    "storage_power_w",
-    "storage_soc",
-    "brake_resistor_power_w",
-    "units_power_w",
-    "motoring_scale",
-    "generating_scale",
-    "fuel_j",
-    "delivered_j",
-    "recuperated_j",
-    "stored_j",
-    "dissipated_j",
-    "unserved_j",
-];
+/// The fields compared per state, per energy sample (then `unit_power_w_<i>` for each of the
+/// rig's units) and per command.
+struct Compared {
+    state: Vec<Field<PlantState>>,
+    energy: Vec<Field<PlantEnergy>>,
+    command: Vec<Field<AxleCommand>>,
+}
+
+impl Compared {
+    fn new() -> Compared {
+        let (s, e, c) = (
+            fields::PLANT_STATE,
+            fields::PLANT_ENERGY,
+            fields::AXLE_COMMAND,
+        );
+        Compared {
+            state: computed(&[
+                s.tick,
+                s.rig_state,
+                s.axle_count,
+                s.deadline_misses,
+                s.late_feedback,
+            ]),
+            energy: computed(&[e.tick]),
+            command: computed(&[c.tick, c.rig_state, c.axle_index]),
+        }
+    }
+}
 
 /// Row index per tick of a table with a tick column.
 fn rows_by(table: &Table, column: &str) -> Result<BTreeMap<u64, usize>, ReplayError> {
@@ -137,70 +131,17 @@ fn number(table: &Table, field: &str, row: usize) -> f64 {
     table.numbers(field).map_or(f64::NAN, |v| v[row])
 }
 
+/// What the replay computed for `field` of `sample` (NaN for a field that is not a number).
+fn value<T>(field: &Field<T>, sample: &T) -> f64 {
+    field.number(sample).unwrap_or(f64::NAN)
+}
+
 /// Equal as recorded: the same bits, or both "no number" (the logger writes NaN and ±∞ as null).
 fn same(recorded: f64, replayed: f64) -> bool {
     if recorded.is_nan() {
         !replayed.is_finite()
     } else {
         recorded.to_bits() == replayed.to_bits()
-    }
-}
-
-fn command_value(c: &hilrig_ipc_schema::AxleCommand, field: &str) -> f64 {
-    match field {
-        "time_s" => c.time_s,
-        "shaft_speed_setpoint_radps" => c.shaft_speed_setpoint_radps,
-        "shaft_accel_setpoint_radps2" => c.shaft_accel_setpoint_radps2,
-        "pedal" => c.pedal,
-        "regen" => c.regen,
-        "brake" => c.brake,
-        "omega_radps" => c.omega_radps,
-        "slip" => c.slip,
-        "fx_n" => c.fx_n,
-        "fz_n" => c.fz_n,
-        "brake_torque_nm" => c.brake_torque_nm,
-        "shaft_torque_used_nm" => c.shaft_torque_used_nm,
-        "dyno_torque_setpoint_nm" => c.dyno_torque_setpoint_nm,
-        "dyno_mode" => f64::from(c.dyno_mode),
-        "pu_torque_limit_nm" => c.pu_torque_limit_nm,
-        _ => f64::NAN,
-    }
-}
-
-fn state_value(s: &hilrig_ipc_schema::PlantState, field: &str) -> f64 {
-    match field {
-        "time_s" => s.time_s,
-        "speed_mps" => s.speed_mps,
-        "distance_m" => s.distance_m,
-        "accel_mps2" => s.accel_mps2,
-        "grade" => s.grade,
-        "pedal" => s.pedal,
-        "brake" => s.brake,
-        "target_speed_mps" => s.target_speed_mps,
-        _ => f64::NAN,
-    }
-}
-
-fn energy_value(e: &PlantEnergy, field: &str) -> f64 {
-    match field {
-        "time_s" => e.time_s,
-        "dc_link_voltage_v" => e.dc_link_voltage_v,
-        "genset_command_w" => e.genset_command_w,
-        "genset_power_w" => e.genset_power_w,
-        "fuel_power_w" => e.fuel_power_w,
-        "storage_power_w" => e.storage_power_w,
-        "storage_soc" => e.storage_soc,
-        "brake_resistor_power_w" => e.brake_resistor_power_w,
-        "units_power_w" => e.units_power_w,
-        "motoring_scale" => e.motoring_scale,
-        "generating_scale" => e.generating_scale,
-        "fuel_j" => e.fuel_j,
-        "delivered_j" => e.delivered_j,
-        "recuperated_j" => e.recuperated_j,
-        "stored_j" => e.stored_j,
-        "dissipated_j" => e.dissipated_j,
-        "unserved_j" => e.unserved_j,
-        _ => f64::NAN,
     }
 }
 
@@ -255,51 +196,59 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
         rec.table(topic)
             .ok_or_else(|| ReplayError(format!("{shown}: no {topic} topic")))
     };
-    let states = table("/plant/state")?;
-    let state_rows = rows_by(states, "tick")?;
+    let (state_f, cmd_f, fb_f) = (
+        fields::PLANT_STATE,
+        fields::AXLE_COMMAND,
+        fields::AXLE_FEEDBACK,
+    );
+    let states = table(topic::PLANT_STATE)?;
+    let state_rows = rows_by(states, state_f.tick.name)?;
     let mut commands = Vec::new();
     for axle in &rig.axles {
-        let t = table(&command_topic(&axle.id))?;
-        commands.push((t, rows_by(t, "tick")?));
+        let t = table(&topic::axle_command(&axle.id))?;
+        commands.push((t, rows_by(t, cmd_f.tick.name)?));
     }
     let mut feedback = Vec::new();
     for unit in &rig.units {
-        let t = table(&feedback_topic(&rig.axles[unit.axle].id))?;
-        feedback.push((t, rows_by(t, "consumed_tick")?));
+        let t = table(&topic::axle_feedback(&rig.axles[unit.axle].id))?;
+        feedback.push((t, rows_by(t, fb_f.consumed_tick.name)?));
     }
     // The DC circuit: every tick of a rig with `[energy]`, none without (the logger records the
     // topic on every rig, empty without `[energy]`).
     let label = &rig.source.label;
-    let energy = match (&rig.energy, rec.table(TOPIC_ENERGY)) {
+    let energy_topic = topic::PLANT_ENERGY;
+    let energy = match (&rig.energy, rec.table(energy_topic)) {
         (Some(_), None) => {
             return Err(ReplayError(format!(
-                "{shown}: no {TOPIC_ENERGY} topic, but {label} has [energy] equipment: replay \
+                "{shown}: no {energy_topic} topic, but {label} has [energy] equipment: replay \
                  needs the config the run used"
             )));
         }
         (Some(_), Some(t)) if t.is_empty() => {
             return Err(ReplayError(format!(
-                "{shown}: {TOPIC_ENERGY} holds no samples, but {label} has [energy] equipment: \
+                "{shown}: {energy_topic} holds no samples, but {label} has [energy] equipment: \
                  replay needs the config the run used"
             )));
         }
-        (Some(_), Some(t)) => Some((t, rows_by(t, "tick")?)),
+        (Some(_), Some(t)) => Some((t, rows_by(t, fields::PLANT_ENERGY.tick.name)?)),
         (None, Some(t)) if !t.is_empty() => {
             return Err(ReplayError(format!(
-                "{shown}: {TOPIC_ENERGY} holds {} samples of a DC circuit, but {label} has no \
+                "{shown}: {energy_topic} holds {} samples of a DC circuit, but {label} has no \
                  [energy] equipment: replay needs the config the run used",
                 t.len()
             )));
         }
         (None, _) => None,
     };
+    let compared_fields = Compared::new();
     let unit_power_fields: Vec<String> = (0..rig.units.len())
-        .map(|ui| format!("unit_power_w_{ui}"))
+        .map(|ui| element_column(fields::PLANT_ENERGY.unit_power_w.name, ui))
         .collect();
     // Where a controlled stop began: the first `stopping` status.
-    let stop_at_s = rec.table("/rig/status").and_then(|t| {
-        let states = t.numbers("state")?;
-        let times = t.numbers("time_s")?;
+    let stop_at_s = rec.table(topic::RIG_STATUS).and_then(|t| {
+        let status_f = fields::RIG_STATUS;
+        let states = t.numbers(status_f.state.name)?;
+        let times = t.numbers(status_f.time_s.name)?;
         states
             .iter()
             .position(|s| RigState::from_wire(*s as u32) == RigState::Stopping)
@@ -335,11 +284,11 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
         for (ui, unit) in rig.units.iter().enumerate() {
             let (t, rows) = &feedback[ui];
             let answer = rows.get(&tick).map(|&row| AxleFeedback {
-                tick_echo: number(t, "tick_echo", row) as u64,
-                shaft_torque_nm: number(t, "shaft_torque_nm", row),
-                shaft_speed_radps: number(t, "shaft_speed_radps", row),
-                shaft_accel_radps2: number(t, "shaft_accel_radps2", row),
-                pu_electrical_power_w: number(t, "pu_electrical_power_w", row),
+                tick_echo: number(t, fb_f.tick_echo.name, row) as u64,
+                shaft_torque_nm: number(t, fb_f.shaft_torque_nm.name, row),
+                shaft_speed_radps: number(t, fb_f.shaft_speed_radps.name, row),
+                shaft_accel_radps2: number(t, fb_f.shaft_accel_radps2.name, row),
+                pu_electrical_power_w: number(t, fb_f.pu_electrical_power_w.name, row),
                 consumed_tick: tick,
                 ..AxleFeedback::default()
             });
@@ -350,7 +299,7 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
         let state_row = state_rows[&tick];
         let rig_state = commands
             .first()
-            .and_then(|(t, rows)| rows.get(&tick).map(|&r| number(t, "rig_state", r)))
+            .and_then(|(t, rows)| rows.get(&tick).map(|&r| number(t, cmd_f.rig_state.name, r)))
             .map_or(RigState::Running, |s| RigState::from_wire(s as u32));
         if rig_state == RigState::Stopping && ramp.is_none() {
             ramp = Some(StopRamp {
@@ -384,13 +333,13 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
             values_compared: compared,
             first_difference: Some(d),
         };
-        for field in STATE_FIELDS {
+        for field in &compared_fields.state {
             compared += 1;
             if let Some(d) = differ(
-                "/plant/state".to_string(),
-                field,
-                number(states, field, state_row),
-                state_value(&out.state, field),
+                states.topic.clone(),
+                field.name,
+                number(states, field.name, state_row),
+                value(field, &out.state),
             ) {
                 return Ok(found(compared, d));
             }
@@ -408,16 +357,17 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
                      has [energy] equipment"
                 )));
             };
-            let fields = ENERGY_FIELDS
+            let values = compared_fields
+                .energy
                 .iter()
-                .map(|f| (*f, energy_value(e, f)))
+                .map(|f| (f.name, value(f, e)))
                 .chain(
                     unit_power_fields
                         .iter()
                         .zip(e.unit_power_w)
                         .map(|(f, w)| (f.as_str(), w)),
                 );
-            for (field, replayed) in fields {
+            for (field, replayed) in values {
                 compared += 1;
                 if let Some(d) = differ(t.topic.clone(), field, number(t, field, row), replayed) {
                     return Ok(found(compared, d));
@@ -431,13 +381,13 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
                     t.topic
                 )));
             };
-            for field in COMMAND_FIELDS {
+            for field in &compared_fields.command {
                 compared += 1;
                 if let Some(d) = differ(
                     t.topic.clone(),
-                    field,
-                    number(t, field, row),
-                    command_value(&out.commands[ai], field),
+                    field.name,
+                    number(t, field.name, row),
+                    value(field, &out.commands[ai]),
                 ) {
                     return Ok(found(compared, d));
                 }

@@ -3,7 +3,8 @@
 //! file, shortest round-trip floats, `null` for non-finite), then replayed as is or altered.
 
 use super::*;
-use hilrig_ipc_schema::AxleCommand;
+use hilrig_ipc_schema::recording::{Value, meta};
+use hilrig_report::testing::TestRecording;
 
 /// Two driven axles: a stand and a virtual unit (replay treats both alike).
 fn rig_text(energy: &str) -> String {
@@ -86,13 +87,24 @@ struct Msg {
 }
 
 impl Msg {
-    fn new(topic: &str, fields: &[(&str, f64)]) -> Msg {
+    /// The logger's message of `sample` on `topic`: every recorded field by its own name.
+    fn of<T: Recorded>(topic: &str, sample: &T) -> Msg {
+        let fields = T::FIELDS
+            .iter()
+            .filter_map(|f| {
+                let value = match (f.get)(sample) {
+                    Value::Float(x) => Json::Num(x),
+                    Value::Integer(n) => Json::Num(n as f64),
+                    Value::Floats(v) => Json::Arr(v.to_vec()),
+                    Value::Integers(v) => Json::Arr(v.iter().map(|&n| n as f64).collect()),
+                    Value::Text(_) => return None,
+                };
+                Some((f.name.to_string(), value))
+            })
+            .collect();
         Msg {
             topic: topic.to_string(),
-            fields: fields
-                .iter()
-                .map(|(k, v)| (k.to_string(), Json::Num(*v)))
-                .collect(),
+            fields,
         }
     }
 
@@ -109,10 +121,10 @@ impl Msg {
     }
 
     fn is(&self, topic: &str, tick: u64) -> bool {
-        let key = if topic.ends_with("/feedback") {
-            "consumed_tick"
+        let key = if topic::is_feedback(topic) {
+            fields::AXLE_FEEDBACK.consumed_tick.name
         } else {
-            "tick"
+            fields::PLANT_STATE.tick.name
         };
         self.topic == topic && matches!(self.get(key), Some(Json::Num(t)) if *t == tick as f64)
     }
@@ -141,61 +153,6 @@ impl Msg {
         out.push('}');
         out
     }
-}
-
-/// The logger's `/plant/energy` message, every field of [`PlantEnergy`] by its own name.
-fn energy_msg(e: &PlantEnergy) -> Msg {
-    let PlantEnergy {
-        tick,
-        time_s,
-        dc_link_voltage_v,
-        genset_command_w,
-        genset_power_w,
-        fuel_power_w,
-        storage_power_w,
-        storage_soc,
-        brake_resistor_power_w,
-        units_power_w,
-        unit_power_w,
-        motoring_scale,
-        generating_scale,
-        fuel_j,
-        delivered_j,
-        recuperated_j,
-        stored_j,
-        dissipated_j,
-        unserved_j,
-    } = *e;
-    let mut m = Msg::new(
-        TOPIC_ENERGY,
-        &[
-            ("tick", tick as f64),
-            ("time_s", time_s),
-            ("dc_link_voltage_v", dc_link_voltage_v),
-            ("genset_command_w", genset_command_w),
-            ("genset_power_w", genset_power_w),
-            ("fuel_power_w", fuel_power_w),
-            ("storage_power_w", storage_power_w),
-            ("storage_soc", storage_soc),
-            ("brake_resistor_power_w", brake_resistor_power_w),
-            ("units_power_w", units_power_w),
-        ],
-    );
-    m.fields
-        .push(("unit_power_w".into(), Json::Arr(unit_power_w.to_vec())));
-    for (k, v) in [
-        ("motoring_scale", motoring_scale),
-        ("generating_scale", generating_scale),
-        ("fuel_j", fuel_j),
-        ("delivered_j", delivered_j),
-        ("recuperated_j", recuperated_j),
-        ("stored_j", stored_j),
-        ("dissipated_j", dissipated_j),
-        ("unserved_j", unserved_j),
-    ] {
-        m.fields.push((k.into(), Json::Num(v)));
-    }
-    m
 }
 
 /// A unit's answer to `c`: it follows the speed setpoint with a torque from the pedal; the
@@ -228,7 +185,6 @@ fn run(text: &str) -> Vec<Msg> {
     let mut unit_power_w = [0.0; MAX_UNITS];
     let mut pending: Vec<Option<AxleFeedback>> = vec![None; rig.units.len()];
     let mut msgs = Vec::new();
-    let running = f64::from(RigState::Running.to_wire());
     for tick in 0..TICKS {
         for (ui, unit) in rig.units.iter().enumerate() {
             let a = pending[ui].take().map(|a| AxleFeedback {
@@ -238,17 +194,7 @@ fn run(text: &str) -> Vec<Msg> {
             apply_answer(&mut inputs[unit.axle], a.as_ref(), true);
             unit_power_w[ui] = unit_electrical_power_w(unit, a.as_ref());
             if let Some(a) = a {
-                msgs.push(Msg::new(
-                    &feedback_topic(&rig.axles[unit.axle].id),
-                    &[
-                        ("tick_echo", a.tick_echo as f64),
-                        ("shaft_speed_radps", a.shaft_speed_radps),
-                        ("shaft_torque_nm", a.shaft_torque_nm),
-                        ("shaft_accel_radps2", a.shaft_accel_radps2),
-                        ("pu_electrical_power_w", a.pu_electrical_power_w),
-                        ("consumed_tick", a.consumed_tick as f64),
-                    ],
-                ));
+                msgs.push(Msg::of(&topic::axle_feedback(&rig.axles[unit.axle].id), &a));
             }
         }
         let out = core.step(
@@ -262,33 +208,11 @@ fn run(text: &str) -> Vec<Msg> {
             0,
         );
         for (ai, axle) in rig.axles.iter().enumerate() {
-            let mut m = Msg::new(
-                &command_topic(&axle.id),
-                &[("tick", tick as f64), ("rig_state", running)],
-            );
-            for f in COMMAND_FIELDS {
-                m.fields.push((
-                    f.to_string(),
-                    Json::Num(command_value(&out.commands[ai], f)),
-                ));
-            }
-            msgs.push(m);
+            msgs.push(Msg::of(&topic::axle_command(&axle.id), &out.commands[ai]));
         }
-        let mut m = Msg::new(
-            "/plant/state",
-            &[
-                ("tick", tick as f64),
-                ("deadline_misses", 0.0),
-                ("late_feedback", 0.0),
-            ],
-        );
-        for f in STATE_FIELDS {
-            m.fields
-                .push((f.to_string(), Json::Num(state_value(&out.state, f))));
-        }
-        msgs.push(m);
+        msgs.push(Msg::of(topic::PLANT_STATE, &out.state));
         if let Some(e) = &out.energy {
-            msgs.push(energy_msg(e));
+            msgs.push(Msg::of(topic::PLANT_ENERGY, e));
         }
         for (ui, unit) in rig.units.iter().enumerate() {
             pending[ui] = Some(answer(ui, &out.commands[unit.axle]));
@@ -297,77 +221,33 @@ fn run(text: &str) -> Vec<Msg> {
     msgs
 }
 
-fn string(out: &mut Vec<u8>, s: &str) {
-    out.extend((s.len() as u32).to_le_bytes());
-    out.extend(s.as_bytes());
-}
-
-fn map(out: &mut Vec<u8>, entries: &[(&str, &str)]) {
-    let mut m = Vec::new();
-    for (k, v) in entries {
-        string(&mut m, k);
-        string(&mut m, v);
-    }
-    out.extend((m.len() as u32).to_le_bytes());
-    out.extend(m);
-}
-
-fn record(out: &mut Vec<u8>, opcode: u8, body: &[u8]) {
-    out.push(opcode);
-    out.extend((body.len() as u64).to_le_bytes());
-    out.extend(body);
-}
-
-/// A minimal MCAP file (no chunks, no summary): the config text as `hilrig` metadata, one JSON
-/// channel per topic of `topics` (in that order, even without messages), then `msgs`.
+/// A recording as the logger writes it: the config text as run metadata, one channel per topic
+/// of `topics` (in that order, even without messages), then `msgs`.
 fn mcap(config_text: &str, topics: &[String], msgs: &[Msg]) -> Vec<u8> {
-    const MAGIC: &[u8] = b"\x89MCAP0\r\n";
-    let mut out = MAGIC.to_vec();
-    let mut b = Vec::new();
-    string(&mut b, "");
-    string(&mut b, "hilrig-replay tests");
-    record(&mut out, 0x01, &b);
-    for (id, topic) in topics.iter().enumerate() {
-        let mut b = Vec::new();
-        b.extend((id as u16 + 1).to_le_bytes());
-        b.extend(0u16.to_le_bytes()); // no schema
-        string(&mut b, topic);
-        string(&mut b, "json");
-        map(&mut b, &[]);
-        record(&mut out, 0x04, &b);
+    let mut w = TestRecording::new(1 << 20);
+    for t in topics {
+        match t.as_str() {
+            topic::PLANT_STATE => w.channel(t, PlantState::FIELDS),
+            topic::PLANT_ENERGY => w.channel(t, PlantEnergy::FIELDS),
+            t if topic::is_feedback(t) => w.channel(t, AxleFeedback::FIELDS),
+            t => w.channel(t, AxleCommand::FIELDS),
+        }
     }
     for (seq, m) in msgs.iter().enumerate() {
-        let id = topics.iter().position(|t| *t == m.topic).unwrap() as u16 + 1;
-        let mut b = Vec::new();
-        b.extend(id.to_le_bytes());
-        b.extend((seq as u32).to_le_bytes());
-        b.extend((seq as u64).to_le_bytes());
-        b.extend((seq as u64).to_le_bytes());
-        b.extend(m.json().as_bytes());
-        record(&mut out, 0x05, &b);
+        w.message(&m.topic, seq as u64, &m.json());
     }
-    let mut b = Vec::new();
-    string(&mut b, "hilrig");
-    map(&mut b, &[("config_text", config_text)]);
-    record(&mut out, 0x0C, &b);
-    record(&mut out, 0x0F, &0u32.to_le_bytes());
-    let mut b = Vec::new();
-    b.extend(0u64.to_le_bytes());
-    b.extend(0u64.to_le_bytes());
-    b.extend(0u32.to_le_bytes());
-    record(&mut out, 0x02, &b);
-    out.extend(MAGIC);
-    out
+    w.metadata(meta::RUN, &[(meta::CONFIG_TEXT, config_text)]);
+    w.finish()
 }
 
 /// Every topic the plant records for these rigs (the logger's channels exist on every rig).
 fn topics() -> Vec<String> {
     let mut t: Vec<String> = ["front", "rear"]
         .iter()
-        .flat_map(|a| [command_topic(a), feedback_topic(a)])
+        .flat_map(|a| [topic::axle_command(a), topic::axle_feedback(a)])
         .collect();
-    t.push("/plant/state".into());
-    t.push(TOPIC_ENERGY.into());
+    t.push(topic::PLANT_STATE.into());
+    t.push(topic::PLANT_ENERGY.into());
     t
 }
 
@@ -388,7 +268,9 @@ fn replay_of(
 }
 
 fn energy_at(msgs: &mut [Msg], tick: u64) -> &mut Msg {
-    msgs.iter_mut().find(|m| m.is(TOPIC_ENERGY, tick)).unwrap()
+    msgs.iter_mut()
+        .find(|m| m.is(topic::PLANT_ENERGY, tick))
+        .unwrap()
 }
 
 /// Values compared per tick: the state, two commands, and with energy its fields and one power
@@ -398,54 +280,31 @@ const PER_TICK_ENERGY: u64 = PER_TICK + 17 + 2;
 
 #[test]
 fn every_energy_field_but_the_tick_and_the_array_is_compared_by_its_own_name() {
-    let mut fields = energy_msg(&PlantEnergy::default()).fields;
-    let names: Vec<&str> = fields
+    let e = fields::PLANT_ENERGY;
+    let compared = Compared::new().energy;
+    let mut msg = Msg::of(topic::PLANT_ENERGY, &PlantEnergy::default());
+    let names: Vec<&str> = msg
+        .fields
         .iter()
         .map(|(k, _)| k.as_str())
-        .filter(|k| *k != "tick" && *k != "unit_power_w")
+        .filter(|k| *k != e.tick.name && *k != e.unit_power_w.name)
         .collect();
-    assert_eq!(names, ENERGY_FIELDS);
-    // A distinct value in each field: each name reads its own.
-    for (i, (_, v)) in fields.iter_mut().enumerate() {
+    let compared_names: Vec<&str> = compared.iter().map(|f| f.name).collect();
+    assert_eq!(names, compared_names);
+    // A distinct value in each field: each name reads its own, through a recording.
+    for (i, (_, v)) in msg.fields.iter_mut().enumerate() {
         if let Json::Num(x) = v {
             *x = 1000.0 + i as f64;
         }
     }
-    let e = energy_from(&fields);
-    for f in ENERGY_FIELDS {
-        let Some((_, Json::Num(x))) = fields.iter().find(|(k, _)| k == f) else {
-            panic!("{f}")
+    let bytes = mcap("", &[topic::PLANT_ENERGY.to_string()], &[msg.clone()]);
+    let rec = Recording::from_bytes(Path::new("distinct.mcap"), &bytes).unwrap();
+    let t = rec.table(topic::PLANT_ENERGY).unwrap();
+    for f in &compared {
+        let Some(Json::Num(x)) = msg.get(f.name) else {
+            panic!("{}", f.name)
         };
-        assert_eq!(energy_value(&e, f), *x, "{f}");
-    }
-}
-
-/// A [`PlantEnergy`] from message fields (the inverse of [`energy_msg`]).
-fn energy_from(fields: &[(String, Json)]) -> PlantEnergy {
-    let n = |name: &str| match fields.iter().find(|(k, _)| k == name) {
-        Some((_, Json::Num(x))) => *x,
-        _ => panic!("{name}"),
-    };
-    PlantEnergy {
-        tick: n("tick") as u64,
-        time_s: n("time_s"),
-        dc_link_voltage_v: n("dc_link_voltage_v"),
-        genset_command_w: n("genset_command_w"),
-        genset_power_w: n("genset_power_w"),
-        fuel_power_w: n("fuel_power_w"),
-        storage_power_w: n("storage_power_w"),
-        storage_soc: n("storage_soc"),
-        brake_resistor_power_w: n("brake_resistor_power_w"),
-        units_power_w: n("units_power_w"),
-        unit_power_w: [0.0; MAX_AXLES],
-        motoring_scale: n("motoring_scale"),
-        generating_scale: n("generating_scale"),
-        fuel_j: n("fuel_j"),
-        delivered_j: n("delivered_j"),
-        recuperated_j: n("recuperated_j"),
-        stored_j: n("stored_j"),
-        dissipated_j: n("dissipated_j"),
-        unserved_j: n("unserved_j"),
+        assert_eq!(number(t, f.name, 0), *x, "{}", f.name);
     }
 }
 
@@ -455,7 +314,10 @@ fn an_energy_recording_replays_bit_for_bit() {
     let msgs = run(&text);
     // The synthetic run exercises the circuit: both units draw power and return it (one
     // measured, one estimated), the genset burns fuel; storage_soc is null (no storage).
-    let last = msgs.iter().rfind(|m| m.topic == TOPIC_ENERGY).unwrap();
+    let last = msgs
+        .iter()
+        .rfind(|m| m.topic == topic::PLANT_ENERGY)
+        .unwrap();
     let Some(Json::Arr(powers)) = last.get("unit_power_w") else {
         panic!()
     };
@@ -471,8 +333,9 @@ fn an_energy_recording_replays_bit_for_bit() {
     );
     assert!(books("storage_soc").is_nan());
     // The full-pedal stretch asks more than the genset gives: the commands carry limits.
-    assert!(msgs.iter().any(|m| m.topic.ends_with("/command")
-        && matches!(m.get("pu_torque_limit_nm"), Some(Json::Num(x)) if x.is_finite())));
+    let limit = fields::AXLE_COMMAND.pu_torque_limit_nm.name;
+    assert!(msgs.iter().any(|m| topic::command_axle(&m.topic).is_some()
+        && matches!(m.get(limit), Some(Json::Num(x)) if x.is_finite())));
 
     let report = replay_of("clean", &text, &topics(), &msgs).unwrap();
     assert_eq!(report.first_difference, None);
@@ -498,7 +361,7 @@ fn an_altered_energy_value_is_caught_at_its_tick_and_field() {
         report.first_difference,
         Some(Difference {
             tick: 123,
-            topic: TOPIC_ENERGY.into(),
+            topic: topic::PLANT_ENERGY.into(),
             field: "dc_link_voltage_v".into(),
             recorded: altered,
             replayed: original,
@@ -543,27 +406,33 @@ fn an_altered_energy_value_is_caught_at_its_tick_and_field() {
 fn a_missing_energy_sample_is_an_error() {
     let text = rig_text(ENERGY);
     let mut msgs = run(&text);
-    msgs.retain(|m| !m.is(TOPIC_ENERGY, 50));
+    msgs.retain(|m| !m.is(topic::PLANT_ENERGY, 50));
     let e = replay_of("missing", &text, &topics(), &msgs).unwrap_err().0;
     assert!(
-        e.ends_with("run.mcap: /plant/energy has no sample for tick 50"),
+        e.ends_with(&format!(
+            "run.mcap: {} has no sample for tick 50",
+            topic::PLANT_ENERGY
+        )),
         "{e}"
     );
 
     // No sample at all, or not even the topic: the config says there is a DC circuit.
-    msgs.retain(|m| m.topic != TOPIC_ENERGY);
+    msgs.retain(|m| m.topic != topic::PLANT_ENERGY);
     let e = replay_of("none", &text, &topics(), &msgs).unwrap_err().0;
     assert!(
-        e.contains("/plant/energy holds no samples")
+        e.contains(&format!("{} holds no samples", topic::PLANT_ENERGY))
             && e.contains("(recorded config) has [energy] equipment"),
         "{e}"
     );
     let mut no_topic = topics();
-    no_topic.retain(|t| t != TOPIC_ENERGY);
+    no_topic.retain(|t| t != topic::PLANT_ENERGY);
     let e = replay_of("no-topic", &text, &no_topic, &msgs)
         .unwrap_err()
         .0;
-    assert!(e.contains("no /plant/energy topic"), "{e}");
+    assert!(
+        e.contains(&format!("no {} topic", topic::PLANT_ENERGY)),
+        "{e}"
+    );
 }
 
 #[test]
@@ -573,8 +442,10 @@ fn energy_samples_from_a_rig_without_energy_are_an_error() {
         .unwrap_err()
         .0;
     assert!(
-        e.contains("run.mcap: /plant/energy holds 300 samples")
-            && e.contains("run.mcap (recorded config) has no [energy] equipment"),
+        e.contains(&format!(
+            "run.mcap: {} holds 300 samples",
+            topic::PLANT_ENERGY
+        )) && e.contains("run.mcap (recorded config) has no [energy] equipment"),
         "{e}"
     );
 }
@@ -583,7 +454,7 @@ fn energy_samples_from_a_rig_without_energy_are_an_error() {
 fn a_rig_without_energy_replays_with_its_empty_energy_topic() {
     let text = rig_text("");
     let msgs = run(&text);
-    assert!(msgs.iter().all(|m| m.topic != TOPIC_ENERGY));
+    assert!(msgs.iter().all(|m| m.topic != topic::PLANT_ENERGY));
     let report = replay_of("no-energy", &text, &topics(), &msgs).unwrap();
     assert_eq!(report.first_difference, None);
     assert_eq!(report.values_compared, TICKS * PER_TICK);

@@ -250,8 +250,12 @@ mod tests {
 
     #[test]
     fn file_names_are_safe() {
-        assert_eq!(file_name("/plant/state"), "plant_state.csv");
-        assert_eq!(file_name("/axle/front/command"), "axle_front_command.csv");
+        use hilrig_ipc_schema::recording::topic;
+        assert_eq!(file_name(topic::PLANT_STATE), "plant_state.csv");
+        assert_eq!(
+            file_name(&topic::axle_command("front")),
+            "axle_front_command.csv"
+        );
         assert_eq!(file_name("/we ird/..\\x"), "we_ird_.._x.csv");
         assert_eq!(file_name("/"), "topic.csv");
         assert_eq!(file_name("/.hidden"), "topic.hidden.csv");

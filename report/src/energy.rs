@@ -22,8 +22,9 @@
 //! powers ≥ 0. The DC link's voltage limits (and the chopper's threshold) come from the config
 //! the recording carries; without a config that loads here the voltage is plotted alone.
 
-use crate::recording::{Recording, TOPIC_ENERGY, Table};
+use crate::recording::{Recording, Table, element_column};
 use crate::svg::{Plot, Series};
+use hilrig_ipc_schema::recording::{fields, topic};
 use hilrig_model::energy::DIESEL_LOWER_HEATING_VALUE_J_PER_KG;
 
 /// J per kWh.
@@ -87,7 +88,7 @@ pub fn recorded_config(rec: &Recording) -> Option<EnergyConfig> {
 /// The `/plant/energy` table when it has samples (a rig without `[energy]` records the topic
 /// without messages, which counts as absent).
 pub fn table(rec: &Recording) -> Option<&Table> {
-    rec.table(TOPIC_ENERGY).filter(|t| !t.is_empty())
+    rec.table(topic::PLANT_ENERGY).filter(|t| !t.is_empty())
 }
 
 /// The figures of the "Energy: DC circuit" table. Energies are the books of the last sample,
@@ -138,18 +139,19 @@ fn finite(x: f64) -> Option<f64> {
 /// The energy metrics of `rec`; `None` without `/plant/energy` samples.
 pub fn compute(rec: &Recording) -> Option<EnergyMetrics> {
     let t = table(rec)?;
+    let f = fields::PLANT_ENERGY;
     let last = t.len() - 1;
     let at_end = |name: &str| t.numbers(name).and_then(|v| finite(v[last]));
     let kwh = |name: &str| at_end(name).map(|j| j / J_PER_KWH);
-    let fuel_j = at_end("fuel_j");
-    let delivered_j = at_end("delivered_j");
+    let fuel_j = at_end(f.fuel_j.name);
+    let delivered_j = at_end(f.delivered_j.name);
     let residual_j = match (
         fuel_j,
-        at_end("recuperated_j"),
-        at_end("unserved_j"),
+        at_end(f.recuperated_j.name),
+        at_end(f.unserved_j.name),
         delivered_j,
-        at_end("stored_j"),
-        at_end("dissipated_j"),
+        at_end(f.stored_j.name),
+        at_end(f.dissipated_j.name),
     ) {
         (Some(fuel), Some(rec), Some(unserved), Some(delivered), Some(stored), Some(lost)) => {
             Some((fuel + rec + unserved) - (delivered + stored + lost))
@@ -157,7 +159,7 @@ pub fn compute(rec: &Recording) -> Option<EnergyMetrics> {
         _ => None,
     };
     let voltages: Vec<f64> = t
-        .numbers("dc_link_voltage_v")
+        .numbers(f.dc_link_voltage_v.name)
         .map(|v| v.iter().copied().filter(|x| x.is_finite()).collect())
         .unwrap_or_default();
     let limited = |name: &str| {
@@ -167,15 +169,15 @@ pub fn compute(rec: &Recording) -> Option<EnergyMetrics> {
     };
     Some(EnergyMetrics {
         samples: t.len(),
-        last_tick: at_end("tick").map(|k| k as u64),
+        last_tick: at_end(f.tick.name).map(|k| k as u64),
         last_time_s: t.log_time_ns[last] as f64 * 1e-9,
         fuel_kwh: fuel_j.map(|j| j / J_PER_KWH),
         fuel_kg: fuel_j.map(|j| j / DIESEL_LOWER_HEATING_VALUE_J_PER_KG),
         delivered_kwh: delivered_j.map(|j| j / J_PER_KWH),
-        recuperated_kwh: kwh("recuperated_j"),
-        stored_kwh: kwh("stored_j"),
-        dissipated_kwh: kwh("dissipated_j"),
-        unserved_kwh: kwh("unserved_j"),
+        recuperated_kwh: kwh(f.recuperated_j.name),
+        stored_kwh: kwh(f.stored_j.name),
+        dissipated_kwh: kwh(f.dissipated_j.name),
+        unserved_kwh: kwh(f.unserved_j.name),
         residual_j,
         residual_percent_of_delivered: match (residual_j, delivered_j) {
             (Some(r), Some(d)) if d > 0.0 => Some(100.0 * r / d),
@@ -183,8 +185,8 @@ pub fn compute(rec: &Recording) -> Option<EnergyMetrics> {
         },
         voltage_min_v: voltages.iter().copied().reduce(f64::min),
         voltage_max_v: voltages.iter().copied().reduce(f64::max),
-        motoring_limited_samples: limited("motoring_scale"),
-        generating_limited_samples: limited("generating_scale"),
+        motoring_limited_samples: limited(f.motoring_scale.name),
+        generating_limited_samples: limited(f.generating_scale.name),
         limits: recorded_config(rec).map(|c| c.limits),
     })
 }
@@ -226,6 +228,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
     let Some(t) = table(rec) else {
         return Vec::new();
     };
+    let f = fields::PLANT_ENERGY;
     let config = recorded_config(rec);
     let time = t.times_s();
     let (t0, t1) = (time[0], time[time.len() - 1]);
@@ -239,7 +242,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
     let drawable = |s: &Series| has_numbers(&s.y);
     let mut out = Vec::new();
 
-    let mut voltage = vec![series("DC link", "dc_link_voltage_v", 1.0, false)];
+    let mut voltage = vec![series("DC link", f.dc_link_voltage_v.name, 1.0, false)];
     if let Some(c) = &config {
         let l = c.limits;
         voltage.push(level("nominal".into(), t0, t1, l.nominal_voltage_v));
@@ -260,31 +263,36 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
     // The storage line only when there is one: from the config, else from its data.
     let storage = config.as_ref().map_or_else(
         || {
-            t.numbers("storage_soc").is_some_and(has_numbers)
-                || t.numbers("storage_power_w")
+            t.numbers(f.storage_soc.name).is_some_and(has_numbers)
+                || t.numbers(f.storage_power_w.name)
                     .is_some_and(|v| v.iter().any(|x| x.is_finite() && *x != 0.0))
         },
         |c| c.has_storage,
     );
     let mut power = vec![
-        series("genset", "genset_power_w", 1e-3, false),
-        series("genset command", "genset_command_w", 1e-3, true),
+        series("genset", f.genset_power_w.name, 1e-3, false),
+        series("genset command", f.genset_command_w.name, 1e-3, true),
     ];
     if storage {
         power.push(series(
             "storage (+ discharging)",
-            "storage_power_w",
+            f.storage_power_w.name,
             1e-3,
             false,
         ));
     }
     power.push(series(
         "brake resistor",
-        "brake_resistor_power_w",
+        f.brake_resistor_power_w.name,
         1e-3,
         false,
     ));
-    power.push(series("units, net (+ drawn)", "units_power_w", 1e-3, false));
+    power.push(series(
+        "units, net (+ drawn)",
+        f.units_power_w.name,
+        1e-3,
+        false,
+    ));
     out.push(Plot {
         id: "dc-power".into(),
         title: "DC circuit powers: genset, storage, brake resistor and the units".into(),
@@ -299,7 +307,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
             title: "Storage state of charge".into(),
             x_label: x_label.clone(),
             y_label: "state of charge [%]".into(),
-            series: vec![series("storage", "storage_soc", 100.0, false)],
+            series: vec![series("storage", f.storage_soc.name, 100.0, false)],
         });
     }
 
@@ -314,7 +322,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
                 .as_ref()
                 .and_then(|c| c.unit_labels.get(i).cloned())
                 .unwrap_or_else(|| format!("unit {i}"));
-            series(&label, &format!("unit_power_w_{i}"), 1e-3, false)
+            series(&label, &element_column(f.unit_power_w.name, i), 1e-3, false)
         })
         .collect();
     out.push(Plot {
@@ -331,8 +339,8 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         x_label,
         y_label: "scale [0..1]".into(),
         series: vec![
-            series("motoring", "motoring_scale", 1.0, false),
-            series("generating", "generating_scale", 1.0, true),
+            series("motoring", f.motoring_scale.name, 1.0, false),
+            series("generating", f.generating_scale.name, 1.0, true),
         ],
     });
 

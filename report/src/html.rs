@@ -10,10 +10,9 @@
 
 use crate::energy::{self, EnergyMetrics};
 use crate::metrics::Metrics;
-use crate::recording::{
-    FileEnd, Recording, TOPIC_STATE, TOPIC_TIMING, Table, command_topic, feedback_topic,
-};
+use crate::recording::{FileEnd, Recording, Table};
 use crate::svg::{self, Plot, Series, escape};
+use hilrig_ipc_schema::recording::{fields, topic};
 use std::fmt::Write;
 
 /// Ids of the plots a page of `rec` holds, in page order (what a check should find rendered):
@@ -43,7 +42,12 @@ fn scaled(v: Vec<f64>, k: f64) -> Vec<f64> {
 
 /// The plots of a recording. Per-axle plots appear for the axles that have the data.
 pub fn plots(rec: &Recording) -> Vec<Plot> {
-    let state = rec.table(TOPIC_STATE);
+    let (state_f, cmd_f, fb_f) = (
+        fields::PLANT_STATE,
+        fields::AXLE_COMMAND,
+        fields::AXLE_FEEDBACK,
+    );
+    let state = rec.table(topic::PLANT_STATE);
     let t_state = times(state);
     let period = rec.period_s().unwrap_or(0.0);
     let x_label = "time [s]".to_string();
@@ -59,22 +63,22 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
             Series {
                 label: "vehicle".into(),
                 x: t_state.clone(),
-                y: scaled(column(state, "speed_mps"), 3.6),
+                y: scaled(column(state, state_f.speed_mps.name), 3.6),
                 dashed: false,
             },
             Series {
                 label: "cycle target".into(),
                 x: t_state.iter().map(|t| t - period).collect(),
-                y: scaled(column(state, "target_speed_mps"), 3.6),
+                y: scaled(column(state, state_f.target_speed_mps.name), 3.6),
                 dashed: true,
             },
         ],
     });
 
     // Speed error as the metrics count it: speed at the start of a tick minus that tick's target.
-    let speed = column(state, "speed_mps");
-    let target = column(state, "target_speed_mps");
-    let ticks = column(state, "tick");
+    let speed = column(state, state_f.speed_mps.name);
+    let target = column(state, state_f.target_speed_mps.name);
+    let ticks = column(state, state_f.tick.name);
     let mut error_t = Vec::new();
     let mut error = Vec::new();
     for k in 1..speed.len().min(target.len()).min(ticks.len()) {
@@ -102,13 +106,13 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         .iter()
         .map(|a| a.id.as_str())
         .filter(|id| {
-            rec.table(&feedback_topic(id))
+            rec.table(&topic::axle_feedback(id))
                 .is_some_and(|t| !t.is_empty())
         })
         .collect();
     for axle in &driven {
-        let fb = rec.table(&feedback_topic(axle));
-        let cmd = rec.table(&command_topic(axle));
+        let fb = rec.table(&topic::axle_feedback(axle));
+        let cmd = rec.table(&topic::axle_command(axle));
         out.push(Plot {
             id: format!("shaft-speed-{axle}"),
             title: format!("Axle {axle}: shaft speed and its setpoint"),
@@ -118,13 +122,13 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
                 Series {
                     label: "measured".into(),
                     x: times(fb),
-                    y: column(fb, "shaft_speed_radps"),
+                    y: column(fb, fb_f.shaft_speed_radps.name),
                     dashed: false,
                 },
                 Series {
                     label: "setpoint".into(),
                     x: times(cmd),
-                    y: column(cmd, "shaft_speed_setpoint_radps"),
+                    y: column(cmd, cmd_f.shaft_speed_setpoint_radps.name),
                     dashed: true,
                 },
             ],
@@ -139,11 +143,11 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
             series: driven
                 .iter()
                 .map(|axle| {
-                    let fb = rec.table(&feedback_topic(axle));
+                    let fb = rec.table(&topic::axle_feedback(axle));
                     Series {
                         label: axle.to_string(),
                         x: times(fb),
-                        y: column(fb, "shaft_torque_nm"),
+                        y: column(fb, fb_f.shaft_torque_nm.name),
                         dashed: false,
                     }
                 })
@@ -155,13 +159,16 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         .axles
         .iter()
         .map(|a| a.id.as_str())
-        .filter(|id| rec.table(&command_topic(id)).is_some_and(|t| !t.is_empty()))
+        .filter(|id| {
+            rec.table(&topic::axle_command(id))
+                .is_some_and(|t| !t.is_empty())
+        })
         .collect();
     let per_axle = |field: &str, k: f64| -> Vec<Series> {
         axles
             .iter()
             .map(|axle| {
-                let cmd = rec.table(&command_topic(axle));
+                let cmd = rec.table(&topic::axle_command(axle));
                 Series {
                     label: axle.to_string(),
                     x: times(cmd),
@@ -177,14 +184,14 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
             title: "Wheel slip (longitudinal)".into(),
             x_label: x_label.clone(),
             y_label: "slip [1]".into(),
-            series: per_axle("slip", 1.0),
+            series: per_axle(cmd_f.slip.name, 1.0),
         });
         out.push(Plot {
             id: "normal-load".into(),
             title: "Normal load per axle (both wheels)".into(),
             x_label: x_label.clone(),
             y_label: "normal load [kN]".into(),
-            series: per_axle("fz_n", 1e-3),
+            series: per_axle(cmd_f.fz_n.name, 1e-3),
         });
     }
     out.push(Plot {
@@ -196,13 +203,13 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
             Series {
                 label: "accelerator".into(),
                 x: t_state.clone(),
-                y: column(state, "pedal"),
+                y: column(state, state_f.pedal.name),
                 dashed: false,
             },
             Series {
                 label: "brake".into(),
                 x: t_state.clone(),
-                y: column(state, "brake"),
+                y: column(state, state_f.brake.name),
                 dashed: false,
             },
         ],
@@ -216,19 +223,20 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
             Series {
                 label: "missed periods".into(),
                 x: t_state.clone(),
-                y: column(state, "deadline_misses"),
+                y: column(state, state_f.deadline_misses.name),
                 dashed: false,
             },
             Series {
                 label: "late answers".into(),
                 x: t_state.clone(),
-                y: column(state, "late_feedback"),
+                y: column(state, state_f.late_feedback.name),
                 dashed: true,
             },
         ],
     });
-    let timing = rec.table(TOPIC_TIMING).filter(|t| !t.is_empty());
+    let timing = rec.table(topic::PLANT_TIMING).filter(|t| !t.is_empty());
     if timing.is_some() {
+        let timing_f = fields::PLANT_TIMING;
         let t = times(timing);
         out.push(Plot {
             id: "loop-timing-maxima".into(),
@@ -236,9 +244,9 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
             x_label,
             y_label: "time [µs]".into(),
             series: [
-                ("wake lateness", "wake_lateness_max_ns"),
-                ("compute", "compute_max_ns"),
-                ("round trip", "round_trip_max_ns"),
+                ("wake lateness", timing_f.wake_lateness_max_ns.name),
+                ("compute", timing_f.compute_max_ns.name),
+                ("round trip", timing_f.round_trip_max_ns.name),
             ]
             .iter()
             .map(|(label, field)| Series {
@@ -387,10 +395,11 @@ fn energy_section(h: &mut String, e: &EnergyMetrics, plots: Vec<Plot>) {
         h,
         "books of",
         &escape(&format!(
-            "tick {}, {} s (the last of {} /plant/energy samples)",
+            "tick {}, {} s (the last of {} {} samples)",
             e.last_tick.map_or("—".to_string(), |k| k.to_string()),
             secs(e.last_time_s),
-            e.samples
+            e.samples,
+            topic::PLANT_ENERGY
         )),
     );
     row(h, "fuel [kWh]", &opt(e.fuel_kwh, 4));

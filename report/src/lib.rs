@@ -18,6 +18,8 @@ pub mod html;
 pub mod metrics;
 pub mod recording;
 pub mod svg;
+#[doc(hidden)]
+pub mod testing;
 
 #[cfg(test)]
 mod tests;

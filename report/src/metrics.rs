@@ -17,9 +17,8 @@
 //! - the DC circuit's energy balance (rigs with `[energy]`): the books of the last
 //!   `/plant/energy` sample ([`crate::energy`]).
 
-use crate::recording::{
-    Recording, TOPIC_STATE, TOPIC_STATUS, TOPIC_TIMING, Values, command_topic, feedback_topic,
-};
+use crate::recording::{Recording, Values};
+use hilrig_ipc_schema::recording::{fields, topic};
 
 /// J per kWh.
 const J_PER_KWH: f64 = 3.6e6;
@@ -179,17 +178,22 @@ fn max_abs(v: &[f64]) -> Option<f64> {
 }
 
 fn speed_error(rec: &Recording) -> Result<SpeedError, String> {
+    let f = fields::PLANT_STATE;
     let state = rec
-        .table(TOPIC_STATE)
+        .table(topic::PLANT_STATE)
         .filter(|t| !t.is_empty())
-        .ok_or("no /plant/state samples")?;
+        .ok_or_else(|| format!("no {} samples", topic::PLANT_STATE))?;
     let need = |name: &str| {
         state
             .numbers(name)
-            .ok_or_else(|| format!("/plant/state has no {name}"))
+            .ok_or_else(|| format!("{} has no {name}", topic::PLANT_STATE))
     };
-    let (speed, target, ticks) = (need("speed_mps")?, need("target_speed_mps")?, need("tick")?);
-    let end_times = match state.numbers("time_s") {
+    let (speed, target, ticks) = (
+        need(f.speed_mps.name)?,
+        need(f.target_speed_mps.name)?,
+        need(f.tick.name)?,
+    );
+    let end_times = match state.numbers(f.time_s.name) {
         Some(t) => t.to_vec(),
         None => state.times_s(),
     };
@@ -211,7 +215,7 @@ fn speed_error(rec: &Recording) -> Result<SpeedError, String> {
         let (start_speed, start_time) = if ticks[k] == 0.0 {
             let v0 = initial.unwrap_or_else(|| {
                 // Without the config: back from the first state by one step.
-                let a = state.numbers("accel_mps2").map_or(0.0, |a| a[0]);
+                let a = state.numbers(f.accel_mps2.name).map_or(0.0, |a| a[0]);
                 speed[0] - if a.is_finite() { a * period } else { 0.0 }
             });
             (v0, 0.0)
@@ -249,6 +253,7 @@ fn speed_error(rec: &Recording) -> Result<SpeedError, String> {
 }
 
 fn axle_metrics(rec: &Recording, period_s: Option<f64>) -> Vec<AxleMetrics> {
+    let (fb_f, cmd_f) = (fields::AXLE_FEEDBACK, fields::AXLE_COMMAND);
     let mut out = Vec::new();
     for axle in &rec.info.axles {
         let mut m = AxleMetrics {
@@ -261,20 +266,20 @@ fn axle_metrics(rec: &Recording, period_s: Option<f64>) -> Vec<AxleMetrics> {
             peak_slip: None,
             feedback_samples: 0,
         };
-        if let Some(fb) = rec.table(&feedback_topic(&axle.id)) {
+        if let Some(fb) = rec.table(&topic::axle_feedback(&axle.id)) {
             m.feedback_samples = fb.len();
             if let (Some(torque), Some(speed), Some(dt)) = (
-                fb.numbers("shaft_torque_nm"),
-                fb.numbers("shaft_speed_radps"),
+                fb.numbers(fb_f.shaft_torque_nm.name),
+                fb.numbers(fb_f.shaft_speed_radps.name),
                 period_s,
             ) {
                 // Lockstep collects the answers to the last tick after the last step: no step
                 // used them, so they carry no energy.
                 let last_tick = rec
-                    .table(TOPIC_STATE)
-                    .and_then(|t| t.numbers("tick"))
+                    .table(topic::PLANT_STATE)
+                    .and_then(|t| t.numbers(fields::PLANT_STATE.tick.name))
                     .and_then(|t| t.iter().copied().filter(|x| x.is_finite()).reduce(f64::max));
-                let consumed = fb.numbers("consumed_tick");
+                let consumed = fb.numbers(fb_f.consumed_tick.name);
                 let used = |i: usize| match (last_tick, consumed) {
                     (Some(last), Some(c)) => c[i].is_nan() || c[i] <= last,
                     _ => true,
@@ -299,15 +304,15 @@ fn axle_metrics(rec: &Recording, period_s: Option<f64>) -> Vec<AxleMetrics> {
                 m.peak_torque_nm = max_abs(torque);
             }
         }
-        if let Some(cmd) = rec.table(&command_topic(&axle.id)) {
+        if let Some(cmd) = rec.table(&topic::axle_command(&axle.id)) {
             // Only the ticks the plant stepped (the terminal command repeats the last).
             let running = |i: usize| {
-                cmd.numbers("rig_state")
+                cmd.numbers(cmd_f.rig_state.name)
                     .is_none_or(|s| s[i] == RUNNING || !s[i].is_finite())
             };
             if let (Some(brake), Some(omega), Some(dt)) = (
-                cmd.numbers("brake_torque_nm"),
-                cmd.numbers("omega_radps"),
+                cmd.numbers(cmd_f.brake_torque_nm.name),
+                cmd.numbers(cmd_f.omega_radps.name),
                 period_s,
             ) {
                 let e: f64 = (0..brake.len().min(omega.len()))
@@ -317,7 +322,7 @@ fn axle_metrics(rec: &Recording, period_s: Option<f64>) -> Vec<AxleMetrics> {
                     .sum();
                 m.friction_brake_kwh = Some(e / J_PER_KWH);
             }
-            m.peak_slip = cmd.numbers("slip").and_then(|slip| {
+            m.peak_slip = cmd.numbers(cmd_f.slip.name).and_then(|slip| {
                 let running: Vec<f64> = (0..slip.len())
                     .filter(|&i| running(i))
                     .map(|i| slip[i])
@@ -331,22 +336,23 @@ fn axle_metrics(rec: &Recording, period_s: Option<f64>) -> Vec<AxleMetrics> {
 }
 
 fn status_events(rec: &Recording) -> Vec<StatusEvent> {
-    let Some(t) = rec.table(TOPIC_STATUS) else {
+    let Some(t) = rec.table(topic::RIG_STATUS) else {
         return Vec::new();
     };
+    let f = fields::RIG_STATUS;
     let num = |name: &str, i: usize| t.numbers(name).map_or(f64::NAN, |v| v[i]);
-    let reasons = match t.column("reason").map(|c| &c.values) {
+    let reasons = match t.column(f.reason.name).map(|c| &c.values) {
         Some(Values::Text(v)) => Some(v),
         _ => None,
     };
     (0..t.len())
         .map(|i| StatusEvent {
             time_s: t
-                .numbers("time_s")
+                .numbers(f.time_s.name)
                 .map_or(t.log_time_ns[i] as f64 * 1e-9, |v| v[i]),
-            tick: num("tick", i),
-            state: rig_state_name(num("state", i)).to_string(),
-            fault_count: num("fault_count", i),
+            tick: num(f.tick.name, i),
+            state: rig_state_name(num(f.state.name, i)).to_string(),
+            fault_count: num(f.fault_count.name, i),
             reason: reasons.map(|r| r[i].clone()).unwrap_or_default(),
         })
         .collect()
@@ -354,9 +360,10 @@ fn status_events(rec: &Recording) -> Vec<StatusEvent> {
 
 /// Computes the metrics of `rec`.
 pub fn compute(rec: &Recording) -> Metrics {
-    let state = rec.table(TOPIC_STATE);
+    let (state_f, timing_f) = (fields::PLANT_STATE, fields::PLANT_TIMING);
+    let state = rec.table(topic::PLANT_STATE);
     let state_last = |name: &str| state.and_then(|t| t.numbers(name)).and_then(last_finite);
-    let timing = rec.table(TOPIC_TIMING).filter(|t| !t.is_empty());
+    let timing = rec.table(topic::PLANT_TIMING).filter(|t| !t.is_empty());
     let timing_last_us = |name: &str| {
         timing
             .and_then(|t| t.numbers(name))
@@ -373,9 +380,9 @@ pub fn compute(rec: &Recording) -> Metrics {
         .filter(|s| s.state == "fault")
         .cloned()
         .collect();
-    let missed = state_last("deadline_misses").or_else(|| {
+    let missed = state_last(state_f.deadline_misses.name).or_else(|| {
         timing
-            .and_then(|t| t.numbers("deadline_misses"))
+            .and_then(|t| t.numbers(timing_f.deadline_misses.name))
             .and_then(last_finite)
     });
     Metrics {
@@ -383,17 +390,17 @@ pub fn compute(rec: &Recording) -> Metrics {
         sim_time_s: state
             .and_then(|t| t.log_time_ns.last())
             .map_or(0.0, |&ns| ns as f64 * 1e-9),
-        distance_m: state_last("distance_m"),
-        final_speed_kmh: state_last("speed_mps").map(|v| v * 3.6),
+        distance_m: state_last(state_f.distance_m.name),
+        final_speed_kmh: state_last(state_f.speed_mps.name).map(|v| v * 3.6),
         speed_error,
         speed_error_missing,
         axles: axle_metrics(rec, rec.period_s()),
         timing: LoopTiming {
             missed_periods: missed.map(|v| v as u64),
-            late_answers: state_last("late_feedback").map(|v| v as u64),
-            wake_lateness_max_us: timing_last_us("wake_lateness_max_ns"),
-            compute_max_us: timing_last_us("compute_max_ns"),
-            round_trip_max_us: timing_last_us("round_trip_max_ns"),
+            late_answers: state_last(state_f.late_feedback.name).map(|v| v as u64),
+            wake_lateness_max_us: timing_last_us(timing_f.wake_lateness_max_ns.name),
+            compute_max_us: timing_last_us(timing_f.compute_max_ns.name),
+            round_trip_max_us: timing_last_us(timing_f.round_trip_max_ns.name),
         },
         status,
         faults,

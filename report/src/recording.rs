@@ -7,39 +7,20 @@
 //! and no footer, and every complete chunk before the cut must still count. Reading stops at
 //! the first damaged record; [`Recording::end`] says why, and what came before is kept.
 //!
-//! Each message is a JSON object (the logger's `records.rs`); its fields become the columns of
-//! its topic's [`Table`], in the order the schema lists them, numbers as `f64` (JSON `null`,
+//! Each message is a JSON object ([`hilrig_ipc_schema::recording`]: the topics, the fields of
+//! each, their encoding and the metadata keys); its fields become the columns of its topic's
+//! [`Table`], in the order the schema lists them, numbers as `f64` (JSON `null`,
 //! which the logger writes for a non-finite float, reads as NaN), strings as text, and a numeric
 //! array `name: [a, b, …]` as columns `name_0`, `name_1`, …. Units come from the field names,
 //! the project's convention: `speed_mps` is in m/s, `shaft_torque_nm` in N·m ([`unit_of`]); an
 //! array's elements have the array's unit (`unit_power_w_2` is in W, [`column_unit`]).
 
+use hilrig_ipc_schema::recording::{fields, json, meta, topic};
 use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::{Path, PathBuf};
-
-/// The vehicle state, every tick.
-pub const TOPIC_STATE: &str = "/plant/state";
-/// Rig state changes (running, stopped, fault) with their reasons.
-pub const TOPIC_STATUS: &str = "/rig/status";
-/// Live timing counters (realtime runs only, 10 Hz).
-pub const TOPIC_TIMING: &str = "/plant/timing";
-/// The DC circuit (genset, DC link, storage, brake resistor, the units' electrical power and
-/// the energy books), every tick of a rig with `[energy]` equipment. The logger records the
-/// topic on every rig; without `[energy]` it has no messages.
-pub const TOPIC_ENERGY: &str = "/plant/energy";
-
-/// The command topic of an axle.
-pub fn command_topic(axle: &str) -> String {
-    format!("/axle/{axle}/command")
-}
-
-/// The feedback topic of an axle (present only for axles with a unit).
-pub fn feedback_topic(axle: &str) -> String {
-    format!("/axle/{axle}/feedback")
-}
 
 /// Why a file could not be opened as a recording. Each names the file and the reason.
 #[derive(Debug, thiserror::Error)]
@@ -265,7 +246,7 @@ impl Table {
             match value {
                 Field::Array(items) => {
                     for (k, item) in items.iter().enumerate() {
-                        let sub = format!("{name}_{k}");
+                        let sub = element_column(name, k);
                         let i = self.column_for(&sub, false);
                         self.set(i, row, &Field::Number(*item));
                     }
@@ -421,7 +402,7 @@ impl Recording {
                         continue; // the summary repeats the channels
                     }
                     let schema = schemas.get(&c.schema_id);
-                    if c.message_encoding != "json" {
+                    if c.message_encoding != json::MESSAGE_ENCODING {
                         notes.push(format!(
                             "topic '{}' skipped: message encoding '{}', not json",
                             c.topic, c.message_encoding
@@ -434,7 +415,7 @@ impl Recording {
                         schema.map(|(name, _, _)| name.as_str()).unwrap_or(""),
                     );
                     if let Some((_, encoding, data)) = schema
-                        && encoding == "jsonschema"
+                        && encoding == json::SCHEMA_ENCODING
                     {
                         for (name, description, text) in schema_fields(data) {
                             table.add_column(&name, &description, text);
@@ -490,14 +471,15 @@ impl Recording {
             }
         }
 
-        let hilrig_meta = metadata.get("hilrig");
-        let has_state = tables.iter().any(|t| t.topic == TOPIC_STATE);
+        let hilrig_meta = metadata.get(meta::RUN);
+        let has_state = tables.iter().any(|t| t.topic == topic::PLANT_STATE);
         if hilrig_meta.is_none() && !has_state {
             return Err(OpenError::NotHilrig {
                 path: path.to_path_buf(),
                 reason: format!(
-                    "it has no 'hilrig' metadata record and no {TOPIC_STATE} topic in JSON \
-                     (topics: {})",
+                    "it has no '{}' metadata record and no {} topic in JSON (topics: {})",
+                    meta::RUN,
+                    topic::PLANT_STATE,
                     if tables.is_empty() && channels.is_empty() {
                         "none".to_string()
                     } else {
@@ -512,7 +494,7 @@ impl Recording {
             });
         }
         let info = run_info(hilrig_meta, &tables);
-        let dropped = metadata.get("hilrig.dropped_samples").map(|m| {
+        let dropped = metadata.get(meta::DROPPED).map(|m| {
             m.iter()
                 .map(|(k, v)| (k.clone(), v.trim().parse::<u64>().unwrap_or(0)))
                 .collect()
@@ -545,8 +527,8 @@ impl Recording {
         if let Some(rate) = self.info.rate_hz.filter(|r| r.is_finite() && *r > 0.0) {
             return Some(1.0 / rate);
         }
-        let state = self.table(TOPIC_STATE)?;
-        let ticks = state.numbers("tick")?;
+        let state = self.table(topic::PLANT_STATE)?;
+        let ticks = state.numbers(fields::PLANT_STATE.tick.name)?;
         let n = state.len();
         if n < 2 {
             return None;
@@ -562,54 +544,52 @@ impl Recording {
     }
 }
 
-fn run_info(meta: Option<&BTreeMap<String, String>>, tables: &[Table]) -> RunInfo {
+fn run_info(record: Option<&BTreeMap<String, String>>, tables: &[Table]) -> RunInfo {
     let get = |key: &str| {
-        meta.and_then(|m| m.get(key))
+        record
+            .and_then(|m| m.get(key))
             .map(|s| s.trim().to_string())
             .filter(|s| !s.is_empty())
     };
-    let axles = match get("axles") {
-        Some(text) => text
-            .split(',')
-            .filter(|s| !s.trim().is_empty())
-            .map(|entry| {
-                let (id, unit) = entry.split_once(':').unwrap_or((entry, ""));
-                AxleInfo {
-                    id: id.trim().to_string(),
-                    unit: Some(unit.trim().to_string()).filter(|u| !u.is_empty()),
-                }
+    let axles = match get(meta::AXLES) {
+        Some(text) => meta::parse_axles(&text)
+            .into_iter()
+            .map(|(id, unit)| AxleInfo {
+                id: id.to_string(),
+                unit: unit.map(str::to_string),
             })
             .collect(),
         // Without metadata, the axles are the command topics, driven if they have feedback.
         None => tables
             .iter()
-            .filter_map(|t| {
-                t.topic
-                    .strip_prefix("/axle/")
-                    .and_then(|r| r.strip_suffix("/command"))
-            })
+            .filter_map(|t| topic::command_axle(&t.topic))
             .map(|id| AxleInfo {
                 id: id.to_string(),
                 unit: tables
                     .iter()
-                    .any(|t| t.topic == feedback_topic(id))
+                    .any(|t| t.topic == topic::axle_feedback(id))
                     .then(|| id.to_string()),
             })
             .collect(),
     };
     RunInfo {
-        rig: get("rig"),
-        mode: get("mode"),
-        rate_hz: get("rate_hz").and_then(|s| s.parse().ok()),
+        rig: get(meta::RIG),
+        mode: get(meta::MODE),
+        rate_hz: get(meta::RATE_HZ).and_then(|s| s.parse().ok()),
         axles,
-        config: get("config"),
-        config_text: meta.and_then(|m| m.get("config_text")).cloned(),
-        config_hash: get("config_hash"),
-        software_version: get("software_version"),
-        schema_version: get("schema_version"),
-        host: get("host"),
-        start_time_unix_s: get("start_time_unix_s").and_then(|s| s.parse().ok()),
+        config: get(meta::CONFIG),
+        config_text: record.and_then(|m| m.get(meta::CONFIG_TEXT)).cloned(),
+        config_hash: get(meta::CONFIG_HASH),
+        software_version: get(meta::SOFTWARE_VERSION),
+        schema_version: get(meta::SCHEMA_VERSION),
+        host: get(meta::HOST),
+        start_time_unix_s: get(meta::START_TIME_UNIX_S).and_then(|s| s.parse().ok()),
     }
+}
+
+/// The column of element `index` of array field `field`: `unit_power_w`, 2 → `unit_power_w_2`.
+pub fn element_column(field: &str, index: usize) -> String {
+    format!("{field}_{index}")
 }
 
 /// Unit suffixes of field names, longest match first, with their symbols.

@@ -7,86 +7,18 @@ use crate::energy;
 use crate::html;
 use crate::metrics;
 use crate::recording::{FileEnd, OpenError, Recording};
+use crate::testing::{TestRecording, ns};
+use hilrig_ipc_schema::recording::Recorded;
+use hilrig_ipc_schema::recording::{fields, json, meta, topic};
+use hilrig_ipc_schema::{
+    AxleCommand, AxleFeedback, FixedStr, PlantEnergy, PlantState, PlantTiming, RigStatus,
+};
 use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 /// 10 Hz: Δt = 0.1 s.
 const RATE_HZ: f64 = 10.0;
-
-struct Writer {
-    out: mcap::Writer<Cursor<Vec<u8>>>,
-    channels: BTreeMap<String, u16>,
-    sequence: u32,
-}
-
-impl Writer {
-    fn new(chunk_bytes: u64) -> Writer {
-        let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .chunk_size(Some(chunk_bytes))
-            .profile("");
-        Writer {
-            out: mcap::Writer::with_options(Cursor::new(Vec::new()), options).unwrap(),
-            channels: BTreeMap::new(),
-            sequence: 0,
-        }
-    }
-
-    /// A JSON channel whose schema lists `fields` (name, JSON type).
-    fn channel(&mut self, topic: &str, schema: &str, fields: &[(&str, &str)]) {
-        let props: Vec<String> = fields
-            .iter()
-            .map(|(n, t)| format!("\"{n}\":{{\"type\":\"{t}\",\"description\":\"\"}}"))
-            .collect();
-        let text = format!(
-            "{{\"type\":\"object\",\"title\":\"{schema}\",\"properties\":{{{}}}}}",
-            props.join(",")
-        );
-        let sid = self
-            .out
-            .add_schema(schema, "jsonschema", text.as_bytes())
-            .unwrap();
-        let cid = self
-            .out
-            .add_channel(sid, topic, "json", &BTreeMap::new())
-            .unwrap();
-        self.channels.insert(topic.to_string(), cid);
-    }
-
-    fn message(&mut self, topic: &str, time_s: f64, json: &str) {
-        let t = (time_s * 1e9).round() as u64;
-        self.out
-            .write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: self.channels[topic],
-                    sequence: self.sequence,
-                    log_time: t,
-                    publish_time: t,
-                },
-                json.as_bytes(),
-            )
-            .unwrap();
-        self.sequence += 1;
-    }
-
-    fn metadata(&mut self, name: &str, entries: &[(&str, &str)]) {
-        self.out
-            .write_metadata(&mcap::records::Metadata {
-                name: name.to_string(),
-                metadata: entries
-                    .iter()
-                    .map(|(k, v)| (k.to_string(), v.to_string()))
-                    .collect(),
-            })
-            .unwrap();
-    }
-
-    fn finish(mut self) -> Vec<u8> {
-        self.out.finish().unwrap();
-        self.out.into_inner().into_inner()
-    }
-}
 
 /// A config the recording can carry: the built-in car starting at 36 km/h (10 m/s) on the
 /// accel-brake cycle (longer than the 0.4 s recorded).
@@ -132,114 +64,71 @@ fn energy_config_text(preset: &str) -> String {
     text
 }
 
-/// Books of the synthetic DC circuit's last sample (tick 3), J: fuel 2 kWh, delivered 0.7 kWh,
-/// recuperated 0.1 kWh, stored −1800 J, nothing unserved, and the dissipation that leaves a
-/// residual of exactly 36 J.
-const LAST_BOOKS: [(&str, f64); 6] = [
-    ("fuel_j", 7.2e6),
-    ("delivered_j", 2.52e6),
-    ("recuperated_j", 0.36e6),
-    ("stored_j", -1800.0),
-    ("dissipated_j", 5_041_764.0),
-    ("unserved_j", 0.0),
-];
+/// Books of the synthetic DC circuit's sample at tick `k` (cumulative: the earlier samples'
+/// are smaller, only the last one counts). Those of the last (tick 3), J: fuel 2 kWh, delivered
+/// 0.7 kWh, recuperated 0.1 kWh, stored −1800 J, nothing unserved, and the dissipation that
+/// leaves a residual of exactly 36 J.
+fn books(k: usize, e: PlantEnergy) -> PlantEnergy {
+    let at = |last_j: f64| last_j * (k + 1) as f64 / 4.0;
+    PlantEnergy {
+        fuel_j: at(7.2e6),
+        delivered_j: at(2.52e6),
+        recuperated_j: at(0.36e6),
+        stored_j: at(-1800.0),
+        dissipated_j: at(5_041_764.0),
+        unserved_j: at(0.0),
+        ..e
+    }
+}
 
 /// As [`synthetic`], with `/plant/energy` as `energy` says (`None`: no such topic at all, as in
 /// a recording of an older logger).
 fn synthetic_with(config: bool, energy: Option<EnergyData>) -> Vec<u8> {
-    let mut w = Writer::new(1 << 20);
-    let number = "number";
-    let integer = "integer";
-    w.channel(
-        "/plant/state",
-        "hilrig.PlantState",
-        &[
-            ("tick", integer),
-            ("time_s", number),
-            ("rig_state", integer),
-            ("speed_mps", number),
-            ("distance_m", number),
-            ("accel_mps2", number),
-            ("pedal", number),
-            ("brake", number),
-            ("target_speed_mps", number),
-            ("deadline_misses", integer),
-            ("late_feedback", integer),
-        ],
+    let mut w = TestRecording::new(1 << 20);
+    let (state_f, cmd_f, fb_f) = (
+        fields::PLANT_STATE,
+        fields::AXLE_COMMAND,
+        fields::AXLE_FEEDBACK,
     );
-    w.channel(
-        "/rig/status",
-        "hilrig.RigStatus",
-        &[
-            ("state", integer),
-            ("fault_count", integer),
-            ("tick", integer),
-            ("time_s", number),
-            ("reason", "string"),
-        ],
-    );
-    w.channel(
-        "/plant/timing",
-        "hilrig.PlantTiming",
-        &[
-            ("tick", integer),
-            ("time_s", number),
-            ("deadline_misses", integer),
-            ("late_feedback", "array"),
-            ("wake_lateness_max_ns", integer),
-            ("compute_max_ns", integer),
-            ("round_trip_max_ns", integer),
-        ],
-    );
-    let command_fields = [
-        ("tick", integer),
-        ("time_s", number),
-        ("rig_state", integer),
-        ("shaft_speed_setpoint_radps", number),
-        ("omega_radps", number),
-        ("slip", number),
-        ("fz_n", number),
-        ("brake_torque_nm", number),
+    let state_fields = [
+        state_f.tick,
+        state_f.time_s,
+        state_f.rig_state,
+        state_f.speed_mps,
+        state_f.distance_m,
+        state_f.accel_mps2,
+        state_f.pedal,
+        state_f.brake,
+        state_f.target_speed_mps,
+        state_f.deadline_misses,
+        state_f.late_feedback,
     ];
-    w.channel("/axle/front/command", "hilrig.AxleCommand", &command_fields);
-    w.channel("/axle/rear/command", "hilrig.AxleCommand", &command_fields);
-    w.channel(
-        "/axle/front/feedback",
-        "hilrig.AxleFeedback",
-        &[
-            ("tick_echo", integer),
-            ("shaft_speed_radps", number),
-            ("shaft_torque_nm", number),
-            ("consumed_tick", integer),
-        ],
-    );
+    w.channel(topic::PLANT_STATE, &state_fields);
+    w.channel(topic::RIG_STATUS, RigStatus::FIELDS);
+    w.channel(topic::PLANT_TIMING, PlantTiming::FIELDS);
+    let command_fields = [
+        cmd_f.tick,
+        cmd_f.time_s,
+        cmd_f.rig_state,
+        cmd_f.shaft_speed_setpoint_radps,
+        cmd_f.omega_radps,
+        cmd_f.slip,
+        cmd_f.fz_n,
+        cmd_f.brake_torque_nm,
+    ];
+    let (front, rear) = (topic::axle_command("front"), topic::axle_command("rear"));
+    w.channel(&front, &command_fields);
+    w.channel(&rear, &command_fields);
+    let front_feedback = topic::axle_feedback("front");
+    let feedback_fields = [
+        fb_f.tick_echo,
+        fb_f.shaft_speed_radps,
+        fb_f.shaft_torque_nm,
+        fb_f.consumed_tick,
+    ];
+    w.channel(&front_feedback, &feedback_fields);
     if let Some(data) = energy {
-        let number = "number";
-        w.channel(
-            "/plant/energy",
-            "hilrig.PlantEnergy",
-            &[
-                ("tick", integer),
-                ("time_s", number),
-                ("dc_link_voltage_v", number),
-                ("genset_command_w", number),
-                ("genset_power_w", number),
-                ("fuel_power_w", number),
-                ("storage_power_w", number),
-                ("storage_soc", number),
-                ("brake_resistor_power_w", number),
-                ("units_power_w", number),
-                ("unit_power_w", "array"),
-                ("motoring_scale", number),
-                ("generating_scale", number),
-                ("fuel_j", number),
-                ("delivered_j", number),
-                ("recuperated_j", number),
-                ("stored_j", number),
-                ("dissipated_j", number),
-                ("unserved_j", number),
-            ],
-        );
+        w.channel(topic::PLANT_ENERGY, PlantEnergy::FIELDS);
         if data != EnergyData::Empty {
             let voltage = [750.0, 745.5, 760.0, 752.0];
             let genset = [50e3, 80e3, 60e3, 10e3];
@@ -249,9 +138,9 @@ fn synthetic_with(config: bool, energy: Option<EnergyData>) -> Vec<u8> {
                 [0.0; 4]
             };
             let soc = if data == EnergyData::Hybrid {
-                ["0.6", "0.59", "0.6", "0.61"]
+                [0.6, 0.59, 0.6, 0.61]
             } else {
-                ["null"; 4]
+                [f64::NAN; 4]
             };
             let resistor = [0.0, 0.0, 1000.0, 500.0];
             let units = [[40e3, 10e3], [70e3, 25e3], [-20e3, -15e3], [5e3, 2.5e3]];
@@ -259,34 +148,29 @@ fn synthetic_with(config: bool, energy: Option<EnergyData>) -> Vec<u8> {
             let generating = [1.0, 1.0, 1.0, 0.5];
             for k in 0..4 {
                 let t = (k + 1) as f64 / RATE_HZ;
-                // Cumulative books: the earlier samples' are smaller, only the last one counts.
-                let books: Vec<String> = LAST_BOOKS
-                    .iter()
-                    .map(|(name, j)| format!("\"{name}\":{}", j * (k + 1) as f64 / 4.0))
-                    .collect();
-                w.message(
-                    "/plant/energy",
-                    t,
-                    &format!(
-                        "{{\"tick\":{k},\"time_s\":{t},\"dc_link_voltage_v\":{},\
-                         \"genset_command_w\":{},\"genset_power_w\":{},\"fuel_power_w\":{},\
-                         \"storage_power_w\":{},\"storage_soc\":{},\"brake_resistor_power_w\":{},\
-                         \"units_power_w\":{},\"unit_power_w\":[{},{},0,0,0,0,0,0],\
-                         \"motoring_scale\":{},\"generating_scale\":{},{}}}",
-                        voltage[k],
-                        genset[k] * 1.1,
-                        genset[k],
-                        genset[k] * 2.5,
-                        storage[k],
-                        soc[k],
-                        resistor[k],
-                        units[k][0] + units[k][1],
-                        units[k][0],
-                        units[k][1],
-                        motoring[k],
-                        generating[k],
-                        books.join(",")
-                    ),
+                let mut unit_power_w = [0.0; hilrig_ipc_schema::MAX_AXLES];
+                unit_power_w[..2].copy_from_slice(&units[k]);
+                let sample = PlantEnergy {
+                    tick: k as u64,
+                    time_s: t,
+                    dc_link_voltage_v: voltage[k],
+                    genset_command_w: genset[k] * 1.1,
+                    genset_power_w: genset[k],
+                    fuel_power_w: genset[k] * 2.5,
+                    storage_power_w: storage[k],
+                    storage_soc: soc[k],
+                    brake_resistor_power_w: resistor[k],
+                    units_power_w: units[k][0] + units[k][1],
+                    unit_power_w,
+                    motoring_scale: motoring[k],
+                    generating_scale: generating[k],
+                    ..Default::default()
+                };
+                w.sample(
+                    topic::PLANT_ENERGY,
+                    ns(t),
+                    &books(k, sample),
+                    PlantEnergy::FIELDS,
                 );
             }
         }
@@ -296,24 +180,32 @@ fn synthetic_with(config: bool, energy: Option<EnergyData>) -> Vec<u8> {
         Some(EnergyData::Diesel) => energy_config_text("truck_6x6"),
         _ => config_text(),
     };
-    let mut meta = vec![
-        ("rig", "synth"),
-        ("mode", "lockstep"),
-        ("rate_hz", "10"),
-        ("axles", "front:fu,rear:"),
-        ("config_hash", "0123456789abcdef"),
-        ("software_version", "hilrig test"),
-        ("start_time_unix_s", "1700000000.5"),
+    let mut entries = vec![
+        (meta::RIG, "synth"),
+        (meta::MODE, "lockstep"),
+        (meta::RATE_HZ, "10"),
+        (meta::AXLES, "front:fu,rear:"),
+        (meta::CONFIG_HASH, "0123456789abcdef"),
+        (meta::SOFTWARE_VERSION, "hilrig test"),
+        (meta::START_TIME_UNIX_S, "1700000000.5"),
     ];
     if config {
-        meta.push(("config_text", &text));
+        entries.push((meta::CONFIG_TEXT, &text));
     }
-    w.metadata("hilrig", &meta);
+    w.metadata(meta::RUN, &entries);
 
-    w.message(
-        "/rig/status",
-        0.0,
-        r#"{"state":2,"fault_count":0,"tick":0,"time_s":0,"reason":"running"}"#,
+    let status = |state: u32, fault_count: u32, tick: u64, time_s: f64, reason: &str| RigStatus {
+        state,
+        fault_count,
+        tick,
+        time_s,
+        reason: FixedStr::new_truncated(reason),
+    };
+    w.sample(
+        topic::RIG_STATUS,
+        0,
+        &status(2, 0, 0, 0.0, "running"),
+        RigStatus::FIELDS,
     );
     let speed = [10.5, 11.0, 11.0, 10.0];
     let accel = [5.0, 5.0, 0.0, -10.0];
@@ -327,60 +219,70 @@ fn synthetic_with(config: bool, energy: Option<EnergyData>) -> Vec<u8> {
     let slip = [0.01, -0.05, 0.02, 0.0];
     for k in 0..4 {
         let t = (k + 1) as f64 / RATE_HZ;
-        w.message(
-            "/plant/state",
-            t,
-            &format!(
-                "{{\"tick\":{k},\"time_s\":{t},\"rig_state\":2,\"speed_mps\":{},\"distance_m\":{},\
-                 \"accel_mps2\":{},\"pedal\":0.5,\"brake\":null,\"target_speed_mps\":{},\
-                 \"deadline_misses\":{},\"late_feedback\":{}}}",
-                speed[k], k as f64, accel[k], target[k], misses[k], late[k]
-            ),
-        );
-        for axle in ["front", "rear"] {
-            let b = if axle == "front" { brake[k] } else { 0.0 };
-            w.message(
-                &format!("/axle/{axle}/command"),
-                t,
-                &format!(
-                    "{{\"tick\":{k},\"time_s\":{t},\"rig_state\":2,\"shaft_speed_setpoint_radps\":{},\
-                     \"omega_radps\":{},\"slip\":{},\"fz_n\":5000,\"brake_torque_nm\":{b}}}",
-                    shaft[k], omega[k], slip[k]
-                ),
-            );
+        let state = PlantState {
+            tick: k as u64,
+            time_s: t,
+            rig_state: 2,
+            speed_mps: speed[k],
+            distance_m: k as f64,
+            accel_mps2: accel[k],
+            pedal: 0.5,
+            brake: f64::NAN,
+            target_speed_mps: target[k],
+            deadline_misses: misses[k],
+            late_feedback: late[k],
+            ..Default::default()
+        };
+        w.sample(topic::PLANT_STATE, ns(t), &state, &state_fields);
+        for axle in [&front, &rear] {
+            let command = AxleCommand {
+                tick: k as u64,
+                time_s: t,
+                rig_state: 2,
+                shaft_speed_setpoint_radps: shaft[k],
+                omega_radps: omega[k],
+                slip: slip[k],
+                fz_n: 5000.0,
+                brake_torque_nm: if *axle == front { brake[k] } else { 0.0 },
+                ..Default::default()
+            };
+            w.sample(axle, ns(t), &command, &command_fields);
         }
-        w.message(
-            "/axle/front/feedback",
-            t,
-            &format!(
-                "{{\"tick_echo\":{k},\"shaft_speed_radps\":{},\"shaft_torque_nm\":{},\"consumed_tick\":{}}}",
-                shaft[k],
-                torque[k],
-                k + 1
-            ),
-        );
+        let answer = AxleFeedback {
+            tick_echo: k as u64,
+            shaft_speed_radps: shaft[k],
+            shaft_torque_nm: torque[k],
+            consumed_tick: (k + 1) as u64,
+            ..Default::default()
+        };
+        w.sample(&front_feedback, ns(t), &answer, &feedback_fields);
         if k == 2 {
+            let fault = status(5, 1, 2, 0.3, "unit \"fu\" left the rig (fault, watchdog)");
+            w.sample(topic::RIG_STATUS, ns(t), &fault, RigStatus::FIELDS);
+            // Two units' late answers: shorter than the logger's array of every unit index.
             w.message(
-                "/rig/status",
-                t,
-                r#"{"state":5,"fault_count":1,"tick":2,"time_s":0.3,"reason":"unit \"fu\" left the rig (fault, watchdog)"}"#,
-            );
-            w.message(
-                "/plant/timing",
-                t,
+                topic::PLANT_TIMING,
+                ns(t),
                 r#"{"tick":2,"time_s":0.3,"deadline_misses":1,"late_feedback":[1,0],"wake_lateness_max_ns":1500,"compute_max_ns":800,"round_trip_max_ns":2500}"#,
             );
         }
     }
     // The terminal command repeats the last tick, stopped: not counted in the brake energy.
-    w.message(
-        "/axle/front/command",
-        0.4,
-        r#"{"tick":4,"time_s":0.4,"rig_state":5,"shaft_speed_setpoint_radps":10,"omega_radps":20,"slip":0.9,"fz_n":5000,"brake_torque_nm":500}"#,
-    );
+    let terminal = AxleCommand {
+        tick: 4,
+        time_s: 0.4,
+        rig_state: 5,
+        shaft_speed_setpoint_radps: 10.0,
+        omega_radps: 20.0,
+        slip: 0.9,
+        fz_n: 5000.0,
+        brake_torque_nm: 500.0,
+        ..Default::default()
+    };
+    w.sample(&front, ns(0.4), &terminal, &command_fields);
     w.metadata(
-        "hilrig.dropped_samples",
-        &[("/plant/state", "0"), ("/axle/front/feedback", "2")],
+        meta::DROPPED,
+        &[(topic::PLANT_STATE, "0"), (front_feedback.as_str(), "2")],
     );
     w.finish()
 }
@@ -404,7 +306,7 @@ fn temp_dir(name: &str) -> PathBuf {
 fn tables_hold_every_message_with_units_and_metadata() {
     let rec = open(&synthetic(true));
     assert_eq!(rec.end, FileEnd::Complete);
-    let state = rec.table("/plant/state").unwrap();
+    let state = rec.table(topic::PLANT_STATE).unwrap();
     assert_eq!(state.len(), 4);
     assert_eq!(
         state.numbers("speed_mps").unwrap(),
@@ -417,8 +319,8 @@ fn tables_hold_every_message_with_units_and_metadata() {
         state.log_time_ns,
         [100_000_000, 200_000_000, 300_000_000, 400_000_000]
     );
-    assert_eq!(rec.table("/axle/front/command").unwrap().len(), 5);
-    let timing = rec.table("/plant/timing").unwrap();
+    assert_eq!(rec.table(&topic::axle_command("front")).unwrap().len(), 5);
+    let timing = rec.table(topic::PLANT_TIMING).unwrap();
     assert_eq!(timing.numbers("late_feedback_0").unwrap(), [1.0]);
     assert_eq!(timing.numbers("late_feedback_1").unwrap(), [0.0]);
     assert_eq!(rec.info.rig.as_deref(), Some("synth"));
@@ -428,7 +330,7 @@ fn tables_hold_every_message_with_units_and_metadata() {
     assert_eq!(rec.info.axles[1].unit, None);
     assert_eq!(rec.period_s(), Some(0.1));
     let dropped = rec.dropped.as_ref().unwrap();
-    assert_eq!(dropped["/axle/front/feedback"], 2);
+    assert_eq!(dropped[&topic::axle_feedback("front")], 2);
 }
 
 #[test]
@@ -517,25 +419,23 @@ fn csv_export_writes_one_quoted_file_per_topic() {
 #[test]
 fn truncated_file_keeps_every_complete_chunk() {
     // Many small chunks, then the file cut as a killed logger leaves it.
-    let mut w = Writer::new(2048);
-    w.channel(
-        "/plant/state",
-        "hilrig.PlantState",
-        &[("tick", "integer"), ("speed_mps", "number")],
-    );
-    w.metadata("hilrig", &[("rig", "cut"), ("rate_hz", "1000")]);
+    let mut w = TestRecording::new(2048);
+    let f = fields::PLANT_STATE;
+    w.channel(topic::PLANT_STATE, &[f.tick, f.speed_mps]);
+    w.metadata(meta::RUN, &[(meta::RIG, "cut"), (meta::RATE_HZ, "1000")]);
     let n = 5000;
     for k in 0..n {
         let t = (k + 1) as f64 * 1e-3;
-        w.message(
-            "/plant/state",
-            t,
-            &format!("{{\"tick\":{k},\"speed_mps\":{}}}", k as f64 * 0.5),
-        );
+        let state = PlantState {
+            tick: k as u64,
+            speed_mps: k as f64 * 0.5,
+            ..Default::default()
+        };
+        w.sample(topic::PLANT_STATE, ns(t), &state, &[f.tick, f.speed_mps]);
     }
     let full = w.finish();
     let whole = open(&full);
-    assert_eq!(whole.table("/plant/state").unwrap().len(), n);
+    assert_eq!(whole.table(topic::PLANT_STATE).unwrap().len(), n);
     for fraction in [0.3, 0.5, 0.9] {
         let cut = &full[..(full.len() as f64 * fraction) as usize];
         let rec = open(cut);
@@ -544,7 +444,7 @@ fn truncated_file_keeps_every_complete_chunk() {
             unreachable!()
         };
         assert!(reason.contains("ends in the middle"), "{reason}");
-        let state = rec.table("/plant/state").unwrap();
+        let state = rec.table(topic::PLANT_STATE).unwrap();
         assert!(!state.is_empty() && state.len() < n, "{} rows", state.len());
         // What is read is exactly the start of the recording.
         let ticks = state.numbers("tick").unwrap();
@@ -567,9 +467,13 @@ fn truncated_file_keeps_every_complete_chunk() {
 
 #[test]
 fn foreign_mcap_is_refused_and_other_encodings_are_skipped() {
-    let mut w = Writer::new(1 << 16);
-    w.channel("/camera", "Image", &[("width", "integer")]);
-    w.message("/camera", 0.1, r#"{"width":640}"#);
+    let mut w = TestRecording::new(1 << 16);
+    w.foreign_channel(
+        "/camera",
+        "Image",
+        r#"{"type":"object","properties":{"width":{"type":"integer"}}}"#,
+    );
+    w.message("/camera", ns(0.1), r#"{"width":640}"#);
     let bytes = w.finish();
     let e = Recording::from_bytes(Path::new("/data/foreign.mcap"), &bytes).unwrap_err();
     let text = e.to_string();
@@ -585,9 +489,14 @@ fn foreign_mcap_is_refused_and_other_encodings_are_skipped() {
     let proto = out
         .add_channel(sid, "/proto", "protobuf", &BTreeMap::new())
         .unwrap();
-    let sid = out.add_schema("s", "jsonschema", b"{}").unwrap();
+    let sid = out.add_schema("s", json::SCHEMA_ENCODING, b"{}").unwrap();
     let state = out
-        .add_channel(sid, "/plant/state", "json", &BTreeMap::new())
+        .add_channel(
+            sid,
+            topic::PLANT_STATE,
+            json::MESSAGE_ENCODING,
+            &BTreeMap::new(),
+        )
         .unwrap();
     for (channel, data) in [
         (proto, &b"\x08\x01"[..]),
@@ -608,8 +517,8 @@ fn foreign_mcap_is_refused_and_other_encodings_are_skipped() {
     }
     out.finish().unwrap();
     let rec = open(&out.into_inner().into_inner());
-    assert_eq!(rec.table("/plant/state").unwrap().len(), 1);
-    assert_eq!(rec.table("/plant/state").unwrap().undecodable, 2);
+    assert_eq!(rec.table(topic::PLANT_STATE).unwrap().len(), 1);
+    assert_eq!(rec.table(topic::PLANT_STATE).unwrap().undecodable, 2);
     assert!(rec.table("/proto").is_none());
     assert!(
         rec.notes.iter().any(|n| n.contains("/proto")),
@@ -678,7 +587,7 @@ const BASE_PLOTS: [&str; 9] = [
 #[test]
 fn energy_section_has_the_balance_of_the_last_sample_and_the_circuit_plots() {
     let rec = open(&synthetic_with(true, Some(EnergyData::Diesel)));
-    let table = rec.table("/plant/energy").unwrap();
+    let table = rec.table(topic::PLANT_ENERGY).unwrap();
     assert_eq!(table.len(), 4);
     // The array's elements are columns with the array's unit.
     assert_eq!(table.numbers("unit_power_w_1").unwrap()[1], 25e3);
@@ -761,7 +670,10 @@ fn energy_section_has_the_balance_of_the_last_sample_and_the_circuit_plots() {
         assert!(section.contains(&cell), "{cell} not in\n{section}");
     }
     assert!(section.contains("745.5 … 760.0 (limits 600.0 … 900.0, nominal 750.0)"));
-    assert!(section.contains("tick 3, 0.400 s (the last of 4 /plant/energy samples)"));
+    assert!(section.contains(&format!(
+        "tick 3, 0.400 s (the last of 4 {} samples)",
+        topic::PLANT_ENERGY
+    )));
     for id in [
         "dc-link-voltage",
         "dc-power",
@@ -844,7 +756,7 @@ fn no_energy_section_without_energy_samples() {
     for energy in [None, Some(EnergyData::Empty)] {
         let rec = open(&synthetic_with(true, energy));
         assert_eq!(
-            rec.table("/plant/energy").map(|t| t.len()),
+            rec.table(topic::PLANT_ENERGY).map(|t| t.len()),
             energy.map(|_| 0)
         );
         let m = metrics::compute(&rec);
@@ -862,7 +774,10 @@ fn csv_export_writes_the_energy_topic_with_units() {
     let rec = open(&synthetic_with(true, Some(EnergyData::Diesel)));
     let dir = temp_dir("csv-energy");
     let files = csv::export(&rec, &dir).unwrap();
-    let energy = files.iter().find(|f| f.topic == "/plant/energy").unwrap();
+    let energy = files
+        .iter()
+        .find(|f| f.topic == topic::PLANT_ENERGY)
+        .unwrap();
     assert_eq!(energy.rows, 4);
     assert_eq!(energy.path.file_name().unwrap(), "plant_energy.csv");
     let text = std::fs::read_to_string(&energy.path).unwrap();
@@ -886,7 +801,10 @@ fn csv_export_writes_the_energy_topic_with_units() {
     let rec = open(&synthetic_with(true, Some(EnergyData::Empty)));
     let dir_empty = temp_dir("csv-energy-empty");
     let files = csv::export(&rec, &dir_empty).unwrap();
-    let energy = files.iter().find(|f| f.topic == "/plant/energy").unwrap();
+    let energy = files
+        .iter()
+        .find(|f| f.topic == topic::PLANT_ENERGY)
+        .unwrap();
     assert_eq!(energy.rows, 0);
     let text = std::fs::read_to_string(&energy.path).unwrap();
     assert_eq!(text.lines().count(), 1);

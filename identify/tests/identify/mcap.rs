@@ -10,83 +10,12 @@ use common::*;
 use hilrig_identify::{
     IdentifyOptions, Record, ShaftSpeedSource, Tracking, identify, rig_from_recording,
 };
+use hilrig_ipc_schema::recording::{fields, meta, topic};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantState};
 use hilrig_model::{AxleInput, MAX_AXLES, Vehicle};
 use hilrig_report::recording::Recording;
-use std::collections::BTreeMap;
-use std::io::Cursor;
+use hilrig_report::testing::{TestRecording, ns};
 use std::path::PathBuf;
-
-struct Writer {
-    out: mcap::Writer<Cursor<Vec<u8>>>,
-    channels: BTreeMap<String, u16>,
-    sequence: u32,
-}
-
-impl Writer {
-    fn new() -> Writer {
-        let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .chunk_size(Some(1 << 20))
-            .profile("");
-        Writer {
-            out: mcap::Writer::with_options(Cursor::new(Vec::new()), options).unwrap(),
-            channels: BTreeMap::new(),
-            sequence: 0,
-        }
-    }
-
-    fn channel(&mut self, topic: &str, schema: &str, fields: &[(&str, &str)]) {
-        let props: Vec<String> = fields
-            .iter()
-            .map(|(n, t)| format!("\"{n}\":{{\"type\":\"{t}\",\"description\":\"\"}}"))
-            .collect();
-        let text = format!(
-            "{{\"type\":\"object\",\"title\":\"{schema}\",\"properties\":{{{}}}}}",
-            props.join(",")
-        );
-        let sid = self
-            .out
-            .add_schema(schema, "jsonschema", text.as_bytes())
-            .unwrap();
-        let cid = self
-            .out
-            .add_channel(sid, topic, "json", &BTreeMap::new())
-            .unwrap();
-        self.channels.insert(topic.to_string(), cid);
-    }
-
-    fn message(&mut self, topic: &str, log_time_ns: u64, json: &str) {
-        self.out
-            .write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: self.channels[topic],
-                    sequence: self.sequence,
-                    log_time: log_time_ns,
-                    publish_time: log_time_ns,
-                },
-                json.as_bytes(),
-            )
-            .unwrap();
-        self.sequence += 1;
-    }
-
-    fn metadata(&mut self, entries: &[(&str, &str)]) {
-        self.out
-            .write_metadata(&mcap::records::Metadata {
-                name: "hilrig".to_string(),
-                metadata: entries
-                    .iter()
-                    .map(|(k, v)| (k.to_string(), v.to_string()))
-                    .collect(),
-            })
-            .unwrap();
-    }
-
-    fn finish(mut self) -> Vec<u8> {
-        self.out.finish().unwrap();
-        self.out.into_inner().into_inner()
-    }
-}
 
 /// What the synthetic run was: per tick the true sensor torque of each axle.
 struct Run {
@@ -99,55 +28,46 @@ struct Run {
 fn synthetic_run(ticks: usize, with_config: bool, skip_states: std::ops::Range<usize>) -> Run {
     let rig = awd_car();
     let dt = 1.0 / rig.rate_hz;
-    let ns = |t_s: f64| (t_s * 1e9).round() as u64;
-    let mut w = Writer::new();
-    w.channel(
-        "/plant/state",
-        "hilrig.PlantState",
-        &[
-            ("tick", "integer"),
-            ("time_s", "number"),
-            ("speed_mps", "number"),
-            ("grade", "number"),
-        ],
-    );
-    for axle in ["front", "rear"] {
-        w.channel(
-            &format!("/axle/{axle}/command"),
-            "hilrig.AxleCommand",
-            &[
-                ("tick", "integer"),
-                ("time_s", "number"),
-                ("shaft_speed_setpoint_radps", "number"),
-            ],
-        );
-        w.channel(
-            &format!("/axle/{axle}/feedback"),
-            "hilrig.AxleFeedback",
-            &[
-                ("tick_echo", "integer"),
-                ("shaft_speed_radps", "number"),
-                ("shaft_torque_nm", "number"),
-                ("consumed_tick", "integer"),
-            ],
-        );
+    let mut w = TestRecording::new(1 << 20);
+    let state_fields = {
+        let f = fields::PLANT_STATE;
+        [f.tick, f.time_s, f.speed_mps, f.grade]
+    };
+    let command_fields = {
+        let f = fields::AXLE_COMMAND;
+        [f.tick, f.time_s, f.shaft_speed_setpoint_radps]
+    };
+    let feedback_fields = {
+        let f = fields::AXLE_FEEDBACK;
+        [
+            f.tick_echo,
+            f.shaft_speed_radps,
+            f.shaft_torque_nm,
+            f.consumed_tick,
+        ]
+    };
+    let axles = ["front", "rear"];
+    w.channel(topic::PLANT_STATE, &state_fields);
+    for axle in axles {
+        w.channel(&topic::axle_command(axle), &command_fields);
+        w.channel(&topic::axle_feedback(axle), &feedback_fields);
     }
     let config_text = hilrig_config::BUILTIN_RIGS
         .iter()
         .find(|(n, _)| *n == "awd-car")
         .unwrap()
         .1;
-    let mut meta = vec![
-        ("rig", "awd-car"),
-        ("mode", "lockstep"),
-        ("rate_hz", "1000"),
-        ("axles", "front:front,rear:rear"),
-        ("config", "builtin:awd-car"),
+    let mut entries = vec![
+        (meta::RIG, "awd-car"),
+        (meta::MODE, "lockstep"),
+        (meta::RATE_HZ, "1000"),
+        (meta::AXLES, "front:front,rear:rear"),
+        (meta::CONFIG, "builtin:awd-car"),
     ];
     if with_config {
-        meta.push(("config_text", config_text));
+        entries.push((meta::CONFIG_TEXT, config_text));
     }
-    w.metadata(&meta);
+    w.metadata(meta::RUN, &entries);
 
     let mut v = Vehicle::new(rig.vehicle.clone(), 8.0).unwrap();
     let mut inputs = [AxleInput::default(); MAX_AXLES];
@@ -165,55 +85,54 @@ fn synthetic_run(ticks: usize, with_config: bool, skip_states: std::ops::Range<u
         }
         v.step_on_route(dt, &rig.route, 0.0, &inputs[..2]);
         let after = v.state();
-        for (i, axle) in ["front", "rear"].iter().enumerate() {
+        for (i, axle) in axles.iter().enumerate() {
             let ju = rig.vehicle.axles[i].unit_inertia_kgm2;
             let sensor = t[i] - ju * after.axles[i].shaft_accel_radps2;
             sensor_nm[i].push(sensor);
-            w.message(
-                &format!("/axle/{axle}/command"),
-                ns((k + 1) as f64 * dt),
-                &format!(
-                    "{{\"tick\":{k},\"time_s\":{},\"shaft_speed_setpoint_radps\":{}}}",
-                    after.time_s, after.axles[i].shaft_speed_radps
-                ),
-            );
+            let command = AxleCommand {
+                tick: k as u64,
+                time_s: after.time_s,
+                shaft_speed_setpoint_radps: after.axles[i].shaft_speed_radps,
+                ..Default::default()
+            };
+            let at = ns((k + 1) as f64 * dt);
+            w.sample(&topic::axle_command(axle), at, &command, &command_fields);
             if k > 0 {
                 // Logged at the start of tick k, which consumed it.
-                w.message(
-                    &format!("/axle/{axle}/feedback"),
-                    ns(k as f64 * dt),
-                    &format!(
-                        "{{\"tick_echo\":{},\"shaft_speed_radps\":{},\"shaft_torque_nm\":{},\"consumed_tick\":{k}}}",
-                        k - 1,
-                        before.axles[i].shaft_speed_radps,
-                        sensor
-                    ),
-                );
+                let answer = AxleFeedback {
+                    tick_echo: (k - 1) as u64,
+                    shaft_speed_radps: before.axles[i].shaft_speed_radps,
+                    shaft_torque_nm: sensor,
+                    consumed_tick: k as u64,
+                    ..Default::default()
+                };
+                let at = ns(k as f64 * dt);
+                w.sample(&topic::axle_feedback(axle), at, &answer, &feedback_fields);
             }
         }
         if !skip_states.contains(&k) {
-            w.message(
-                "/plant/state",
-                ns((k + 1) as f64 * dt),
-                &format!(
-                    "{{\"tick\":{k},\"time_s\":{},\"speed_mps\":{},\"grade\":0}}",
-                    after.time_s, after.speed_mps
-                ),
-            );
+            let state = PlantState {
+                tick: k as u64,
+                time_s: after.time_s,
+                speed_mps: after.speed_mps,
+                grade: 0.0,
+                ..Default::default()
+            };
+            let at = ns((k + 1) as f64 * dt);
+            w.sample(topic::PLANT_STATE, at, &state, &state_fields);
         }
     }
     // The terminal state repeats the last one.
     let last = v.state();
-    w.message(
-        "/plant/state",
-        ns(ticks as f64 * dt),
-        &format!(
-            "{{\"tick\":{},\"time_s\":{},\"speed_mps\":{},\"grade\":0}}",
-            ticks - 1,
-            last.time_s,
-            last.speed_mps
-        ),
-    );
+    let state = PlantState {
+        tick: (ticks - 1) as u64,
+        time_s: last.time_s,
+        speed_mps: last.speed_mps,
+        grade: 0.0,
+        ..Default::default()
+    };
+    let at = ns(ticks as f64 * dt);
+    w.sample(topic::PLANT_STATE, at, &state, &state_fields);
     Run {
         bytes: w.finish(),
         sensor_nm,

@@ -21,16 +21,15 @@
 //! waiting (see the `live` module).
 
 mod live;
-mod records;
 mod writer;
 
 pub use live::{
     DEFAULT_ADDR as DEFAULT_LIVE_ADDR, DEFAULT_RATE_HZ as DEFAULT_LIVE_RATE_HZ, LiveBindError,
     LiveOptions, LiveReport, check_addr as check_live_addr,
 };
-pub use records::Record;
 
 use anyhow::{Result, anyhow, bail};
+use hilrig_ipc_schema::recording::{meta, topic};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, Ipc, LoggerProgress, MAX_AXLES, PlantEnergy, PlantState,
     PlantTiming, RigDescription, RigEvent, RigServices, RigState, RigStatus, SUBSCRIBER_BUFFER,
@@ -235,17 +234,17 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
         feedback: Vec::new(),
     };
     let mut topics = Topics::default();
-    let state_topic = topics.add("/plant/state", writer::Kind::State);
-    let status_topic = topics.add("/rig/status", writer::Kind::Status);
+    let state_topic = topics.add(topic::PLANT_STATE, writer::Kind::State);
+    let status_topic = topics.add(topic::RIG_STATUS, writer::Kind::Status);
     debug_assert_eq!(
         (state_topic, status_topic),
         (writer::STATE_TOPIC, writer::STATUS_TOPIC)
     );
-    let timing_topic = topics.add("/plant/timing", writer::Kind::Timing);
+    let timing_topic = topics.add(topic::PLANT_TIMING, writer::Kind::Timing);
     // Always a channel, as `/plant/timing` (which a lockstep plant never publishes): a rig
     // without `[energy]` leaves it without messages, which every reader takes as "no data".
-    let energy_topic = topics.add("/plant/energy", writer::Kind::Energy);
-    let events_topic = topics.add("/rig/events", writer::Kind::Event);
+    let energy_topic = topics.add(topic::PLANT_ENERGY, writer::Kind::Energy);
+    let events_topic = topics.add(topic::RIG_EVENTS, writer::Kind::Event);
     let mut command_topics = Vec::new();
     let mut feedback_topics = Vec::new();
     for info in &description.axles[..axle_count] {
@@ -258,7 +257,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
                 .create()
                 .map_err(|e| subscribe_err(&format!("axle/{axle}/command"), &e))?,
         );
-        command_topics.push(topics.add(&format!("/axle/{axle}/command"), writer::Kind::Command));
+        command_topics.push(topics.add(&topic::axle_command(axle), writer::Kind::Command));
     }
     for (ai, info) in description.axles[..axle_count].iter().enumerate() {
         if info.unit_id.is_empty() {
@@ -274,30 +273,29 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerReport> {
                 .create()
                 .map_err(|e| subscribe_err(&format!("axle/{axle}/feedback"), &e))?,
         ));
-        feedback_topics.push(topics.add(&format!("/axle/{axle}/feedback"), writer::Kind::Feedback));
+        feedback_topics.push(topics.add(&topic::axle_feedback(axle), writer::Kind::Feedback));
     }
 
     // 3. the writer thread
     let mut metadata = options.metadata.clone();
-    metadata.push(("rig".into(), description.rig_name.as_str().to_string()));
+    metadata.push((meta::RIG.into(), description.rig_name.as_str().to_string()));
     metadata.push((
-        "config_hash".into(),
+        meta::CONFIG_HASH.into(),
         format!("{:016x}", description.config_hash),
     ));
     metadata.push((
-        "plant_schema_version".into(),
+        meta::PLANT_SCHEMA_VERSION.into(),
         description.schema_version.to_string(),
     ));
     metadata.push((
-        "mode".into(),
+        meta::MODE.into(),
         if lockstep { "lockstep" } else { "realtime" }.into(),
     ));
-    metadata.push(("rate_hz".into(), description.rate_hz.to_string()));
-    let axles_text: Vec<String> = description.axles[..axle_count]
+    metadata.push((meta::RATE_HZ.into(), description.rate_hz.to_string()));
+    let axles = description.axles[..axle_count]
         .iter()
-        .map(|a| format!("{}:{}", a.axle_id, a.unit_id))
-        .collect();
-    metadata.push(("axles".into(), axles_text.join(",")));
+        .map(|a| (a.axle_id.as_str(), a.unit_id.as_str()));
+    metadata.push((meta::AXLES.into(), meta::axles_text(axles)));
     let (tx, rx) = crossbeam::channel::bounded::<Sample>(1 << 16);
     let writer = writer::spawn(
         options.out.clone(),

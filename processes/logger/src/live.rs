@@ -38,6 +38,7 @@ use crossbeam::channel::{Receiver, RecvTimeoutError, Sender, TrySendError};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServerHandle};
 use hilrig_ipc_schema::RigStatus;
+use hilrig_ipc_schema::recording::{json, topic};
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -122,13 +123,11 @@ struct StatusOnSubscribe {
 
 impl ServerListener for StatusOnSubscribe {
     fn on_subscribe(&self, _client: Client, channel: ChannelView) {
-        if channel.topic() == STATUS_TOPIC_NAME {
+        if channel.topic() == topic::RIG_STATUS {
             self.wanted.store(true, Ordering::Release);
         }
     }
 }
-
-const STATUS_TOPIC_NAME: &str = "/rig/status";
 
 /// A bound, running Foxglove WebSocket server, before the rig's topics are known.
 pub(crate) struct LiveServer {
@@ -196,14 +195,14 @@ impl LiveServer {
         for (name, kind) in topics.entries() {
             let schema = Schema::new(
                 writer::schema_name(*kind),
-                "jsonschema",
+                json::SCHEMA_ENCODING,
                 writer::json_schema(*kind).into_bytes(),
             );
             let channel = self
                 .context
                 .channel_builder(name.as_str())
                 .schema(schema)
-                .message_encoding("json")
+                .message_encoding(json::MESSAGE_ENCODING)
                 .build_raw()
                 .map_err(|e| anyhow!("cannot advertise {name} on the live view: {e}"))?;
             channels.push(channel);
@@ -470,8 +469,8 @@ mod tests {
     #[test]
     fn a_full_queue_drops_and_counts_but_keeps_the_newest_status() {
         let mut topics = Topics::default();
-        topics.add("/plant/state", writer::Kind::State);
-        topics.add("/rig/status", writer::Kind::Status);
+        topics.add(topic::PLANT_STATE, writer::Kind::State);
+        topics.add(topic::RIG_STATUS, writer::Kind::Status);
         let (tx, rx) = crossbeam::channel::bounded(1);
         let mut feed = LiveFeed {
             tx: Some(tx),

@@ -1,11 +1,12 @@
-//! The writer thread: JSON encoding, compression and MCAP writing, off the receive path.
+//! The writer thread: encoding (the recording's JSON, [`hilrig_ipc_schema::recording::json`]),
+//! compression and MCAP writing, off the receive path.
 //!
 //! Chunks are small (64 KiB) and closed at least once a second, so a logger killed mid-run
 //! leaves a file whose complete chunks still read (and `mcap recover` rebuilds the rest). Message log times are the samples'
 //! simulated times, so two lockstep runs write the same messages with the same times.
 
-use crate::records::Record;
 use anyhow::{Context, Result, anyhow};
+use hilrig_ipc_schema::recording::{Recorded, json, meta};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, PlantEnergy, PlantState, PlantTiming, RigEvent, RigStatus,
 };
@@ -66,13 +67,13 @@ pub(crate) fn schema_name(kind: Kind) -> &'static str {
 /// The JSON Schema text of a topic kind.
 pub(crate) fn json_schema(kind: Kind) -> String {
     match kind {
-        Kind::State => PlantState::json_schema(),
-        Kind::Status => RigStatus::json_schema(),
-        Kind::Command => AxleCommand::json_schema(),
-        Kind::Feedback => AxleFeedback::json_schema(),
-        Kind::Timing => PlantTiming::json_schema(),
-        Kind::Energy => PlantEnergy::json_schema(),
-        Kind::Event => RigEvent::json_schema(),
+        Kind::State => json::schema::<PlantState>(),
+        Kind::Status => json::schema::<RigStatus>(),
+        Kind::Command => json::schema::<AxleCommand>(),
+        Kind::Feedback => json::schema::<AxleFeedback>(),
+        Kind::Timing => json::schema::<PlantTiming>(),
+        Kind::Energy => json::schema::<PlantEnergy>(),
+        Kind::Event => json::schema::<RigEvent>(),
     }
 }
 
@@ -112,31 +113,31 @@ fn ns(time_s: f64) -> u64 {
 pub(crate) fn encode(sample: &Sample, text: &mut String, period_ns: f64) -> Option<(usize, u64)> {
     Some(match sample {
         Sample::State(s) => {
-            s.write_json(text);
+            json::write(s, text);
             (STATE_TOPIC, ns(s.time_s))
         }
         Sample::Status(s) => {
-            s.write_json(text);
+            json::write(s, text);
             (STATUS_TOPIC, ns(s.time_s))
         }
         Sample::Command(topic, c) => {
-            c.write_json(text);
+            json::write(c, text);
             (*topic, ns(c.time_s))
         }
         Sample::Feedback(topic, f) => {
-            f.write_json(text);
+            json::write(f, text);
             (*topic, (f.consumed_tick as f64 * period_ns).round() as u64)
         }
         Sample::Timing(topic, t) => {
-            t.write_json(text);
+            json::write(t, text);
             (*topic, ns(t.time_s))
         }
         Sample::Energy(topic, e) => {
-            e.write_json(text);
+            json::write(e, text);
             (*topic, ns(e.time_s))
         }
         Sample::Event(topic, e) => {
-            e.write_json(text);
+            json::write(e, text);
             (*topic, ns(e.time_s))
         }
         Sample::End(_) => return None,
@@ -193,16 +194,16 @@ pub(crate) fn spawn(
         Kind::Event,
     ] {
         let name = schema_name(kind);
-        let id = out.add_schema(name, "jsonschema", json_schema(kind).as_bytes())?;
+        let id = out.add_schema(name, json::SCHEMA_ENCODING, json_schema(kind).as_bytes())?;
         schema_ids.insert(name, id);
     }
     let mut channels = Vec::new();
     for (topic, kind) in &topics.entries {
         let schema = schema_ids[schema_name(*kind)];
-        channels.push(out.add_channel(schema, topic, "json", &BTreeMap::new())?);
+        channels.push(out.add_channel(schema, topic, json::MESSAGE_ENCODING, &BTreeMap::new())?);
     }
     out.write_metadata(&mcap::records::Metadata {
-        name: "hilrig".to_string(),
+        name: meta::RUN.to_string(),
         metadata: metadata.into_iter().collect(),
     })?;
 
@@ -253,7 +254,7 @@ pub(crate) fn spawn(
                 drop_meta.insert(name.clone(), n.to_string());
             }
             out.write_metadata(&mcap::records::Metadata {
-                name: "hilrig.dropped_samples".to_string(),
+                name: meta::DROPPED.to_string(),
                 metadata: drop_meta,
             })?;
             out.finish()?;
@@ -266,6 +267,7 @@ pub(crate) fn spawn(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hilrig_ipc_schema::recording::topic;
 
     /// Messages of a written file: topic, log time in ns, JSON text.
     type Written = Vec<(String, u64, String)>;
@@ -274,10 +276,10 @@ mod tests {
     /// returns each topic's message count as the file's summary states it, and the messages.
     fn write(name: &str, samples: Vec<Sample>) -> (BTreeMap<String, u64>, Written) {
         let mut topics = Topics::default();
-        topics.add("/plant/state", Kind::State);
-        topics.add("/rig/status", Kind::Status);
-        topics.add("/plant/timing", Kind::Timing);
-        topics.add("/plant/energy", Kind::Energy);
+        topics.add(topic::PLANT_STATE, Kind::State);
+        topics.add(topic::RIG_STATUS, Kind::Status);
+        topics.add(topic::PLANT_TIMING, Kind::Timing);
+        topics.add(topic::PLANT_ENERGY, Kind::Energy);
         let path = std::env::temp_dir().join(format!(
             "hilrig-logger-writer-{}-{name}.mcap",
             std::process::id()
@@ -334,20 +336,20 @@ mod tests {
                 Sample::Energy(3, energy),
             ],
         );
-        assert_eq!(counts["/plant/energy"], 1);
+        assert_eq!(counts[topic::PLANT_ENERGY], 1);
         let (topic, time, json) = &messages[1];
-        assert_eq!(topic, "/plant/energy");
+        assert_eq!(topic, topic::PLANT_ENERGY);
         assert_eq!(*time, 5_000_000);
         assert!(json.starts_with("{\"tick\":4,") && json.contains("\"dc_link_voltage_v\":640.5"));
     }
 
     #[test]
     fn a_rig_without_energy_leaves_an_empty_channel_in_a_readable_file() {
-        // As `/plant/timing` in lockstep: the channel is there, with no message.
+        // As the timing topic in lockstep: the channel is there, with no message.
         let (counts, messages) = write("no-energy", vec![Sample::State(PlantState::default())]);
-        assert_eq!(counts["/plant/energy"], 0);
-        assert_eq!(counts["/plant/timing"], 0);
-        assert_eq!(counts["/plant/state"], 1);
+        assert_eq!(counts[topic::PLANT_ENERGY], 0);
+        assert_eq!(counts[topic::PLANT_TIMING], 0);
+        assert_eq!(counts[topic::PLANT_STATE], 1);
         assert_eq!(messages.len(), 1);
     }
 }

@@ -12,6 +12,7 @@
 
 use crate::harness::*;
 use hilrig_dyno::hilrig_can::{SocketCanTransport, TransportError};
+use hilrig_ipc_schema::recording::topic;
 use std::time::{Duration, Instant};
 
 /// The built-in CAN car with `mode`, `cycle` and `duration_s`, as `car_config` does for the
@@ -64,7 +65,7 @@ fn torque_traces(mcap: &std::path::Path) -> Vec<(String, Vec<f64>)> {
     ["front", "rear"]
         .iter()
         .map(|axle| {
-            let trace = topics[&format!("/axle/{axle}/feedback")]
+            let trace = topics[&topic::axle_feedback(axle)]
                 .iter()
                 .map(|p| {
                     let v: serde_json::Value = serde_json::from_slice(p).unwrap();

@@ -4,6 +4,7 @@
 //! measured speed drives the wheel — the alternative the thesis compares against).
 
 use crate::harness::*;
+use hilrig_ipc_schema::recording::topic;
 use std::time::Duration;
 
 /// The built-in car with every unit's dyno in `mode`.
@@ -65,11 +66,11 @@ fn torque_mode_drives_the_rig_and_tracks_worse_than_speed_mode() {
     let messages = mcap_messages(std::path::Path::new(torque["mcap"].as_str().unwrap()));
     let topics = by_topic(&messages);
     for axle in ["front", "rear"] {
-        let commands: Vec<_> = topics[&format!("/axle/{axle}/command")]
+        let commands: Vec<_> = topics[&topic::axle_command(axle)]
             .iter()
             .map(|b| json(b))
             .collect();
-        let feedback: Vec<_> = topics[&format!("/axle/{axle}/feedback")]
+        let feedback: Vec<_> = topics[&topic::axle_feedback(axle)]
             .iter()
             .map(|b| json(b))
             .collect();
@@ -104,7 +105,7 @@ fn torque_mode_drives_the_rig_and_tracks_worse_than_speed_mode() {
             .iter()
             .position(|c| c["dyno_torque_setpoint_nm"].as_f64().unwrap().abs() >= 600.0)
         {
-            let state = json(&topics["/plant/state"][tick]);
+            let state = json(&topics[topic::PLANT_STATE][tick]);
             println!(
                 "{axle}: torque-mode setpoint first at the drive's 600 N·m limit at t = {:.2} s, {:.1} m/s",
                 state["time_s"].as_f64().unwrap(),

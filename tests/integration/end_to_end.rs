@@ -1,7 +1,43 @@
 //! The whole rig runs: plant, a dyno per unit and a logger as separate processes over iceoryx2.
 
 use crate::harness::*;
+use hilrig_ipc_schema::recording::{Field, fields, topic};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantState};
 use std::time::Duration;
+
+/// Fields every recorded state must hold as numbers.
+const STATE_FIELDS: [Field<PlantState>; 7] = {
+    let f = fields::PLANT_STATE;
+    [
+        f.time_s,
+        f.speed_mps,
+        f.distance_m,
+        f.accel_mps2,
+        f.grade,
+        f.pedal,
+        f.brake,
+    ]
+};
+/// Fields every recorded command must hold as numbers.
+const COMMAND_FIELDS: [Field<AxleCommand>; 5] = {
+    let f = fields::AXLE_COMMAND;
+    [
+        f.omega_radps,
+        f.slip,
+        f.fx_n,
+        f.fz_n,
+        f.shaft_speed_setpoint_radps,
+    ]
+};
+/// Fields every recorded answer must hold as numbers.
+const FEEDBACK_FIELDS: [Field<AxleFeedback>; 3] = {
+    let f = fields::AXLE_FEEDBACK;
+    [
+        f.shaft_torque_nm,
+        f.shaft_speed_radps,
+        f.shaft_speed_setpoint_radps,
+    ]
+};
 
 #[test]
 fn car_rig_runs_end_to_end_in_separate_processes() {
@@ -98,47 +134,31 @@ fn car_rig_runs_end_to_end_in_separate_processes() {
     let mcap = summary["mcap"].as_str().unwrap();
     let messages = mcap_messages(std::path::Path::new(mcap));
     let topics = by_topic(&messages);
-    assert_eq!(topics["/plant/state"].len(), 6000);
+    assert_eq!(topics[topic::PLANT_STATE].len(), 6000);
     for axle in ["front", "rear"] {
-        assert!(topics[&format!("/axle/{axle}/command")].len() >= 6000);
-        assert!(topics[&format!("/axle/{axle}/feedback")].len() >= 6000);
+        assert!(topics[&topic::axle_command(axle)].len() >= 6000);
+        assert!(topics[&topic::axle_feedback(axle)].len() >= 6000);
     }
-    let state: serde_json::Value = serde_json::from_slice(&topics["/plant/state"][3000]).unwrap();
-    for field in [
-        "time_s",
-        "speed_mps",
-        "distance_m",
-        "accel_mps2",
-        "grade",
-        "pedal",
-        "brake",
-    ] {
+    let state: serde_json::Value =
+        serde_json::from_slice(&topics[topic::PLANT_STATE][3000]).unwrap();
+    for field in STATE_FIELDS.map(|f| f.name) {
         assert!(
             state[field].is_number(),
-            "/plant/state lacks {field}: {state}"
+            "{} lacks {field}: {state}",
+            topic::PLANT_STATE
         );
     }
     let command: serde_json::Value =
-        serde_json::from_slice(&topics["/axle/front/command"][3000]).unwrap();
-    for field in [
-        "omega_radps",
-        "slip",
-        "fx_n",
-        "fz_n",
-        "shaft_speed_setpoint_radps",
-    ] {
+        serde_json::from_slice(&topics[&topic::axle_command("front")][3000]).unwrap();
+    for field in COMMAND_FIELDS.map(|f| f.name) {
         assert!(
             command[field].is_number(),
             "command lacks {field}: {command}"
         );
     }
     let feedback: serde_json::Value =
-        serde_json::from_slice(&topics["/axle/front/feedback"][3000]).unwrap();
-    for field in [
-        "shaft_torque_nm",
-        "shaft_speed_radps",
-        "shaft_speed_setpoint_radps",
-    ] {
+        serde_json::from_slice(&topics[&topic::axle_feedback("front")][3000]).unwrap();
+    for field in FEEDBACK_FIELDS.map(|f| f.name) {
         assert!(
             feedback[field].is_number(),
             "feedback lacks {field}: {feedback}"
@@ -275,36 +295,28 @@ print(json.dumps({"counts": counts, "fields": {k: sorted(v) for k, v in fields.i
         py_count, rust_count,
         "Python reads every message the file holds"
     );
-    let state_fields = result["fields"]["/plant/state"].as_array().unwrap();
-    for f in [
-        "time_s",
-        "speed_mps",
-        "distance_m",
-        "accel_mps2",
-        "grade",
-        "pedal",
-        "brake",
-    ] {
+    let state_fields = result["fields"][topic::PLANT_STATE].as_array().unwrap();
+    for f in STATE_FIELDS.map(|f| f.name) {
         assert!(
             state_fields.iter().any(|x| x == f),
             "{f} not decoded by Python"
         );
     }
-    let cmd_fields = result["fields"]["/axle/front/command"].as_array().unwrap();
-    let fb_fields = result["fields"]["/axle/front/feedback"].as_array().unwrap();
-    for f in [
-        "omega_radps",
-        "slip",
-        "fx_n",
-        "fz_n",
-        "shaft_speed_setpoint_radps",
-    ] {
+    let cmd_fields = result["fields"][&topic::axle_command("front")]
+        .as_array()
+        .unwrap();
+    let fb_fields = result["fields"][&topic::axle_feedback("front")]
+        .as_array()
+        .unwrap();
+    for f in COMMAND_FIELDS.map(|f| f.name) {
         assert!(
             cmd_fields.iter().any(|x| x == f),
-            "{f} not in /axle/front/command"
+            "{f} not in {}",
+            topic::axle_command("front")
         );
     }
-    assert!(fb_fields.iter().any(|x| x == "shaft_torque_nm"));
+    let torque = fields::AXLE_FEEDBACK.shaft_torque_nm.name;
+    assert!(fb_fields.iter().any(|x| x == torque));
 }
 
 /// Every example rig, full default cycle (accelerate to 90 km/h, 18 % up and down, brake to a
@@ -364,7 +376,7 @@ fn open_loop_pedal_profile_drives_the_rig() {
         "{summary:#}"
     );
     let messages = mcap_messages(&sb.dir.join("out/run.mcap"));
-    let states = &by_topic(&messages)["/plant/state"];
+    let states = &by_topic(&messages)[topic::PLANT_STATE];
     let at = |i: usize| serde_json::from_slice::<serde_json::Value>(&states[i]).unwrap();
     assert!((at(2000)["pedal"].as_f64().unwrap() - 0.6).abs() < 1e-9);
     assert!((at(5000)["brake"].as_f64().unwrap() - 0.8).abs() < 1e-9);

@@ -5,6 +5,7 @@
 
 use crate::harness::*;
 use crate::rig_text::all_virtual;
+use hilrig_ipc_schema::recording::topic;
 use serde_json::Value;
 use std::time::Duration;
 
@@ -143,8 +144,8 @@ fn a_truck_with_a_virtual_axle_and_genset_agrees_with_the_fully_virtual_truck() 
     // stayed within the limit its command carried (to its 10 ms torque lag: the limit rises
     // while the torque follows it).
     let messages = mcap_messages(std::path::Path::new(mixed["mcap"].as_str().unwrap()));
-    let commands = topic_json(&messages, "/axle/front/command");
-    let answers = topic_json(&messages, "/axle/front/feedback");
+    let commands = topic_json(&messages, &topic::axle_command("front"));
+    let answers = topic_json(&messages, &topic::axle_feedback("front"));
     let limited: Vec<&Value> = commands
         .iter()
         .filter(|c| c["pu_torque_limit_nm"].is_number())
@@ -212,7 +213,7 @@ fn the_energy_balance_closes_within_half_a_percent_of_the_energy_delivered() {
     // P_resistor)·h over every tick; the fuel against Σ P_fuel·h; the units' electrical
     // energy against their shaft energy (the plant's ∫T·ω) through their efficiency.
     let messages = mcap_messages(std::path::Path::new(s["mcap"].as_str().unwrap()));
-    let energy = topic_json(&messages, "/plant/energy");
+    let energy = topic_json(&messages, topic::PLANT_ENERGY);
     assert_eq!(energy.len() as u64, s["ticks"].as_u64().unwrap());
     let h_s = 1e-3;
     let (mut net_j, mut fuel_j, mut drawn_j, mut returned_j) = (0.0, 0.0, 0.0, 0.0);
@@ -283,7 +284,7 @@ fn a_source_too_weak_is_held_by_the_power_flow_controller_and_collapses_without_
     assert!(e["limited_ticks"].as_u64().unwrap() > 3000, "{e:#}");
     let messages = mcap_messages(std::path::Path::new(held["mcap"].as_str().unwrap()));
     for axle in ["front", "middle", "rear"] {
-        let answers = topic_json(&messages, &format!("/axle/{axle}/feedback"));
+        let answers = topic_json(&messages, &topic::axle_feedback(axle));
         let reduced = answers
             .iter()
             .filter(|a| {
@@ -298,7 +299,7 @@ fn a_source_too_weak_is_held_by_the_power_flow_controller_and_collapses_without_
     }
     // The units' electrical power stays within what the genset gives (plus the link's small
     // store): no tick draws more than 1.5 × 100 kW.
-    let peak_w = topic_json(&messages, "/plant/energy")
+    let peak_w = topic_json(&messages, topic::PLANT_ENERGY)
         .iter()
         .map(|x| f(&x["units_power_w"]))
         .fold(0.0, f64::max);
@@ -341,10 +342,10 @@ fn the_mining_dump_truck_climbs_18_percent_and_descends_on_electric_braking() {
     assert_eq!(s["outcome"], "completed", "{s:#}");
     let mass_kg = 237e3;
     let messages = mcap_messages(std::path::Path::new(s["mcap"].as_str().unwrap()));
-    let states = topic_json(&messages, "/plant/state");
-    let rear = topic_json(&messages, "/axle/rear/command");
-    let front = topic_json(&messages, "/axle/front/command");
-    let energy = topic_json(&messages, "/plant/energy");
+    let states = topic_json(&messages, topic::PLANT_STATE);
+    let rear = topic_json(&messages, &topic::axle_command("rear"));
+    let front = topic_json(&messages, &topic::axle_command("front"));
+    let energy = topic_json(&messages, topic::PLANT_ENERGY);
     let h_s = 1e-3;
     let (mut climbed_m, mut descended_m) = (0.0, 0.0);
     let (mut climb_speeds, mut descent_speeds) = (Vec::new(), Vec::new());
@@ -440,8 +441,8 @@ fn a_can_stands_dc_power_is_estimated_through_its_efficiency_map() {
     let s = sb.run_ok("can.toml", &config, Duration::from_secs(240));
     assert_eq!(s["outcome"], "completed", "{s:#}");
     let messages = mcap_messages(std::path::Path::new(s["mcap"].as_str().unwrap()));
-    let energy = topic_json(&messages, "/plant/energy");
-    let feedback = topic_json(&messages, "/axle/front/feedback");
+    let energy = topic_json(&messages, topic::PLANT_ENERGY);
+    let feedback = topic_json(&messages, &topic::axle_feedback("front"));
     let rotor_kgm2 = 0.05;
     let mut checked = 0;
     for a in &feedback {

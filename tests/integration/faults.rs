@@ -5,6 +5,7 @@
 //! loaded CI machine does not lose a healthy unit, narrow enough to keep the cases short.
 
 use crate::harness::*;
+use hilrig_ipc_schema::recording::topic;
 use std::time::Duration;
 
 /// RigState wire values in the recording.
@@ -76,7 +77,7 @@ fn a_dyno_killed_at_a_random_tick_stops_the_rig_under_control() {
         // Detected within the budget: the fault tick is at most budget + 1 ticks after the
         // tick whose command the unit last answered.
         let fault_tick = first["tick"].as_u64().unwrap();
-        let front = topic_json(&messages, "/axle/front/feedback");
+        let front = topic_json(&messages, &topic::axle_feedback("front"));
         let last_echo = *ticks_of(&front, "tick_echo").iter().max().unwrap();
         let detected_after = fault_tick - last_echo;
         eprintln!(
@@ -89,7 +90,7 @@ fn a_dyno_killed_at_a_random_tick_stops_the_rig_under_control() {
         );
         // The other unit: every command from the fault on asks for no torque, first in a
         // controlled stop, last in the terminal state.
-        let rear = topic_json(&messages, "/axle/rear/command");
+        let rear = topic_json(&messages, &topic::axle_command("rear"));
         let after: Vec<&serde_json::Value> = rear
             .iter()
             .filter(|c| c["tick"].as_u64().unwrap() >= fault_tick)
@@ -107,7 +108,7 @@ fn a_dyno_killed_at_a_random_tick_stops_the_rig_under_control() {
             "the controlled stop ends at standstill: {summary:#}"
         );
         // Every tick is in the recording, up to and past the fault.
-        let ticks = ticks_of(&topic_json(&messages, "/plant/state"), "tick");
+        let ticks = ticks_of(&topic_json(&messages, topic::PLANT_STATE), "tick");
         assert_eq!(ticks.first(), Some(&0));
         assert!(
             ticks.windows(2).all(|w| w[1] == w[0] + 1),
@@ -115,7 +116,7 @@ fn a_dyno_killed_at_a_random_tick_stops_the_rig_under_control() {
         );
         assert!(*ticks.last().unwrap() + 1 >= fault_tick);
         assert_eq!(summary["logger"]["samples_lost"], 0, "{summary:#}");
-        let events = topic_json(&messages, "/rig/events");
+        let events = topic_json(&messages, topic::RIG_EVENTS);
         assert!(
             events
                 .iter()
@@ -279,7 +280,7 @@ fn implausible_answers_are_rejected_and_never_integrated() {
         assert_eq!(summary["timing"]["hot_path_allocations"], 0, "{summary:#}");
         let messages = mcap_messages(&out.join("run.mcap"));
         for axle in ["front", "rear"] {
-            for c in topic_json(&messages, &format!("/axle/{axle}/command")) {
+            for c in topic_json(&messages, &topic::axle_command(axle)) {
                 let used = c["shaft_torque_used_nm"].as_f64();
                 assert!(
                     used.is_some_and(|t| t.abs() <= torque_limit_nm),
@@ -287,15 +288,15 @@ fn implausible_answers_are_rejected_and_never_integrated() {
                 );
             }
         }
-        for s in topic_json(&messages, "/plant/state") {
+        for s in topic_json(&messages, topic::PLANT_STATE) {
             assert!(s["speed_mps"].as_f64().is_some(), "{kind}: {s}");
         }
-        let events = topic_json(&messages, "/rig/events");
+        let events = topic_json(&messages, topic::RIG_EVENTS);
         assert!(
             events.iter().any(|e| e["kind"] == 3 && e["tick"] == 10001),
             "{kind}: the rejection is recorded: {events:?}"
         );
-        let speed_at_fault = topic_json(&messages, "/plant/state")
+        let speed_at_fault = topic_json(&messages, topic::PLANT_STATE)
             .iter()
             .find(|s| s["tick"] == 10001)
             .and_then(|s| s["speed_mps"].as_f64())
@@ -370,14 +371,14 @@ fn a_channel_beyond_its_shutdown_level_stops_the_rig() {
     assert_eq!(summary["timing"]["hot_path_allocations"], 0, "{summary:#}");
     assert_eq!(summary["limits"][0]["warnings"], 1, "{summary:#}");
     let messages = mcap_messages(&sb.dir.join("out/run.mcap"));
-    let events = topic_json(&messages, "/rig/events");
+    let events = topic_json(&messages, topic::RIG_EVENTS);
     let warn = events.iter().find(|e| e["kind"] == 1).expect("a warning");
     let shutdown = events.iter().find(|e| e["kind"] == 2).expect("a shutdown");
     assert!(warn["tick"].as_u64() < shutdown["tick"].as_u64());
     assert!(shutdown["value"].as_f64().unwrap() > 6.0);
     assert_eq!(shutdown["channel"], "plant.speed_mps");
     // 50 ms at 1 kHz: the level held for 50 ticks before the reaction.
-    let states = topic_json(&messages, "/plant/state");
+    let states = topic_json(&messages, topic::PLANT_STATE);
     let t = shutdown["tick"].as_u64().unwrap();
     let above: Vec<bool> = states
         .iter()

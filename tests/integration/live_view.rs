@@ -6,6 +6,8 @@
 //! the MessageData frames. Rates are behaviour checks with loose bounds, not timing tests.
 
 use crate::harness::*;
+use hilrig_ipc_schema::recording::{Recorded, json, topic};
+use hilrig_ipc_schema::{AxleFeedback, PlantState};
 use std::net::TcpStream;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -94,12 +96,12 @@ fn live_view_serves_the_rig_without_costing_the_recording() {
 
     // Channels are advertised once the logger knows the rig (from the plant's description).
     let wanted = [
-        "/plant/state",
-        "/rig/status",
-        "/axle/front/command",
-        "/axle/rear/command",
-        "/axle/front/feedback",
-        "/axle/rear/feedback",
+        topic::PLANT_STATE,
+        topic::RIG_STATUS,
+        &topic::axle_command("front"),
+        &topic::axle_command("rear"),
+        &topic::axle_feedback("front"),
+        &topic::axle_feedback("rear"),
     ];
     let mut channels = std::collections::BTreeMap::new();
     while !wanted.iter().all(|t| channels.contains_key(*t)) {
@@ -111,16 +113,16 @@ fn live_view_serves_the_rig_without_costing_the_recording() {
             channels.insert(c["topic"].as_str().unwrap().to_string(), c.clone());
         }
     }
-    let state = &channels["/plant/state"];
-    assert_eq!(state["encoding"], "json", "{state}");
-    assert_eq!(state["schemaName"], "hilrig.PlantState", "{state}");
-    assert_eq!(state["schemaEncoding"], "jsonschema", "{state}");
+    let state = &channels[topic::PLANT_STATE];
+    assert_eq!(state["encoding"], json::MESSAGE_ENCODING, "{state}");
+    assert_eq!(state["schemaName"], PlantState::SCHEMA_NAME, "{state}");
+    assert_eq!(state["schemaEncoding"], json::SCHEMA_ENCODING, "{state}");
     let schema: serde_json::Value =
         serde_json::from_str(state["schema"].as_str().unwrap()).unwrap();
     assert!(schema["properties"]["speed_mps"].is_object(), "{schema}");
     assert_eq!(
-        channels["/axle/front/feedback"]["schemaName"],
-        "hilrig.AxleFeedback"
+        channels[&topic::axle_feedback("front")]["schemaName"],
+        AxleFeedback::SCHEMA_NAME
     );
 
     socket
@@ -218,7 +220,7 @@ fn live_view_serves_the_rig_without_costing_the_recording() {
     );
     let messages = mcap_messages(&sb.dir.join("out/run.mcap"));
     let topics = by_topic(&messages);
-    let states = &topics["/plant/state"];
+    let states = &topics[topic::PLANT_STATE];
     assert_eq!(states.len() as u64, ticks_run, "every tick recorded");
     let by_tick: std::collections::HashMap<u64, &Vec<u8>> = states
         .iter()

@@ -8,6 +8,7 @@
 use crate::harness::{
     Sandbox, car_config, describe, mcap_messages, python_mcap_available, wait_output,
 };
+use hilrig_ipc_schema::recording::{meta, topic};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Child;
@@ -25,7 +26,7 @@ fn by_tick(path: &Path) -> TickMap {
             .get("consumed_tick")
             .or_else(|| value.get("tick"))
             .and_then(|t| t.as_u64());
-        if topic == "/plant/timing" || topic == "/rig/status" {
+        if topic == topic::PLANT_TIMING || topic == topic::RIG_STATUS {
             continue;
         }
         let tick = tick.unwrap_or_else(|| panic!("{topic} sample without a tick"));
@@ -51,7 +52,7 @@ fn reported_drops(path: &Path) -> BTreeMap<String, u64> {
         .expect("readable summary")
         .expect("a finished file has a summary");
     for index in &summary.metadata_indexes {
-        if index.name == "hilrig.dropped_samples" {
+        if index.name == meta::DROPPED {
             let meta = mcap::read::metadata(&bytes, index).unwrap();
             return meta
                 .metadata
@@ -127,14 +128,14 @@ fn late_logger_starts_with_the_latest_state_and_matches_the_first() {
     let reference = by_tick(&sb.dir.join("out/run.mcap"));
     let late_path = sb.dir.join("late.mcap");
     let late = by_tick(&late_path);
-    let first_state = *late["/plant/state"].keys().next().unwrap();
+    let first_state = *late[topic::PLANT_STATE].keys().next().unwrap();
     assert!(
         first_state > 100,
         "the late logger attached mid-run (first tick {first_state})"
     );
     // From its first sample on it has every tick: the latest state at once, then each one.
     assert_eq!(
-        gaps(&late)["/plant/state"],
+        gaps(&late)[topic::PLANT_STATE],
         0,
         "the late logger lost no state sample"
     );
@@ -142,7 +143,7 @@ fn late_logger_starts_with_the_latest_state_and_matches_the_first() {
     // The rig went to `running` long before it attached; only the status history can tell it.
     let statuses: Vec<u64> = mcap_messages(&late_path)
         .iter()
-        .filter(|(t, _, _)| t == "/rig/status")
+        .filter(|(t, _, _)| t == topic::RIG_STATUS)
         .map(|(_, _, d)| {
             serde_json::from_slice::<serde_json::Value>(d).unwrap()["state"]
                 .as_u64()
@@ -200,14 +201,14 @@ fn stopped_logger_loses_samples_counts_them_exactly_and_never_slows_the_plant() 
             reported.get(topic)
         );
     }
-    let lost = missing["/plant/state"];
+    let lost = missing[topic::PLANT_STATE];
     assert!(
         (1..=stopped_periods).contains(&lost),
         "a {stopped_periods} ms stop at 1 kHz with a 500-sample buffer loses states, at most one a period: {lost}"
     );
     let stderr = String::from_utf8_lossy(&logger_out.stderr);
     assert!(
-        stderr.contains(&format!("/plant/state: {lost} samples lost")),
+        stderr.contains(&format!("{}: {lost} samples lost", topic::PLANT_STATE)),
         "the logger says so on exit:\n{stderr}"
     );
     assert_samples_match(&stopped, &reference);
@@ -216,8 +217,8 @@ fn stopped_logger_loses_samples_counts_them_exactly_and_never_slows_the_plant() 
     // waited for the stopped logger would count the whole stop (~2000 periods) in one step
     // between two consecutive ticks. A shared machine may cost scattered periods; a wait cannot
     // hide among them. And every other subscriber kept getting every tick meanwhile.
-    let state = &reference["/plant/state"];
-    let ticks = &stopped["/plant/state"];
+    let state = &reference[topic::PLANT_STATE];
+    let ticks = &stopped[topic::PLANT_STATE];
     let (gap_start, gap_end) = ticks
         .keys()
         .zip(ticks.keys().skip(1))
@@ -289,7 +290,9 @@ fn killed_logger_leaves_complete_chunks_that_python_reads() {
     }
     let rust_count: u64 = rust_topics.values().sum();
     assert!(
-        rust_topics.get("/plant/state").is_some_and(|&n| n > 500),
+        rust_topics
+            .get(topic::PLANT_STATE)
+            .is_some_and(|&n| n > 500),
         "at least half a second of 1 kHz states survives the kill: {rust_topics:?}"
     );
 

@@ -13,6 +13,7 @@ use crate::harness::{
     Sandbox, by_topic, car_config, describe, mcap_messages, read_json, repeatable_summary,
     wait_for_line, wait_output,
 };
+use hilrig_ipc_schema::recording::topic;
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -164,7 +165,8 @@ fn physics(
 ) -> std::collections::BTreeMap<String, Vec<serde_json::Value>> {
     let mut map: std::collections::BTreeMap<String, Vec<serde_json::Value>> = Default::default();
     for (topic, _, data) in messages {
-        if !(topic.starts_with("/plant/state") || topic.starts_with("/axle/")) {
+        let axle_topic = topic::command_axle(topic).is_some() || topic::is_feedback(topic);
+        if !(topic == topic::PLANT_STATE || axle_topic) {
             continue;
         }
         let mut v: serde_json::Value = serde_json::from_slice(data).expect("JSON message");

@@ -2,6 +2,7 @@
 //! deliberately altered one is caught at the tick that was altered.
 
 use crate::harness::*;
+use hilrig_ipc_schema::recording::topic;
 use std::time::Duration;
 
 #[test]
@@ -24,8 +25,9 @@ fn a_lockstep_recording_replays_bit_for_bit_and_an_altered_one_is_caught() {
 
     // One answer's torque changed by one part in 10⁶ at the tick that consumed it.
     let altered = sb.dir.join("altered.mcap");
+    let rear_feedback = topic::axle_feedback("rear");
     rewrite_mcap(&run, &altered, |topic, data| {
-        if topic != "/axle/rear/feedback" {
+        if topic != rear_feedback {
             return None;
         }
         let mut v: serde_json::Value = serde_json::from_slice(data).unwrap();

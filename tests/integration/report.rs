@@ -4,6 +4,7 @@
 //! truncated recording (a killed logger) is still exported.
 
 use crate::harness::*;
+use hilrig_ipc_schema::recording::topic;
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::Duration;
@@ -77,7 +78,7 @@ fn export_and_report_of_a_real_run() {
     );
     let csv_dir = sb.dir.join("csv");
     let mut all_topics: Vec<&str> = topics.keys().map(String::as_str).collect();
-    all_topics.push("/plant/timing"); // in lockstep: a channel without messages
+    all_topics.push(topic::PLANT_TIMING); // in lockstep: a channel without messages
     for topic in all_topics {
         let path = csv_dir.join(csv_name(topic));
         let text = std::fs::read_to_string(&path)
@@ -101,7 +102,7 @@ fn export_and_report_of_a_real_run() {
         }
         let has = |h: &str| header.iter().any(|c| c == h);
         match topic {
-            "/plant/state" => {
+            topic::PLANT_STATE => {
                 for h in [
                     "tick",
                     "speed [m/s]",
@@ -127,12 +128,12 @@ fn export_and_report_of_a_real_run() {
                 let end_s: f64 = rows.last().unwrap()[0].parse().unwrap();
                 assert!((end_s - 3.0).abs() < 1e-6, "last time {end_s}");
             }
-            t if t.ends_with("/feedback") => {
+            t if topic::is_feedback(t) => {
                 for h in ["shaft_torque [N·m]", "shaft_speed [rad/s]", "consumed_tick"] {
                     assert!(has(h), "{topic} lacks {h}: {header:?}");
                 }
             }
-            t if t.ends_with("/command") => {
+            t if topic::command_axle(t).is_some() => {
                 for h in [
                     "shaft_speed_setpoint [rad/s]",
                     "slip",
@@ -142,7 +143,7 @@ fn export_and_report_of_a_real_run() {
                     assert!(has(h), "{topic} lacks {h}: {header:?}");
                 }
             }
-            "/rig/status" => assert!(has("reason") && has("state"), "{header:?}"),
+            topic::RIG_STATUS => assert!(has("reason") && has("state"), "{header:?}"),
             _ => {}
         }
     }
@@ -252,7 +253,7 @@ fn export_and_report_of_a_real_run() {
     let cut_rows =
         parse_csv(&std::fs::read_to_string(sb.dir.join("cut-csv/plant_state.csv")).unwrap()).len()
             - 1;
-    let all_rows = topics["/plant/state"].len();
+    let all_rows = topics[topic::PLANT_STATE].len();
     assert!(
         cut_rows > 0 && cut_rows < all_rows,
         "{cut_rows} of {all_rows}"

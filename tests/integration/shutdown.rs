@@ -1,6 +1,7 @@
 //! Signals and crashes: children stop promptly and safely; a crashed run needs no cleanup.
 
 use crate::harness::*;
+use hilrig_ipc_schema::recording::topic;
 use std::time::{Duration, Instant};
 
 /// Waits until `path` contains `needle` (a child's log line), or panics after `timeout`.
@@ -45,7 +46,7 @@ fn stop_with(signal: i32, name: &str) {
     }
     // The recording was finished properly (it has a summary section and reads to the end).
     let messages = mcap_messages(&sb.dir.join("out/run.mcap"));
-    assert!(messages.iter().any(|(t, _, _)| t == "/rig/status"));
+    assert!(messages.iter().any(|(t, _, _)| t == topic::RIG_STATUS));
     sb.assert_no_ipc_leftovers();
 }
 

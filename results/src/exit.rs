@@ -1,7 +1,6 @@
 //! Exit codes of every hilrig command (the README has the table) and the outcome of a run that
 //! they report: part of the contract with scripts and CI, like the files.
 
-
 /// The run completed, or the command did what it was asked.
 pub const OK: i32 = 0;
 /// The rig faulted (a unit failed, a limit tripped, a handshake was refused).

@@ -36,8 +36,8 @@ mod summary;
 mod tests;
 
 pub use bridge::BridgeReport;
-pub use exit::Outcome;
 pub use dyno::{BadFrames, CanReport, DynoReport, InjectedFrames, SafeState, SimStandReport};
+pub use exit::Outcome;
 pub use logger::LoggerReport;
 pub use plant::{
     ENERGY_BALANCE_TOLERANCE, EnergyReport, LimitReport, Percentiles, PlantReport, ReactionRecord,

@@ -3,6 +3,7 @@
 
 use crate::args::LogArgs;
 use anyhow::Result;
+use hilrig_ipc_schema::recording::meta;
 use hilrig_runtime::exit;
 
 /// Records until the rig ends, prints what was written and lost; the exit code.
@@ -54,21 +55,21 @@ pub fn run(args: LogArgs) -> Result<i32> {
 fn metadata(config: Option<&str>) -> Vec<(String, String)> {
     let mut metadata = vec![
         (
-            "software_version".to_string(),
+            meta::SOFTWARE_VERSION.to_string(),
             format!("hilrig {}", env!("CARGO_PKG_VERSION")),
         ),
         (
-            "schema_version".to_string(),
+            meta::SCHEMA_VERSION.to_string(),
             hilrig_ipc_schema::SCHEMA_VERSION.to_string(),
         ),
-        ("host".to_string(), hostname()),
-        ("start_time_unix_s".to_string(), unix_time_s()),
+        (meta::HOST.to_string(), hostname()),
+        (meta::START_TIME_UNIX_S.to_string(), unix_time_s()),
     ];
     if let Some(spec) = config {
         match hilrig_config::load(spec) {
             Ok(r) => {
-                metadata.push(("config".to_string(), r.source.label.clone()));
-                metadata.push(("config_text".to_string(), r.source.text.clone()));
+                metadata.push((meta::CONFIG.to_string(), r.source.label.clone()));
+                metadata.push((meta::CONFIG_TEXT.to_string(), r.source.text.clone()));
             }
             Err(e) => eprintln!("logger: config '{spec}' not stored: {e}"),
         }

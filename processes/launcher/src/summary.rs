@@ -4,9 +4,8 @@
 
 use hilrig_config::{Mode, Rig};
 use hilrig_results::{
-    Outcome,
-    DynoReport, LoggerReport, LoggerSummary, MutualLoad, PlantReport, ProcessRecord, ResultFile,
-    RigMutualLoad, SpeedError, Summary, Timing, UnitSummary,
+    DynoReport, LoggerReport, LoggerSummary, MutualLoad, Outcome, PlantReport, ProcessRecord,
+    ResultFile, RigMutualLoad, SpeedError, Summary, Timing, UnitSummary,
 };
 use std::path::Path;
 

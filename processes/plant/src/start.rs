@@ -1,11 +1,11 @@
 //! Start-up: the ports, every unit's hello, and the optional hold in `armed`; and the end of a
 //! run that never ticked (a refused handshake, a stop while held).
 
+use crate::PlantOptions;
 use crate::finish::{Ending, complete_report};
 use crate::ports::Ports;
 use crate::report::new_report;
 use crate::state_machine::{Publish, StateMachine};
-use crate::PlantOptions;
 use anyhow::Result;
 use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{Ipc, RigState};

@@ -20,6 +20,8 @@
 //! Units: SI, and every field says its unit in its name. Signs: shaft torque positive when the
 //! power unit drives the shaft; speeds positive forward.
 
+#![warn(missing_docs)]
+
 mod fixed_str;
 mod messages;
 pub mod recording;

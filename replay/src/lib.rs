@@ -32,6 +32,8 @@
 //! the rig state each command carries (a controlled stop's ramp starts where the recorded
 //! status says it did).
 
+#![warn(missing_docs)]
+
 use hilrig_config::Rig;
 use hilrig_ipc_schema::recording::{Field, Recorded, fields, topic};
 use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantEnergy, PlantState, RigState};

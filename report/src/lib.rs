@@ -12,6 +12,8 @@
 //! The `hilrig` command calls [`export_command`] and [`report_command`]: they print what they
 //! did and return a [`Failure`] that says which exit code applies.
 
+#![warn(missing_docs)]
+
 pub mod csv;
 pub mod energy;
 pub mod html;

@@ -262,8 +262,8 @@ fn summary() -> Summary {
         transitions: plant.transitions.clone(),
         limits: plant.limits.clone(),
         logger: Some(LoggerSummary {
-            written: [("/plant/state".to_string(), 3)].into(),
-            dropped: [("/plant/state".to_string(), 0)].into(),
+            written: [("/any/topic".to_string(), 3)].into(),
+            dropped: [("/any/topic".to_string(), 0)].into(),
             samples_lost: 0,
             mcap_bytes: 1000,
         }),
@@ -334,18 +334,18 @@ fn dyno_json_keeps_its_keys() {
 #[test]
 fn logger_and_bridge_json_keep_their_keys() {
     let logger = LoggerReport {
-        dropped: [("/plant/state".to_string(), 0)].into(),
+        dropped: [("/any/topic".to_string(), 0)].into(),
         end_reason: "rig stopped".to_string(),
-        written: [("/plant/state".to_string(), 3)].into(),
+        written: [("/any/topic".to_string(), 3)].into(),
     };
     assert_keys(
         &logger,
         &[
             "dropped",
-            "dropped./plant/state",
+            "dropped./any/topic",
             "end_reason",
             "written",
-            "written./plant/state",
+            "written./any/topic",
         ],
     );
     assert_keys(
@@ -393,9 +393,9 @@ fn summary_json_keeps_its_keys() {
         "timing.cpu_stolen_ms",
         "logger",
         "logger.written",
-        "logger.written./plant/state",
+        "logger.written./any/topic",
         "logger.dropped",
-        "logger.dropped./plant/state",
+        "logger.dropped./any/topic",
         "logger.samples_lost",
         "logger.mcap_bytes",
         "energy",

@@ -270,8 +270,13 @@ impl Checker {
 
     fn cargo(&mut self, text: &str) -> Result<(), String> {
         let line = CargoLine::parse(text)?;
-        let package = line.value("-p").unwrap_or("hilrig");
-        let Some(Targets { tests, benches }) = self.packages().get(package).cloned() else {
+        let package = match line.value("-p") {
+            Some(p) => p,
+            // `--workspace --test NAME` builds NAME of whichever package has it.
+            None if line.workspace => "the workspace",
+            None => "hilrig",
+        };
+        let Some(Targets { tests, benches }) = self.targets_of(package) else {
             return Err(format!("no workspace package {package}"));
         };
         if let Some(t) = line.value("--test")
@@ -311,6 +316,20 @@ impl Checker {
             (sub, Some(_)) => Err(format!("`cargo {sub}` passes nothing after `--` here")),
             (_, None) => Ok(()),
         }
+    }
+
+    /// The test and bench targets of `package`, or of every package for "the workspace".
+    fn targets_of(&mut self, package: &str) -> Option<Targets> {
+        let packages = self.packages();
+        if package != "the workspace" {
+            return packages.get(package).cloned();
+        }
+        let mut all = Targets::default();
+        for t in packages.values() {
+            all.tests.extend(t.tests.iter().cloned());
+            all.benches.extend(t.benches.iter().cloned());
+        }
+        Some(all)
     }
 
     /// `cargo metadata --no-deps`, once: every workspace package with its test and bench targets.
@@ -373,6 +392,8 @@ impl Checker {
 /// A `cargo …` line split the way cargo reads it.
 struct CargoLine<'a> {
     sub: &'a str,
+    /// `--workspace`: every package's targets are candidates.
+    workspace: bool,
     /// Options with a value (`-p` for `--package` too).
     values: Vec<(&'a str, &'a str)>,
     /// The test or bench filter before `--`, if any.
@@ -400,6 +421,7 @@ impl<'a> CargoLine<'a> {
         };
         let mut line = CargoLine {
             sub,
+            workspace: before.contains(&"--workspace"),
             values: Vec::new(),
             filter: None,
             after,

@@ -29,6 +29,8 @@
 //! path: it may allocate and lock; the plant and the dyno never wait for it except where they
 //! would wait for a unit or a plant anyway.
 
+#![warn(missing_docs)]
+
 mod link;
 mod plant_side;
 mod unit_side;

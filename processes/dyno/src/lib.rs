@@ -17,6 +17,8 @@
 //! shuts down at once); `can` reaches it over CAN ([`can_unit`]; safe state over CAN in real
 //! time).
 
+#![warn(missing_docs)]
+
 pub mod backend;
 pub mod can_unit;
 mod inject;

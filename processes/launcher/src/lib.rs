@@ -9,6 +9,8 @@
 //! then stops the plant first, so the plant can command every unit to its safe state while the
 //! logger still records) and get SIGTERM if the launcher itself dies (`PR_SET_PDEATHSIG`).
 
+#![warn(missing_docs)]
+
 mod progress;
 mod summary;
 

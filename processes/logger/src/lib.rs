@@ -20,6 +20,8 @@
 //! Foxglove WebSocket protocol; the receive thread only offers it decimated samples without ever
 //! waiting (see the `live` module).
 
+#![warn(missing_docs)]
+
 mod live;
 mod writer;
 

@@ -28,6 +28,8 @@
 //! allocation, no locking and no I/O besides iceoryx2's shared memory (blackboards: in-place,
 //! no loans) and the tick event's socket.
 
+#![warn(missing_docs)]
+
 mod answers;
 pub mod control;
 mod fanout;

@@ -101,7 +101,7 @@ impl<'r> UnitLoop<'r> {
                 continue;
             };
             if self.last_tick.is_none()
-                && let Err(report) = self.first_command(&command)
+                && let Some(report) = self.first_command(&command)
             {
                 return Ok(report);
             }
@@ -118,7 +118,7 @@ impl<'r> UnitLoop<'r> {
                 let tick = Some(command.tick);
                 return Ok(self.leave_safe(tick, unit_status::SAFE_STATE, exit::OK, words));
             }
-            if let Err(report) = self.step_and_answer(&command, now) {
+            if let Some(report) = self.step_and_answer(&command, now) {
                 return Ok(report);
             }
         }
@@ -213,8 +213,8 @@ impl<'r> UnitLoop<'r> {
 
     /// The first command: the plant is ticking. Lockstep stands still between commands, so the
     /// watchdog only needs to catch a dead plant there; a stand that cannot run in the rig's
-    /// mode is refused.
-    fn first_command(&mut self, command: &AxleCommand) -> Result<(), DynoReport> {
+    /// mode is refused: the report it leaves with.
+    fn first_command(&mut self, command: &AxleCommand) -> Option<DynoReport> {
         let mode = match self.ports.described_lockstep() {
             Some(true) => Mode::Lockstep,
             Some(false) => Mode::Realtime,
@@ -226,23 +226,24 @@ impl<'r> UnitLoop<'r> {
             self.handoff = self.lockstep_poll;
         }
         let refusal = match self.backend.check_mode(mode) {
-            Ok(()) => return Ok(()),
+            Ok(()) => return None,
             Err(refusal) => refusal,
         };
         let m = self.backend.measurement();
         self.ports
             .answers
             .publish_final(Some(command.tick), unit_status::FAULT, m);
-        Err(self
-            .counters
-            .outcome(refusal.exit_code, refusal.message)
-            .with_backend(&self.backend))
+        Some(
+            self.counters
+                .outcome(refusal.exit_code, refusal.message)
+                .with_backend(&self.backend),
+        )
     }
 
     /// Stage *step and answer*: the stand advances one plant period holding `command`
     /// (received at `now`, ns) and its measurement goes back with the command's tick echoed.
-    /// A stand fault brings it to its safe state instead.
-    fn step_and_answer(&mut self, command: &AxleCommand, now: u64) -> Result<(), DynoReport> {
+    /// A stand fault brings it to its safe state instead: the report it leaves with.
+    fn step_and_answer(&mut self, command: &AxleCommand, now: u64) -> Option<DynoReport> {
         let stepped = self.backend.step(
             self.rig.period_s(),
             &to_stand_command(command),
@@ -260,7 +261,7 @@ impl<'r> UnitLoop<'r> {
                 };
                 let status = unit_status::FAULT | unit_status::SAFE_STATE;
                 let tick = self.last_tick;
-                return Err(self.leave_safe(tick, status, exit::FAULT, words));
+                return Some(self.leave_safe(tick, status, exit::FAULT, words));
             }
         };
         let mut feedback = to_feedback(
@@ -281,7 +282,7 @@ impl<'r> UnitLoop<'r> {
         self.last_tick = Some(command.tick);
         self.last_fresh_ns = now;
         self.counters.answered(ipc_allocations);
-        Ok(())
+        None
     }
 
     /// The one way out: the stand to its safe state, the last answer (answering `tick`, with

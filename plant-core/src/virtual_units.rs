@@ -65,11 +65,6 @@ impl VirtualUnits {
         self.units.get(ui).is_some_and(Option::is_some)
     }
 
-    /// Whether the rig has any virtual unit.
-    pub fn any(&self) -> bool {
-        self.units.iter().any(Option::is_some)
-    }
-
     /// Unit `ui` (if virtual) steps one period holding `command` and keeps its answer for the
     /// next tick. Torque only while the rig runs, as a dyno gives its stand. No allocation.
     pub fn answer(&mut self, ui: usize, unit_index: u32, command: &AxleCommand) {

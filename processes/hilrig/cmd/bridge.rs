@@ -3,6 +3,7 @@
 use super::load;
 use crate::args::BridgeArgs;
 use anyhow::Result;
+use hilrig_results::ResultFile;
 use hilrig_runtime::exit;
 
 /// Relays until the rig ends, writes the bridge's outcome; its exit code.
@@ -25,7 +26,7 @@ pub fn run(args: BridgeArgs) -> Result<i32> {
         },
     )?;
     if let Some(path) = args.result {
-        std::fs::write(&path, serde_json::to_string_pretty(&outcome)? + "\n")?;
+        outcome.write(&path)?;
     }
     eprintln!(
         "bridge[{}]: host '{host}': {} ({} messages down, {} up, {} refused)",

@@ -3,6 +3,7 @@
 use super::load;
 use crate::args::DynoArgs;
 use anyhow::Result;
+use hilrig_results::ResultFile;
 use hilrig_runtime::exit;
 
 /// Runs the unit's dyno until the rig ends, writes its report; the dyno's exit code.
@@ -37,7 +38,7 @@ pub fn run(args: DynoArgs) -> Result<i32> {
         },
     )?;
     if let Some(path) = args.result {
-        std::fs::write(&path, serde_json::to_string_pretty(&outcome)? + "\n")?;
+        outcome.write(&path)?;
     }
     eprintln!("dyno[{}]: unit '{unit}': {}", rig.name, outcome.message);
     Ok(outcome.exit_code)

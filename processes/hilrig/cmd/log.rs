@@ -4,6 +4,7 @@
 use crate::args::LogArgs;
 use anyhow::Result;
 use hilrig_ipc_schema::recording::meta;
+use hilrig_results::ResultFile;
 use hilrig_runtime::exit;
 
 /// Records until the rig ends, prints what was written and lost; the exit code.
@@ -36,10 +37,7 @@ pub fn run(args: LogArgs) -> Result<i32> {
         eprintln!("logger[{rig}]:   {topic}: {n} samples lost");
     }
     if let Some(path) = args.result {
-        std::fs::write(
-            &path,
-            serde_json::to_string_pretty(&report.to_json())? + "\n",
-        )?;
+        report.result_file().write(&path)?;
     }
     if let Some(l) = &report.live {
         eprintln!(

@@ -4,6 +4,7 @@
 use super::load;
 use crate::args::PlantArgs;
 use anyhow::Result;
+use hilrig_results::ResultFile;
 
 /// Runs the plant until the rig ends, writes its report; the exit code of its outcome.
 pub fn run(args: PlantArgs) -> Result<i32> {
@@ -25,7 +26,7 @@ pub fn run(args: PlantArgs) -> Result<i32> {
     let mut report = hilrig_plant::run(&rig, &options)?;
     report.finish();
     if let Some(path) = args.result {
-        std::fs::write(&path, serde_json::to_string_pretty(&report)? + "\n")?;
+        report.write(&path)?;
     }
     eprintln!(
         "plant[{}]: {} after {} ticks ({:.2} s simulated, {:.2} s wall): {}",

@@ -79,9 +79,9 @@ pub struct LoggerOutcome {
 }
 
 impl LoggerOutcome {
-    /// The report as `hilrig log --result` writes it (`logger.json`): `written` and `dropped`
-    /// per topic, `end_reason`.
-    pub fn to_json(&self) -> LoggerReport {
+    /// The run's result file as `hilrig log --result` writes it (`logger.json`): `written`
+    /// and `dropped` per topic, `end_reason`.
+    pub fn result_file(&self) -> LoggerReport {
         let per_topic = |counts: &[(String, u64)]| counts.iter().cloned().collect();
         LoggerReport {
             dropped: per_topic(&self.dropped),

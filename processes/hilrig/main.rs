@@ -7,7 +7,7 @@
 //! (the `hilrig-report` crate).
 //!
 //! Exit codes: 0 completed, 1 fault, 2 bad usage or config (nothing started), 3 stopped by a
-//! signal, 4 internal error.
+//! signal, 4 internal error; an error that is a [`exit::Failure`] exits with its own code.
 //!
 //! This file only parses the command line ([`args`]), hands the subcommand to its file under
 //! [`cmd`], and turns what came back into the exit code; each subcommand's work reads on its own.
@@ -36,7 +36,7 @@ fn main() {
         Ok(code) => code,
         Err(e) => {
             eprintln!("hilrig: {e:#}");
-            exit::INTERNAL
+            exit::code_of(e.as_ref())
         }
     };
     // The last process of a prefix to leave removes iceoryx2's per-prefix node counter, so

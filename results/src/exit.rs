@@ -12,6 +12,69 @@ pub const ABORTED: i32 = 3;
 /// An internal error (I/O, IPC set-up): see the message.
 pub const INTERNAL: i32 = 4;
 
+/// What exit code `code` means, in a few words (the README's table).
+pub const fn word(code: i32) -> &'static str {
+    match code {
+        OK => "completed",
+        FAULT => "fault",
+        CONFIG => "bad usage or config",
+        ABORTED => "stopped by a signal or a request",
+        INTERNAL => "internal error",
+        _ => "not a hilrig exit code",
+    }
+}
+
+/// An error that ends a command with `code` rather than [`INTERNAL`]: a refusal the command
+/// could not run past (a second plant for the rig, a second process for a unit: [`FAULT`]), or
+/// a signal before it could start (`hilrig log` waiting for its rig: [`ABORTED`]). `main`
+/// prints its message and exits with its code.
+#[derive(Debug)]
+pub struct Failure {
+    /// The exit code it ends with.
+    pub code: i32,
+    /// What was refused and why, for people.
+    pub message: String,
+}
+
+impl Failure {
+    /// A refusal that is a fault ([`FAULT`]): the rig's processes disagree.
+    pub fn fault(message: String) -> Failure {
+        Failure {
+            code: FAULT,
+            message,
+        }
+    }
+
+    /// Stopped by a signal before the command could do anything ([`ABORTED`]).
+    pub fn aborted(message: String) -> Failure {
+        Failure {
+            code: ABORTED,
+            message,
+        }
+    }
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Failure {}
+
+/// The exit code for a command that failed with `error`: a [`Failure`]'s own code anywhere in
+/// its chain, else [`INTERNAL`].
+pub fn code_of(error: &(dyn std::error::Error + 'static)) -> i32 {
+    let mut cause = Some(error);
+    while let Some(e) = cause {
+        if let Some(r) = e.downcast_ref::<Failure>() {
+            return r.code;
+        }
+        cause = e.source();
+    }
+    INTERNAL
+}
+
 /// How a run ended: the `outcome` word of the plant's report and of `summary.json`, and the
 /// exit code of `hilrig plant` and `hilrig run`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -4,7 +4,8 @@
 //! `wall_time_s`, `outcome` (`completed` | `fault` | `aborted`), `faults`, `speed_error_kmh`
 //! {`mean_abs`, `rms`, `max_abs`}, `deadline_misses`, `late_feedback`, `processes` [{`role`,
 //! `unit`, `pid`, `exit_code`}], `units` [{`id`, `axle`, `energy_kwh_positive`,
-//! `energy_kwh_negative`}], `mcap`. More fields may be added, never removed or renamed.
+//! `energy_kwh_negative`}], `mcap` (null without a recording). More fields may be added, never
+//! removed or renamed.
 //!
 //! Faults and reactions: `first_fault` {`reaction`, `tick`, `time_s`, `reason`} (null when
 //! none), `reactions` [same], `transitions` [{`state`, `tick`, `time_s`, `reason`}], `limits`
@@ -51,8 +52,9 @@ pub struct Summary {
     pub processes: Vec<ProcessRecord>,
     /// Per unit, in config order.
     pub units: Vec<UnitSummary>,
-    /// Path of the recording.
-    pub mcap: String,
+    /// Path of the run's recording; null when the run made none (`--no-log`, or a logger that
+    /// died before it created the file).
+    pub mcap: Option<String>,
     /// Why the run ended.
     pub end_reason: String,
     /// Config as given (`builtin:NAME` or a path).
@@ -324,15 +326,17 @@ impl Summary {
                 r.reaction, r.time_s, r.tick, r.reason
             ));
         }
-        match &self.logger {
-            Some(l) => out.push_str(&format!(
-                "  recording: {} ({} messages, {:.1} MB, {} samples lost)\n",
-                self.mcap,
+        match (&self.mcap, &self.logger) {
+            (Some(mcap), Some(l)) => out.push_str(&format!(
+                "  recording: {mcap} ({} messages, {:.1} MB, {} samples lost)\n",
                 l.written.values().sum::<u64>(),
                 l.mcap_bytes as f64 / 1e6,
                 l.samples_lost
             )),
-            None => out.push_str(&format!("  recording: {}\n", self.mcap)),
+            (Some(mcap), None) => out.push_str(&format!(
+                "  recording: {mcap} (the logger left no account of it)\n"
+            )),
+            (None, _) => out.push_str("  recording: none\n"),
         }
         out
     }

@@ -241,7 +241,7 @@ fn summary() -> Summary {
             mutual_load: Some(MutualLoad::new(2.0, 1.0, 1.0, 0.5, 0.9)),
             host: Some("stand-2".to_string()),
         }],
-        mcap: "/tmp/run.mcap".to_string(),
+        mcap: Some("/tmp/run.mcap".to_string()),
         end_reason: "end of cycle".to_string(),
         config: "builtin:awd-car".to_string(),
         config_hash: "0123456789abcdef".to_string(),

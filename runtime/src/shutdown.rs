@@ -41,12 +41,3 @@ pub fn requested() -> Option<i32> {
 pub fn request(signal: i32) {
     SIGNAL.store(signal, Ordering::Relaxed);
 }
-
-/// Asks the kernel to send SIGTERM to this process when its parent dies, so children of a
-/// SIGKILLed `hilrig run` bring their stands to a safe state instead of running on (Linux).
-pub fn terminate_with_parent() {
-    // SAFETY: prctl(PR_SET_PDEATHSIG) takes a signal number and has no memory effects.
-    unsafe {
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-    }
-}

@@ -22,6 +22,7 @@
 pub mod backend;
 pub mod can_unit;
 mod inject;
+mod plant_watch;
 mod ports;
 mod report;
 mod unit_loop;
@@ -73,6 +74,9 @@ pub fn run(rig: &Rig, options: &DynoOptions) -> Result<DynoReport> {
     // The lockstep hand-off is decided in the loop's constructor, on the thread that waits,
     // after its scheduling class is set.
     let mut unit_loop = UnitLoop::new(rig, (unit_index, unit), options, ports, backend, counters);
+    // The plant's setpoint opened before the hello, when the plant is there: a plant that
+    // refuses the hello at once ends the rig before this unit's first look otherwise.
+    unit_loop.ports.newest_command()?;
     unit_loop.ports.send_hello(rig, unit, options.inject)?;
     eprintln!(
         "dyno[{}]: unit '{}' on axle '{}' ready (pid {}); waiting for the plant; {}",

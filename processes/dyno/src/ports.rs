@@ -10,6 +10,7 @@ use hilrig_ipc_schema::{
     RigServices, RigState, SCHEMA_VERSION, UnitHello, wake_event_unit,
 };
 use hilrig_runtime::clock;
+use hilrig_runtime::exit::Failure;
 use hilrig_stand::StandMeasurement;
 use iceoryx2::port::reader::EntryHandle;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -43,12 +44,11 @@ impl UnitPorts {
         })
         .map_err(|e| {
             if e.kind == OpenErrorKind::Exists {
-                anyhow!(
+                anyhow!(Failure::fault(format!(
                     "unit '{}' of rig '{}' is already running (another dyno process writes axle \
                      '{axle_id}''s answers): one process per unit",
-                    unit.id,
-                    rig.name
-                )
+                    unit.id, rig.name
+                )))
             } else {
                 anyhow!(e)
             }
@@ -160,13 +160,14 @@ impl UnitPorts {
         }
     }
 
-    /// Whether the plant's newest description says lockstep (`None`: it sent none).
-    pub(crate) fn described_lockstep(&self) -> Option<bool> {
-        let mut lockstep = None;
+    /// Whether the plant's newest description says lockstep, and the plant's pid (`None`: it
+    /// sent none).
+    pub(crate) fn described(&self) -> Option<(bool, u32)> {
+        let mut described = None;
         while let Ok(Some(d)) = self.description.receive() {
-            lockstep = Some(d.is_lockstep());
+            described = Some((d.is_lockstep(), d.plant_pid));
         }
-        lockstep
+        described
     }
 }
 

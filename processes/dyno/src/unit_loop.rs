@@ -6,6 +6,7 @@
 //! blackboard in place, and every exit's message is built only when the unit leaves.
 
 use crate::backend::StandBackend;
+use crate::plant_watch::PlantWatch;
 use crate::ports::{UnitPorts, to_feedback};
 use crate::report::{Counters, WithBackend};
 use crate::{DynoOptions, Inject};
@@ -41,6 +42,9 @@ pub(crate) struct UnitLoop<'r> {
     pub(crate) last_fresh_ns: u64,
     /// The watchdog's budget, ns.
     pub(crate) watchdog_ns: u64,
+    /// Lockstep with the plant on this host: its liveness, asked once it is silent past the
+    /// watchdog's budget.
+    pub(crate) plant: Option<PlantWatch>,
     /// The newest command read and not yet answered.
     pub(crate) newest: Option<AxleCommand>,
 }
@@ -72,6 +76,7 @@ impl<'r> UnitLoop<'r> {
             last_tick: None,
             last_fresh_ns: started_ns,
             watchdog_ns: (unit.watchdog_s * 1e9) as u64,
+            plant: None,
             newest: None,
         }
     }
@@ -107,16 +112,7 @@ impl<'r> UnitLoop<'r> {
             }
             let rig_state = RigState::from_wire(command.rig_state);
             if rig_state.is_terminal() {
-                let words = |safe: &SafeState| {
-                    format!(
-                        "rig {} at tick {}: stand in safe state ({})",
-                        rig_state.name(),
-                        command.tick,
-                        safe.describe()
-                    )
-                };
-                let tick = Some(command.tick);
-                return Ok(self.leave_safe(tick, unit_status::SAFE_STATE, exit::OK, words));
+                return Ok(self.rig_ended(&command, rig_state));
             }
             if let Some(report) = self.step_and_answer(&command, now) {
                 return Ok(report);
@@ -124,17 +120,49 @@ impl<'r> UnitLoop<'r> {
         }
     }
 
+    /// The plant says the rig has ended (`rig_state`, terminal): the stand to its safe state.
+    /// Exit 0, except a rig that faulted before this unit answered anything: the plant refused
+    /// the handshake (this unit's or another's hello, or a unit that never came), exit 1.
+    fn rig_ended(&mut self, command: &AxleCommand, rig_state: RigState) -> DynoReport {
+        let refused = self.last_tick.is_none() && rig_state == RigState::Fault;
+        let words = |safe: &SafeState| {
+            if refused {
+                format!(
+                    "the plant refused the rig before it ran (a unit's hello refused or missing; \
+                     the plant's log says which): stand in safe state ({})",
+                    safe.describe()
+                )
+            } else {
+                format!(
+                    "rig {} at tick {}: stand in safe state ({})",
+                    rig_state.name(),
+                    command.tick,
+                    safe.describe()
+                )
+            }
+        };
+        let code = if refused { exit::FAULT } else { exit::OK };
+        let tick = Some(command.tick);
+        self.leave_safe(tick, unit_status::SAFE_STATE, code, words)
+    }
+
     /// Stage *wait*: until the plant's next tick, or the watchdog's next check.
     fn wait(&mut self) {
-        let slice_ns = if self.last_tick.is_some() {
-            self.watchdog_ns
-                .saturating_sub(clock::now_ns().saturating_sub(self.last_fresh_ns))
-                .min(50_000_000)
+        let now = clock::now_ns();
+        let answering = self.last_tick.is_some();
+        let slice_ns = if answering {
+            self.until_next_look_ns(now).min(50_000_000)
         } else {
             10_000_000
         };
-        let answering = self.last_tick.is_some();
-        let fine = fine_ns(self.watchdog_ns);
+        // Past the watchdog's deadline (a live lockstep plant, asked again at its next check)
+        // the event wakes the unit for a command meanwhile: no finer sleep is needed.
+        let past_deadline = now >= self.last_fresh_ns + self.watchdog_ns;
+        let fine = if answering && !past_deadline {
+            fine_ns(self.watchdog_ns)
+        } else {
+            0
+        };
         match self.wake {
             // Lockstep: the next command usually follows the answer within tens of µs.
             UnitWake::Event if answering && self.handoff.again(self.last_fresh_ns) => {}
@@ -143,12 +171,11 @@ impl<'r> UnitLoop<'r> {
             // high-resolution clock instead, so the watchdog fires at its budget, not a few
             // wake-ups after it. That only happens when the plant has been silent for most of
             // the budget; a command arriving then is still read on the next step.
-            UnitWake::Event if answering && slice_ns < fine => {
+            UnitWake::Event if slice_ns < fine => {
                 std::thread::sleep(Duration::from_nanos(slice_ns.clamp(50_000, 1_000_000)));
             }
             UnitWake::Event => {
-                let margin_ns = if answering { fine } else { 0 };
-                let timeout = Duration::from_nanos(slice_ns.saturating_sub(margin_ns).max(100_000));
+                let timeout = Duration::from_nanos(slice_ns.saturating_sub(fine).max(100_000));
                 let _ = self.ports.tick.timed_wait(|_| {}, timeout);
             }
             UnitWake::BusyPoll => {
@@ -158,6 +185,16 @@ impl<'r> UnitLoop<'r> {
                 }
                 core::hint::spin_loop();
             }
+        }
+    }
+
+    /// How long until the unit must look at the plant again, ns: the watchdog's deadline, or,
+    /// past it with a live lockstep plant, its next liveness check.
+    fn until_next_look_ns(&self, now: u64) -> u64 {
+        let deadline = self.last_fresh_ns + self.watchdog_ns;
+        match &self.plant {
+            Some(plant) if now >= deadline => plant.next_check_ns().max(now + 100_000) - now,
+            _ => deadline.saturating_sub(now),
         }
     }
 
@@ -180,14 +217,22 @@ impl<'r> UnitLoop<'r> {
     fn watch(&mut self, now: u64) -> Result<Option<DynoReport>> {
         let silent_ns = now.saturating_sub(self.last_fresh_ns);
         if self.last_tick.is_some() && silent_ns > self.watchdog_ns {
+            let plant_dead = match self.plant_waits(now, silent_ns) {
+                Some(true) => return Ok(None),
+                Some(false) => self.plant.map(|p| p.pid),
+                None => None,
+            };
             let (last_fresh_ns, watchdog_ns) = (self.last_fresh_ns, self.watchdog_ns);
             let words = |safe: &SafeState| {
                 // Measured on this unit's own clock: from the last fresh command to the stand
                 // in its safe state (for a CAN stand that includes its real ramp).
                 let safe_after_s = clock::now_ns().saturating_sub(last_fresh_ns) as f64 * 1e-9;
+                let dead = plant_dead.map_or(String::new(), |pid| {
+                    format!(" and the plant (pid {pid}) is gone: its iceoryx2 node is dead")
+                });
                 format!(
-                    "watchdog: no fresh command for {:.3} s (budget {:.3} s); stand brought to \
-                     its safe state (torque request 0, {}); safe state reached \
+                    "watchdog: no fresh command for {:.3} s (budget {:.3} s){dead}; stand \
+                     brought to its safe state (torque request 0, {}); safe state reached \
                      {safe_after_s:.3} s after the last fresh command",
                     silent_ns as f64 * 1e-9,
                     watchdog_ns as f64 * 1e-9,
@@ -211,18 +256,43 @@ impl<'r> UnitLoop<'r> {
         Ok(None)
     }
 
+    /// Lockstep with a local plant, silent `silent_ns` past the watchdog's budget at `now`:
+    /// `Some(true)` while its node lives and it may still be waiting for someone, `Some(false)`
+    /// when its node is dead; `None` without a plant to ask, or once a live plant has been
+    /// silent beyond its lockstep budget.
+    fn plant_waits(&mut self, now: u64, silent_ns: u64) -> Option<bool> {
+        let plant = self.plant.as_mut()?;
+        let (alive, allocations) = plant.alive(now);
+        self.counters.off_path(allocations);
+        match alive {
+            true if silent_ns <= plant.may_wait_ns => Some(true),
+            true => None,
+            false => Some(false),
+        }
+    }
+
     /// The first command: the plant is ticking. Lockstep stands still between commands, so the
     /// watchdog only needs to catch a dead plant there; a stand that cannot run in the rig's
     /// mode is refused: the report it leaves with.
     fn first_command(&mut self, command: &AxleCommand) -> Option<DynoReport> {
-        let mode = match self.ports.described_lockstep() {
-            Some(true) => Mode::Lockstep,
-            Some(false) => Mode::Realtime,
+        let described = self.ports.described();
+        let mode = match described {
+            Some((true, _)) => Mode::Lockstep,
+            Some((false, _)) => Mode::Realtime,
             None => self.rig.mode,
         };
         if mode == Mode::Lockstep {
             let lockstep_ns = ((self.rig.lockstep_timeout_s + 1.0) * 1e9) as u64;
-            self.watchdog_ns = self.watchdog_ns.max(lockstep_ns);
+            let may_wait_ns = self.watchdog_ns.max(lockstep_ns);
+            match described {
+                // The plant is on this host: its node says whether it lives.
+                Some((_, pid)) if pid != 0 && !self.rig.is_remote(self.unit) => {
+                    self.plant = Some(PlantWatch::new(pid, may_wait_ns));
+                }
+                // Through the bridges (or without a description) silence is all there is: the
+                // plant may be waiting for another unit up to its lockstep timeout.
+                _ => self.watchdog_ns = may_wait_ns,
+            }
             self.handoff = self.lockstep_poll;
         }
         let refusal = match self.backend.check_mode(mode) {

@@ -8,7 +8,6 @@ use hilrig_runtime::exit;
 
 /// Relays until the rig ends, writes the bridge's outcome; its exit code.
 pub fn run(args: BridgeArgs) -> Result<i32> {
-    hilrig_runtime::shutdown::terminate_with_parent();
     let rig = match load(&args.config) {
         Ok(r) => r,
         Err(code) => return Ok(code),

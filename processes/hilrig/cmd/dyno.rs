@@ -1,4 +1,8 @@
 //! `hilrig dyno --unit ID`: the dyno process of one unit (`hilrig-dyno`), one per stand.
+//!
+//! A dyno started by hand or from a script runs on when its parent ends (a stand's process
+//! outlives the shell that started it); only `hilrig run` ties its children to itself (SIGTERM
+//! when it dies, set as it starts them).
 
 use super::load;
 use crate::args::DynoArgs;
@@ -8,7 +12,6 @@ use hilrig_runtime::exit;
 
 /// Runs the unit's dyno until the rig ends, writes its report; the dyno's exit code.
 pub fn run(args: DynoArgs) -> Result<i32> {
-    hilrig_runtime::shutdown::terminate_with_parent();
     let rig = match load(&args.config) {
         Ok(r) => r,
         Err(code) => return Ok(code),

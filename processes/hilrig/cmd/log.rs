@@ -45,7 +45,10 @@ pub fn run(args: LogArgs) -> Result<i32> {
             l.url, l.forwarded, l.served, l.dropped
         );
     }
-    Ok(exit::OK)
+    Ok(match report.stopped_by_signal {
+        Some(_) => exit::ABORTED,
+        None => exit::OK,
+    })
 }
 
 /// The recording's metadata: software, schema, host, start time and, when `config` loads, the

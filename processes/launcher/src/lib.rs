@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 mod progress;
+mod recorded;
 mod summary;
 
 use anyhow::{Context, Result};
@@ -66,6 +67,10 @@ struct Proc {
     unit: Option<String>,
     child: Child,
     exit_code: Option<i32>,
+    /// The signal that ended it, when one did (its `exit_code` is then 128 + it).
+    signal: Option<i32>,
+    /// This launcher sent it SIGKILL (it had not left within [`KILL_AFTER_TERM`] of SIGTERM).
+    killed_here: bool,
     /// User + system CPU time the process used, s (known once it has exited).
     cpu_s: Option<f64>,
     log: PathBuf,
@@ -89,7 +94,9 @@ impl Proc {
             };
             if pid == self.child.id() as i32 {
                 use std::os::unix::process::ExitStatusExt;
-                self.exit_code = Some(exit_code_of(std::process::ExitStatus::from_raw(status)));
+                let status = std::process::ExitStatus::from_raw(status);
+                self.exit_code = Some(exit_code_of(status));
+                self.signal = status.signal();
                 let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
                 self.cpu_s = Some(seconds(usage.ru_utime) + seconds(usage.ru_stime));
             } else if pid < 0 {
@@ -100,10 +107,42 @@ impl Proc {
         self.exit_code.is_some()
     }
 
-    fn signal(&self, signal: i32) {
+    fn signal(&mut self, signal: i32) {
         if self.exit_code.is_none() {
+            self.killed_here |= signal == libc::SIGKILL;
             // SAFETY: kill() on our own child's pid has no memory effects.
             unsafe { libc::kill(self.child.id() as i32, signal) };
+        }
+    }
+
+    /// `plant`, `dyno 'front'`, …
+    fn who(&self) -> String {
+        match &self.unit {
+            Some(u) => format!("{} '{u}'", self.role),
+            None => self.role.to_string(),
+        }
+    }
+
+    /// How it ended and why, for a fault line: the signal that killed it (and who sent it, when
+    /// it was this launcher), or its exit code with the last line of its log (every hilrig
+    /// process ends its log with its reason).
+    fn ending(&self) -> String {
+        let code = self.exit_code.unwrap_or(-1);
+        if let Some(signal) = self.signal {
+            let by = if self.killed_here && signal == libc::SIGKILL {
+                " by hilrig run: it had not exited within 0.7 s of SIGTERM"
+            } else {
+                ""
+            };
+            return format!("exited (killed by signal {signal}{by})");
+        }
+        match tail(&self.log, 1) {
+            last if last.trim().is_empty() => format!(
+                "exited with code {code} ({}), its log {} empty",
+                exit::word(code),
+                self.log.display()
+            ),
+            last => format!("exited with code {code} ({}): {last}", exit::word(code)),
         }
     }
 }
@@ -151,6 +190,8 @@ fn spawn(
         unit: unit.map(str::to_string),
         child,
         exit_code: None,
+        signal: None,
+        killed_here: false,
         cpu_s: None,
         log,
     })
@@ -174,6 +215,66 @@ fn tail(path: &Path, lines: usize) -> String {
     all[all.len().saturating_sub(lines)..].join("\n")
 }
 
+/// The children, all exited, and how the run was ended.
+struct Ended<'p> {
+    procs: &'p [Proc],
+    /// The signal that stopped `hilrig run`, if one did.
+    aborted_by: Option<i32>,
+    /// This launcher told the children to stop (a signal, or teardown after the plant ended).
+    told_to_stop: bool,
+    wall_time_s: f64,
+}
+
+impl Ended<'_> {
+    /// The summary from the plant's report (or the `recording`, when the plant left none) and
+    /// every child's exit: a child that failed on its own makes the run a fault, named with its
+    /// cause.
+    fn summary(&self, rig: &Rig, mode: Mode, plant_report: &Path, recording: Option<&Path>) -> Summary {
+        let processes: Vec<ProcessRecord> = self
+            .procs
+            .iter()
+            .map(|p| ProcessRecord {
+                role: p.role.to_string(),
+                unit: p.unit.clone(),
+                pid: p.child.id(),
+                exit_code: p.exit_code.unwrap_or(-1),
+                cpu_s: p.cpu_s,
+            })
+            .collect();
+        let mut summary =
+            summary::assemble(rig, mode, plant_report, processes, recording, self.wall_time_s);
+        if let Some(signal) = self.aborted_by {
+            if summary.outcome == Outcome::Completed {
+                summary.outcome = Outcome::Aborted;
+            }
+            summary.end_reason = format!("hilrig run stopped by signal {signal}");
+        }
+        // The plant first: when it died, it is the cause of what its units did next.
+        let plant_first = self
+            .procs
+            .iter()
+            .filter(|p| p.role == "plant")
+            .chain(self.procs.iter().filter(|p| p.role != "plant"));
+        for p in plant_first {
+            if self.failed_on_its_own(p, summary.outcome) {
+                summary.add_fault(format!("{} {}", p.who(), p.ending()));
+            }
+        }
+        summary
+    }
+
+    /// Whether child `p` ended in a way nobody asked for: not 0, and not the stop this launcher
+    /// asked for (a plant stopped on request exits "aborted" after a clean stop).
+    fn failed_on_its_own(&self, p: &Proc, outcome: Outcome) -> bool {
+        let code = p.exit_code.unwrap_or(-1);
+        let stopped_on_request =
+            p.role == "plant" && code == exit::ABORTED && outcome == Outcome::Aborted;
+        let asked = self.told_to_stop
+            && (code == exit::ABORTED || p.signal == Some(libc::SIGTERM));
+        code != exit::OK && !stopped_on_request && !asked
+    }
+}
+
 /// Runs the rig; returns the summary (already written to `out/summary.json`) and the exit code.
 pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     let started = Instant::now();
@@ -190,6 +291,11 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         .canonicalize()
         .unwrap_or_else(|_| options.out.clone());
     let mcap = out_dir.join("run.mcap");
+    if options.log {
+        // The logger writes it anew; an earlier run's file must not pass for this run's when
+        // the logger dies before it creates its own.
+        let _ = std::fs::remove_file(&mcap);
+    }
     let plant_report = options.out.join(PlantReport::FILE_NAME);
     let _ = std::fs::remove_file(&plant_report);
     for unit in &rig.units {
@@ -344,7 +450,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
                 GRACE_AFTER_PLANT
             };
             if term_sent_at.is_none() && at.elapsed() > grace {
-                for p in &procs {
+                for p in &mut procs {
                     p.signal(libc::SIGTERM);
                 }
                 term_sent_at = Some(Instant::now());
@@ -353,7 +459,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         if let Some(at) = term_sent_at
             && at.elapsed() > KILL_AFTER_TERM
         {
-            for p in &procs {
+            for p in &mut procs {
                 p.signal(libc::SIGKILL);
             }
         }
@@ -367,55 +473,20 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         p.finish();
     }
 
-    let processes: Vec<ProcessRecord> = procs
-        .iter()
-        .map(|p| ProcessRecord {
-            role: p.role.to_string(),
-            unit: p.unit.clone(),
-            pid: p.child.id(),
-            exit_code: p.exit_code.unwrap_or(-1),
-            cpu_s: p.cpu_s,
-        })
-        .collect();
-    let mut summary = summary::assemble(
-        rig,
-        mode,
-        &plant_report,
-        processes,
-        &mcap,
-        started.elapsed().as_secs_f64(),
-    );
+    let ended = Ended {
+        procs: &procs,
+        aborted_by,
+        told_to_stop: aborted_by.is_some() || term_sent_at.is_some(),
+        wall_time_s: started.elapsed().as_secs_f64(),
+    };
+    let recording = (options.log && mcap.exists()).then_some(mcap.as_path());
+    let mut summary = ended.summary(rig, mode, &plant_report, recording);
     summary.timing.cpu_stolen_ms = stolen_at_start
         .zip(hilrig_runtime::realtime::cpu_stolen_ms())
         .map(|(start, end)| end.saturating_sub(start));
     summary::add_unit_reports(&mut summary, &out_dir, rig);
     if options.log {
         summary::add_logger_report(&mut summary, &out_dir, &mcap);
-    }
-    if let Some(signal) = aborted_by {
-        if summary.outcome == Outcome::Completed {
-            summary.outcome = Outcome::Aborted;
-        }
-        summary.end_reason = format!("hilrig run stopped by signal {signal}");
-    }
-    // A child that failed on its own (not when we told it to stop) makes the run a fault.
-    for p in &procs {
-        let code = p.exit_code.unwrap_or(-1);
-        let told_to_stop = aborted_by.is_some() || term_sent_at.is_some();
-        // A plant stopped on request (`hilrig stop`) exits "aborted" after a clean stop.
-        let stopped_on_request =
-            p.role == "plant" && code == exit::ABORTED && summary.outcome == Outcome::Aborted;
-        if code != exit::OK
-            && !stopped_on_request
-            && !(told_to_stop && (code == exit::ABORTED || code == 128 + libc::SIGTERM))
-        {
-            let who = match &p.unit {
-                Some(u) => format!("{} '{u}'", p.role),
-                None => p.role.to_string(),
-            };
-            let why = tail(&p.log, 1);
-            summary.add_fault(format!("{who} exited with code {code}: {why}"));
-        }
     }
     if let Err(e) = hilrig_runtime::node::remove_idle_domain() {
         eprintln!("hilrig: {e:#}");

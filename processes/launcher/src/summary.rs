@@ -9,13 +9,14 @@ use hilrig_results::{
 };
 use std::path::Path;
 
-/// Builds the summary from the plant's report (missing report = fault).
+/// Builds the summary from the plant's report; a missing report is a fault, and the run's
+/// recording `mcap` (when there is one) says how far the plant got.
 pub fn assemble(
     rig: &Rig,
     mode: Mode,
     plant_report: &Path,
     processes: Vec<ProcessRecord>,
-    mcap: &Path,
+    mcap: Option<&Path>,
     wall_time_s: f64,
 ) -> Summary {
     let mut s = Summary {
@@ -31,7 +32,7 @@ pub fn assemble(
         late_feedback: 0,
         processes,
         units: Vec::new(),
-        mcap: mcap.display().to_string(),
+        mcap: mcap.map(|p| p.display().to_string()),
         end_reason: String::new(),
         config: rig.source.label.clone(),
         config_hash: format!("{:016x}", rig.source.hash),
@@ -49,13 +50,43 @@ pub fn assemble(
     };
     match PlantReport::read(plant_report) {
         Ok(r) => take_plant_report(&mut s, r, rig),
-        Err(_) => {
-            s.faults
-                .push("the plant left no report (it crashed or was killed)".to_string());
-            s.end_reason = "plant failed".to_string();
-        }
+        Err(_) => take_recording(&mut s, mcap),
     }
     s
+}
+
+/// The plant left no report: its ticks, time, last state and transitions from the recording,
+/// as far as it holds them (nothing without one).
+fn take_recording(s: &mut Summary, mcap: Option<&Path>) {
+    let recorded = match mcap {
+        Some(path) => crate::recorded::last_state(path),
+        None => Err("the run made no recording".to_string()),
+    };
+    match recorded {
+        Ok(last) => {
+            s.faults.push(format!(
+                "the plant left no report (it died): ticks, time and state are its recording's, \
+                 whose last state is tick {} at t = {:.3} s",
+                last.ticks - 1,
+                last.time_s
+            ));
+            s.end_reason = format!(
+                "the plant died after {} ticks ({:.3} s simulated; from its recording)",
+                last.ticks, last.time_s
+            );
+            s.ticks = last.ticks;
+            s.sim_time_s = last.time_s;
+            s.final_speed_kmh = last.speed_mps * 3.6;
+            s.distance_m = last.distance_m;
+            s.transitions = last.transitions;
+        }
+        Err(why) => {
+            s.faults.push(format!(
+                "the plant left no report (it died), and how far it got is unknown: {why}"
+            ));
+            s.end_reason = "the plant died; how far it got is unknown".to_string();
+        }
+    }
 }
 
 /// The plant's figures into the summary; each unit gets its host when it ran on another.

@@ -38,7 +38,7 @@ use hilrig_ipc_schema::{
     WAKE_EVENT_LOGGER,
 };
 use hilrig_results::LoggerReport;
-use hilrig_runtime::{clock, shutdown};
+use hilrig_runtime::{clock, exit, shutdown};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use std::path::PathBuf;
@@ -76,6 +76,8 @@ pub struct LoggerOutcome {
     pub end_reason: String,
     /// What the live view did, when there was one.
     pub live: Option<LiveReport>,
+    /// The signal that ended recording, when one did (`hilrig log` then exits 3).
+    pub stopped_by_signal: Option<i32>,
 }
 
 impl LoggerOutcome {
@@ -170,24 +172,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerOutcome> {
     shutdown::install();
 
     // 1. the rig, from the plant
-    let started = clock::now_ns();
-    let description: RigDescription = loop {
-        if let Ok(Some(d)) = description_sub.receive() {
-            break *d;
-        }
-        if shutdown::requested().is_some() {
-            bail!("stopped before rig '{}' appeared", options.rig);
-        }
-        if clock::now_ns().saturating_sub(started) as f64 * 1e-9 > options.attach_timeout_s {
-            bail!(
-                "no plant of rig '{}' found within {} s (is it running, with the same {}?)",
-                options.rig,
-                options.attach_timeout_s,
-                hilrig_runtime::node::PREFIX_ENV
-            );
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
+    let description = await_rig(&description_sub, options)?;
     let axle_count = (description.axle_count as usize).min(MAX_AXLES);
     let buffer = options.buffer_samples.clamp(1, SUBSCRIBER_BUFFER);
     let lockstep = description.is_lockstep();
@@ -322,6 +307,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerOutcome> {
     let mut last_sample_ns = clock::now_ns();
     let mut any_sample = false;
     let mut ended_at: Option<u64> = None;
+    let mut stopped_by_signal = None;
     let end_reason = loop {
         let mut got = false;
         // The live view's clock for decimation: one read per pass (0 without a live view).
@@ -419,6 +405,7 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerOutcome> {
             break "rig stopped".to_string();
         }
         if let Some(signal) = shutdown::requested() {
+            stopped_by_signal = Some(signal);
             break format!("stopped by signal {signal}");
         }
         if any_sample && now.saturating_sub(last_sample_ns) as f64 * 1e-9 > options.idle_timeout_s {
@@ -449,7 +436,55 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerOutcome> {
         dropped,
         end_reason,
         live,
+        stopped_by_signal,
     })
+}
+
+/// How long the logger waits for its rig before it says so (a plant starting with it appears
+/// within this).
+const QUIET_WAIT: Duration = Duration::from_millis(500);
+
+/// The rig's description from its plant: waits up to `options.attach_timeout_s`, saying which
+/// rig it waits for (and how long) once the plant is not there at once. A signal meanwhile is an
+/// [`exit::Failure`] that exits 3; the timeout an error.
+fn await_rig(
+    description: &Subscriber<Ipc, RigDescription, ()>,
+    options: &LoggerOptions,
+) -> Result<RigDescription> {
+    let started = clock::now_ns();
+    let mut said = false;
+    loop {
+        if let Ok(Some(d)) = description.receive() {
+            return Ok(*d);
+        }
+        if let Some(signal) = shutdown::requested() {
+            return Err(anyhow!(exit::Failure::aborted(format!(
+                "stopped by signal {signal} while waiting for rig '{}'",
+                options.rig
+            ))));
+        }
+        let waited_s = clock::now_ns().saturating_sub(started) as f64 * 1e-9;
+        if waited_s > options.attach_timeout_s {
+            bail!(
+                "no plant of rig '{}' found within {} s (is it running, with the same {}?)",
+                options.rig,
+                options.attach_timeout_s,
+                hilrig_runtime::node::PREFIX_ENV
+            );
+        }
+        if !said && waited_s > QUIET_WAIT.as_secs_f64() {
+            eprintln!(
+                "logger[{}]: waiting up to {} s for rig '{}' to start (no plant of it runs with \
+                 this {} yet)",
+                options.rig,
+                options.attach_timeout_s,
+                options.rig,
+                hilrig_runtime::node::PREFIX_ENV
+            );
+            said = true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }
 
 fn send(tx: &crossbeam::channel::Sender<Sample>, sample: Sample) -> Result<()> {

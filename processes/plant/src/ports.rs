@@ -12,6 +12,7 @@ use hilrig_ipc_schema::{
     MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantEnergy, PlantState, PlantTiming, RigDescription,
     RigEvent, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello, rig_mode,
 };
+use hilrig_runtime::exit::Failure;
 use hilrig_runtime::handoff::YieldPoll;
 use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
@@ -66,6 +67,8 @@ pub(crate) struct Ports {
     fresh: [bool; MAX_UNITS],
     /// Process id each unit gave in its hello (0 before it).
     hello_pids: [u32; MAX_UNITS],
+    /// Process id of the logger the plant waits for, from its progress (0 before it).
+    logger_pid: u32,
     /// Last command per axle (for the terminal command).
     last_commands: [AxleCommand; MAX_AXLES],
     fault_count: u32,
@@ -119,12 +122,11 @@ impl Ports {
             })
             .map_err(|e| {
                 if e.kind == OpenErrorKind::Exists {
-                    anyhow!(
+                    anyhow!(Failure::fault(format!(
                         "another plant is already running for rig '{}' (it writes '{}'); stop \
                          it first or give this rig another name",
-                        rig.name,
-                        e.service
-                    )
+                        rig.name, e.service
+                    )))
                 } else {
                     anyhow!(e)
                 }
@@ -187,6 +189,7 @@ impl Ports {
             latest: [AxleFeedback::default(); MAX_UNITS],
             fresh: [false; MAX_UNITS],
             hello_pids: [0; MAX_UNITS],
+            logger_pid: 0,
             last_commands: [AxleCommand::default(); MAX_AXLES],
             fault_count: 0,
             loans: 0,
@@ -337,6 +340,15 @@ impl Ports {
             || hilrig_runtime::node::is_alive(&format!("dyno-{}", unit.id), pid).unwrap_or(true)
     }
 
+    /// Whether the logger the plant waits for still runs (its iceoryx2 node `logger-<pid>` is
+    /// alive), with its pid; true while unknown. Lists the nodes: for the fault path only.
+    pub(crate) fn logger_alive(&self) -> (bool, u32) {
+        let pid = self.logger_pid;
+        let alive = pid == 0
+            || hilrig_runtime::node::is_alive(&format!("logger-{pid}"), pid).unwrap_or(true);
+        (alive, pid)
+    }
+
     /// The pid unit `ui` gave in its hello.
     pub(crate) fn unit_pid(&self, ui: usize) -> u32 {
         self.hello_pids[ui]
@@ -354,7 +366,8 @@ impl Ports {
     pub(crate) fn await_logger(&mut self, timeout_s: f64) -> Result<(), String> {
         let deadline = clock::now_ns() + (timeout_s * 1e9) as u64;
         loop {
-            if let Ok(Some(_)) = self.progress.receive() {
+            if let Ok(Some(p)) = self.progress.receive() {
+                self.logger_pid = p.pid;
                 return Ok(());
             }
             if shutdown::requested().is_some() {
@@ -418,6 +431,7 @@ impl Ports {
             let mut logger_behind = false;
             if let Some((logger_tick, next_tick, window)) = logger.as_mut() {
                 while let Ok(Some(p)) = self.progress.receive() {
+                    self.logger_pid = p.pid;
                     if p.last_tick != u64::MAX
                         && (**logger_tick == u64::MAX || p.last_tick > **logger_tick)
                     {

@@ -72,7 +72,7 @@ impl<'r> Start<'r> {
                     Ok(())
                 }
             })
-            .map_err(|refusal| Ending::refused(RigState::Fault, refusal))?;
+            .map_err(before_running)?;
         self.enter(
             RigState::Armed,
             "every unit said hello with schema and config matching",
@@ -124,7 +124,7 @@ impl<'r> Start<'r> {
         self.enter(RigState::Idle, &reason);
         self.ports
             .await_hellos(&self.node, self.rig, options.hello_timeout_s)
-            .map_err(|refusal| Ending::refused(RigState::Fault, refusal))?;
+            .map_err(before_running)?;
         let reason = format!(
             "unit '{}' rejoined (pid {})",
             unit.id,
@@ -155,6 +155,17 @@ impl<'r> Start<'r> {
         );
         self.report
     }
+}
+
+/// How a wait before the first tick ended without its units (or logger): stopped (exit 3)
+/// when a signal ended it, a fault (exit 1) when a unit was refused or never came.
+fn before_running(reason: String) -> Ending {
+    let state = if shutdown::requested().is_some() {
+        RigState::Stopped
+    } else {
+        RigState::Fault
+    };
+    Ending::refused(state, reason)
 }
 
 /// Publishes what the state machine asks for.

@@ -245,13 +245,29 @@ impl<'r> PlantLoop<'r> {
         }
     }
 
+    /// The logger the plant waits for did not come within its window for the lockstep
+    /// timeout: dead (its node says so), or alive and too slow.
     fn logger_fell_behind(&mut self) {
         let mut reason = Reason::empty();
-        let _ = write!(
-            reason,
-            "the logger fell more than its window behind for {:.1} s",
-            self.rig.lockstep_timeout_s
-        );
+        let (alive, pid) = self.ports.logger_alive();
+        let _ = if alive {
+            write!(
+                reason,
+                "the logger fell more than its window behind for {:.1} s",
+                self.rig.lockstep_timeout_s
+            )
+        } else if self.logger_tick == u64::MAX {
+            write!(
+                reason,
+                "the logger (pid {pid}) is gone: its process exited before it received a tick"
+            )
+        } else {
+            write!(
+                reason,
+                "the logger (pid {pid}) is gone: its process exited after it received tick {}",
+                self.logger_tick
+            )
+        };
         self.sm.end_now(RigState::Fault, reason);
         if self.sm.first_fault.is_none() {
             self.sm.first_fault = Some(Record {

@@ -227,11 +227,25 @@ fn negative_mass() {
         &e,
         label,
         "vehicle.mass_kg",
-        &["must be a mass > 0 kg, got -1850 kg"],
+        &["must be between 1 and 1000000 kg (the plausible range), got -1850 kg"],
     );
     let label = "broken/nan-mass.toml";
     let e = refused(label, &edit("mass_kg = 1850.0", "mass_kg = nan"));
-    named(&e, label, "vehicle.mass_kg", &["> 0 kg, got NaN"]);
+    named(
+        &e,
+        label,
+        "vehicle.mass_kg",
+        &["1000000 kg (the plausible range), got NaN"],
+    );
+    // Positive but implausible: a tick would take 25 ms.
+    let label = "broken/tiny-mass.toml";
+    let e = refused(label, &edit("mass_kg = 1850.0", "mass_kg = 1e-300"));
+    named(
+        &e,
+        label,
+        "vehicle.mass_kg",
+        &["between 1 and 1000000 kg", "got 1e-300 kg"],
+    );
 }
 
 #[test]

@@ -439,12 +439,20 @@ fn unit_plausibility_limits() {
             "inertia_kgm2 = 0.06",
             &format!("inertia_kgm2 = 0.06\ntorque_limit_nm = {bad}"),
         ));
-        assert_key(&e, "unit[1].torque_limit_nm", &["> 0 N·m"]);
+        assert_key(
+            &e,
+            "unit[1].torque_limit_nm",
+            &["between 0.1 and 1000000 N·m"],
+        );
         let e = err(&car().replace(
             "inertia_kgm2 = 0.06",
             &format!("inertia_kgm2 = 0.06\nspeed_limit_rpm = {bad}"),
         ));
-        assert_key(&e, "unit[1].speed_limit_rpm", &["> 0 rpm"]);
+        assert_key(
+            &e,
+            "unit[1].speed_limit_rpm",
+            &["between 10 and 100000 rpm"],
+        );
     }
     let e = err(&car().replace(
         "inertia_kgm2 = 0.06",

@@ -4,6 +4,7 @@
 use crate::defaults;
 use crate::raw::{RawAxle, RawBogie, RawTyre, RawUnit};
 use crate::resolve::check::Check;
+use crate::resolve::plausible;
 use crate::rig::{Axle, Unit};
 use hilrig_model::{AxleParams, MAX_AXLES, TandemBogie, TyreCurve, TyreParams};
 
@@ -199,12 +200,10 @@ fn resolve_axle(
             "between 0.1 and 2 m",
             |x| (0.1..=2.0).contains(&x),
         ),
-        inertia_kgm2: c.required(
+        inertia_kgm2: c.required_within(
             &k("inertia_kgm2"),
             a.inertia_kgm2,
-            "kg·m²",
-            "> 0 kg·m²",
-            |x| x > 0.0,
+            &plausible::AXLE_INERTIA_KGM2,
         ),
         gear_ratio: c.num(
             &k("gear_ratio"),
@@ -221,13 +220,11 @@ fn resolve_axle(
             a.gear_efficiency_overrun,
             eff,
         ),
-        brake_torque_max_nm: c.num(
+        brake_torque_max_nm: c.within(
             &k("brake_torque_max_nm"),
             a.brake_torque_max_nm,
             defaults::BRAKE_TORQUE_MAX_NM,
-            "N·m",
-            "≥ 0 N·m",
-            |x| x >= 0.0,
+            &plausible::BRAKE_TORQUE_NM,
         ),
         unit_inertia_kgm2: rotor_inertia_kgm2,
         tyre: TyreParams {
@@ -241,13 +238,11 @@ fn resolve_axle(
                 |x| (0.01..=2.0).contains(&x),
             ),
         },
-        stiffness_rel: c.num(
+        stiffness_rel: c.within(
             &k("stiffness_rel"),
             a.stiffness_rel,
             defaults::STIFFNESS_REL,
-            "",
-            "> 0",
-            |x| x > 0.0,
+            &plausible::STIFFNESS_REL,
         ),
     }
 }

@@ -2,6 +2,7 @@
 //! stopping at the first, its rules for numbers and ids, and the unit conversions of keys.
 
 use crate::error::{ConfigError, ConfigErrors};
+use crate::resolve::plausible::Plausible;
 
 /// km/h per m/s: `_kmh` keys hold speeds the model takes in m/s.
 pub(crate) const KMH_PER_MPS: f64 = 3.6;
@@ -84,6 +85,24 @@ impl Check<'_> {
     ) -> f64 {
         self.bad(key, value, unit, rule, ok);
         value
+    }
+
+    /// [`Check::num`] with the plausible `range` as the rule.
+    pub(crate) fn within(
+        &mut self,
+        key: &str,
+        value: Option<f64>,
+        default: f64,
+        range: &Plausible,
+    ) -> f64 {
+        self.num(key, value, default, range.unit, &range.rule(), |v| {
+            range.holds(v)
+        })
+    }
+
+    /// [`Check::required`] with the plausible `range` as the rule.
+    pub(crate) fn required_within(&mut self, key: &str, value: f64, range: &Plausible) -> f64 {
+        self.required(key, value, range.unit, &range.rule(), |v| range.holds(v))
     }
 
     /// Reports `v` at `key` unless it is finite and satisfies `ok`; whether it was reported.

@@ -16,6 +16,7 @@ mod driver;
 mod energy;
 mod files;
 mod hosts;
+mod plausible;
 mod rig;
 mod road;
 mod run;

@@ -4,6 +4,7 @@
 use crate::defaults;
 use crate::raw::{RawDyno, RawUnit};
 use crate::resolve::check::{Check, radps_of_rpm, rpm_of_radps};
+use crate::resolve::plausible;
 use hilrig_stand::{EfficiencyMap, PowerUnitParams, StandError, StandParams};
 
 /// The simulated stand of a unit (`backend = "sim"`, or `backend = "can"` with
@@ -121,30 +122,24 @@ fn induction_stand(c: &mut Check, key: &str, u: &RawUnit) -> StandParams {
 /// setpoint rate limit recomputed for them. `None` when the dyno cannot hold the unit.
 fn resolve_dyno(c: &mut Check, key: &str, dy: &RawDyno, stand: &mut StandParams) -> Option<()> {
     let k = |f: &str| format!("{key}.{f}");
-    stand.dyno.inertia_kgm2 = c.num(
+    stand.dyno.inertia_kgm2 = c.within(
         &k("dyno.inertia_kgm2"),
         dy.inertia_kgm2,
         stand.dyno.inertia_kgm2,
-        "kg·m²",
-        "> 0 kg·m²",
-        |x| x > 0.0,
+        &plausible::ROTOR_INERTIA_KGM2,
     );
-    stand.dyno.torque_max_nm = c.num(
+    stand.dyno.torque_max_nm = c.within(
         &k("dyno.torque_max_nm"),
         dy.torque_max_nm,
         stand.dyno.torque_max_nm,
-        "N·m",
-        "> 0 N·m",
-        |x| x > 0.0,
+        &plausible::DYNO_TORQUE_NM,
     );
     stand.dyno.power_max_w = 1e3
-        * c.num(
+        * c.within(
             &k("dyno.power_max_kw"),
             dy.power_max_kw,
             stand.dyno.power_max_w / 1e3,
-            "kW",
-            "> 0 kW",
-            |x| x > 0.0,
+            &plausible::DYNO_POWER_KW,
         );
     stand.dyno.torque_time_constant_s = c.num(
         &k("dyno.torque_time_constant_s"),
@@ -193,30 +188,24 @@ pub(crate) fn resolve_power_unit(
 ) -> PowerUnitParams {
     let k = |f: &str| format!("{key}.{f}");
     PowerUnitParams {
-        peak_torque_nm: c.num(
+        peak_torque_nm: c.within(
             &k("peak_torque_nm"),
             u.peak_torque_nm,
             d.peak_torque_nm,
-            "N·m",
-            "> 0 N·m",
-            |x| x > 0.0,
+            &plausible::UNIT_TORQUE_NM,
         ),
         max_power_w: 1e3
-            * c.num(
+            * c.within(
                 &k("max_power_kw"),
                 u.max_power_kw,
                 d.max_power_w / 1e3,
-                "kW",
-                "> 0 kW",
-                |x| x > 0.0,
+                &plausible::POWER_KW,
             ),
-        max_speed_radps: radps_of_rpm(c.num(
+        max_speed_radps: radps_of_rpm(c.within(
             &k("max_speed_rpm"),
             u.max_speed_rpm,
             rpm_of_radps(d.max_speed_radps),
-            "rpm",
-            "> 0 rpm",
-            |x| x > 0.0,
+            &plausible::SHAFT_SPEED_RPM,
         )),
         torque_time_constant_s: c.num(
             &k("torque_time_constant_s"),
@@ -235,21 +224,17 @@ pub(crate) fn resolve_power_unit(
             |x| x > 0.0 && x <= 1.0,
         ),
         efficiency_map: resolve_efficiency_map(c, key, u),
-        inertia_kgm2: c.num(
+        inertia_kgm2: c.within(
             &k(inertia_key),
             inertia_kgm2,
             d.inertia_kgm2,
-            "kg·m²",
-            "> 0 kg·m²",
-            |x| x > 0.0,
+            &plausible::ROTOR_INERTIA_KGM2,
         ),
-        regen_torque_max_nm: c.num(
+        regen_torque_max_nm: c.within(
             &k("regen_torque_max_nm"),
             u.regen_torque_max_nm,
             d.regen_torque_max_nm,
-            "N·m",
-            "≥ 0 N·m",
-            |x| x >= 0.0,
+            &plausible::REGEN_TORQUE_NM,
         ),
     }
 }

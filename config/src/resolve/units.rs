@@ -5,6 +5,7 @@ use crate::defaults;
 use crate::raw::{RawDyno, RawUnit};
 use crate::resolve::can::resolve_can;
 use crate::resolve::check::{Check, radps_of_rpm, rpm_of_radps};
+use crate::resolve::plausible;
 use crate::resolve::stand::{resolve_stand, resolve_stand_with_dyno};
 use crate::rig::{Backend, Mode, Realtime, Unit, UnitWake};
 use hilrig_stand::{DynoMode, PowerUnitParams, VirtualUnitParams};
@@ -178,24 +179,20 @@ fn resolve_dyno_mode(c: &mut Check, key: &str, mode: Option<&str>) -> DynoMode {
 /// maximum speed.
 fn answer_limits(c: &mut Check, key: &str, u: &RawUnit, pu: &PowerUnitParams) -> (f64, f64) {
     let k = |f: &str| format!("{key}.{f}");
-    let torque_limit_nm = c.num(
+    let torque_limit_nm = c.within(
         &k("torque_limit_nm"),
         u.torque_limit_nm,
         defaults::TORQUE_LIMIT_PER_PEAK_TORQUE * pu.peak_torque_nm,
-        "N·m",
-        "> 0 N·m",
-        |x| x > 0.0,
+        &plausible::TORQUE_LIMIT_NM,
     );
     let default_radps = defaults::SPEED_LIMIT_PER_MAX_SPEED * pu.max_speed_radps;
     let speed_limit_radps = match u.speed_limit_rpm {
         None => default_radps,
-        Some(rpm) => radps_of_rpm(c.num(
+        Some(rpm) => radps_of_rpm(c.within(
             &k("speed_limit_rpm"),
             Some(rpm),
             rpm_of_radps(default_radps),
-            "rpm",
-            "> 0 rpm",
-            |x| x > 0.0,
+            &plausible::SHAFT_SPEED_RPM,
         )),
     };
     (torque_limit_nm, speed_limit_radps)
@@ -250,13 +247,11 @@ fn resolve_process(
             "between 0.005 and 10 s",
             |x| (0.005..=10.0).contains(&x),
         ),
-        safe_ramp_radps2: c.num(
+        safe_ramp_radps2: c.within(
             &k("safe_ramp_radps2"),
             u.and_then(|u| u.safe_ramp_radps2),
             defaults::SAFE_RAMP_RADPS2,
-            "rad/s²",
-            "> 0 rad/s²",
-            |x| x > 0.0,
+            &plausible::SAFE_RAMP_RADPS2,
         ),
         dyno_drive_efficiency: c.num(
             &k("dyno.drive_efficiency"),

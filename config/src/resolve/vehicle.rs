@@ -4,6 +4,7 @@
 use crate::defaults;
 use crate::raw::{RawRoadLoad, RawRoadLoadEpa, RawRoadLoadWltp, RawVehicle};
 use crate::resolve::check::Check;
+use crate::resolve::plausible;
 use hilrig_model::{
     AxleParams, ModelError, Parameter, ParameterItem, RoadLoad, TandemBogie, VehicleParams,
 };
@@ -17,16 +18,12 @@ pub(crate) struct Body {
 
 /// `[vehicle]`.
 pub(crate) fn resolve_body(c: &mut Check, v: &RawVehicle) -> Body {
-    let mass_kg = c.required("vehicle.mass_kg", v.mass_kg, "kg", "a mass > 0 kg", |m| {
-        m > 0.0
-    });
-    let cg_height_m = c.num(
+    let mass_kg = c.required_within("vehicle.mass_kg", v.mass_kg, &plausible::VEHICLE_MASS_KG);
+    let cg_height_m = c.within(
         "vehicle.cg_height_m",
         v.cg_height_m,
         defaults::CG_HEIGHT_M,
-        "m",
-        "≥ 0 m",
-        |h| h >= 0.0,
+        &plausible::CG_HEIGHT_M,
     );
     check_road_load_forms(c, v);
     let epa = v.road_load_epa.map(|rl| from_epa(c, rl));
@@ -140,13 +137,11 @@ fn coastdown(c: &mut Check, rl: RawRoadLoad) -> RoadLoad {
 /// The physical road load: aerodynamic drag, rolling resistance and wind.
 fn physical(c: &mut Check, v: &RawVehicle) -> RoadLoad {
     RoadLoad::Physical {
-        cd_a_m2: c.num(
+        cd_a_m2: c.within(
             "vehicle.cd_a_m2",
             v.cd_a_m2,
             defaults::CD_A_M2,
-            "m²",
-            "≥ 0 m²",
-            |x| x >= 0.0,
+            &plausible::CD_A_M2,
         ),
         air_density_kgpm3: c.num(
             "vehicle.air_density_kgpm3",

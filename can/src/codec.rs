@@ -388,7 +388,7 @@ impl Database {
     pub fn from_dbc_text(text: &str, path: &Path) -> Result<Self, SetupError> {
         let dbc = Dbc::try_from(text).map_err(|e| SetupError::ParseDbc {
             dbc: path.to_path_buf(),
-            reason: one_line(&e.to_string()),
+            reason: parse_error_without_source(&e.to_string()),
         })?;
         let mut messages = Vec::with_capacity(dbc.messages.len());
         for m in &dbc.messages {
@@ -602,6 +602,29 @@ pub fn read_dbc_text(path: &Path) -> Result<String, SetupError> {
                 .unwrap_or_else(|| String::from_utf8_lossy(&bytes).into_owned())
         }
     })
+}
+
+/// The parser's message without the lines of the file it quotes: a DBC path that points at
+/// another file (`/etc/shadow`) must not put that file's text into an error. The position
+/// (`--> LINE:COL` becomes "at line LINE, column COL") and what the parser expected stay.
+fn parse_error_without_source(message: &str) -> String {
+    let mut parts = Vec::new();
+    for line in message.lines().map(str::trim) {
+        if let Some(position) = line.strip_prefix("-->") {
+            let (l, c) = position
+                .trim()
+                .split_once(':')
+                .unwrap_or((position.trim(), "?"));
+            parts.push(format!("not DBC syntax at line {l}, column {c}"));
+        } else if let Some(expected) = line.strip_prefix("= ") {
+            parts.push(expected.to_string());
+        }
+    }
+    if parts.is_empty() {
+        // Not the parser's positioned message: its one line (the config cuts what it quotes).
+        return one_line(message);
+    }
+    parts.join(": ")
 }
 
 pub(crate) fn frame_from(m: &MessageCodec, data: &[u8; CAN_MAX_DATA_BYTES]) -> CanFrame {

@@ -180,7 +180,7 @@ impl BadFrameCounts {
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
     /// The DBC file could not be read.
-    #[error("cannot read DBC file {}: {source}", dbc.display())]
+    #[error("cannot read DBC file '{}': {source}", dbc.display())]
     ReadDbc {
         /// The DBC file.
         dbc: PathBuf,
@@ -188,7 +188,7 @@ pub enum SetupError {
         source: std::io::Error,
     },
     /// The DBC text is not valid DBC syntax (the parser's message says where).
-    #[error("DBC file {} does not parse: {reason}", dbc.display())]
+    #[error("DBC file '{}' does not parse: {reason}", dbc.display())]
     ParseDbc {
         /// The DBC file.
         dbc: PathBuf,
@@ -197,7 +197,7 @@ pub enum SetupError {
     },
     /// The DBC defines something this codec does not handle (CAN FD sizes, float signals,
     /// signals outside their message, duplicate ids, …).
-    #[error("DBC file {}: {what}: {reason}", dbc.display())]
+    #[error("DBC file '{}': {what}: {reason}", dbc.display())]
     Unsupported {
         /// The DBC file.
         dbc: PathBuf,
@@ -207,7 +207,7 @@ pub enum SetupError {
         reason: String,
     },
     /// The mapping names a message that the DBC does not define.
-    #[error("DBC file {}: no message named {message:?} (needed for {role})", dbc.display())]
+    #[error("DBC file '{}': no message named {message:?} (needed for {role})", dbc.display())]
     MissingMessage {
         /// The DBC file.
         dbc: PathBuf,
@@ -217,7 +217,7 @@ pub enum SetupError {
         role: &'static str,
     },
     /// The mapping names a signal that the message does not have.
-    #[error("DBC file {}: message {message:?} has no signal {signal:?} (needed for {role})", dbc.display())]
+    #[error("DBC file '{}': message {message:?} has no signal {signal:?} (needed for {role})", dbc.display())]
     MissingSignal {
         /// The DBC file.
         dbc: PathBuf,
@@ -229,7 +229,7 @@ pub enum SetupError {
         role: &'static str,
     },
     /// A mapped signal's unit is not one this role accepts (e.g. a speed in `%`).
-    #[error("DBC file {}: signal {signal} has unit {unit:?}; {role} needs {expected}", dbc.display())]
+    #[error("DBC file '{}': signal {signal} has unit {unit:?}; {role} needs {expected}", dbc.display())]
     WrongUnit {
         /// The DBC file.
         dbc: PathBuf,
@@ -244,7 +244,7 @@ pub enum SetupError {
     },
     /// A mapped signal cannot serve its role (status bits with a factor, mode values outside
     /// the signal's range, a command signal in a received message, …).
-    #[error("DBC file {}: signal {signal} cannot be used for {role}: {reason}", dbc.display())]
+    #[error("DBC file '{}': signal {signal} cannot be used for {role}: {reason}", dbc.display())]
     BadMapping {
         /// The DBC file.
         dbc: PathBuf,

@@ -1,5 +1,7 @@
-//! Config errors that name the file, the key and the reason.
+//! Config errors that name the file, the key and the reason, with the user's input they quote
+//! cut to a few lines ([`crate::quote`]).
 
+use crate::quote::{REASON_MAX_CHARS, cut, cut_quoted, cut_to};
 use std::fmt;
 
 /// One problem in a rig file.
@@ -17,11 +19,14 @@ pub struct ConfigError {
 
 impl ConfigError {
     /// A problem with `key` in `file`.
+    /// The file label, the key and any input the reason quotes are cut ([`cut`]), and the
+    /// reason itself to [`REASON_MAX_CHARS`].
     pub fn new(file: &str, key: &str, reason: impl Into<String>) -> Self {
+        let reason = reason.into();
         Self {
-            file: file.to_string(),
-            key: key.to_string(),
-            reason: reason.into(),
+            file: cut(file).into_owned(),
+            key: cut(key).into_owned(),
+            reason: cut_to(&cut_quoted(&reason), REASON_MAX_CHARS).into_owned(),
             position: None,
         }
     }
@@ -52,24 +57,18 @@ impl ConfigError {
                 Some(line) if line.chars().count() <= 80 => format!("{message}, in `{line}`"),
                 _ => message,
             };
-            return Self {
-                file: file.to_string(),
-                key: String::new(),
-                reason,
-                position,
-            };
+            let mut e = Self::new(file, "", reason);
+            e.position = position;
+            return e;
         }
         let key = match (error.span(), &field) {
             (Some(span), _) => key_at(document.get_ref(), span, field.as_ref()),
             (None, Some((_, name))) => name.clone(),
             (None, None) => String::new(),
         };
-        Self {
-            file: file.to_string(),
-            key,
-            reason: explain(message, field.as_ref()),
-            position,
-        }
+        let mut e = Self::new(file, &key, explain(message, field.as_ref()));
+        e.position = position;
+        e
     }
 }
 

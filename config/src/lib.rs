@@ -25,6 +25,7 @@
 mod builtin;
 pub mod defaults;
 mod error;
+pub mod quote;
 pub mod raw;
 mod resolve;
 mod rig;

@@ -23,9 +23,20 @@ use hilrig_runtime::exit;
 #[global_allocator]
 static ALLOCATOR: hilrig_runtime::alloc::Counting = hilrig_runtime::alloc::Counting;
 
+/// Exits on a command line clap refused, with clap's message and the input it quotes cut
+/// (a 20 MB argument is not echoed whole); `--help` and `--version` print as clap prints them.
+fn usage_error(e: clap::Error) -> ! {
+    if !e.use_stderr() {
+        e.exit()
+    }
+    let text = e.render().to_string();
+    eprint!("{}", hilrig_config::quote::cut_quoted(&text));
+    std::process::exit(e.exit_code())
+}
+
 fn main() {
     let command = args::parse_only(std::env::args_os())
-        .unwrap_or_else(|e| e.exit())
+        .unwrap_or_else(|e| usage_error(e))
         .command_or_run();
     // `run` cleans up after its children itself; `check` never touches shared memory.
     let single_ipc_process = matches!(

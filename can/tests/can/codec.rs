@@ -251,13 +251,19 @@ fn unsupported_dbc_content_is_refused_with_the_file_named() {
     }
     let e = Database::from_dbc_text("this is not a DBC", p).unwrap_err();
     assert!(
-        e.to_string().starts_with("DBC file bad.dbc does not parse"),
+        e.to_string()
+            .starts_with("DBC file 'bad.dbc' does not parse"),
         "{e}"
     );
+    // The parser's message keeps its position and loses the line it quotes.
+    let secret = "root:$6$SECRET:19000:0:99999:7:::";
+    let e = Database::from_dbc_text(secret, p).unwrap_err().to_string();
+    assert!(e.contains("not DBC syntax at line 1, column 1"), "{e}");
+    assert!(!e.contains("SECRET"), "{e}");
     let e = Database::load(Path::new("/nonexistent/x.dbc")).unwrap_err();
     assert!(
         e.to_string()
-            .contains("cannot read DBC file /nonexistent/x.dbc"),
+            .contains("cannot read DBC file '/nonexistent/x.dbc'"),
         "{e}"
     );
 }

@@ -6,7 +6,7 @@ use crate::raw::RawDriver;
 use crate::resolve::check::{Check, KMH_PER_MPS};
 use crate::resolve::files::{config_path, inline_rows, read_config_file};
 use crate::rig::{Axle, CycleSpec, Driver, PedalSpec, Unit};
-use hilrig_model::{Cycle, DriverParams, PedalProfile, VehicleParams};
+use hilrig_model::{Cycle, CycleError, DriverParams, PedalProfile, VehicleParams};
 use std::path::Path;
 
 /// `[driver]`'s keys, resolved; [`driver`] completes them with the vehicle's forces.
@@ -178,11 +178,28 @@ fn load_csv_cycle(c: &mut Check, word: &str, dir: Option<&Path>) -> CycleSpec {
                 cycle,
             },
             Err(e) => {
-                c.fail("driver.cycle", format!("{}: {e}", path.display()));
+                c.fail("driver.cycle", cycle_error(&path, &e));
                 CycleSpec::Coast
             }
         },
     }
+}
+
+/// Why the cycle file at `path` is refused. A first line that is no table header (one field,
+/// or control characters: `/etc/shadow`, a binary file) means the file is of another kind:
+/// it is named, and none of it is quoted.
+fn cycle_error(path: &Path, e: &CycleError) -> String {
+    if let CycleError::MissingColumn { header, hint, .. } = e {
+        let fields = header.split([',', ';', '\t']).count();
+        if fields < 2 || header.chars().any(|ch| ch.is_control() && ch != '\t') {
+            return format!(
+                "{}: not a drive cycle CSV: its first line is no header of time and speed \
+                 columns ({hint})",
+                path.display()
+            );
+        }
+    }
+    format!("{}: {e}", path.display())
 }
 
 /// `[driver] pedal_profile`: a CSV path or `[[time_s, pedal, brake], ...]`.

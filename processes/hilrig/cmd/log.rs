@@ -69,7 +69,10 @@ fn metadata(config: Option<&str>) -> Vec<(String, String)> {
                 metadata.push((meta::CONFIG.to_string(), r.source.label.clone()));
                 metadata.push((meta::CONFIG_TEXT.to_string(), r.source.text.clone()));
             }
-            Err(e) => eprintln!("logger: config '{spec}' not stored: {e}"),
+            Err(e) => eprintln!(
+                "logger: config '{}' not stored: {e}",
+                hilrig_config::quote::cut(spec)
+            ),
         }
     }
     metadata

@@ -108,6 +108,33 @@ impl Rig {
     pub fn host(&self, name: &str) -> Option<&Host> {
         self.hosts.iter().find(|h| h.name == name)
     }
+
+    /// Why fault injection (`--inject`) is refused on this rig, if it is: a unit on a real CAN
+    /// interface (anything but a `vcan`) drives a machine, and a unit on another host may be
+    /// one, so a deliberately broken answer could move it. `None`: every unit is simulated on
+    /// this host (sim, virtual, CAN on `sim` or a `vcan`).
+    pub fn injection_refusal(&self) -> Option<String> {
+        self.units.iter().find_map(|u| {
+            if let Backend::Can(can) = &u.backend
+                && let CanInterface::SocketCan { name } = &can.interface
+                && !name.starts_with("vcan")
+            {
+                return Some(format!(
+                    "unit '{}' is on the CAN interface '{name}', a real stand: fault injection \
+                     is for simulated rigs (sim, virtual, or CAN on \"sim\" or a vcan)",
+                    u.id
+                ));
+            }
+            self.is_remote(u).then(|| {
+                format!(
+                    "unit '{}' runs on host '{}', another host than the plant's: fault \
+                     injection is for rigs on one host",
+                    u.id,
+                    u.host.as_deref().unwrap_or_default()
+                )
+            })
+        })
+    }
 }
 
 /// A word that names no value of one of the rig's enums ([`OverrunPolicy`], [`UnitWake`] read

@@ -3,6 +3,7 @@
 use super::load;
 use crate::args::DynoArgs;
 use anyhow::Result;
+use hilrig_config::quote::cut;
 use hilrig_results::ResultFile;
 use hilrig_runtime::exit;
 
@@ -13,12 +14,19 @@ pub fn run(args: DynoArgs) -> Result<i32> {
         Ok(r) => r,
         Err(code) => return Ok(code),
     };
+    if args.inject.is_some()
+        && let Some(why) = rig.injection_refusal()
+    {
+        eprintln!("hilrig: --inject refused: {why}");
+        return Ok(exit::CONFIG);
+    }
     let unit = args.unit;
     let Some((_, unit_config)) = rig.unit(&unit) else {
         let ids: Vec<&str> = rig.units.iter().map(|u| u.id.as_str()).collect();
         eprintln!(
-            "hilrig: {}: no unit '{unit}' (units: {})",
+            "hilrig: {}: no unit '{}' (units: {})",
             rig.source.label,
+            cut(&unit),
             if ids.is_empty() {
                 "none".to_string()
             } else {

@@ -1,12 +1,13 @@
 //! `hilrig run`: a whole rig on this machine, through the launcher (`hilrig-launcher`).
 //!
-//! Everything the children would refuse only after they started (an `--inject` naming no unit,
-//! a live-view address that cannot be bound) is checked here first, so a bad command line
-//! starts nothing and exits 2.
+//! Everything the children would refuse only after they started (an `--inject` naming no unit
+//! or given for a rig with a real stand, a live-view address that cannot be bound) is checked
+//! here first, so a bad command line starts nothing and exits 2.
 
 use super::load;
 use crate::args::RunArgs;
 use anyhow::Result;
+use hilrig_config::quote::cut;
 use hilrig_runtime::exit;
 
 /// Runs the rig and prints its summary; the launcher's exit code.
@@ -18,8 +19,17 @@ pub fn run(args: RunArgs) -> Result<i32> {
         Ok(r) => r,
         Err(code) => return Ok(code),
     };
+    if !args.inject.is_empty()
+        && let Some(why) = rig.injection_refusal()
+    {
+        eprintln!("hilrig: --inject refused: {why}");
+        return Ok(exit::CONFIG);
+    }
     if let Some((unit, _)) = args.inject.iter().find(|(u, _)| rig.unit(u).is_none()) {
-        eprintln!("hilrig: --inject names unit '{unit}', which the rig does not have");
+        eprintln!(
+            "hilrig: --inject names unit '{}', which the rig does not have",
+            cut(unit)
+        );
         return Ok(exit::CONFIG);
     }
     // A live view's address is checked before any process starts (the logger binds it).

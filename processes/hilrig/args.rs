@@ -163,6 +163,10 @@ pub struct PlantArgs {
     pub spin_us: Option<u64>,
     #[command(flatten)]
     pub realtime: RealtimeArgs,
+    /// Fault injection, for proving the verdict on a plant slower than its period: ticks TICK
+    /// to TICK+COUNT-1 last three periods longer (stall@TICK[+COUNT]). Never on a real rig.
+    #[arg(long, value_parser = hilrig_plant::PlantInject::parse, hide = true)]
+    pub inject: Option<hilrig_plant::PlantInject>,
 }
 
 // `hilrig dyno`.
@@ -211,7 +215,7 @@ pub struct BridgeArgs {
 #[derive(clap::Args, Debug)]
 pub struct LogArgs {
     /// Rig name ([rig] name in its config).
-    #[arg(long)]
+    #[arg(long, value_parser = rig_name)]
     pub rig: String,
     /// Output MCAP file.
     #[arg(long, default_value = "hilrig.mcap")]
@@ -238,7 +242,7 @@ pub struct LogArgs {
 #[derive(clap::Args, Debug)]
 pub struct StopArgs {
     /// Rig name ([rig] name in its config).
-    #[arg(long)]
+    #[arg(long, value_parser = rig_name)]
     pub rig: String,
     /// Immediate torque-off instead of a controlled stop: every unit brings its stand to its
     /// safe state at once.
@@ -253,7 +257,7 @@ pub struct StopArgs {
 #[derive(clap::Args, Debug)]
 pub struct StartArgs {
     /// Rig name ([rig] name in its config).
-    #[arg(long)]
+    #[arg(long, value_parser = rig_name)]
     pub rig: String,
     /// Seconds to wait for the plant's answer.
     #[arg(long, default_value_t = 2.0)]
@@ -428,6 +432,20 @@ where
             .map(|&(.., value)| value)
             .expect("clap accepts only the listed words")
     })
+}
+
+/// A rig name, as a config's `[rig] name` must be (1 to 32 letters, digits, '-' or '_'):
+/// anything else names no rig that could run.
+fn rig_name(text: &str) -> Result<String, String> {
+    let ok = (1..=32).contains(&text.len())
+        && text
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if ok {
+        Ok(text.to_string())
+    } else {
+        Err("a rig name is 1 to 32 letters, digits, '-' or '_' (its config's [rig] name)".into())
+    }
 }
 
 /// A rate in Hz, 0 or more.

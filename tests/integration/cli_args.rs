@@ -95,7 +95,8 @@ fn bad_words_and_unknown_arguments_are_refused() {
 #[test]
 fn fault_injection_is_accepted_but_hidden() {
     assert!(parse_only(["hilrig", "run", "--inject", "front:nan-torque@10"]).is_ok());
-    for sub in ["run", "dyno"] {
+    assert!(parse_only(["hilrig", "plant", "c", "--inject", "stall@100+200"]).is_ok());
+    for sub in ["run", "dyno", "plant"] {
         let help = parse_only(["hilrig", sub, "--help"]).expect_err("--help prints");
         assert_eq!(help.kind(), ErrorKind::DisplayHelp);
         let text = help.to_string();

@@ -12,6 +12,12 @@ pub fn run(args: PlantArgs) -> Result<i32> {
         Ok(r) => r,
         Err(code) => return Ok(code),
     };
+    if args.inject.is_some()
+        && let Some(why) = rig.injection_refusal()
+    {
+        eprintln!("hilrig: --inject refused: {why}");
+        return Ok(hilrig_runtime::exit::CONFIG);
+    }
     let options = hilrig_plant::PlantOptions {
         mode: args.mode,
         wait_logger: args.wait_logger,
@@ -22,6 +28,7 @@ pub fn run(args: PlantArgs) -> Result<i32> {
             spin_ns: args.spin_us.unwrap_or(rig.timing.spin_us) * 1000,
         },
         realtime: args.realtime.request(&rig.timing.plant),
+        inject: args.inject,
     };
     let mut report = hilrig_plant::run(&rig, &options)?;
     report.finish();

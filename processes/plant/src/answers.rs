@@ -8,6 +8,7 @@
 //! computation and to the recording, with the tick that used it — replay feeds exactly these
 //! back.
 
+use crate::state_machine::Cause;
 use crate::supervise::{CountRejection, Reason, check_answer};
 use crate::tick_loop::PlantLoop;
 use core::fmt::Write;
@@ -27,6 +28,8 @@ pub(crate) struct UnitTrack {
     pub(crate) lost: bool,
     /// Consecutive ticks without a fresh answer.
     pub(crate) stale_ticks: u64,
+    /// Of those, the ticks whose period the plant itself overran (no unit could answer them).
+    pub(crate) stale_overrun_ticks: u64,
     /// Ticks on which this unit's answer was late.
     pub(crate) late: u64,
     /// Answers refused by the plausibility checks, per kind.
@@ -152,7 +155,7 @@ impl PlantLoop<'_> {
             // A unit whose answers cannot be trusted is out of the stop too.
             track.lost = true;
         }
-        let mut cause = crate::state_machine::Cause::new(event_kind::FEEDBACK_REJECTED);
+        let mut cause = Cause::new(event_kind::FEEDBACK_REJECTED);
         cause.unit_index = Some(ui);
         cause.value = rejection.value();
         let reason = rejection.describe(&unit.id);
@@ -163,7 +166,9 @@ impl PlantLoop<'_> {
     /// Late or not is judged against the unit's own latency budget (a remote unit's round
     /// trip may take a tick or two): the answer the step uses is on time when it answers one
     /// of the last `latency_budget_ticks + 1` commands. Late beyond the staleness budget, the
-    /// unit is lost.
+    /// unit is lost. A tick whose period the plant overran (its commands went out after the
+    /// deadline) does not count against the unit: it had no period to answer in. Silent for
+    /// more than the budget in such ticks, the fault is the plant's overrun, not the unit's.
     fn judge_lateness(&mut self, ui: usize, on_time: bool) {
         let unit = &self.rig.units[ui];
         let track = &mut self.tracks[ui];
@@ -172,21 +177,58 @@ impl PlantLoop<'_> {
             on_time || (track.seen && track.last.tick_echo + unit.latency_budget_ticks >= expected);
         if within_budget {
             track.stale_ticks = 0;
+            track.stale_overrun_ticks = 0;
             return;
         }
         track.late += 1;
         self.late_total += 1;
         track.stale_ticks += 1;
-        if track.stale_ticks > unit.stale_feedback_ticks && !track.lost {
+        if self.timing.overran {
+            track.stale_overrun_ticks += 1;
+        }
+        if track.lost {
+            return;
+        }
+        let own_ticks = track.stale_ticks - track.stale_overrun_ticks;
+        if own_ticks > unit.stale_feedback_ticks {
             track.lost = true;
             let mut reason = Reason::empty();
             let _ = write!(
                 reason,
-                "unit '{}' did not answer for {} ticks (staleness budget {} ticks)",
-                unit.id, track.stale_ticks, unit.stale_feedback_ticks
+                "unit '{}' did not answer for {own_ticks} ticks (staleness budget {} ticks)",
+                unit.id, unit.stale_feedback_ticks
             );
+            if track.stale_overrun_ticks > 0 {
+                let overran = track.stale_overrun_ticks;
+                let _ = write!(reason, ", besides {overran} ticks the plant overran");
+            }
             self.lose_unit(ui, event_kind::UNIT_LOST, reason);
+        } else if track.stale_overrun_ticks > unit.stale_feedback_ticks {
+            let overrun_ticks = track.stale_overrun_ticks;
+            self.plant_overran(ui, overrun_ticks);
         }
+    }
+
+    /// The plant's own overrun left unit `ui` no period to answer for `ticks` ticks, more than
+    /// its staleness budget: the plant cannot keep the rig's rate, so torque goes off, with the
+    /// plant named as the cause (once).
+    fn plant_overran(&mut self, ui: usize, ticks: u64) {
+        if self.overrun_blamed {
+            return;
+        }
+        self.overrun_blamed = true;
+        let (_, compute_max_ns, _) = self.timing.maxima_ns();
+        let mut reason = Reason::empty();
+        let _ = write!(
+            reason,
+            "the plant overran for {} periods (compute up to {:.2} ms, period {:.2} ms): unit \
+             '{}' had no time to answer for {ticks} ticks",
+            self.timing.deadline_misses,
+            compute_max_ns as f64 / 1e6,
+            self.timing.period_ns() as f64 / 1e6,
+            self.rig.units[ui].id,
+        );
+        self.react(Cause::new(event_kind::OVERRUN), Reaction::TorqueOff, reason);
     }
 
     /// The shaft energy of the answer the step uses, motoring and generating apart.

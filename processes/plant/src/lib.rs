@@ -34,6 +34,7 @@ mod answers;
 pub mod control;
 mod fanout;
 mod finish;
+mod inject;
 mod ports;
 mod report;
 mod start;
@@ -43,6 +44,7 @@ mod tick_loop;
 mod timing;
 
 pub use control::{ControlAnswer, ControlCommand, ControlError, request};
+pub use inject::PlantInject;
 pub use timing::{OverrunPolicy, TimingOptions};
 
 use anyhow::Result;
@@ -69,6 +71,8 @@ pub struct PlantOptions {
     pub timing: TimingOptions,
     /// CPU pinning, SCHED_FIFO, mlockall for the loop thread.
     pub realtime: RealtimeRequest,
+    /// A deliberate overrun (the fault-injection suite; never on a real rig).
+    pub inject: Option<PlantInject>,
 }
 
 impl Default for PlantOptions {
@@ -80,6 +84,7 @@ impl Default for PlantOptions {
             hold: false,
             timing: TimingOptions::default(),
             realtime: RealtimeRequest::default(),
+            inject: None,
         }
     }
 }

@@ -6,6 +6,7 @@
 //! [`Reporter`]'s thread.
 
 use crate::answers::UnitTrack;
+use crate::inject::{PlantInject, STALL_PERIODS};
 use crate::ports::{AwaitTimeout, Handoff, Ports};
 use crate::start::{Start, apply};
 use crate::state_machine::{Cause, Record, StateMachine};
@@ -53,6 +54,10 @@ pub(crate) struct PlantLoop<'r> {
     pub(crate) lockstep_timeout_ns: u64,
     /// Late answers so far, all units.
     pub(crate) late_total: u64,
+    /// The plant's own overrun has been named as a fault (once per run).
+    pub(crate) overrun_blamed: bool,
+    /// A deliberate overrun (`hilrig plant --inject`).
+    pub(crate) inject: Option<PlantInject>,
     /// The last tick the logger confirmed (lockstep with `wait_logger`).
     pub(crate) logger_tick: u64,
     pub(crate) handoff: YieldPoll,
@@ -115,6 +120,8 @@ impl<'r> PlantLoop<'r> {
             process_units: rig.units.iter().filter(|u| !u.is_virtual()).count(),
             lockstep_timeout_ns: (rig.lockstep_timeout_s * 1e9) as u64,
             late_total: 0,
+            overrun_blamed: false,
+            inject: options.inject,
             logger_tick: u64::MAX,
             handoff,
             waits_awake: 0,
@@ -152,6 +159,7 @@ impl<'r> PlantLoop<'r> {
                 break;
             }
             let out = self.step();
+            self.stall_if_injected();
             self.publish(&out);
             self.watch_limits();
             self.tick += 1;
@@ -298,6 +306,19 @@ impl<'r> PlantLoop<'r> {
             deadline_misses: self.timing.deadline_misses,
             late_feedback: self.late_total,
         })
+    }
+
+    /// A tick `--inject stall@…` covers lasts [`STALL_PERIODS`] periods longer: a busy wait
+    /// on the clock, as a model too slow for the rate would take.
+    fn stall_if_injected(&mut self) {
+        if let Some(inject) = self.inject
+            && inject.covers(self.tick)
+        {
+            let until = clock::now_ns() + STALL_PERIODS * self.timing.period_ns();
+            while clock::now_ns() < until {
+                core::hint::spin_loop();
+            }
+        }
     }
 
     /// Stage *publish*: commands to the units (and the tick event), virtual units stepped, the

@@ -116,6 +116,9 @@ pub(crate) struct LoopTiming {
     /// When the last tick's commands went out.
     pub(crate) commands_sent_ns: u64,
     pub(crate) deadline_misses: u64,
+    /// This tick's period was overrun by the plant itself: the last tick's commands went out
+    /// after this tick's deadline, so no unit had a period to answer them.
+    pub(crate) overran: bool,
     consecutive_missing_ticks: u64,
     wake: LatencyHistogram,
     compute: LatencyHistogram,
@@ -132,6 +135,7 @@ impl LoopTiming {
             tick_start_ns: now,
             commands_sent_ns: now,
             deadline_misses: 0,
+            overran: false,
             consecutive_missing_ticks: 0,
             wake: LatencyHistogram::new(),
             compute: LatencyHistogram::new(),
@@ -158,6 +162,7 @@ impl LoopTiming {
         }
         let now = clock::now_ns();
         self.tick_start_ns = now;
+        self.overran = self.commands_sent_ns > deadline;
         let late_ns = now.saturating_sub(deadline);
         self.wake.record_ns(late_ns);
         let behind = late_ns / self.period_ns;
@@ -196,6 +201,11 @@ impl LoopTiming {
         self.compute
             .record_ns(now.saturating_sub(self.tick_start_ns));
         self.commands_sent_ns = now;
+    }
+
+    /// The period, ns.
+    pub(crate) fn period_ns(&self) -> u64 {
+        self.period_ns
     }
 
     /// Largest wake lateness and compute time so far, ns (for the live timing topic).

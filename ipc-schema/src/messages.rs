@@ -70,7 +70,7 @@ impl RigState {
 /// Also published for undriven axles (nobody listens but loggers), so every axle's wheel state
 /// is recorded the same way.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleCommand/v4")]
+#[type_name("hilrig::AxleCommand/v5")]
 #[repr(C)]
 pub struct AxleCommand {
     /// Tick this command belongs to; the unit echoes it in its feedback.
@@ -118,6 +118,9 @@ pub struct AxleCommand {
     /// absorb) what the unit's request needs this tick. `+∞` (recorded as `null`): not
     /// limited, which is every tick of a rig without `[energy]` equipment.
     pub pu_torque_limit_nm: f64,
+    /// The plant's run ([`RigDescription::session_id`]); the unit echoes it in every answer.
+    /// Not recorded: it differs from run to run (the recording's metadata holds it once).
+    pub session_id: u64,
 }
 
 impl Default for AxleCommand {
@@ -143,6 +146,7 @@ impl Default for AxleCommand {
             dyno_mode: 0,
             reserved: 0,
             pu_torque_limit_nm: f64::INFINITY,
+            session_id: 0,
         }
     }
 }
@@ -173,7 +177,7 @@ pub mod unit_status {
 /// The plant republishes what it consumed each tick on `hilrig/<rig>/axle/<axle>/feedback` for
 /// loggers, with [`AxleFeedback::consumed_tick`] set.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleFeedback/v4")]
+#[type_name("hilrig::AxleFeedback/v5")]
 #[repr(C)]
 pub struct AxleFeedback {
     /// The command tick this answers (the plant checks freshness with it).
@@ -213,6 +217,11 @@ pub struct AxleFeedback {
     /// for loggers; 0 from the unit). `consumed_tick − 1 − tick_echo` is how many ticks late the
     /// answer was: 0 normally, more when the plant reused an older answer.
     pub consumed_tick: u64,
+    /// The session id of the run the unit shook hands with, echoed from its commands: the
+    /// plant takes only answers that carry its own ([`RigDescription::session_id`]); any other
+    /// (a stale writer, another run, a replayed capture) is foreign and never integrated. Not
+    /// recorded.
+    pub session_id: u64,
 }
 
 impl Default for AxleFeedback {
@@ -234,13 +243,14 @@ impl Default for AxleFeedback {
             pu_electrical_power_w: f64::NAN,
             answered_ns: 0,
             consumed_tick: 0,
+            session_id: 0,
         }
     }
 }
 
 /// Plant → loggers, every tick. Service `hilrig/<rig>/plant/state`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantState/v4")]
+#[type_name("hilrig::PlantState/v5")]
 #[repr(C)]
 pub struct PlantState {
     /// Tick number, from 0.
@@ -274,7 +284,7 @@ pub struct PlantState {
 /// A unit → plant, once at start and whenever it (re)starts. Service
 /// `hilrig/<rig>/unit/<unit>/hello`, history 1.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::UnitHello/v4")]
+#[type_name("hilrig::UnitHello/v5")]
 #[repr(C)]
 pub struct UnitHello {
     /// The unit's id, as in the config.
@@ -304,7 +314,7 @@ pub struct AxleInfo {
 /// Plant → anyone, history 1: what this rig is, so a logger attaching later discovers the axles
 /// and units from the plant itself instead of guessing. Service `hilrig/<rig>/rig`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigDescription/v4")]
+#[type_name("hilrig::RigDescription/v5")]
 #[repr(C)]
 pub struct RigDescription {
     /// Rig name.
@@ -316,6 +326,11 @@ pub struct RigDescription {
     pub mode: u32,
     /// Hash of the rig config text.
     pub config_hash: u64,
+    /// This run's session id: 64 random bits the plant draws at start-up (never 0, which
+    /// means "no session"). Every [`AxleCommand`] carries it and every [`AxleFeedback`]
+    /// echoes it, so an answer from anyone but the units that shook hands with this run is
+    /// told apart.
+    pub session_id: u64,
     /// Plant tick rate, Hz.
     pub rate_hz: f64,
     /// OS process id of the plant.
@@ -344,7 +359,7 @@ pub mod rig_mode {
 
 /// Plant → anyone, on every state change, history 1. Service `hilrig/<rig>/status`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigStatus/v4")]
+#[type_name("hilrig::RigStatus/v5")]
 #[repr(C)]
 pub struct RigStatus {
     /// [`RigState::to_wire`].
@@ -365,7 +380,7 @@ pub struct RigStatus {
 /// lockstep runs as fast as its processes allow, and a recording of a lockstep run must hold
 /// every tick to be bit-for-bit repeatable. In realtime mode nothing waits for any logger.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::LoggerProgress/v4")]
+#[type_name("hilrig::LoggerProgress/v5")]
 #[repr(C)]
 pub struct LoggerProgress {
     /// Highest plant tick whose state the logger has received, or `u64::MAX` before the first.
@@ -380,7 +395,7 @@ pub struct LoggerProgress {
 /// Percentiles are computed at the end of the run (they walk the histogram); this carries the
 /// counters and the maxima so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantTiming/v4")]
+#[type_name("hilrig::PlantTiming/v5")]
 #[repr(C)]
 pub struct PlantTiming {
     /// Tick at which these counters were taken.
@@ -406,7 +421,7 @@ pub struct PlantTiming {
 ///
 /// Signs: unit power positive drawn from the link; storage power positive discharging into it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantEnergy/v4")]
+#[type_name("hilrig::PlantEnergy/v5")]
 #[repr(C)]
 pub struct PlantEnergy {
     /// Tick number.
@@ -497,7 +512,7 @@ pub mod reaction {
 /// `hilrig/<rig>/events`. Recorded, so the samples before and after the event are in the same
 /// file; state changes themselves are on [`RigStatus`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigEvent/v4")]
+#[type_name("hilrig::RigEvent/v5")]
 #[repr(C)]
 pub struct RigEvent {
     /// Tick at which it was seen.
@@ -534,7 +549,7 @@ pub mod control_command {
 
 /// Anyone → plant, request-response service `hilrig/<rig>/control` (`hilrig stop`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::ControlRequest/v4")]
+#[type_name("hilrig::ControlRequest/v5")]
 #[repr(C)]
 pub struct ControlRequest {
     /// [`control_command`].
@@ -547,7 +562,7 @@ pub struct ControlRequest {
 
 /// Plant → the requester of a [`ControlRequest`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::ControlResponse/v4")]
+#[type_name("hilrig::ControlResponse/v5")]
 #[repr(C)]
 pub struct ControlResponse {
     /// 1 when the plant took the request, 0 when it refused it (see `message`).

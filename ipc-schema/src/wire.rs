@@ -259,6 +259,7 @@ fields!(AxleCommand {
     dyno_mode,
     reserved,
     pu_torque_limit_nm,
+    session_id,
 });
 
 fields!(AxleFeedback {
@@ -277,6 +278,7 @@ fields!(AxleFeedback {
     pu_electrical_power_w,
     answered_ns,
     consumed_tick,
+    session_id,
 });
 
 fields!(UnitHello {
@@ -298,6 +300,7 @@ fields!(RigDescription {
     schema_version,
     mode,
     config_hash,
+    session_id,
     rate_hz,
     plant_pid,
     axle_count,
@@ -314,6 +317,7 @@ mod tests {
             schema_version: SCHEMA_VERSION,
             mode: 1,
             config_hash: 0xdead_beef_0123_4567,
+            session_id: 0x0123_4567_89ab_cdef,
             rate_hz: 1000.0,
             plant_pid: 42,
             axle_count: 2,
@@ -333,6 +337,7 @@ mod tests {
                 pedal: f64::NAN,
                 fz_n: f64::INFINITY,
                 dyno_mode: 1,
+                session_id: u64::MAX - 1,
                 ..Default::default()
             }),
             Message::Feedback(AxleFeedback {
@@ -340,6 +345,7 @@ mod tests {
                 status: 5,
                 shaft_torque_nm: 123.456,
                 answered_ns: 99,
+                session_id: 0xfeed_f00d_0000_0001,
                 ..Default::default()
             }),
             Message::Hello(UnitHello {

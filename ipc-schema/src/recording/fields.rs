@@ -1,6 +1,10 @@
 //! How each recorded type is recorded: one table per type, next to the others, each field with
 //! its unit and meaning (the JSON Schema's `description`).
 //!
+//! What differs from run to run by design stays out of the tables, so a lockstep run's
+//! recording is bit-for-bit repeatable: the unit's own clock (`answered_ns`) and the session id
+//! (`session_id`, recorded once in the metadata, [`meta::SESSION_ID`](super::meta::SESSION_ID)).
+//!
 //! Every table lists its type's fields in declaration order and names the ones that are not
 //! recorded (padding, the unit's own clock); both are checked when this crate compiles, so a
 //! field added to a wire type cannot go unrecorded by oversight. Each table is also a struct of
@@ -109,7 +113,7 @@ recorded! {
         dyno_mode: "0 speed, 1 torque",
         pu_torque_limit_nm: "N·m, symmetric limit on the unit's torque from the DC link's power flow (motoring and regenerating); null = not limited",
     }
-    not recorded: [reserved]
+    not recorded: [reserved, session_id]
 }
 
 recorded! {
@@ -131,7 +135,7 @@ recorded! {
         pu_electrical_power_w: "W, drawn from the supply over the tick, positive drawn, negative returned; null = the unit does not know it",
         consumed_tick: "plant tick whose step used this answer (> tick_echo + 1: reused late)",
     }
-    not recorded: [answered_ns]
+    not recorded: [answered_ns, session_id]
 }
 
 recorded! {

@@ -1,7 +1,7 @@
 //! The recording's metadata: two MCAP metadata records and their keys. Values are text.
 //!
 //! [`RUN`] describes the run. The logger writes [`RIG`], [`CONFIG_HASH`],
-//! [`PLANT_SCHEMA_VERSION`], [`MODE`], [`RATE_HZ`] and [`AXLES`] from the plant's rig
+//! [`PLANT_SCHEMA_VERSION`], [`SESSION_ID`], [`MODE`], [`RATE_HZ`] and [`AXLES`] from the plant's rig
 //! description; whoever starts the logger adds [`SOFTWARE_VERSION`], [`SCHEMA_VERSION`],
 //! [`HOST`], [`START_TIME_UNIX_S`] and, when it knows the config, [`CONFIG`] and
 //! [`CONFIG_TEXT`]. [`DROPPED`], written last, counts the samples the logger lost, keyed by
@@ -33,6 +33,10 @@ pub const SOFTWARE_VERSION: &str = "software_version";
 pub const SCHEMA_VERSION: &str = "schema_version";
 /// The plant's wire schema version, from its rig description.
 pub const PLANT_SCHEMA_VERSION: &str = "plant_schema_version";
+/// The run's session id ([`crate::RigDescription::session_id`]), 16 hex digits: here once,
+/// never in a sample, so the samples of two lockstep runs stay identical. Absent from
+/// recordings of schema v4 and older.
+pub const SESSION_ID: &str = "session_id";
 /// Host the logger ran on.
 pub const HOST: &str = "host";
 /// Wall-clock start of the recording, s since the Unix epoch.

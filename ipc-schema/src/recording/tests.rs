@@ -153,3 +153,28 @@ fn topics_and_axles_read_back() {
         [("a", Some("b")), ("c", None)]
     );
 }
+
+#[test]
+fn the_session_id_is_never_in_a_sample() {
+    // Two runs differ in their session id only: their samples must be the same bytes.
+    let sample = |session_id: u64| {
+        let mut out = String::new();
+        json::write(
+            &AxleCommand {
+                session_id,
+                ..Default::default()
+            },
+            &mut out,
+        );
+        json::write(
+            &AxleFeedback {
+                session_id,
+                ..Default::default()
+            },
+            &mut out,
+        );
+        out
+    };
+    assert_eq!(sample(1), sample(u64::MAX));
+    assert!(!sample(7).contains("session"));
+}

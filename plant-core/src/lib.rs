@@ -9,6 +9,12 @@
 //! 3. for a rig with `backend = "virtual"` units, [`VirtualUnits::answer`] with the new
 //!    commands, whose answers the next tick accepts like a stand's.
 //!
+//! Before any of that, the plant's read of a unit's answer blackboard passes every write
+//! through [`session::AnswerGate`]: only answers that carry this run's session id reach the
+//! supervision and `accept` (a stale or foreign writer's are counted, never used). `accept`
+//! itself takes answers already vetted, as replay feeds it a recording's, which carry no
+//! session id.
+//!
 //! # Why a crate of its own
 //!
 //! Three callers must compute exactly the same thing: the plant process (which wraps the tick
@@ -23,6 +29,7 @@
 #![warn(missing_docs)]
 
 mod energy;
+pub mod session;
 mod tick;
 pub mod virtual_units;
 

@@ -12,7 +12,8 @@ use crate::energy::EnergyCircuit;
 use anyhow::{Context, Result};
 use hilrig_config::{CycleSpec, Rig};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, PlantEnergy, PlantState, RigState, dyno_mode,
+    AxleCommand, AxleFeedback, MAX_AXLES, MAX_UNITS, NO_SESSION, PlantEnergy, PlantState, RigState,
+    dyno_mode,
 };
 use hilrig_model::energy::EnergySystem;
 use hilrig_model::{
@@ -335,6 +336,8 @@ impl PlantCore {
                 dyno_mode: self.dyno_modes[ai],
                 reserved: 0,
                 pu_torque_limit_nm: f64::INFINITY,
+                // The plant's ports stamp the run's on the way out.
+                session_id: NO_SESSION,
             };
         }
         let energy = self.energy.as_mut().map(|circuit| {

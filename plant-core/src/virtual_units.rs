@@ -23,7 +23,7 @@
 
 use anyhow::{Result, anyhow};
 use hilrig_config::{Backend, Rig};
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, MAX_UNITS, RigState, unit_status};
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, MAX_UNITS, NO_SESSION, RigState, unit_status};
 use hilrig_model::VehicleState;
 use hilrig_stand::{VirtualPowerUnit, VirtualUnitCommand};
 
@@ -99,6 +99,8 @@ impl VirtualUnits {
             pu_electrical_power_w: out.electrical_power_w,
             answered_ns: 0,
             consumed_tick: 0,
+            // In-process: never crosses shared memory, so no session to tell it apart.
+            session_id: NO_SESSION,
         });
     }
 

@@ -122,6 +122,12 @@ pub struct Rejected {
     pub beyond_limit: u64,
     /// A tick echo from the past (not newer than one accepted) or from the future.
     pub echo: u64,
+    /// Written with another session id than this run's: not the unit's own (a stale writer,
+    /// another run, a replayed capture), checked before everything else. Not the unit's fault:
+    /// it is counted, never integrated, and reacted to only when it displaces the unit's own
+    /// answers for longer than the staleness budget. Absent (0) in results of schema v4.
+    #[serde(default)]
+    pub foreign: u64,
 }
 
 /// The balance of an energy report must close within this share of the energy delivered to

@@ -9,7 +9,7 @@
 //! Faults and reactions: `first_fault` {`reaction`, `tick`, `time_s`, `reason`} (null when
 //! none), `reactions` [same], `transitions` [{`state`, `tick`, `time_s`, `reason`}], `limits`
 //! [{`channel`, `warnings`, `tripped`}], and per unit `rejected` {`non_finite`,
-//! `beyond_limit`, `echo`} and `lost`.
+//! `beyond_limit`, `echo`, `foreign`} and `lost`.
 //!
 //! Energy equipment (rigs with `[energy]`): `energy` {`fuel_kwh`, `delivered_kwh`,
 //! `recuperated_kwh`, `stored_kwh`, `dissipated_kwh`, `residual_kwh`, `relative_residual`,

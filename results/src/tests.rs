@@ -98,7 +98,7 @@ fn energy_keys(at: &str) -> Vec<String> {
     .collect()
 }
 
-const UNIT_ENERGY: [&str; 11] = [
+const UNIT_ENERGY: [&str; 12] = [
     "id",
     "axle",
     "energy_kwh_positive",
@@ -108,6 +108,7 @@ const UNIT_ENERGY: [&str; 11] = [
     "rejected.non_finite",
     "rejected.beyond_limit",
     "rejected.echo",
+    "rejected.foreign",
     "lost",
     "backend",
 ];
@@ -536,4 +537,18 @@ fn a_plant_report_finishes_with_its_outcome() {
     assert_eq!(r.outcome, Outcome::Fault);
     assert_eq!(r.faults, ["t=1.235s: unit 'front' lost"]);
     assert!(!r.to_json_text().contains("aborted"));
+}
+
+#[test]
+fn rejections_of_schema_v4_results_read_with_no_foreign_answers() {
+    let old: crate::Rejected =
+        serde_json::from_str(r#"{"non_finite": 1, "beyond_limit": 0, "echo": 2}"#).unwrap();
+    assert_eq!(
+        old,
+        crate::Rejected {
+            non_finite: 1,
+            echo: 2,
+            ..Default::default()
+        }
+    );
 }

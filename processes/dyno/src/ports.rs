@@ -1,13 +1,17 @@
 //! The unit's iceoryx2 ports: its answer blackboard (created first, so a second process for the
 //! same unit is refused), its hello, the rig description, the tick event it wakes on, and the
 //! plant's setpoint blackboard for its axle (opened once the plant has created it).
+//!
+//! Every answer carries the session id of the run the unit shook hands with (from the rig
+//! description, or its first command when no description came), so the plant tells it from a
+//! stale or foreign writer on the same blackboard.
 
 use crate::{Inject, InjectKind};
 use anyhow::{Result, anyhow};
 use hilrig_config::{Rig, Unit};
 use hilrig_ipc_schema::{
-    AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, FixedStr, Ipc, OpenErrorKind, RigDescription,
-    RigServices, RigState, SCHEMA_VERSION, UnitHello, wake_event_unit,
+    AxleCommand, AxleFeedback, Blackboard, ENTRY_KEY, FixedStr, Ipc, NO_SESSION, OpenErrorKind,
+    RigDescription, RigServices, RigState, SCHEMA_VERSION, UnitHello, wake_event_unit,
 };
 use hilrig_runtime::clock;
 use hilrig_stand::StandMeasurement;
@@ -22,6 +26,8 @@ pub(crate) struct UnitPorts {
     pub(crate) answers: AnswerPort,
     hello: iceoryx2::port::publisher::Publisher<Ipc, UnitHello, ()>,
     description: iceoryx2::port::subscriber::Subscriber<Ipc, RigDescription, ()>,
+    /// The newest rig description received.
+    described: Option<RigDescription>,
     pub(crate) tick: iceoryx2::port::listener::Listener<Ipc>,
     /// The setpoint blackboard exists once the plant runs; opened while waiting for it.
     commands: Option<Setpoint>,
@@ -84,12 +90,14 @@ impl UnitPorts {
                 .map_err(|e| anyhow!("cannot notify the plant: {e:?}"))?,
             wake_id: EventId::new(wake_event_unit(unit_index)),
             unit_index,
+            session_id: NO_SESSION,
             _service: answer_service,
         };
         Ok(UnitPorts {
             answers,
             hello,
             description,
+            described: None,
             tick,
             commands: None,
             axle_id,
@@ -160,13 +168,12 @@ impl UnitPorts {
         }
     }
 
-    /// Whether the plant's newest description says lockstep (`None`: it sent none).
-    pub(crate) fn described_lockstep(&self) -> Option<bool> {
-        let mut lockstep = None;
+    /// The plant's newest rig description (`None`: it sent none yet).
+    pub(crate) fn description(&mut self) -> Option<&RigDescription> {
         while let Ok(Some(d)) = self.description.receive() {
-            lockstep = Some(d.is_lockstep());
+            self.described = Some(*d);
         }
-        lockstep
+        self.described.as_ref()
     }
 }
 
@@ -182,14 +189,31 @@ pub(crate) struct AnswerPort {
     wake: iceoryx2::port::notifier::Notifier<Ipc>,
     wake_id: EventId,
     unit_index: usize,
+    /// The session id of the run this unit shook hands with, in every answer
+    /// ([`NO_SESSION`] until it knows one).
+    session_id: u64,
     /// The answer blackboard (kept alive).
     _service: Blackboard,
 }
 
 impl AnswerPort {
-    /// Writes an answer and wakes the plant (the hard-timed path: no allocation).
+    /// The run whose session id every answer carries from now on.
+    pub(crate) fn bind(&mut self, session_id: u64) {
+        self.session_id = session_id;
+    }
+
+    /// The session id answers carry ([`NO_SESSION`] before [`AnswerPort::bind`]).
+    pub(crate) fn session_id(&self) -> u64 {
+        self.session_id
+    }
+
+    /// Writes an answer, with the run's session id, and wakes the plant (the hard-timed path:
+    /// no allocation).
     pub(crate) fn answer(&self, feedback: AxleFeedback) {
-        self.entry.update_with_copy(feedback);
+        self.entry.update_with_copy(AxleFeedback {
+            session_id: self.session_id,
+            ..feedback
+        });
         let _ = self.wake.notify_with_custom_event_id(self.wake_id);
     }
 
@@ -236,5 +260,6 @@ pub(crate) fn to_feedback(
         pu_electrical_power_w: f64::NAN,
         answered_ns: clock::now_ns(),
         consumed_tick: 0,
+        session_id: NO_SESSION,
     }
 }

@@ -11,7 +11,7 @@ use crate::report::{Counters, WithBackend};
 use crate::{DynoOptions, Inject};
 use anyhow::{Result, bail};
 use hilrig_config::{Mode, Rig, Unit, UnitWake};
-use hilrig_ipc_schema::{AxleCommand, RigState, dyno_mode, unit_status};
+use hilrig_ipc_schema::{AxleCommand, NO_SESSION, RigState, dyno_mode, unit_status};
 use hilrig_results::{DynoReport, SafeState};
 use hilrig_runtime::handoff::{NoPolling, YieldPoll};
 use hilrig_runtime::{alloc, clock, exit, shutdown};
@@ -162,9 +162,15 @@ impl<'r> UnitLoop<'r> {
     }
 
     /// Stage *take*: the newest command, when it is one this unit has not answered (or the
-    /// rig's terminal state).
+    /// rig's terminal state). A command of another run than the one this unit shook hands
+    /// with is none: the unit never answers it (its watchdog acts on the silence).
     fn take_fresh(&mut self) -> Option<AxleCommand> {
         let c = self.newest?;
+        let bound = self.ports.answers.session_id();
+        if bound != NO_SESSION && c.session_id != bound {
+            self.newest = None;
+            return None;
+        }
         let fresh = self
             .last_tick
             .is_none_or(|t| c.tick > t || RigState::from_wire(c.rig_state).is_terminal());
@@ -200,6 +206,7 @@ impl<'r> UnitLoop<'r> {
         }
         if self.last_tick.is_none() {
             self.ports.keep_connections();
+            self.learn_session();
             if now.saturating_sub(self.started_ns) as f64 * 1e-9 > self.start_timeout_s {
                 bail!(
                     "no command from a plant of rig '{}' within {} s: is `hilrig plant` running with the same prefix?",
@@ -211,11 +218,26 @@ impl<'r> UnitLoop<'r> {
         Ok(None)
     }
 
-    /// The first command: the plant is ticking. Lockstep stands still between commands, so the
-    /// watchdog only needs to catch a dead plant there; a stand that cannot run in the rig's
-    /// mode is refused: the report it leaves with.
+    /// Before the first command: the run's session id from the rig description, once one
+    /// came, so even an answer before the first command (leaving on a signal) is this run's.
+    fn learn_session(&mut self) {
+        if self.ports.answers.session_id() == NO_SESSION
+            && let Some(session_id) = self.ports.description().map(|d| d.session_id)
+        {
+            self.ports.answers.bind(session_id);
+        }
+    }
+
+    /// The first command: the plant is ticking, and its session is this unit's from now on
+    /// (the description's, or the command's when none came). Lockstep stands still between
+    /// commands, so the watchdog only needs to catch a dead plant there; a stand that cannot
+    /// run in the rig's mode is refused: the report it leaves with.
     fn first_command(&mut self, command: &AxleCommand) -> Option<DynoReport> {
-        let mode = match self.ports.described_lockstep() {
+        self.learn_session();
+        if self.ports.answers.session_id() == NO_SESSION {
+            self.ports.answers.bind(command.session_id);
+        }
+        let mode = match self.ports.description().map(|d| d.is_lockstep()) {
             Some(true) => Mode::Lockstep,
             Some(false) => Mode::Realtime,
             None => self.rig.mode,

@@ -286,6 +286,10 @@ pub fn run(options: &LoggerOptions) -> Result<LoggerOutcome> {
         description.schema_version.to_string(),
     ));
     metadata.push((
+        meta::SESSION_ID.into(),
+        format!("{:016x}", description.session_id),
+    ));
+    metadata.push((
         meta::MODE.into(),
         if lockstep { "lockstep" } else { "realtime" }.into(),
     ));

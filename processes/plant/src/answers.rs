@@ -1,6 +1,9 @@
 //! Stage *take answers*: each unit's newest answer, supervised before it may enter the model.
 //!
-//! Per unit, in config order: a unit that is out contributes nothing; an answer that says the
+//! Per unit, in config order: foreign writes on its answer blackboard (another session id: a
+//! stale writer, another run, a replayed capture) were already set aside by the read, which
+//! takes only this run's answers; here they are counted and, the first time, recorded as a
+//! warning, never as the unit's fault. Then: a unit that is out contributes nothing; an answer that says the
 //! unit ended takes it out; a fresh answer is checked for plausibility and its tick echo
 //! (`supervise`), and only an accepted one becomes the unit's last valid answer; lateness is
 //! judged against the unit's own latency budget, and a unit late beyond its staleness budget is
@@ -66,6 +69,7 @@ impl PlantLoop<'_> {
 
     /// Unit `ui`'s answer: supervised, accepted into the computation and recorded.
     fn take_answer(&mut self, ui: usize) -> Taken {
+        self.note_foreign(ui);
         if self.tracks[ui].lost {
             self.core.accept(ui, None, false);
             return Taken::Out;
@@ -105,6 +109,31 @@ impl PlantLoop<'_> {
         } else {
             self.ports.read_feedback(ui, out)
         }
+    }
+
+    /// Counts the foreign writes the reads of unit `ui`'s blackboard set aside; the first one
+    /// is recorded (a warning: the unit's own answers are still taken).
+    fn note_foreign(&mut self, ui: usize) {
+        let seen = self.ports.foreign_answers(ui);
+        let track = &mut self.tracks[ui];
+        if seen == track.rejected.foreign {
+            return;
+        }
+        let first = track.rejected.foreign == 0;
+        track.rejected.foreign = seen;
+        if !first {
+            return;
+        }
+        let mut reason = Reason::empty();
+        let _ = write!(
+            reason,
+            "unit '{}': a foreign answer (another session's: a stale or foreign writer) \
+             ignored; its own answers are still taken",
+            self.rig.units[ui].id
+        );
+        let mut cause = crate::state_machine::Cause::new(event_kind::FEEDBACK_REJECTED);
+        cause.unit_index = Some(ui);
+        self.react(cause, Reaction::Warn, reason);
     }
 
     /// The unit left on its own (its fault, its watchdog, a signal): it is out.
@@ -185,6 +214,7 @@ impl PlantLoop<'_> {
                 "unit '{}' did not answer for {} ticks (staleness budget {} ticks)",
                 unit.id, track.stale_ticks, unit.stale_feedback_ticks
             );
+            foreign_seen(&mut reason, track.rejected.foreign);
             self.lose_unit(ui, event_kind::UNIT_LOST, reason);
         }
     }
@@ -199,5 +229,16 @@ impl PlantLoop<'_> {
         } else {
             track.energy_neg_j += power_w * period_s;
         }
+    }
+}
+
+/// Adds to a lost unit's reason that foreign answers were seen on its blackboard (they may have
+/// displaced its own), when there were any.
+pub(crate) fn foreign_seen(reason: &mut Reason, foreign: u64) {
+    if foreign > 0 {
+        let _ = write!(
+            reason,
+            "; {foreign} foreign answers seen (another session's writer)"
+        );
     }
 }

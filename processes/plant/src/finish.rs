@@ -8,7 +8,7 @@ use crate::tick_loop::PlantLoop;
 use hilrig_config::{Backend, Mode};
 use hilrig_ipc_schema::RigState;
 use hilrig_plant_core::ErrorAcc;
-use hilrig_results::{LimitReport, PlantReport, ReactionRecord, SpeedError, UnitEnergy};
+use hilrig_results::{LimitReport, PlantReport, ReactionRecord, Rejected, SpeedError, UnitEnergy};
 use std::time::Instant;
 
 /// How a run ended, as the report tells it.
@@ -183,13 +183,18 @@ impl PlantLoop<'_> {
             .units
             .iter()
             .zip(&self.tracks)
-            .map(|(u, track)| UnitEnergy {
+            .enumerate()
+            .map(|(ui, (u, track))| UnitEnergy {
                 id: u.id.clone(),
                 axle: rig.axles[u.axle].id.clone(),
                 energy_kwh_positive: track.energy_pos_j / 3.6e6,
                 energy_kwh_negative: track.energy_neg_j / 3.6e6,
                 late_feedback: track.late,
-                rejected: track.rejected,
+                // Foreign writes seen up to the last read, the run's end included.
+                rejected: Rejected {
+                    foreign: self.ports.foreign_answers(ui),
+                    ..track.rejected
+                },
                 lost: track.lost,
                 backend: match u.backend {
                     Backend::Sim(_) => "sim",

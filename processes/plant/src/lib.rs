@@ -36,6 +36,7 @@ mod fanout;
 mod finish;
 mod ports;
 mod report;
+mod session;
 mod start;
 mod state_machine;
 mod supervise;

@@ -12,6 +12,7 @@ use hilrig_ipc_schema::{
     MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantEnergy, PlantState, PlantTiming, RigDescription,
     RigEvent, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello, rig_mode,
 };
+use hilrig_plant_core::session::{AnswerGate, Seen};
 use hilrig_runtime::handoff::YieldPoll;
 use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
@@ -61,7 +62,11 @@ pub(crate) struct Ports {
     fanout: Fanout,
     /// Lockstep: the fan-out queue never drops, the tick waits for room instead.
     lossless: bool,
-    /// Newest answer per unit and whether it arrived since the last read.
+    /// This run's session id: stamped on every command, required of every answer.
+    session_id: u64,
+    /// Per unit: tells a new answer of this run from the last one seen and from a foreign write.
+    gates: [AnswerGate; MAX_UNITS],
+    /// Newest answer of this run per unit and whether it arrived since the last read.
     latest: [AxleFeedback; MAX_UNITS],
     fresh: [bool; MAX_UNITS],
     /// Process id each unit gave in its hello (0 before it).
@@ -78,7 +83,7 @@ pub(crate) struct Ports {
     pub(crate) ipc_allocations: u64,
 }
 
-fn describe(rig: &Rig, mode: Mode) -> RigDescription {
+fn describe(rig: &Rig, mode: Mode, session_id: u64) -> RigDescription {
     let mut d = RigDescription {
         rig_name: FixedStr::new_truncated(&rig.name),
         schema_version: SCHEMA_VERSION,
@@ -87,6 +92,7 @@ fn describe(rig: &Rig, mode: Mode) -> RigDescription {
             Mode::Realtime => rig_mode::REALTIME,
         },
         config_hash: rig.source.hash,
+        session_id,
         rate_hz: rig.rate_hz,
         plant_pid: std::process::id(),
         axle_count: rig.axles.len() as u32,
@@ -107,8 +113,9 @@ fn describe(rig: &Rig, mode: Mode) -> RigDescription {
 }
 
 impl Ports {
-    /// Creates every port and starts the fan-out thread, which publishes the rig description.
-    pub(crate) fn open(node: &Node<Ipc>, rig: &Rig, mode: Mode) -> Result<Ports> {
+    /// Creates every port and starts the fan-out thread, which publishes the rig description
+    /// of the run `session_id`.
+    pub(crate) fn open(node: &Node<Ipc>, rig: &Rig, mode: Mode, session_id: u64) -> Result<Ports> {
         let services = RigServices::new(node, &rig.name);
         // The setpoint blackboards first: a second plant fails here, before touching anything.
         let mut setpoint_services = Vec::with_capacity(rig.axles.len());
@@ -173,7 +180,7 @@ impl Ports {
             .listener_builder()
             .create()
             .map_err(|e| anyhow!("cannot create the plant wake listener: {e:?}"))?;
-        let fanout = Fanout::start(rig, describe(rig, mode))?;
+        let fanout = Fanout::start(rig, describe(rig, mode, session_id))?;
         Ok(Ports {
             _setpoint_services: setpoint_services,
             setpoints,
@@ -184,6 +191,8 @@ impl Ports {
             wake,
             fanout,
             lossless: mode == Mode::Lockstep,
+            session_id,
+            gates: [AnswerGate::new(session_id); MAX_UNITS],
             latest: [AxleFeedback::default(); MAX_UNITS],
             fresh: [false; MAX_UNITS],
             hello_pids: [0; MAX_UNITS],
@@ -349,6 +358,7 @@ impl Ports {
         self.hello_pids[ui] = 0;
         self.fresh[ui] = false;
         self.latest[ui] = AxleFeedback::default();
+        self.gates[ui].forget();
     }
 
     pub(crate) fn await_logger(&mut self, timeout_s: f64) -> Result<(), String> {
@@ -367,15 +377,21 @@ impl Ports {
         }
     }
 
-    /// Reads unit `ui`'s answer blackboard; a new answer (new publication time) is fresh.
+    /// Reads unit `ui`'s answer blackboard; a new answer (new publication time) of this run
+    /// is fresh. A new write of another session is foreign: counted, never taken.
     fn poll_feedback(&mut self, ui: usize) {
         if let Some(answer) = &self.answers[ui] {
             let value = *answer.entry.get();
-            if value.answered_ns != self.latest[ui].answered_ns {
+            if self.gates[ui].look(&value) == Seen::Own {
                 self.latest[ui] = value;
                 self.fresh[ui] = true;
             }
         }
+    }
+
+    /// Foreign writes seen on unit `ui`'s answer blackboard so far.
+    pub(crate) fn foreign_answers(&self, ui: usize) -> u64 {
+        self.gates[ui].foreign()
     }
 
     /// Copies unit `ui`'s newest feedback into `out`; true if any arrived since the last read.
@@ -405,7 +421,8 @@ impl Ports {
         let mut slept = false;
         loop {
             // A unit writes exactly one answer per command (or its last one, when it leaves):
-            // any fresh write is its answer, and the tick judges whether it is a good one.
+            // any fresh write of this run is its answer, and the tick judges whether it is a
+            // good one. A foreign write is no answer: the wait goes on for the unit's own.
             let mut all = true;
             let mut missing: u32 = 0;
             for (ui, &is_live) in live.iter().enumerate() {
@@ -459,11 +476,17 @@ impl Ports {
         }
     }
 
+    /// Writes axle `axle`'s command, stamped with this run's session id, and queues it for
+    /// loggers.
     pub(crate) fn send_command(&mut self, axle: usize, command: &AxleCommand) {
-        self.last_commands[axle] = *command;
-        self.setpoints[axle].update_with_copy(*command);
+        let command = AxleCommand {
+            session_id: self.session_id,
+            ..*command
+        };
+        self.last_commands[axle] = command;
+        self.setpoints[axle].update_with_copy(command);
         self.fanout
-            .push(Out::Command(axle as u8, *command), self.lossless);
+            .push(Out::Command(axle as u8, command), self.lossless);
     }
 
     /// Queues the answer of unit `ui` that tick `tick` consumed, for loggers.
@@ -517,6 +540,7 @@ impl Ports {
     pub(crate) fn publish_terminal(&mut self, rig: &Rig, state: RigState, tick: u64, time_s: f64) {
         for ai in 0..rig.axles.len() {
             let mut c = self.last_commands[ai];
+            c.session_id = self.session_id;
             c.tick = tick;
             c.time_s = time_s;
             c.rig_state = state.to_wire();

@@ -32,7 +32,7 @@ impl<'r> Start<'r> {
         let mode = options.mode.unwrap_or(rig.mode);
         let wall_start = Instant::now();
         let node = hilrig_runtime::node::create("plant")?;
-        let ports = Ports::open(&node, rig, mode)?;
+        let ports = Ports::open(&node, rig, mode, crate::session::draw()?)?;
         shutdown::install();
         let mut start = Start {
             rig,

@@ -241,6 +241,7 @@ impl<'r> PlantLoop<'r> {
                 self.tick - 1,
                 self.rig.lockstep_timeout_s
             );
+            crate::answers::foreign_seen(&mut reason, self.ports.foreign_answers(ui));
             self.lose_unit(ui, event_kind::UNIT_LOST, reason);
         }
     }

@@ -25,5 +25,6 @@ mod readme;
 mod remote;
 mod replay;
 mod report;
+mod session;
 mod shutdown;
 mod terminal;

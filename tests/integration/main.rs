@@ -30,6 +30,7 @@ mod readme;
 mod remote;
 mod replay;
 mod report;
+mod session;
 mod shutdown;
 mod small_errors;
 mod terminal;

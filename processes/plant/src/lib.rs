@@ -37,6 +37,7 @@ mod finish;
 mod inject;
 mod ports;
 mod report;
+mod session;
 mod start;
 mod state_machine;
 mod supervise;

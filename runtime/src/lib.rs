@@ -5,6 +5,11 @@
 //! - [`node`]: one iceoryx2 node per process under the rig's prefix (`HILRIG_IPC_PREFIX`), with
 //!   an explicit iceoryx2 config so no stray `config/iceoryx2.toml` changes behaviour, and
 //!   dead-node cleanup at start so a run after a crash needs no manual cleanup.
+//! - [`rundir`], [`domain`]: every file of a rig its user's alone — iceoryx2's root path in a
+//!   per-user 0700 directory, and `/dev/shm` names with a fresh random token per prefix, so
+//!   another user can neither read, change nor take them.
+//! - [`pid_record`]: the running plant's pid and start time, for the e-stop that needs no
+//!   shared memory (a signal).
 //! - [`clock`]: the monotonic clock and an absolute-deadline sleep (`clock_nanosleep
 //!   TIMER_ABSTIME`) — iceoryx2's own waits round up to whole milliseconds.
 //! - [`shutdown`]: SIGINT/SIGTERM/SIGHUP set one atomic flag that the hard-timed loops poll for
@@ -19,11 +24,14 @@
 
 pub mod alloc;
 pub mod clock;
+pub mod domain;
 pub mod exit;
 pub mod handoff;
 pub mod histogram;
 pub mod node;
+pub mod pid_record;
 pub mod realtime;
+pub mod rundir;
 pub mod shutdown;
 
 /// Whether process `pid` of this machine still runs (exists and is not a zombie waiting for its

@@ -1,56 +1,110 @@
-//! One iceoryx2 node per process, isolated per rig prefix.
+//! One iceoryx2 node per process, isolated per rig prefix and per user.
+//!
+//! Every hilrig process creates its node here, so this is where a rig's shared memory is made
+//! its user's alone: iceoryx2's root path (node and service records, event sockets) is in the
+//! user's run directory ([`crate::rundir`], 0700), and the names in `/dev/shm` carry a random
+//! token per prefix that a rig's first process draws ([`crate::domain`]), so another user can
+//! neither predict nor take them. iceoryx2 itself creates every file in `/dev/shm` mode 0600
+//! except its node counter, which [`crate::domain`] creates first, 0600 too.
 
+use crate::domain;
+use crate::rundir::{self, SetupError};
 use anyhow::{Context, Result};
 use hilrig_ipc_schema::Ipc;
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
+use std::path::Path;
 
-/// Environment variable that sets the iceoryx2 file prefix; tests give each run its own, so
-/// parallel rigs cannot see each other. Children of `hilrig run` inherit it.
+/// Environment variable that sets the prefix of a rig's shared-memory files; tests give each
+/// run its own, so parallel rigs cannot see each other. Children of `hilrig run` inherit it.
 pub const PREFIX_ENV: &str = "HILRIG_IPC_PREFIX";
 
-/// The prefix in force: `HILRIG_IPC_PREFIX`, or `hilrig_`.
+/// The longest `HILRIG_IPC_PREFIX`, bytes (with the domain token and iceoryx2's hashes, a
+/// file name stays well inside the 255 bytes a name may have).
+pub const PREFIX_MAX_LEN: usize = 32;
+
+/// The prefix in force: `HILRIG_IPC_PREFIX`, or `hilrig_` (not yet checked: [`checked_prefix`]).
 pub fn prefix() -> String {
     std::env::var(PREFIX_ENV).unwrap_or_else(|_| "hilrig_".to_string())
 }
 
-/// The iceoryx2 config every hilrig process uses: defaults, our prefix, dead-node cleanup on.
-/// Passed explicitly so no `config/iceoryx2.toml` in the working directory is ever read.
-pub fn ipc_config() -> Result<Config> {
-    let mut config = Config::default();
+/// The prefix in force, if it is 1 to [`PREFIX_MAX_LEN`] ASCII letters, digits, `-` or `_`.
+pub fn checked_prefix() -> Result<String, SetupError> {
     let prefix = prefix();
-    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
-        anyhow::anyhow!("{PREFIX_ENV}='{prefix}' is not a valid file-name prefix: {e:?}")
-    })?;
-    config.global.node.cleanup_dead_nodes_on_creation = true;
-    config.global.node.cleanup_dead_nodes_on_destruction = true;
-    config.global.service.cleanup_dead_nodes_on_open = true;
-    Ok(config)
+    let ok = !prefix.is_empty()
+        && prefix.len() <= PREFIX_MAX_LEN
+        && prefix
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
+    if ok {
+        Ok(prefix)
+    } else {
+        Err(SetupError::Prefix {
+            value: prefix.chars().take(80).collect(),
+        })
+    }
 }
 
-/// Creates this process's node, named `name` (e.g. `plant`, `dyno-front`), after removing the
-/// resources of any dead node of the same prefix (a crashed earlier run).
+/// What every process that uses shared memory needs before it starts: a valid prefix and a run
+/// directory that is this user's alone. `hilrig` checks it first and exits 2 without it.
+pub fn check_setup() -> Result<(), SetupError> {
+    checked_prefix()?;
+    rundir::ensure()?;
+    Ok(())
+}
+
+/// The iceoryx2 config of the prefix's current domain, or `None` when no process of it has
+/// started since its last one left (for looking at a domain; [`create`] starts one).
+pub fn current_config() -> Result<Option<Config>> {
+    let prefix = checked_prefix()?;
+    let dir = rundir::ensure()?;
+    match domain::read_token(&dir, &prefix)? {
+        Some(token) => Ok(Some(domain::config(
+            &dir,
+            &domain::iceoryx2_prefix(&prefix, &token),
+        )?)),
+        None => Ok(None),
+    }
+}
+
+/// Creates this process's node, named `name` (e.g. `plant`, `dyno-front`), in the prefix's
+/// live domain or, when no process of it lives, in a fresh one; then removes the resources of
+/// any dead node of the domain (a crashed earlier process).
 pub fn create(name: &str) -> Result<Node<Ipc>> {
     set_log_level_from_env_or(LogLevel::Error);
-    let config = ipc_config()?;
+    let prefix = checked_prefix()?;
+    let dir = rundir::ensure()?;
     let node_name =
         NodeName::new(name).map_err(|e| anyhow::anyhow!("bad node name '{name}': {e:?}"))?;
+    let _lock = domain::lock(&dir)?;
+    let config = join_or_start(&dir, &prefix)?;
     let node = NodeBuilder::new()
         .name(&node_name)
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
         .with_context(|| format!("cannot create the iceoryx2 node '{name}'"))?;
+    domain::check_node_counter(&config)?;
     node.try_cleanup_dead_nodes();
     Ok(node)
 }
 
-/// True when no live iceoryx2 node of this prefix exists (every process of every rig in this
-/// domain has exited; dead ones do not count).
-pub fn domain_is_idle() -> Result<bool> {
-    let config = ipc_config()?;
+/// Under the domains lock: the live domain of `prefix`, or a fresh one (a dead one retired).
+fn join_or_start(dir: &Path, prefix: &str) -> Result<Config> {
+    if let Some(token) = domain::read_token(dir, prefix)? {
+        let config = domain::config(dir, &domain::iceoryx2_prefix(prefix, &token))?;
+        if has_live_node(&config)? {
+            return Ok(config);
+        }
+        let _ = retire(&config);
+    }
+    domain::start_fresh(dir, prefix)
+}
+
+/// True when the domain of `config` has a live node.
+fn has_live_node(config: &Config) -> Result<bool> {
     let mut alive = false;
-    Node::<Ipc>::list(&config, |state| {
+    Node::<Ipc>::list(config, |state| {
         if let NodeState::Alive(_) = state {
             alive = true;
             return CallbackProgression::Stop;
@@ -58,32 +112,59 @@ pub fn domain_is_idle() -> Result<bool> {
         CallbackProgression::Continue
     })
     .map_err(|e| anyhow::anyhow!("cannot list iceoryx2 nodes: {e:?}"))?;
-    Ok(!alive)
+    Ok(alive)
 }
 
-/// Removes the domain's last shared-memory file — iceoryx2's persistent node counter — once no
-/// node of this prefix is alive, so a finished run leaves nothing behind in `/dev/shm`.
-/// Called by `hilrig run` after every child has exited. Returns whether it removed anything.
-pub fn remove_idle_domain() -> Result<bool> {
-    if !domain_is_idle()? {
+/// True when no live iceoryx2 node of this prefix exists (every process of every rig in this
+/// domain has exited; dead ones do not count).
+pub fn domain_is_idle() -> Result<bool> {
+    match current_config()? {
+        Some(config) => Ok(!has_live_node(&config)?),
+        None => Ok(true),
+    }
+}
+
+/// Removes what the domain of `config`, which has no live node, left: dead nodes' resources,
+/// then its node counter. Returns whether the counter was there to remove.
+fn retire(config: &Config) -> Result<bool> {
+    if let domain::Counter::Foreign { .. } = domain::precreate_node_counter(config)? {
         return Ok(false);
     }
-    let config = ipc_config()?;
-    // Dead nodes' leftovers first (a crashed child), then the counter segment.
     if let Ok(node) = NodeBuilder::new()
-        .config(&config)
+        .config(config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
     {
         node.try_cleanup_dead_nodes();
     }
-    if !domain_is_idle()? {
+    if has_live_node(config)? {
         return Ok(false);
     }
-    // SAFETY: no live node of this prefix exists (checked just above), which is the
-    // function's requirement; a process starting right now would recreate the segment.
-    let removed = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(&config) }
+    // SAFETY: no live node of this domain exists (checked just above, under the domains lock,
+    // which every node creation takes), which is the function's requirement.
+    let removed = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(config) }
         .map_err(|e| anyhow::anyhow!("cannot remove the iceoryx2 management segment: {e:?}"))?;
+    Ok(removed)
+}
+
+/// Removes the domain's last shared-memory file — iceoryx2's persistent node counter — and
+/// forgets its token once no node of this prefix is alive, so a finished run leaves nothing
+/// behind in `/dev/shm` and the next one gets fresh names. Called by `hilrig run` after every
+/// child has exited, and by every other hilrig process as it exits. Returns whether it removed
+/// anything.
+pub fn remove_idle_domain() -> Result<bool> {
+    let prefix = checked_prefix()?;
+    let dir = rundir::ensure()?;
+    let _lock = domain::lock(&dir)?;
+    let Some(token) = domain::read_token(&dir, &prefix)? else {
+        return Ok(false);
+    };
+    let config = domain::config(&dir, &domain::iceoryx2_prefix(&prefix, &token))?;
+    if has_live_node(&config)? {
+        return Ok(false);
+    }
+    let removed = retire(&config)?;
+    domain::remove_token(&dir, &prefix);
     Ok(removed)
 }
 
@@ -134,7 +215,9 @@ pub fn is_any_alive(name: &str) -> Result<bool> {
 
 /// A live node named `name` (of process `pid`, if given) in this prefix.
 fn find_alive(name: &str, pid: Option<u32>) -> Result<bool> {
-    let config = ipc_config()?;
+    let Some(config) = current_config()? else {
+        return Ok(false);
+    };
     let mut alive = false;
     Node::<Ipc>::list(&config, |state| {
         if let NodeState::Alive(view) = &state

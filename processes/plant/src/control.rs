@@ -44,6 +44,10 @@ pub enum ControlError {
         /// How long we waited, s.
         timeout_s: f64,
     },
+    /// This process cannot use the rig's shared memory at all (a bad prefix, a run directory
+    /// or shared-memory names of another user).
+    #[error("{0}")]
+    Setup(hilrig_runtime::rundir::SetupError),
     /// The service could not be opened or used.
     #[error("{0}")]
     Ipc(String),
@@ -69,7 +73,12 @@ pub fn request(
     timeout: Duration,
 ) -> Result<ControlAnswer, ControlError> {
     let node =
-        hilrig_runtime::node::create("stop").map_err(|e| ControlError::Ipc(format!("{e:#}")))?;
+        hilrig_runtime::node::create("stop").map_err(|e| match e
+            .downcast::<hilrig_runtime::rundir::SetupError>()
+        {
+            Ok(setup) => ControlError::Setup(setup),
+            Err(e) => ControlError::Ipc(format!("{e:#}")),
+        })?;
     let services = RigServices::new(&node, rig);
     let service = services
         .control()

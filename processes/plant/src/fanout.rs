@@ -283,7 +283,15 @@ impl Publishers {
                     "plant[{}]: {what} requested by pid {} ({}) at tick {tick}",
                     self.rig, r.pid, r.reason
                 );
-                format!("{what} requested at tick {tick}, rig {}", state.name())
+                if matches!(state, RigState::Idle | RigState::Armed) {
+                    format!(
+                        "{what} requested before the first tick (rig {}): the plant ends the \
+                         run without starting it",
+                        state.name()
+                    )
+                } else {
+                    format!("{what} requested at tick {tick}, rig {}", state.name())
+                }
             };
             let _ = request.send_copy(ControlResponse {
                 accepted: u32::from(accepted),

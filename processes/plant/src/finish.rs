@@ -37,6 +37,13 @@ impl Ending {
     }
 }
 
+/// A refusal before the first tick (a handshake that failed): the rig ends in `fault`.
+impl From<String> for Ending {
+    fn from(reason: String) -> Ending {
+        Ending::refused(RigState::Fault, reason)
+    }
+}
+
 /// What every run's report says of its end: outcome, end reason, first fault, reactions,
 /// transitions and wall time.
 pub(crate) fn complete_report(

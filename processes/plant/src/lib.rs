@@ -3,7 +3,9 @@
 //! The tick's computation (driver, vehicle, DC circuit, commands) is the library
 //! `hilrig-plant-core`; this crate wraps it in everything a process does around it. One run:
 //! 1. **start** ([`start`]): open the ports, wait for every unit's hello (and the logger's,
-//!    when asked), optionally hold the rig armed until a start request;
+//!    when asked), optionally hold the rig armed until a start request; a stop, or an e-stop
+//!    (over the control service, or the e-stop signal through the plant's pid record), ends
+//!    the run before it ticks;
 //! 2. **the loop** ([`tick_loop`]), one tick k in named stages (docs/architecture.md, "One
 //!    tick"):
 //!    - *pace*: lockstep waits until every unit has answered tick k−1; realtime sleeps until
@@ -92,6 +94,8 @@ pub const LOGGER_WINDOW_TICKS: u64 = 512;
 /// `hilrig run` merges into `summary.json`.
 pub fn run(rig: &Rig, options: &PlantOptions) -> Result<PlantReport> {
     let mut start = Start::open(rig, options)?;
+    // From here on the e-stop signal is handled: `hilrig stop --estop` may use the record.
+    let _pid_record = hilrig_runtime::pid_record::write(&rig.name)?;
     if let Err(ending) = start.handshake(options) {
         return Ok(start.end_before_running(ending));
     }

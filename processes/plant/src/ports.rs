@@ -5,12 +5,14 @@
 //! no allocation. Everything for loggers goes to the fan-out thread ([`crate::fanout`]).
 
 use crate::fanout::{ControlFlags, Fanout, Out};
+use crate::finish::Ending;
 use anyhow::{Result, anyhow};
 use hilrig_config::{Mode, Rig};
 use hilrig_ipc_schema::{
     AxleCommand, AxleFeedback, AxleInfo, Blackboard, ENTRY_KEY, FixedStr, Ipc, LoggerProgress,
     MAX_AXLES, MAX_UNITS, OpenErrorKind, PlantEnergy, PlantState, PlantTiming, RigDescription,
-    RigEvent, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello, rig_mode,
+    RigEvent, RigServices, RigState, RigStatus, SCHEMA_VERSION, UnitHello, control_command,
+    rig_mode,
 };
 use hilrig_runtime::handoff::YieldPoll;
 use hilrig_runtime::{alloc, clock, shutdown};
@@ -228,7 +230,7 @@ impl Ports {
         node: &Node<Ipc>,
         rig: &Rig,
         timeout_s: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), Ending> {
         let deadline = clock::now_ns() + (timeout_s * 1e9) as u64;
         let mut said = vec![false; rig.units.len()];
         loop {
@@ -242,7 +244,8 @@ impl Ports {
                             "unit '{}' (pid {}) speaks schema v{}, this plant v{}: rebuild both \
                              from the same hilrig version",
                             unit.id, hello.pid, hello.schema_version, SCHEMA_VERSION
-                        ));
+                        )
+                        .into());
                     }
                     if hello.config_hash != rig.source.hash {
                         return Err(format!(
@@ -253,14 +256,16 @@ impl Ports {
                             hello.config_hash,
                             rig.source.hash,
                             rig.source.label
-                        ));
+                        )
+                        .into());
                     }
                     if hello.unit_id.as_str() != unit.id {
                         return Err(format!(
                             "hello on unit '{}''s service names unit '{}'",
                             unit.id,
                             hello.unit_id.as_str()
-                        ));
+                        )
+                        .into());
                     }
                     said[ui] = true;
                     self.hello_pids[ui] = hello.pid;
@@ -287,7 +292,7 @@ impl Ports {
                             });
                         }
                         Err(e) if e.kind == OpenErrorKind::Missing => {}
-                        Err(e) => return Err(e.to_string()),
+                        Err(e) => return Err(e.to_string().into()),
                     }
                 }
             }
@@ -299,8 +304,13 @@ impl Ports {
             {
                 return Ok(());
             }
+            if let Some(reason) = self.stop_before_running("waiting for every unit's hello") {
+                return Err(Ending::refused(RigState::Stopped, reason));
+            }
             if shutdown::requested().is_some() {
-                return Err("stopped by a signal while waiting for units".to_string());
+                return Err("stopped by a signal while waiting for units"
+                    .to_string()
+                    .into());
             }
             if clock::now_ns() > deadline {
                 let missing: Vec<&str> = rig
@@ -313,10 +323,32 @@ impl Ports {
                 return Err(format!(
                     "no hello within {timeout_s} s from unit(s): {} (start `hilrig dyno CONFIG --unit ID` for each)",
                     missing.join(", ")
-                ));
+                )
+                .into());
             }
             std::thread::sleep(Duration::from_millis(2));
         }
+    }
+
+    /// A stop or e-stop that arrived before the first tick, over the control service or as
+    /// [`shutdown::ESTOP_SIGNAL`]: the reason the rig ends with (`doing`: what the plant was
+    /// doing). Nothing moves before the first tick, so either ends the run at once.
+    pub(crate) fn stop_before_running(&self, doing: &str) -> Option<String> {
+        if let Some(pid) = shutdown::take_estop() {
+            return Some(format!(
+                "e-stop by signal {} (pid {pid}) while {doing}",
+                shutdown::ESTOP_SIGNAL_NAME
+            ));
+        }
+        let (command, pid) = self.control().take()?;
+        let what = if command == control_command::ESTOP {
+            "e-stop"
+        } else {
+            "stop"
+        };
+        Some(format!(
+            "{what} requested over the control service (pid {pid}) while {doing}"
+        ))
     }
 
     /// Waits until a logger has reported in.

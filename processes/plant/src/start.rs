@@ -34,6 +34,7 @@ impl<'r> Start<'r> {
         let node = hilrig_runtime::node::create("plant")?;
         let ports = Ports::open(&node, rig, mode)?;
         shutdown::install();
+        shutdown::install_estop();
         let mut start = Start {
             rig,
             mode,
@@ -64,15 +65,10 @@ impl<'r> Start<'r> {
     /// then `armed`. A refusal ends the run as a fault before anything moves.
     pub(crate) fn handshake(&mut self, options: &PlantOptions) -> Result<(), Ending> {
         self.ports
-            .await_hellos(&self.node, self.rig, options.hello_timeout_s)
-            .and_then(|()| {
-                if options.wait_logger {
-                    self.ports.await_logger(options.hello_timeout_s)
-                } else {
-                    Ok(())
-                }
-            })
-            .map_err(|refusal| Ending::refused(RigState::Fault, refusal))?;
+            .await_hellos(&self.node, self.rig, options.hello_timeout_s)?;
+        if options.wait_logger {
+            self.ports.await_logger(options.hello_timeout_s)?;
+        }
         self.enter(
             RigState::Armed,
             "every unit said hello with schema and config matching",
@@ -97,9 +93,7 @@ impl<'r> Start<'r> {
             if self.ports.control().take_start() {
                 return Ok(());
             }
-            if let Some((_, pid)) = self.ports.control().take() {
-                let reason =
-                    format!("stop requested over the control service (pid {pid}) while armed");
+            if let Some(reason) = self.ports.stop_before_running("armed") {
                 return Err(Ending::refused(RigState::Stopped, reason));
             }
             for ui in 0..rig.units.len() {
@@ -123,8 +117,7 @@ impl<'r> Start<'r> {
         );
         self.enter(RigState::Idle, &reason);
         self.ports
-            .await_hellos(&self.node, self.rig, options.hello_timeout_s)
-            .map_err(|refusal| Ending::refused(RigState::Fault, refusal))?;
+            .await_hellos(&self.node, self.rig, options.hello_timeout_s)?;
         let reason = format!(
             "unit '{}' rejoined (pid {})",
             unit.id,

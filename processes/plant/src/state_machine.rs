@@ -85,6 +85,15 @@ impl Record {
     }
 }
 
+/// How a stop request reached the plant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Via {
+    /// `hilrig stop` over the control service.
+    Service,
+    /// The e-stop signal (`hilrig stop --estop` when the control service cannot be reached).
+    Signal,
+}
+
 /// A controlled stop in progress.
 #[derive(Clone, Copy, Debug)]
 struct StopPlan {
@@ -251,6 +260,7 @@ impl StateMachine {
         &mut self,
         estop: bool,
         pid: u32,
+        via: Via,
         tick: u64,
         time_s: f64,
         speed_mps: f64,
@@ -258,10 +268,17 @@ impl StateMachine {
         use core::fmt::Write;
         let mut reason = Reason::empty();
         let what = if estop { "e-stop" } else { "stop" };
-        let _ = write!(
-            reason,
-            "{what} requested over the control service (pid {pid})"
-        );
+        let _ = match via {
+            Via::Service => write!(
+                reason,
+                "{what} requested over the control service (pid {pid})"
+            ),
+            Via::Signal => write!(
+                reason,
+                "{what} by signal {} (pid {pid})",
+                hilrig_runtime::shutdown::ESTOP_SIGNAL_NAME
+            ),
+        };
         let reaction = if estop {
             Reaction::TorqueOff
         } else {

@@ -8,7 +8,7 @@
 use crate::answers::UnitTrack;
 use crate::ports::{AwaitTimeout, Handoff, Ports};
 use crate::start::{Start, apply};
-use crate::state_machine::{Cause, Record, StateMachine};
+use crate::state_machine::{Cause, Record, StateMachine, Via};
 use crate::supervise::{LimitOutcome, LimitWatch, Reason, channel_value};
 use crate::timing::{LoopTiming, Notice, Reporter};
 use crate::{LOGGER_WINDOW_TICKS, PlantOptions};
@@ -263,8 +263,8 @@ impl<'r> PlantLoop<'r> {
         }
     }
 
-    /// Stage *requests*: a signal ends the run now; a stop or e-stop over the control service
-    /// goes to the state machine. The control service learns the tick.
+    /// Stage *requests*: a signal ends the run now; a stop or e-stop over the control service,
+    /// or an e-stop signal, goes to the state machine. The control service learns the tick.
     fn take_requests(&mut self) {
         if let Some(signal) = shutdown::requested() {
             let mut reason = Reason::empty();
@@ -277,10 +277,19 @@ impl<'r> PlantLoop<'r> {
             .control()
             .tick
             .store(self.tick, Ordering::Release);
-        if let Some((command, pid)) = self.ports.control().take() {
+        let requests = [
+            self.ports
+                .control()
+                .take()
+                .map(|(command, pid)| (command, pid, Via::Service)),
+            shutdown::take_estop().map(|pid| (control_command::ESTOP, pid, Via::Signal)),
+        ];
+        for (command, pid, via) in requests.into_iter().flatten() {
             let (time_s, speed_mps) = self.now();
             let estop = command == control_command::ESTOP;
-            let (event, publish) = self.sm.request(estop, pid, self.tick, time_s, speed_mps);
+            let (event, publish) = self
+                .sm
+                .request(estop, pid, via, self.tick, time_s, speed_mps);
             self.ports.send_event(event);
             if let Some(p) = publish {
                 apply(&mut self.ports, p, self.tick, time_s);

@@ -6,7 +6,8 @@
 //! `hilrig export` and `hilrig report` turn a recording into CSV files and an HTML page
 //! (the `hilrig-report` crate).
 //!
-//! Exit codes: 0 completed, 1 fault, 2 bad usage or config (nothing started), 3 stopped by a
+//! Exit codes: 0 completed, 1 fault, 2 bad usage or config (nothing started; also a bad
+//! `HILRIG_IPC_PREFIX` or a run directory that is not this user's alone), 3 stopped by a
 //! signal, 4 internal error.
 //!
 //! This file only parses the command line ([`args`]), hands the subcommand to its file under
@@ -32,8 +33,19 @@ fn main() {
         command,
         Cmd::Plant(_) | Cmd::Dyno(_) | Cmd::Bridge(_) | Cmd::Log(_) | Cmd::Stop(_) | Cmd::Start(_)
     );
+    // A bad prefix or a run directory that is not this user's alone: nothing starts.
+    if (single_ipc_process || matches!(command, Cmd::Run(_)))
+        && let Err(e) = hilrig_runtime::node::check_setup()
+    {
+        eprintln!("hilrig: {e}");
+        std::process::exit(exit::CONFIG);
+    }
     let code = match cmd::run(command) {
         Ok(code) => code,
+        Err(e) if is_setup_error(&e) => {
+            eprintln!("hilrig: {e:#}");
+            exit::CONFIG
+        }
         Err(e) => {
             eprintln!("hilrig: {e:#}");
             exit::INTERNAL
@@ -45,4 +57,11 @@ fn main() {
         eprintln!("hilrig: {e:#}");
     }
     std::process::exit(code);
+}
+
+/// Whether `e` comes from a shared-memory set-up this user cannot have (bad usage or a bad
+/// environment: exit 2, nothing started).
+fn is_setup_error(e: &anyhow::Error) -> bool {
+    e.chain()
+        .any(|cause| cause.is::<hilrig_runtime::rundir::SetupError>())
 }

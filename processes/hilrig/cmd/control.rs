@@ -1,12 +1,16 @@
 //! `hilrig stop` and `hilrig start`: one control request to a running rig's plant, and its
-//! answer.
+//! answer; for an e-stop the plant cannot be asked over its control service, the e-stop signal
+//! to the plant its pid record names.
 //!
-//! Exit codes: 0 the plant took the request, 1 it refused it, 2 no plant runs that rig (or a
-//! bad `--timeout`), 4 the plant did not answer.
+//! Exit codes: 0 the plant took the request (for an e-stop by signal: the plant ended its run
+//! and exited), 1 it refused it, 2 no plant of this user runs that rig (or a bad `--timeout`,
+//! prefix or run directory), 4 the plant did not answer.
 
 use crate::args::{StartArgs, StopArgs};
-use hilrig_plant::ControlCommand;
-use hilrig_runtime::exit;
+use hilrig_plant::{ControlCommand, ControlError};
+use hilrig_runtime::pid_record::Plant;
+use hilrig_runtime::{exit, shutdown};
+use std::time::{Duration, Instant};
 
 /// `hilrig stop [--estop]`.
 pub fn stop(args: StopArgs) -> i32 {
@@ -15,36 +19,113 @@ pub fn stop(args: StopArgs) -> i32 {
     } else {
         ControlCommand::Stop
     };
-    request(&args.rig, command, args.timeout)
+    let Some(timeout) = timeout(args.timeout) else {
+        return exit::CONFIG;
+    };
+    match hilrig_plant::request(&args.rig, command, timeout) {
+        Ok(answer) => answered(&args.rig, &answer),
+        Err(e) if args.estop => estop_by_signal(&args.rig, &e, timeout),
+        Err(e) => unanswered(&e),
+    }
 }
 
 /// `hilrig start`.
 pub fn start(args: StartArgs) -> i32 {
-    request(&args.rig, ControlCommand::Start, args.timeout)
+    let Some(timeout) = timeout(args.timeout) else {
+        return exit::CONFIG;
+    };
+    match hilrig_plant::request(&args.rig, ControlCommand::Start, timeout) {
+        Ok(answer) => answered(&args.rig, &answer),
+        Err(e) => unanswered(&e),
+    }
 }
 
-/// Sends one control request and prints the answer; the exit code.
-fn request(rig: &str, command: ControlCommand, timeout_s: f64) -> i32 {
-    if !(timeout_s.is_finite() && timeout_s > 0.0) {
+/// `--timeout`, if it is a positive number of seconds.
+fn timeout(timeout_s: f64) -> Option<Duration> {
+    if timeout_s.is_finite() && timeout_s > 0.0 && timeout_s < 1e9 {
+        Some(Duration::from_secs_f64(timeout_s))
+    } else {
         eprintln!("hilrig: --timeout must be a positive number of seconds");
-        return exit::CONFIG;
+        None
     }
-    match hilrig_plant::request(rig, command, std::time::Duration::from_secs_f64(timeout_s)) {
-        Ok(answer) if answer.accepted => {
-            println!("hilrig: rig '{rig}': {}", answer.message);
-            exit::OK
+}
+
+/// Prints the plant's answer; the exit code.
+fn answered(rig: &str, answer: &hilrig_plant::ControlAnswer) -> i32 {
+    if answer.accepted {
+        println!("hilrig: rig '{rig}': {}", answer.message);
+        exit::OK
+    } else {
+        eprintln!("hilrig: rig '{rig}': refused: {}", answer.message);
+        exit::FAULT
+    }
+}
+
+/// Prints why no answer came; the exit code.
+fn unanswered(e: &ControlError) -> i32 {
+    eprintln!("hilrig: {e}");
+    match e {
+        ControlError::NoPlant(_) | ControlError::Setup(_) => exit::CONFIG,
+        ControlError::NoAnswer { .. } | ControlError::Ipc(_) => exit::INTERNAL,
+    }
+}
+
+/// The control service could not take the e-stop (`why`): sends the e-stop signal to the plant
+/// its pid record names and waits up to `timeout` for it to end its run and exit.
+fn estop_by_signal(rig: &str, why: &ControlError, timeout: Duration) -> i32 {
+    let plant = match hilrig_runtime::pid_record::read(rig) {
+        Ok(Some(plant)) => plant,
+        Ok(None) => return unanswered(why),
+        Err(e) => {
+            eprintln!("hilrig: {why}; and no pid record to fall back on: {e}");
+            return exit::CONFIG;
         }
-        Ok(answer) => {
-            eprintln!("hilrig: rig '{rig}': refused: {}", answer.message);
-            exit::FAULT
-        }
-        Err(e @ hilrig_plant::ControlError::NoPlant(_)) => {
-            eprintln!("hilrig: {e}");
+    };
+    eprintln!(
+        "hilrig: rig '{rig}': {why}: sending the e-stop as {} to its plant (pid {}, from its pid \
+         record)",
+        shutdown::ESTOP_SIGNAL_NAME,
+        plant.pid
+    );
+    let sent = Instant::now();
+    match plant.signal(shutdown::ESTOP_SIGNAL) {
+        Ok(true) => waited_for_exit(rig, plant, sent, timeout),
+        Ok(false) => {
+            eprintln!(
+                "hilrig: rig '{rig}': its plant (pid {}) exited before the signal",
+                plant.pid
+            );
             exit::CONFIG
         }
         Err(e) => {
-            eprintln!("hilrig: {e}");
+            eprintln!(
+                "hilrig: rig '{rig}': cannot signal its plant (pid {}): {e}",
+                plant.pid
+            );
             exit::INTERNAL
         }
     }
+}
+
+/// After the e-stop signal: the plant's answer is its exit (torque-off, its terminal state to
+/// every unit, its report), within `timeout`.
+fn waited_for_exit(rig: &str, plant: Plant, sent: Instant, timeout: Duration) -> i32 {
+    while plant.runs() {
+        if sent.elapsed() > timeout {
+            eprintln!(
+                "hilrig: rig '{rig}': its plant (pid {}) took the signal but had not exited \
+                 {:.1} s later",
+                plant.pid,
+                timeout.as_secs_f64()
+            );
+            return exit::INTERNAL;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    println!(
+        "hilrig: rig '{rig}': e-stop sent by signal; the plant (pid {}) exited {:.3} s later",
+        plant.pid,
+        sent.elapsed().as_secs_f64()
+    );
+    exit::OK
 }

@@ -105,10 +105,12 @@ impl Sandbox {
             .expect("start hilrig")
     }
 
-    /// Every iceoryx2 file of this sandbox's prefix still on disk.
+    /// Every iceoryx2 file of this sandbox's prefix still on disk (in `/dev/shm` and in the
+    /// user's run directory: iceoryx2's records, the prefix's domain token, pid records).
     pub fn ipc_leftovers(&self) -> Vec<PathBuf> {
         let mut found = Vec::new();
-        for root in [Path::new("/dev/shm"), Path::new("/tmp/iceoryx2")] {
+        let run_dir = run_dir();
+        for root in [Path::new("/dev/shm"), Path::new("/tmp/iceoryx2"), &run_dir] {
             collect_with_prefix(root, &self.prefix, &mut found);
         }
         found
@@ -138,6 +140,15 @@ impl Drop for Sandbox {
         if !std::thread::panicking() {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
+    }
+}
+
+/// The hilrig run directory of this user (as `hilrig-runtime`'s `rundir::path` finds it).
+pub fn run_dir() -> PathBuf {
+    match std::env::var_os("XDG_RUNTIME_DIR") {
+        Some(dir) if Path::new(&dir).is_absolute() => Path::new(&dir).join("hilrig"),
+        // SAFETY: geteuid has no preconditions.
+        _ => PathBuf::from(format!("/tmp/hilrig-{}", unsafe { libc::geteuid() })),
     }
 }
 

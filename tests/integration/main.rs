@@ -20,6 +20,7 @@ mod faults;
 mod handshake;
 mod identify;
 mod live_view;
+mod local_security;
 mod loggers;
 mod readme;
 mod remote;

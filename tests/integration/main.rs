@@ -22,6 +22,7 @@ mod handshake;
 mod identify;
 mod inject_guard;
 mod live_view;
+mod local_security;
 mod loggers;
 mod outcomes;
 mod plant_overrun;

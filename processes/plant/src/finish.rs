@@ -37,6 +37,19 @@ impl Ending {
     }
 }
 
+/// A wait before the first tick that ended without its units (or logger): `stopped` (exit 3)
+/// when a signal ended it, `fault` (exit 1) when a unit was refused or never came.
+impl From<String> for Ending {
+    fn from(reason: String) -> Ending {
+        let state = if hilrig_runtime::shutdown::requested().is_some() {
+            RigState::Stopped
+        } else {
+            RigState::Fault
+        };
+        Ending::refused(state, reason)
+    }
+}
+
 /// What every run's report says of its end: outcome, end reason, first fault, reactions,
 /// transitions and wall time.
 pub(crate) fn complete_report(

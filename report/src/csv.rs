@@ -201,7 +201,13 @@ pub fn export(rec: &Recording, dir: &Path) -> Result<Vec<Exported>, ExportError>
         "complete": !rec.truncated(),
         "end": match &rec.end {
             crate::recording::FileEnd::Complete => "complete".to_string(),
-            crate::recording::FileEnd::Truncated { reason } => format!("truncated: {reason}"),
+            crate::recording::FileEnd::Truncated { at_byte, reason } => {
+                format!("truncated at byte {at_byte}: {reason}")
+            }
+            crate::recording::FileEnd::Corrupt(d) => format!(
+                "corrupt from byte {}: {}; salvaged, {} damaged region(s) of {} bytes skipped",
+                d.at_byte, d.reason, rec.skipped.regions, rec.skipped.bytes
+            ),
         },
         "metadata": rec.metadata,
         "topics": written.iter().map(|e| serde_json::json!({

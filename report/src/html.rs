@@ -544,19 +544,31 @@ pub fn render(rec: &Recording, m: &Metrics) -> String {
         }
         None => {}
     }
-    if let FileEnd::Truncated { reason } = &rec.end {
-        let mut chars = reason.chars();
-        let reason: String = chars
-            .next()
-            .map(|c| c.to_uppercase().chain(chars).collect())
-            .unwrap_or_default();
-        let _ = write!(
-            h,
-            "<div class=\"banner warn\"><b>Truncated recording.</b> {}. Everything below uses \
-             the {} messages read before that point.</div>",
-            escape(&reason),
-            rec.message_count()
-        );
+    match &rec.end {
+        FileEnd::Complete => {}
+        FileEnd::Truncated { at_byte, reason } => {
+            let _ = write!(
+                h,
+                "<div class=\"banner warn\"><b>Truncated recording.</b> It ends at byte \
+                 {at_byte}: {}. Everything below uses the {} messages read before that \
+                 point.</div>",
+                escape(reason),
+                rec.message_count()
+            );
+        }
+        FileEnd::Corrupt(d) => {
+            let _ = write!(
+                h,
+                "<div class=\"banner bad\"><b>Salvaged from a corrupt recording.</b> Damaged \
+                 from byte {}: {}. {} damaged region(s) of {} bytes were skipped; everything \
+                 below uses the {} messages read around them.</div>",
+                d.at_byte,
+                escape(&d.reason),
+                rec.skipped.regions,
+                rec.skipped.bytes,
+                rec.message_count()
+            );
+        }
     }
     let lost: u64 = rec.dropped.iter().flat_map(|d| d.values()).sum();
     if lost > 0 {

@@ -2,8 +2,9 @@
 //! (one self-contained HTML page with the run's metrics and SVG plots).
 //!
 //! Both start from [`recording::Recording`], which reads the logger's MCAP file linearly — a
-//! truncated file (logger killed) still yields every complete chunk — into typed per-topic
-//! tables; replay and identification tools are meant to start there too. [`metrics`] computes
+//! truncated file (logger killed) still yields every complete chunk, a corrupt one is refused
+//! unless salvaged ([`recording::FileEnd`]) — into typed per-topic tables; replay and
+//! identification start there too. [`metrics`] computes
 //! the figures `summary.json` also gives (speed error, shaft energy, missed periods, faults)
 //! from the recording alone, and [`energy`] the DC circuit's balance of a rig with `[energy]`
 //! equipment; [`svg`] draws decimated line plots; [`html`] lays out the page;
@@ -26,7 +27,7 @@ pub mod testing;
 #[cfg(test)]
 mod tests;
 
-use recording::{FileEnd, Recording};
+use recording::{ReadMode, Recording};
 use std::path::{Path, PathBuf};
 
 /// Why a command failed, and so its exit code.
@@ -47,19 +48,25 @@ impl std::fmt::Display for Failure {
     }
 }
 
-fn open(input: &Path) -> Result<Recording, Failure> {
-    let rec = Recording::open(input).map_err(|e| Failure::Usage(e.to_string()))?;
-    if let FileEnd::Truncated { reason } = &rec.end {
-        eprintln!(
-            "hilrig: warning: '{}' is truncated ({reason}); using the {} messages before that",
-            input.display(),
-            rec.message_count()
-        );
+/// Reads the recording (a corrupt one only in `mode` salvage) and warns how it ended.
+fn open(input: &Path, mode: ReadMode) -> Result<Recording, Failure> {
+    let rec = Recording::open_with(input, mode).map_err(|e| Failure::Usage(e.to_string()))?;
+    if let Some(summary) = rec.end_summary() {
+        eprintln!("hilrig: warning: {summary}");
     }
     for note in &rec.notes {
         eprintln!("hilrig: note: '{}': {note}", input.display());
     }
     Ok(rec)
+}
+
+/// What the summary line adds for a recording that did not end properly.
+fn end_word(rec: &Recording) -> &'static str {
+    match rec.end {
+        recording::FileEnd::Complete => "",
+        recording::FileEnd::Truncated { .. } => " (truncated recording)",
+        recording::FileEnd::Corrupt(_) => " (salvaged from a corrupt recording)",
+    }
 }
 
 fn make_dir(dir: &Path, flag: &str) -> Result<(), Failure> {
@@ -71,10 +78,15 @@ fn make_dir(dir: &Path, flag: &str) -> Result<(), Failure> {
     })
 }
 
-/// `hilrig export FILE --csv DIR`: writes one CSV per topic into `dir`; prints each file.
-pub fn export_command(input: &Path, dir: &Path) -> Result<Vec<csv::Exported>, Failure> {
+/// `hilrig export FILE --csv DIR`: writes one CSV per topic into `dir`; prints each file. A
+/// corrupt recording is refused unless `mode` is [`ReadMode::Salvage`].
+pub fn export_command(
+    input: &Path,
+    dir: &Path,
+    mode: ReadMode,
+) -> Result<Vec<csv::Exported>, Failure> {
     let started = std::time::Instant::now();
-    let rec = open(input)?;
+    let rec = open(input, mode)?;
     make_dir(dir, "--csv")?;
     let files = csv::export(&rec, dir).map_err(|e| Failure::Internal(e.to_string()))?;
     for f in &files {
@@ -94,11 +106,7 @@ pub fn export_command(input: &Path, dir: &Path) -> Result<Vec<csv::Exported>, Fa
         input.display(),
         dir.display(),
         started.elapsed().as_secs_f64(),
-        if rec.truncated() {
-            " (truncated recording)"
-        } else {
-            ""
-        }
+        end_word(&rec)
     );
     Ok(files)
 }
@@ -115,9 +123,10 @@ pub struct ReportOutput {
 }
 
 /// `hilrig report FILE --out DIR`: writes `DIR/report.html`; prints its path and the metrics.
-pub fn report_command(input: &Path, dir: &Path) -> Result<ReportOutput, Failure> {
+/// A corrupt recording is refused unless `mode` is [`ReadMode::Salvage`].
+pub fn report_command(input: &Path, dir: &Path, mode: ReadMode) -> Result<ReportOutput, Failure> {
     let started = std::time::Instant::now();
-    let rec = open(input)?;
+    let rec = open(input, mode)?;
     make_dir(dir, "--out")?;
     let m = metrics::compute(&rec);
     let page = html::render(&rec, &m);
@@ -166,11 +175,7 @@ pub fn report_command(input: &Path, dir: &Path) -> Result<ReportOutput, Failure>
         plots.len(),
         input.display(),
         started.elapsed().as_secs_f64(),
-        if rec.truncated() {
-            " (truncated recording)"
-        } else {
-            ""
-        }
+        end_word(&rec)
     );
     Ok(ReportOutput {
         path,

@@ -440,10 +440,11 @@ fn truncated_file_keeps_every_complete_chunk() {
         let cut = &full[..(full.len() as f64 * fraction) as usize];
         let rec = open(cut);
         assert!(rec.truncated(), "cut at {fraction}");
-        let FileEnd::Truncated { reason } = &rec.end else {
+        let FileEnd::Truncated { reason, at_byte } = &rec.end else {
             unreachable!()
         };
-        assert!(reason.contains("ends in the middle"), "{reason}");
+        assert!(reason.contains("the file ends inside"), "{reason}");
+        assert!(*at_byte < cut.len() as u64, "{at_byte}");
         let state = rec.table(topic::PLANT_STATE).unwrap();
         assert!(!state.is_empty() && state.len() < n, "{} rows", state.len());
         // What is read is exactly the start of the recording.

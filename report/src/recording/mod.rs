@@ -4,8 +4,10 @@
 //! It exists so every tool that works on a recording — `hilrig export`, `hilrig report`, and
 //! later replay and identification — reads it one way. The file is read linearly, record by
 //! record, never only through the summary index: a logger that was killed leaves no summary
-//! and no footer, and every complete chunk before the cut must still count. Reading stops at
-//! the first damaged record; [`Recording::end`] says why, and what came before is kept.
+//! and no footer, and every complete chunk before the cut must still count. How the file ends
+//! — complete, truncated, corrupt — is found by `integrity` ([`FileEnd`]): a torn tail keeps
+//! everything before it, damage before the end is refused unless read with
+//! [`ReadMode::Salvage`].
 //!
 //! Each message is a JSON object ([`hilrig_ipc_schema::recording`]: the topics, the fields of
 //! each, their encoding and the metadata keys); its fields become the columns of its topic's
@@ -48,16 +50,14 @@ pub enum OpenError {
         /// Why not.
         reason: String,
     },
-}
-
-/// How the file ended.
-#[derive(Clone, Debug, PartialEq)]
-pub enum FileEnd {
-    /// Footer and end magic present: the logger finished the file.
-    Complete,
-    /// Reading stopped early; every message before this point is in the tables.
-    Truncated {
-        /// Why reading stopped, for people.
+    /// The file is damaged before its end (a strict read; a salvage read skips the damage).
+    #[error("'{path}' is corrupt at byte {at_byte}: {reason} (--salvage reads what is intact)")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// Byte offset of the damaged record.
+        at_byte: u64,
+        /// What is wrong.
         reason: String,
     },
 }
@@ -153,6 +153,8 @@ pub struct Table {
     pub columns: Vec<Column>,
     /// Messages that were not a JSON object (counted, not in the rows).
     pub undecodable: u64,
+    /// Rows read before the first damage of a salvaged file (`None`: all of them).
+    intact: Option<usize>,
     index: HashMap<String, usize>,
     /// Column of each field position in the last message.
     layout: Vec<usize>,
@@ -166,6 +168,7 @@ impl Table {
             log_time_ns: Vec::new(),
             columns: Vec::new(),
             undecodable: 0,
+            intact: None,
             index: HashMap::new(),
             layout: Vec::new(),
         }
@@ -179,6 +182,23 @@ impl Table {
     /// True without rows.
     pub fn is_empty(&self) -> bool {
         self.log_time_ns.is_empty()
+    }
+
+    /// Rows read before the first damage of a salvaged file: the topic's messages with nothing
+    /// missing between them (all rows when nothing was skipped).
+    pub fn intact_len(&self) -> usize {
+        self.intact.unwrap_or(self.log_time_ns.len())
+    }
+
+    /// Keeps the first `rows` rows.
+    fn truncate(&mut self, rows: usize) {
+        self.log_time_ns.truncate(rows);
+        for c in &mut self.columns {
+            match &mut c.values {
+                Values::Number(v) => v.truncate(rows),
+                Values::Text(v) => v.truncate(rows),
+            }
+        }
     }
 
     /// The column named `name`.
@@ -321,179 +341,194 @@ pub struct Recording {
     pub tables: Vec<Table>,
     /// How the file ended.
     pub end: FileEnd,
+    /// What a salvage read skipped (empty otherwise).
+    pub skipped: Skipped,
     /// Things that were skipped, for people (channels that are not JSON, …).
     pub notes: Vec<String>,
 }
 
-impl Recording {
-    /// Reads `path` whole. Fails only when the file cannot be read, is not MCAP, or is not a
-    /// hilrig recording; a truncated or damaged tail is reported in [`Recording::end`].
-    pub fn open(path: &Path) -> Result<Recording, OpenError> {
-        let bytes = std::fs::read(path).map_err(|source| OpenError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Recording::from_bytes(path, &bytes)
+/// Builds the tables from the records in file order.
+#[derive(Default)]
+struct Builder {
+    schemas: HashMap<u16, (String, String, Vec<u8>)>,
+    /// Channel id → table index (`None`: a skipped channel).
+    channels: HashMap<u16, Option<usize>>,
+    tables: Vec<Table>,
+    metadata: BTreeMap<String, BTreeMap<String, String>>,
+    notes: Vec<String>,
+    unknown_channel_messages: u64,
+    damaged: bool,
+}
+
+impl Visit for Builder {
+    fn record(&mut self, record: mcap::records::Record<'_>) {
+        use mcap::records::Record;
+        match record {
+            Record::Schema { header, data } => {
+                self.schemas.entry(header.id).or_insert((
+                    header.name,
+                    header.encoding,
+                    data.into_owned(),
+                ));
+            }
+            Record::Channel(c) => self.channel(c),
+            Record::Message { header, data } => self.message(&header, &data),
+            Record::Metadata(m) => {
+                self.metadata.insert(m.name, m.metadata);
+            }
+            _ => {}
+        }
     }
 
-    /// Reads a recording from its bytes; `path` names it in messages.
-    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, OpenError> {
-        let not_mcap = |reason: String| OpenError::NotMcap {
-            path: path.to_path_buf(),
-            reason,
-        };
-        if bytes.len() < mcap::MAGIC.len() || &bytes[..mcap::MAGIC.len()] != mcap::MAGIC {
-            return Err(not_mcap(if bytes.is_empty() {
-                "the file is empty".to_string()
-            } else {
-                "it does not start with the MCAP magic bytes".to_string()
-            }));
+    fn damaged(&mut self) {
+        self.damaged = true;
+        for t in &mut self.tables {
+            t.intact.get_or_insert(t.log_time_ns.len());
         }
-        let reader = mcap::read::ChunkFlattener::new(bytes)
-            .map_err(|e| not_mcap(format!("cannot start reading: {e}")))?;
+    }
+}
 
-        let mut schemas: HashMap<u16, (String, String, Vec<u8>)> = HashMap::new();
-        // channel id → table index (None: skipped channel)
-        let mut channels: HashMap<u16, Option<usize>> = HashMap::new();
-        let mut tables: Vec<Table> = Vec::new();
-        let mut metadata = BTreeMap::new();
-        let mut notes = Vec::new();
-        let mut end = FileEnd::Complete;
-        let mut messages = 0u64;
-        let mut unknown_channel_messages = 0u64;
-        for (index, record) in reader.enumerate() {
-            let record = match record {
-                Ok(r) => r,
-                Err(e) => {
-                    if index == 0 {
-                        return Err(not_mcap(format!("its first record is unreadable: {e}")));
-                    }
-                    end = FileEnd::Truncated {
-                        reason: match e {
-                            mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc => {
-                                format!(
-                                    "the file ends in the middle of a {} after {messages} \
-                                     messages (no summary or footer: the logger did not \
-                                     finish it)",
-                                    if matches!(e, mcap::McapError::UnexpectedEoc) {
-                                        "chunk"
-                                    } else {
-                                        "record"
-                                    }
-                                )
-                            }
-                            other => format!("reading stopped after {messages} messages: {other}"),
-                        },
-                    };
-                    break;
-                }
-            };
-            match record {
-                mcap::records::Record::Schema { header, data } => {
-                    schemas.entry(header.id).or_insert((
-                        header.name,
-                        header.encoding,
-                        data.into_owned(),
-                    ));
-                }
-                mcap::records::Record::Channel(c) => {
-                    if channels.contains_key(&c.id) {
-                        continue; // the summary repeats the channels
-                    }
-                    let schema = schemas.get(&c.schema_id);
-                    if c.message_encoding != json::MESSAGE_ENCODING {
-                        notes.push(format!(
-                            "topic '{}' skipped: message encoding '{}', not json",
-                            c.topic, c.message_encoding
-                        ));
-                        channels.insert(c.id, None);
-                        continue;
-                    }
-                    let mut table = Table::new(
-                        &c.topic,
-                        schema.map(|(name, _, _)| name.as_str()).unwrap_or(""),
-                    );
-                    if let Some((_, encoding, data)) = schema
-                        && encoding == json::SCHEMA_ENCODING
-                    {
-                        for (name, description, text) in schema_fields(data) {
-                            table.add_column(&name, &description, text);
-                        }
-                    }
-                    // A topic split over several channels (same name) fills one table.
-                    let index = match tables.iter().position(|t| t.topic == c.topic) {
-                        Some(i) => i,
-                        None => {
-                            tables.push(table);
-                            tables.len() - 1
-                        }
-                    };
-                    channels.insert(c.id, Some(index));
-                }
-                mcap::records::Record::Message { header, data } => {
-                    messages += 1;
-                    let Some(entry) = channels.get(&header.channel_id) else {
-                        unknown_channel_messages += 1;
-                        continue;
-                    };
-                    let Some(index) = *entry else { continue };
-                    let table = &mut tables[index];
-                    let mut fields: Vec<(Cow<'_, str>, Field)> = Vec::with_capacity(24);
-                    let mut de = serde_json::Deserializer::from_slice(&data);
-                    let ok = (ObjectSeed { out: &mut fields })
-                        .deserialize(&mut de)
-                        .and_then(|_| de.end())
-                        .is_ok();
-                    if ok {
-                        table.push_row(header.log_time, &fields);
-                    } else {
-                        table.undecodable += 1;
-                    }
-                }
-                mcap::records::Record::Metadata(m) => {
-                    metadata.insert(m.name, m.metadata);
-                }
-                _ => {}
+impl Builder {
+    fn channel(&mut self, c: mcap::records::Channel) {
+        if self.channels.contains_key(&c.id) {
+            return; // defined again (a later chunk repeats it)
+        }
+        if c.message_encoding != json::MESSAGE_ENCODING {
+            self.notes.push(format!(
+                "topic '{}' skipped: message encoding '{}', not json",
+                c.topic, c.message_encoding
+            ));
+            self.channels.insert(c.id, None);
+            return;
+        }
+        let schema = self.schemas.get(&c.schema_id);
+        let mut table = Table::new(
+            &c.topic,
+            schema.map(|(name, _, _)| name.as_str()).unwrap_or(""),
+        );
+        if self.damaged {
+            table.intact = Some(0);
+        }
+        if let Some((_, encoding, data)) = schema
+            && encoding == json::SCHEMA_ENCODING
+        {
+            for (name, description, text) in schema_fields(data) {
+                table.add_column(&name, &description, text);
             }
         }
-        if unknown_channel_messages > 0 {
-            notes.push(format!(
-                "{unknown_channel_messages} messages on channels never defined were skipped"
+        // A topic split over several channels (same name) fills one table.
+        let index = match self.tables.iter().position(|t| t.topic == c.topic) {
+            Some(i) => i,
+            None => {
+                self.tables.push(table);
+                self.tables.len() - 1
+            }
+        };
+        self.channels.insert(c.id, Some(index));
+    }
+
+    fn message(&mut self, header: &mcap::records::MessageHeader, data: &[u8]) {
+        let Some(entry) = self.channels.get(&header.channel_id) else {
+            self.unknown_channel_messages += 1;
+            return;
+        };
+        let Some(index) = *entry else { return };
+        let table = &mut self.tables[index];
+        let mut fields: Vec<(Cow<'_, str>, Field)> = Vec::with_capacity(24);
+        let mut de = serde_json::Deserializer::from_slice(data);
+        let ok = (ObjectSeed { out: &mut fields })
+            .deserialize(&mut de)
+            .and_then(|_| de.end())
+            .is_ok();
+        if ok {
+            table.push_row(header.log_time, &fields);
+        } else {
+            table.undecodable += 1;
+        }
+    }
+
+    /// What was skipped, for people.
+    fn finish_notes(&mut self) {
+        if self.unknown_channel_messages > 0 {
+            self.notes.push(format!(
+                "{} messages on channels never defined were skipped",
+                self.unknown_channel_messages
             ));
         }
-        for t in &tables {
+        for t in &self.tables {
             if t.undecodable > 0 {
-                notes.push(format!(
+                self.notes.push(format!(
                     "topic '{}': {} messages were not JSON objects and were skipped",
                     t.topic, t.undecodable
                 ));
             }
         }
+    }
+}
 
-        let hilrig_meta = metadata.get(meta::RUN);
-        let has_state = tables.iter().any(|t| t.topic == topic::PLANT_STATE);
+impl Recording {
+    /// Reads `path` whole, strictly ([`Recording::open_with`]).
+    pub fn open(path: &Path) -> Result<Recording, OpenError> {
+        Recording::open_with(path, ReadMode::Strict)
+    }
+
+    /// Reads `path` whole. Fails when the file cannot be read, is not MCAP, is not a hilrig
+    /// recording, or (strict `mode`) is corrupt; a torn tail is read up to the cut and said in
+    /// [`Recording::end`].
+    pub fn open_with(path: &Path, mode: ReadMode) -> Result<Recording, OpenError> {
+        let bytes = std::fs::read(path).map_err(|source| OpenError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Recording::from_bytes_with(path, &bytes, mode)
+    }
+
+    /// Reads a recording from its bytes, strictly; `path` names it in messages.
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Recording, OpenError> {
+        Recording::from_bytes_with(path, bytes, ReadMode::Strict)
+    }
+
+    /// Reads a recording from its bytes in `mode`; `path` names it in messages.
+    pub fn from_bytes_with(
+        path: &Path,
+        bytes: &[u8],
+        mode: ReadMode,
+    ) -> Result<Recording, OpenError> {
+        if bytes.len() < mcap::MAGIC.len() || &bytes[..mcap::MAGIC.len()] != mcap::MAGIC {
+            return Err(OpenError::NotMcap {
+                path: path.to_path_buf(),
+                reason: if bytes.is_empty() {
+                    "the file is empty".to_string()
+                } else {
+                    "it does not start with the MCAP magic bytes".to_string()
+                },
+            });
+        }
+        let mut b = Builder::default();
+        let walked = integrity::walk(bytes, mode, &mut b);
+        if let (ReadMode::Strict, FileEnd::Corrupt(d)) = (mode, &walked.end) {
+            return Err(OpenError::Corrupt {
+                path: path.to_path_buf(),
+                at_byte: d.at_byte,
+                reason: d.reason.clone(),
+            });
+        }
+        if let Some(FileEnd::Truncated { at_byte, reason }) = &walked.tail {
+            b.notes.push(format!(
+                "after the damage, the file is truncated at byte {at_byte}: {reason}"
+            ));
+        }
+        b.finish_notes();
+        let hilrig_meta = b.metadata.get(meta::RUN);
+        let has_state = b.tables.iter().any(|t| t.topic == topic::PLANT_STATE);
         if hilrig_meta.is_none() && !has_state {
             return Err(OpenError::NotHilrig {
                 path: path.to_path_buf(),
-                reason: format!(
-                    "it has no '{}' metadata record and no {} topic in JSON (topics: {})",
-                    meta::RUN,
-                    topic::PLANT_STATE,
-                    if tables.is_empty() && channels.is_empty() {
-                        "none".to_string()
-                    } else {
-                        let mut names: Vec<&str> =
-                            tables.iter().map(|t| t.topic.as_str()).collect();
-                        if names.is_empty() {
-                            names.push("none in JSON");
-                        }
-                        names.join(", ")
-                    }
-                ),
+                reason: not_hilrig_reason(&b, &walked.end),
             });
         }
-        let info = run_info(hilrig_meta, &tables);
-        let dropped = metadata.get(meta::DROPPED).map(|m| {
+        let info = run_info(hilrig_meta, &b.tables);
+        let dropped = b.metadata.get(meta::DROPPED).map(|m| {
             m.iter()
                 .map(|(k, v)| (k.clone(), v.trim().parse::<u64>().unwrap_or(0)))
                 .collect()
@@ -502,12 +537,69 @@ impl Recording {
             path: path.to_path_buf(),
             file_bytes: bytes.len() as u64,
             info,
-            metadata,
+            metadata: b.metadata,
             dropped,
-            tables,
-            end,
-            notes,
+            tables: b.tables,
+            end: walked.end,
+            skipped: walked.skipped,
+            notes: b.notes,
         })
+    }
+
+    /// The recording cut to what was read before its first damage (itself when nothing was
+    /// skipped): every table holds its topic's messages without a gap, as a truncated file
+    /// does. Its end stays `Corrupt`.
+    pub fn into_intact_prefix(mut self) -> Recording {
+        for t in &mut self.tables {
+            if let Some(rows) = t.intact.take() {
+                t.truncate(rows);
+            }
+        }
+        self
+    }
+
+    /// The last plant tick in `/plant/state`, if any.
+    pub fn last_tick(&self) -> Option<u64> {
+        let ticks = self
+            .table(topic::PLANT_STATE)?
+            .numbers(fields::PLANT_STATE.tick.name)?;
+        ticks.last().filter(|t| t.is_finite()).map(|&t| t as u64)
+    }
+
+    /// How the file ended and what was read, for people (`None` for a complete file): the
+    /// line every tool prints for a truncated or salvaged recording.
+    pub fn end_summary(&self) -> Option<String> {
+        let file = self.path.display();
+        let messages = self.message_count();
+        let up_to = self
+            .last_tick()
+            .map_or(String::new(), |t| format!(", up to tick {t}"));
+        match &self.end {
+            FileEnd::Complete => None,
+            FileEnd::Truncated { at_byte, reason } => Some(format!(
+                "'{file}' is truncated at byte {at_byte} ({reason}); read the {messages} \
+                 messages before it{up_to}"
+            )),
+            FileEnd::Corrupt(d) => Some(format!(
+                "'{file}' is corrupt from byte {} ({}); salvaged {messages} messages{up_to}{}, \
+                 skipped {} damaged region(s) of {} bytes in all",
+                d.at_byte,
+                d.reason,
+                self.state_gaps()
+                    .map_or(String::new(), |missing| format!(" ({missing} ticks missing)")),
+                self.skipped.regions,
+                self.skipped.bytes
+            )),
+        }
+    }
+
+    /// Ticks missing between the first and the last `/plant/state` tick.
+    fn state_gaps(&self) -> Option<u64> {
+        let state = self.table(topic::PLANT_STATE)?;
+        let ticks = state.numbers(fields::PLANT_STATE.tick.name)?;
+        let (first, last) = (*ticks.first()?, *ticks.last()?);
+        let span = (last - first + 1.0).max(0.0) as u64;
+        Some(span.saturating_sub(ticks.len() as u64))
     }
 
     /// The table of `topic`.
@@ -515,7 +607,7 @@ impl Recording {
         self.tables.iter().find(|t| t.topic == topic)
     }
 
-    /// True when the file did not end properly.
+    /// True when the file did not end properly (truncated, or salvaged from damage).
     pub fn truncated(&self) -> bool {
         self.end != FileEnd::Complete
     }
@@ -541,6 +633,27 @@ impl Recording {
     pub fn message_count(&self) -> usize {
         self.tables.iter().map(Table::len).sum()
     }
+}
+
+/// Why a file with neither the run's metadata nor a plant state is not a recording.
+fn not_hilrig_reason(b: &Builder, end: &FileEnd) -> String {
+    let topics = if b.tables.is_empty() && b.channels.is_empty() {
+        "none".to_string()
+    } else if b.tables.is_empty() {
+        "none in JSON".to_string()
+    } else {
+        let names: Vec<&str> = b.tables.iter().map(|t| t.topic.as_str()).collect();
+        names.join(", ")
+    };
+    let cut = match end {
+        FileEnd::Truncated { at_byte, .. } => format!("; the file is truncated at byte {at_byte}"),
+        _ => String::new(),
+    };
+    format!(
+        "it has no '{}' metadata record and no {} topic in JSON (topics: {topics}){cut}",
+        meta::RUN,
+        topic::PLANT_STATE,
+    )
 }
 
 fn run_info(record: Option<&BTreeMap<String, String>>, tables: &[Table]) -> RunInfo {
@@ -650,7 +763,10 @@ pub fn column_unit(column: &str) -> Option<(Cow<'_, str>, &'static str)> {
 }
 
 mod decode;
+mod integrity;
 #[cfg(test)]
 mod tests;
 
 use decode::{Field, ObjectSeed, schema_fields};
+pub use integrity::{Damage, FileEnd, ReadMode, Skipped};
+use integrity::Visit;

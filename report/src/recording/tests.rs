@@ -1,6 +1,7 @@
 //! Reading recordings back: tables, units, truncated and damaged files.
 
 use super::*;
+use hilrig_ipc_schema::recording::{fields, meta, topic};
 
 #[test]
 fn units_come_from_the_suffix() {
@@ -115,4 +116,165 @@ fn foreign_and_broken_files_are_refused_with_the_reason() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("x.mcap"), "{e}");
+}
+
+/// A recording of `n` plant states in chunks of `chunk_bytes`, and the offsets of its chunks.
+fn chunked(n: usize, chunk_bytes: u64) -> (Vec<u8>, Vec<usize>) {
+    use crate::testing::{TestRecording, ns};
+    use hilrig_ipc_schema::PlantState;
+    let mut w = TestRecording::new(chunk_bytes);
+    let f = fields::PLANT_STATE;
+    w.metadata(meta::RUN, &[(meta::RIG, "chunks"), (meta::RATE_HZ, "1000")]);
+    w.channel(topic::PLANT_STATE, &[f.tick, f.speed_mps]);
+    for k in 0..n {
+        let state = PlantState {
+            tick: k as u64,
+            speed_mps: (k as f64).sqrt(),
+            ..Default::default()
+        };
+        let at = ns((k + 1) as f64 * 1e-3);
+        w.sample(topic::PLANT_STATE, at, &state, &[f.tick, f.speed_mps]);
+    }
+    let bytes = w.finish();
+    let chunks = mcap::read::LinearReader::new(&bytes)
+        .unwrap()
+        .scan(mcap::MAGIC.len(), |pos, r| {
+            let at = *pos;
+            let r = r.unwrap();
+            *pos += 9 + record_length(&bytes, at);
+            Some((at, r))
+        })
+        .filter(|(_, r)| matches!(r, mcap::records::Record::Chunk { .. }))
+        .map(|(at, _)| at)
+        .collect();
+    (bytes, chunks)
+}
+
+fn record_length(bytes: &[u8], at: usize) -> usize {
+    u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize
+}
+
+fn strict(bytes: &[u8]) -> Result<Recording, OpenError> {
+    Recording::from_bytes(Path::new("d.mcap"), bytes)
+}
+
+fn salvage(bytes: &[u8]) -> Recording {
+    Recording::from_bytes_with(Path::new("d.mcap"), bytes, ReadMode::Salvage).unwrap()
+}
+
+fn corrupt_at(bytes: &[u8]) -> (u64, String) {
+    match strict(bytes) {
+        Err(OpenError::Corrupt {
+            at_byte, reason, ..
+        }) => (at_byte, reason),
+        other => panic!("not refused as corrupt: {:?}", other.map(|r| r.end)),
+    }
+}
+
+#[test]
+fn a_whole_file_is_complete_and_every_cut_of_it_truncated() {
+    let (bytes, chunks) = chunked(3000, 4096);
+    assert!(chunks.len() > 5, "{} chunks", chunks.len());
+    assert_eq!(strict(&bytes).unwrap().end, FileEnd::Complete);
+    let mut truncated = 0;
+    for len in (0..bytes.len()).step_by(97).chain([bytes.len() - 1]) {
+        match strict(&bytes[..len]) {
+            Ok(rec) => {
+                let FileEnd::Truncated { at_byte, .. } = rec.end else {
+                    panic!("cut at {len}: {:?}", rec.end)
+                };
+                assert!(at_byte <= len as u64);
+                if let Some(ticks) = rec.table(topic::PLANT_STATE).and_then(|t| t.numbers("tick")) {
+                    assert!(ticks.iter().enumerate().all(|(i, &t)| t == i as f64));
+                }
+                truncated += 1;
+            }
+            Err(e @ OpenError::Corrupt { .. }) => panic!("cut at {len}: {e}"),
+            Err(_) => assert!(len < chunks[0] + 64, "cut at {len} refused"),
+        }
+    }
+    assert!(truncated > 100, "{truncated}");
+}
+
+#[test]
+fn a_damaged_chunk_is_refused_at_its_offset_and_skipped_by_salvage() {
+    let (mut bytes, chunks) = chunked(3000, 4096);
+    let whole = strict(&bytes).unwrap();
+    let at = chunks[chunks.len() / 2];
+    // A byte of the compressed data (past the chunk's header) flipped.
+    bytes[at + 9 + 60] ^= 0x5a;
+    let (offset, reason) = corrupt_at(&bytes);
+    assert_eq!(offset, at as u64, "{reason}");
+    assert!(reason.starts_with("a chunk"), "{reason}");
+    let rec = salvage(&bytes);
+    assert!(matches!(&rec.end, FileEnd::Corrupt(d) if d.at_byte == at as u64));
+    assert_eq!(rec.skipped.regions, 1);
+    assert_eq!(rec.skipped.bytes, 9 + record_length(&bytes, at) as u64);
+    let (all, read) = (whole.message_count(), rec.message_count());
+    assert!(read < all && read > all * 3 / 4, "{read} of {all}");
+    // The intact prefix ends before the skipped chunk; the rest follows after it.
+    let state = rec.table(topic::PLANT_STATE).unwrap();
+    let ticks = state.numbers("tick").unwrap();
+    let intact = state.intact_len();
+    assert!(ticks[..intact].iter().enumerate().all(|(i, &t)| t == i as f64));
+    assert!(ticks[intact] > intact as f64);
+    let prefix = rec.clone().into_intact_prefix();
+    assert_eq!(prefix.table(topic::PLANT_STATE).unwrap().len(), intact);
+    let summary = rec.end_summary().unwrap();
+    assert!(
+        summary.contains(&format!("corrupt from byte {at}")) && summary.contains("ticks missing"),
+        "{summary}"
+    );
+}
+
+#[test]
+fn damaged_framing_is_corrupt_not_truncated_and_salvage_resyncs() {
+    let (bytes, chunks) = chunked(3000, 4096);
+    let at = chunks[2];
+    // The chunk's record length made huge: not a torn tail, the file goes on and has its end.
+    let mut long = bytes.clone();
+    long[at + 8] ^= 0x40;
+    assert_eq!(corrupt_at(&long).0, at as u64);
+    // An impossible opcode.
+    let mut opcode = bytes.clone();
+    opcode[at] = 0x33;
+    let (offset, reason) = corrupt_at(&opcode);
+    assert_eq!(offset, at as u64);
+    assert!(reason.contains("opcode 0x33"), "{reason}");
+    let rec = salvage(&opcode);
+    assert_eq!(rec.skipped.regions, 1);
+    let next = chunks[3];
+    assert_eq!(rec.skipped.bytes, (next - at) as u64);
+    // Without its end, the same huge length reads as a torn tail only if the chunk's header
+    // agrees with it: here it does not.
+    let cut = &long[..bytes.len() - 200];
+    assert_eq!(corrupt_at(cut).0, at as u64);
+}
+
+#[test]
+fn damage_outside_chunks_is_caught_by_the_section_crcs() {
+    let (bytes, chunks) = chunked(500, 4096);
+    // The metadata record (before the first chunk) is covered by the data section's CRC only.
+    let needle = b"chunks";
+    let meta_at = bytes
+        .windows(needle.len())
+        .position(|w| w == needle)
+        .unwrap();
+    assert!(meta_at < chunks[0]);
+    let mut renamed = bytes.clone();
+    renamed[meta_at] = b'C';
+    let (_, reason) = corrupt_at(&renamed);
+    assert!(reason.contains("data section's CRC"), "{reason}");
+    // The summary section, and the end magic.
+    let mut summary = bytes.clone();
+    let n = summary.len();
+    summary[n - 8 - 29 - 10] ^= 1;
+    assert!(corrupt_at(&summary).1.contains("summary CRC"));
+    let mut magic = bytes.clone();
+    magic[n - 1] ^= 1;
+    assert!(corrupt_at(&magic).1.contains("end magic"));
+    // The file cut inside its end magic: truncated, with every message.
+    let rec = strict(&bytes[..n - 3]).unwrap();
+    assert!(matches!(rec.end, FileEnd::Truncated { .. }), "{:?}", rec.end);
+    assert_eq!(rec.message_count(), 500);
 }

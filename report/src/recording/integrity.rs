@@ -11,9 +11,9 @@
 //! private records) and length; a chunk's header against its record length, its
 //! decompression and its CRC, then the records inside it; the data section's CRC at its
 //! data-end record; the summary section's CRC at the footer; the end magic after it. A record
-//! whose length runs past the end of the file is a torn tail, unless the file has its footer
-//! and end magic (then the length is damaged) or it is a chunk or message index whose own
-//! header disagrees with that length.
+//! whose length runs past the end of the file is a torn tail, unless the file ends with the
+//! end magic (then the length is damaged) or it is a chunk or message index whose own header
+//! disagrees with that length. A footer needs a data-end record before it.
 //!
 //! In [`ReadMode::Salvage`] a damaged region is skipped: a chunk whose framing is whole is
 //! skipped as a unit; after damaged framing, reading resumes at the next byte where a chunk
@@ -115,7 +115,7 @@ pub(super) fn walk<V: Visit>(bytes: &[u8], mode: ReadMode, visit: &mut V) -> Wal
         skipped: Skipped::default(),
         first_damage: None,
         data_ended: false,
-        has_end: has_footer_and_magic(bytes),
+        has_end: ends_with_magic(bytes),
     };
     let tail = w.run();
     let end = match w.first_damage.take() {
@@ -199,15 +199,25 @@ impl<V: Visit> Walker<'_, V> {
         let bytes = self.bytes;
         let rest = bytes.len() - pos;
         if rest == 0 {
-            return self.torn(pos, "the file ends after a whole record, without its footer");
+            return self.torn(
+                pos,
+                "the file ends after a whole record, without its footer",
+            );
         }
         if rest < RECORD_HEAD {
-            return self.torn(pos, "the file ends inside the opcode and length of a record");
+            return self.torn(
+                pos,
+                "the file ends inside the opcode and length of a record",
+            );
         }
         let opcode = bytes[pos];
         let length = u64_at(bytes, pos + 1);
         if opcode == 0 || (0x10..0x80).contains(&opcode) {
-            return damaged(pos, format!("impossible record opcode 0x{opcode:02x}"), None);
+            return damaged(
+                pos,
+                format!("impossible record opcode 0x{opcode:02x}"),
+                None,
+            );
         }
         let body_start = pos + RECORD_HEAD;
         if length > (bytes.len() - body_start) as u64 {
@@ -241,7 +251,7 @@ impl<V: Visit> Walker<'_, V> {
             return damaged(
                 pos,
                 format!(
-                    "{reason}, yet the file has its footer and end magic: a record length is \
+                    "{reason}, yet the file ends with the end magic: a record length is \
                      damaged"
                 ),
                 None,
@@ -268,7 +278,11 @@ impl<V: Visit> Walker<'_, V> {
 
     fn chunk(&mut self, pos: usize, body: &[u8], end: usize) -> Step {
         let Some(header) = ChunkHeader::parse(body) else {
-            return damaged(pos, "a chunk whose header cannot be parsed".to_string(), None);
+            return damaged(
+                pos,
+                "a chunk whose header cannot be parsed".to_string(),
+                None,
+            );
         };
         if let Some(reason) = header.length_mismatch(body.len() as u64) {
             return damaged(pos, reason, None);
@@ -306,20 +320,21 @@ impl<V: Visit> Walker<'_, V> {
         let mut p = 0;
         while p < records.len() {
             if records.len() - p < RECORD_HEAD {
-                return Err(format!("whose records end inside a record head at byte {p}"));
+                return Err(format!(
+                    "whose records end inside a record head at byte {p}"
+                ));
             }
             let opcode = records[p];
             let length = u64_at(records, p + 1);
             let start = p + RECORD_HEAD;
             if length > (records.len() - start) as u64 {
-                return Err(format!("whose record at byte {p} runs past the chunk's end"));
+                return Err(format!(
+                    "whose record at byte {p} runs past the chunk's end"
+                ));
             }
             let end = start + length as usize;
             let record = mcap::parse_record(opcode, &records[start..end]).map_err(|_| {
-                format!(
-                    "whose {} at byte {p} cannot be parsed",
-                    record_name(opcode)
-                )
+                format!("whose {} at byte {p} cannot be parsed", record_name(opcode))
             })?;
             match record {
                 Record::Schema { .. } | Record::Channel(_) | Record::Message { .. } => {
@@ -349,9 +364,11 @@ impl<V: Visit> Walker<'_, V> {
             && self.first_damage.is_none()
             && crc32fast::hash(&self.bytes[..pos]) != d.data_section_crc
         {
-            return Err("the data section's CRC, kept here, does not match: a record before \
+            return Err(
+                "the data section's CRC, kept here, does not match: a record before \
                         this byte is damaged"
-                .to_string());
+                    .to_string(),
+            );
         }
         Ok(())
     }
@@ -361,6 +378,13 @@ impl<V: Visit> Walker<'_, V> {
         let Ok(Record::Footer(footer)) = mcap::parse_record(op::FOOTER, body) else {
             return damaged(pos, "a footer that cannot be parsed".to_string(), None);
         };
+        if !self.data_ended {
+            return damaged(
+                pos,
+                "a footer without a data-end record before it".to_string(),
+                None,
+            );
+        }
         if footer.summary_crc != 0 {
             let start = match footer.summary_start {
                 0 => pos,
@@ -444,7 +468,9 @@ impl ChunkHeader {
         if body.len() < size_end {
             return None;
         }
-        let compression = std::str::from_utf8(&body[fixed..name_end]).ok()?.to_string();
+        let compression = std::str::from_utf8(&body[fixed..name_end])
+            .ok()?
+            .to_string();
         Some(ChunkHeader {
             len: size_end,
             uncompressed_size,
@@ -484,16 +510,10 @@ fn frame_mismatch(opcode: u8, available: &[u8], length: u64) -> Option<String> {
     }
 }
 
-/// The file ends in its footer and end magic.
-fn has_footer_and_magic(bytes: &[u8]) -> bool {
+/// The file ends with the end magic: it was finished, so nothing in it is a torn tail.
+fn ends_with_magic(bytes: &[u8]) -> bool {
     let magic = mcap::MAGIC.len();
-    if bytes.len() < 2 * magic + FOOTER_RECORD {
-        return false;
-    }
-    let footer = bytes.len() - magic - FOOTER_RECORD;
-    &bytes[bytes.len() - magic..] == mcap::MAGIC
-        && bytes[footer] == op::FOOTER
-        && u64_at(bytes, footer + 1) == (FOOTER_RECORD - RECORD_HEAD) as u64
+    bytes.len() >= 2 * magic + FOOTER_RECORD && &bytes[bytes.len() - magic..] == mcap::MAGIC
 }
 
 /// zstd data decompressed, at most `size` + 1 bytes of it.

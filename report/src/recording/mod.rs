@@ -585,8 +585,9 @@ impl Recording {
                  skipped {} damaged region(s) of {} bytes in all",
                 d.at_byte,
                 d.reason,
-                self.state_gaps()
-                    .map_or(String::new(), |missing| format!(" ({missing} ticks missing)")),
+                self.state_gaps().map_or(String::new(), |missing| format!(
+                    " ({missing} ticks missing)"
+                )),
                 self.skipped.regions,
                 self.skipped.bytes
             )),
@@ -768,5 +769,5 @@ mod integrity;
 mod tests;
 
 use decode::{Field, ObjectSeed, schema_fields};
-pub use integrity::{Damage, FileEnd, ReadMode, Skipped};
 use integrity::Visit;
+pub use integrity::{Damage, FileEnd, ReadMode, Skipped};

@@ -184,7 +184,10 @@ fn a_whole_file_is_complete_and_every_cut_of_it_truncated() {
                     panic!("cut at {len}: {:?}", rec.end)
                 };
                 assert!(at_byte <= len as u64);
-                if let Some(ticks) = rec.table(topic::PLANT_STATE).and_then(|t| t.numbers("tick")) {
+                if let Some(ticks) = rec
+                    .table(topic::PLANT_STATE)
+                    .and_then(|t| t.numbers("tick"))
+                {
                     assert!(ticks.iter().enumerate().all(|(i, &t)| t == i as f64));
                 }
                 truncated += 1;
@@ -216,7 +219,12 @@ fn a_damaged_chunk_is_refused_at_its_offset_and_skipped_by_salvage() {
     let state = rec.table(topic::PLANT_STATE).unwrap();
     let ticks = state.numbers("tick").unwrap();
     let intact = state.intact_len();
-    assert!(ticks[..intact].iter().enumerate().all(|(i, &t)| t == i as f64));
+    assert!(
+        ticks[..intact]
+            .iter()
+            .enumerate()
+            .all(|(i, &t)| t == i as f64)
+    );
     assert!(ticks[intact] > intact as f64);
     let prefix = rec.clone().into_intact_prefix();
     assert_eq!(prefix.table(topic::PLANT_STATE).unwrap().len(), intact);
@@ -275,6 +283,10 @@ fn damage_outside_chunks_is_caught_by_the_section_crcs() {
     assert!(corrupt_at(&magic).1.contains("end magic"));
     // The file cut inside its end magic: truncated, with every message.
     let rec = strict(&bytes[..n - 3]).unwrap();
-    assert!(matches!(rec.end, FileEnd::Truncated { .. }), "{:?}", rec.end);
+    assert!(
+        matches!(rec.end, FileEnd::Truncated { .. }),
+        "{:?}",
+        rec.end
+    );
     assert_eq!(rec.message_count(), 500);
 }

@@ -27,6 +27,11 @@
 //! A tick without its energy sample or command is a broken recording (an error, not a
 //! difference), and so are energy samples from a rig whose config has no `[energy]`.
 //!
+//! A recording that does not end properly is compared as far as it is whole: a truncated file
+//! (a killed logger, a half-copied file) up to the last tick that every compared topic reached
+//! before the cut; a corrupt one, read with [`ReadMode::Salvage`], likewise up to the first
+//! damage. [`ReplayReport::cut`] says where and why. A corrupt file read strictly is refused.
+//!
 //! What the plant decided from the clock and from supervision is taken from the recording as
 //! input, not recomputed: whether an answer was on time (its echo is the previous tick), and
 //! the rig state each command carries (a controlled stop's ramp starts where the recorded
@@ -38,7 +43,7 @@ use hilrig_config::Rig;
 use hilrig_ipc_schema::recording::{Field, Recorded, fields, topic};
 use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantEnergy, PlantState, RigState};
 use hilrig_plant_core::{PlantCore, StopRamp, TickContext, TickOutput};
-use hilrig_report::recording::{Recording, Table, element_column};
+use hilrig_report::recording::{FileEnd, ReadMode, Recording, Skipped, Table, element_column};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -71,6 +76,22 @@ pub struct ReplayReport {
     pub values_compared: u64,
     /// The first difference; `None` when every value matched.
     pub first_difference: Option<Difference>,
+    /// Where a recording that does not end properly stopped the comparison; `None` for a
+    /// complete one.
+    pub cut: Option<Cut>,
+}
+
+/// Where the comparison of a truncated or salvaged recording ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cut {
+    /// How the file ends ([`FileEnd::Truncated`], or [`FileEnd::Corrupt`] for a salvage).
+    pub end: FileEnd,
+    /// The last tick compared: every compared topic reached it before the cut.
+    pub last_whole_tick: u64,
+    /// Plant states read that were not compared (after that tick, or after the damage).
+    pub states_not_compared: u64,
+    /// What a salvage read skipped.
+    pub skipped: Skipped,
 }
 
 /// The recorded fields of `T` the plant computes, in table order: every number but `inputs`
@@ -178,9 +199,20 @@ fn recorded_rig(rec: &Recording, config: Option<&str>) -> Result<Rig, ReplayErro
 }
 
 /// Replays the recording at `path` (with the rig from `config` instead of the recorded text,
-/// when given).
+/// when given), refusing a corrupt file.
 pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayError> {
-    let rec = Recording::open(path).map_err(|e| ReplayError(e.to_string()))?;
+    replay_with(path, config, ReadMode::Strict)
+}
+
+/// Replays the recording at `path` read in `mode` ([`replay`]).
+pub fn replay_with(
+    path: &Path,
+    config: Option<&str>,
+    mode: ReadMode,
+) -> Result<ReplayReport, ReplayError> {
+    let rec = Recording::open_with(path, mode).map_err(|e| ReplayError(e.to_string()))?;
+    let states_read = rec.table(topic::PLANT_STATE).map_or(0, |t| t.len() as u64);
+    let rec = rec.into_intact_prefix();
     let rig = recorded_rig(&rec, config)?;
     let shown = path.display();
     if let Some(dropped) = &rec.dropped {
@@ -253,14 +285,30 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
             .position(|s| RigState::from_wire(*s as u32) == RigState::Stopping)
             .map(|row| times[row])
     });
-    let Some((&last_tick, _)) = state_rows.last_key_value() else {
+    let Some((&last_state, _)) = state_rows.last_key_value() else {
         return Err(ReplayError(format!("{shown}: no plant state recorded")));
     };
-    if state_rows.len() as u64 != last_tick + 1 {
+    let whole = match rec.end {
+        FileEnd::Complete => Some(last_state),
+        _ => last_whole_tick(&state_rows, &commands, &feedback, energy.as_ref()),
+    };
+    let Some(last_tick) = whole else {
+        return Err(ReplayError(format!(
+            "{shown}: {}: no tick is whole before the cut",
+            end_words(&rec.end)
+        )));
+    };
+    if state_rows.range(..=last_tick).count() as u64 != last_tick + 1 {
         return Err(ReplayError(format!(
             "{shown}: the plant states are not every tick from 0 to {last_tick}"
         )));
     }
+    let cut = (rec.end != FileEnd::Complete).then(|| Cut {
+        end: rec.end.clone(),
+        last_whole_tick: last_tick,
+        states_not_compared: states_read.saturating_sub(last_tick + 1),
+        skipped: rec.skipped.clone(),
+    });
 
     let mut core = PlantCore::new(&rig).map_err(|e| ReplayError(format!("{e:#}")))?;
     let mut ramp: Option<StopRamp> = None;
@@ -321,6 +369,7 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
             ticks: tick + 1,
             values_compared: compared,
             first_difference: Some(d),
+            cut: cut.clone(),
         };
         for field in &compared_fields.state {
             compared += 1;
@@ -387,7 +436,37 @@ pub fn replay(path: &Path, config: Option<&str>) -> Result<ReplayReport, ReplayE
         ticks: last_tick + 1,
         values_compared: compared,
         first_difference: None,
+        cut,
     })
+}
+
+/// Rows by tick of one recorded topic.
+type Rows<'a> = (&'a Table, BTreeMap<u64, usize>);
+
+/// The last tick that the plant states, every command, every unit's answers and the energy
+/// samples all reached: in a file cut short (or cut at its first damage) the topics end at
+/// different ticks, and a tick before this one has everything the plant had.
+fn last_whole_tick(
+    states: &BTreeMap<u64, usize>,
+    commands: &[Rows<'_>],
+    feedback: &[Rows<'_>],
+    energy: Option<&Rows<'_>>,
+) -> Option<u64> {
+    let last = |rows: &BTreeMap<u64, usize>| rows.last_key_value().map(|(&t, _)| t);
+    let mut whole = last(states)?;
+    for (_, rows) in commands.iter().chain(feedback).chain(energy) {
+        whole = whole.min(last(rows)?);
+    }
+    Some(whole)
+}
+
+/// How a file that did not end properly ended, in a few words.
+fn end_words(end: &FileEnd) -> String {
+    match end {
+        FileEnd::Complete => "complete".to_string(),
+        FileEnd::Truncated { at_byte, .. } => format!("truncated at byte {at_byte}"),
+        FileEnd::Corrupt(d) => format!("corrupt from byte {}", d.at_byte),
+    }
 }
 
 #[cfg(test)]

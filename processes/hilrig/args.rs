@@ -20,6 +20,7 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
 use hilrig_config::{Mode, OverrunPolicy, UnitWake};
 use hilrig_identify::{ShaftSpeedSource, Tracking};
+use hilrig_report::recording::ReadMode;
 use std::path::PathBuf;
 
 /// Parses `argv` (its first item is the program name) as `hilrig` would, without running
@@ -275,6 +276,9 @@ pub struct ExportArgs {
     /// Output folder (default: `csv/` beside the recording).
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Reading a recording damaged before its end.
+    #[command(flatten)]
+    pub salvage: SalvageArgs,
 }
 
 // `hilrig identify`.
@@ -301,6 +305,9 @@ pub struct IdentifyArgs {
     /// `0.46,0.54` (default: by each axle's unit peak torque).
     #[arg(long, value_delimiter = ',')]
     pub split: Option<Vec<f64>>,
+    /// Reading a recording damaged before its end.
+    #[command(flatten)]
+    pub salvage: SalvageArgs,
 }
 
 // `hilrig replay`.
@@ -311,6 +318,9 @@ pub struct ReplayArgs {
     /// The rig config, instead of the text the recording holds (must have the same hash).
     #[arg(long)]
     pub config: Option<String>,
+    /// Reading a recording damaged before its end.
+    #[command(flatten)]
+    pub salvage: SalvageArgs,
 }
 
 // `hilrig report`.
@@ -321,6 +331,31 @@ pub struct ReportArgs {
     /// Output folder for report.html (default: the recording's folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Reading a recording damaged before its end.
+    #[command(flatten)]
+    pub salvage: SalvageArgs,
+}
+
+/// `--salvage`, shared by the commands that read a recording (export, identify, replay,
+/// report).
+#[derive(clap::Args, Clone, Debug)]
+pub struct SalvageArgs {
+    /// Read a recording that is corrupt before its end anyway: damaged regions are skipped and
+    /// the command says what it read and skipped. Without it a corrupt recording is refused
+    /// (exit 2); a truncated one (a torn tail) is read up to the cut either way.
+    #[arg(long)]
+    pub salvage: bool,
+}
+
+impl SalvageArgs {
+    /// How to read the recording.
+    pub fn mode(&self) -> ReadMode {
+        if self.salvage {
+            ReadMode::Salvage
+        } else {
+            ReadMode::Strict
+        }
+    }
 }
 
 /// Real-time requests shared by the hard-timed roles.

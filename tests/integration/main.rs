@@ -22,6 +22,7 @@ mod identify;
 mod live_view;
 mod loggers;
 mod readme;
+mod recording_ends;
 mod remote;
 mod replay;
 mod report;

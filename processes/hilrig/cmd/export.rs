@@ -7,7 +7,11 @@ use hilrig_runtime::exit;
 /// Writes the CSV files (default: `csv/` beside the recording); the exit code.
 pub fn run(args: ExportArgs) -> i32 {
     let dir = args.csv.unwrap_or_else(|| beside(&args.recording, "csv"));
-    data_product(hilrig_report::export_command(&args.recording, &dir))
+    data_product(hilrig_report::export_command(
+        &args.recording,
+        &dir,
+        args.salvage.mode(),
+    ))
 }
 
 /// Exit code of `hilrig export` / `hilrig report`, printing the failure if any.

@@ -2,12 +2,16 @@
 //! CSV), runs the virtual duplicate, writes identified.csv and identify.json, and prints how
 //! well it tracked.
 //!
+//! A truncated recording is identified up to its cut, and says so; a corrupt one is refused
+//! (exit 2) unless `--salvage`, which identifies from the part before the first damage.
+//!
 //! Exit codes: 0 done, 1 the duplicate could not follow the record, 2 bad input, 4 cannot write
 //! the output.
 
 use super::beside;
 use crate::args::IdentifyArgs;
 use hilrig_identify::{Identification, IdentifyError, IdentifyOptions, Record};
+use hilrig_report::recording::{FileEnd, Recording};
 use hilrig_runtime::exit;
 use std::path::PathBuf;
 
@@ -36,8 +40,17 @@ fn identify(args: IdentifyArgs) -> Result<(Identification, PathBuf), IdentifyErr
     let rig = hilrig_identify::load_rig(&args.config)?;
     let path = &args.record;
     let record = if path.extension().is_some_and(|e| e == "mcap") {
-        let rec = hilrig_report::recording::Recording::open(path)?;
-        Record::from_recording_with(&rec, args.shaft_speeds)?
+        let rec = Recording::open_with(path, args.salvage.mode())?;
+        if let Some(summary) = rec.end_summary() {
+            eprintln!("hilrig: warning: {summary}");
+        }
+        if let FileEnd::Corrupt(d) = &rec.end {
+            eprintln!(
+                "hilrig: identifying from the part before byte {} (a record without gaps)",
+                d.at_byte
+            );
+        }
+        Record::from_recording_with(&rec.into_intact_prefix(), args.shaft_speeds)?
     } else {
         Record::from_csv_file(path)?
     };

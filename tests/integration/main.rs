@@ -28,6 +28,7 @@ mod outcomes;
 mod plant_overrun;
 mod plausible;
 mod readme;
+mod recording_ends;
 mod remote;
 mod replay;
 mod report;

@@ -171,7 +171,10 @@ fn every_case_of_the_readme_table_exits_with_its_code() {
             wrong.push(format!("case {i}: the README has no row `{row}`"));
         }
         let (code, output) = run_case(i, case);
-        eprintln!("exit code case {i}: hilrig {}: {code:?}", case.args.join(" "));
+        eprintln!(
+            "exit code case {i}: hilrig {}: {code:?}",
+            case.args.join(" ")
+        );
         if code != Some(case.code) {
             wrong.push(format!(
                 "case {i} ({}): hilrig {} exited {code:?}, not {}\n{output}",
@@ -222,7 +225,11 @@ fn start_beside(sb: &Sandbox, beside: Beside, car: &str) -> Vec<Child> {
     if matches!(beside, Beside::Plant | Beside::PlantAndFront) {
         started.push(sb.spawn_logged(&["plant", car, "--hello-timeout", "30"], "plant.log"));
         let log = sb.dir.join("plant.log");
-        wait_for_line(&log, "waiting for every unit's hello", Duration::from_secs(20));
+        wait_for_line(
+            &log,
+            "waiting for every unit's hello",
+            Duration::from_secs(20),
+        );
     }
     if matches!(beside, Beside::PlantAndFront) {
         let args = ["dyno", car, "--unit", "front", "--start-timeout", "30"];

@@ -52,7 +52,10 @@ fn a_killed_plant_leaves_its_recorded_ticks_and_is_named() {
         "plant killed after {ticks} recorded ticks; summary: ticks {}, first fault {}",
         summary["ticks"], summary["first_fault"]
     );
-    assert!(ticks > 100, "the plant ran before it was killed: {summary:#}");
+    assert!(
+        ticks > 100,
+        "the plant ran before it was killed: {summary:#}"
+    );
     assert_eq!(summary["ticks"].as_u64(), Some(ticks), "{summary:#}");
     assert_eq!(summary["sim_time_s"], last["time_s"], "{summary:#}");
     assert_eq!(summary["outcome"], "fault");
@@ -131,7 +134,10 @@ fn a_killed_logger_is_named_dead() {
         "{faults:#?}"
     );
     for f in &faults {
-        assert!(!f.trim_end().ends_with(':'), "a fault line without its cause: {f}");
+        assert!(
+            !f.trim_end().ends_with(':'),
+            "a fault line without its cause: {f}"
+        );
     }
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -184,8 +190,15 @@ fn a_dyno_started_from_a_script_outlives_it() {
         .env("HILRIG_IPC_PREFIX", &sb.prefix)
         .output()
         .unwrap();
-    let pid: i32 = String::from_utf8_lossy(&shell.stdout).trim().parse().unwrap();
-    wait_for_line(&sb.dir.join("dyno.log"), "ready (pid", Duration::from_secs(20));
+    let pid: i32 = String::from_utf8_lossy(&shell.stdout)
+        .trim()
+        .parse()
+        .unwrap();
+    wait_for_line(
+        &sb.dir.join("dyno.log"),
+        "ready (pid",
+        Duration::from_secs(20),
+    );
     std::thread::sleep(Duration::from_millis(500));
     // SAFETY: kill(pid, 0) only asks whether the process exists.
     let alive = unsafe { libc::kill(pid, 0) } == 0;
@@ -199,6 +212,9 @@ fn a_dyno_started_from_a_script_outlives_it() {
     {
         std::thread::sleep(Duration::from_millis(20));
     }
-    assert!(alive, "the dyno ended with the shell that started it:\n{log}");
+    assert!(
+        alive,
+        "the dyno ended with the shell that started it:\n{log}"
+    );
     sb.assert_no_ipc_leftovers();
 }

@@ -229,7 +229,13 @@ impl Ended<'_> {
     /// The summary from the plant's report (or the `recording`, when the plant left none) and
     /// every child's exit: a child that failed on its own makes the run a fault, named with its
     /// cause.
-    fn summary(&self, rig: &Rig, mode: Mode, plant_report: &Path, recording: Option<&Path>) -> Summary {
+    fn summary(
+        &self,
+        rig: &Rig,
+        mode: Mode,
+        plant_report: &Path,
+        recording: Option<&Path>,
+    ) -> Summary {
         let processes: Vec<ProcessRecord> = self
             .procs
             .iter()
@@ -241,8 +247,14 @@ impl Ended<'_> {
                 cpu_s: p.cpu_s,
             })
             .collect();
-        let mut summary =
-            summary::assemble(rig, mode, plant_report, processes, recording, self.wall_time_s);
+        let mut summary = summary::assemble(
+            rig,
+            mode,
+            plant_report,
+            processes,
+            recording,
+            self.wall_time_s,
+        );
         if let Some(signal) = self.aborted_by {
             if summary.outcome == Outcome::Completed {
                 summary.outcome = Outcome::Aborted;
@@ -269,8 +281,7 @@ impl Ended<'_> {
         let code = p.exit_code.unwrap_or(-1);
         let stopped_on_request =
             p.role == "plant" && code == exit::ABORTED && outcome == Outcome::Aborted;
-        let asked = self.told_to_stop
-            && (code == exit::ABORTED || p.signal == Some(libc::SIGTERM));
+        let asked = self.told_to_stop && (code == exit::ABORTED || p.signal == Some(libc::SIGTERM));
         code != exit::OK && !stopped_on_request && !asked
     }
 }

@@ -12,17 +12,13 @@
 //! `domains/.lock`, together with the creation of the caller's node, so two processes starting
 //! at once agree on one token.
 //!
-//! iceoryx2 creates its node counter (`<prefix>node.<version>.global_mgmt`) readable and
-//! writable by every user; [`precreate_node_counter`] creates it first, through iceoryx2's own
-//! storage, owner-only, and iceoryx2 then opens that one.
+//! iceoryx2 creates its node counter (`<prefix><hash>_node.<version>.global_mgmt`) readable and
+//! writable by every user; [`check_node_counter`] makes it owner-only after every node creation
+//! (another user could open it in the moment between the two).
 
 use crate::rundir::{self, SetupError};
 use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
-use iceoryx2_cal::dynamic_storage::{
-    DynamicStorage, DynamicStorageBuilder, DynamicStorageCreateError,
-};
-use iceoryx2_cal::named_concept::{NamedConceptBuilder, NamedConceptConfiguration};
 use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 
@@ -32,19 +28,8 @@ const TOKEN_TRIES: usize = 8;
 /// Where iceoryx2 keeps shared memory (POSIX `shm_open` names).
 pub const SHM_DIR: &str = "/dev/shm";
 
-/// The version part of iceoryx2's node-counter name; must match the pinned iceoryx2 (checked
-/// after every node creation by [`check_node_counter`]).
+/// The version part of iceoryx2's node-counter name; must match the pinned iceoryx2.
 const ICEORYX2_VERSION: &str = "0_10_0";
-
-/// iceoryx2's node counter: the layout of its `GlobalManagementSegment` state (one `AtomicU32`,
-/// the same size and alignment as this `u32`). hilrig only writes its initial 0; iceoryx2 counts.
-#[derive(Debug, Default, ZeroCopySend)]
-#[repr(C)]
-struct NodeCounter {
-    node_counter: u32,
-}
-
-type CounterStorage = iceoryx2_cal::dynamic_storage::posix_shared_memory::Storage<NodeCounter>;
 
 /// Holds the domains lock of the run directory until dropped.
 pub(crate) struct Lock {
@@ -148,14 +133,7 @@ pub(crate) fn config(run_dir: &Path, iox_prefix: &str) -> Result<Config> {
     Ok(config)
 }
 
-/// The path of the domain's node counter in `/dev/shm`.
-pub(crate) fn node_counter_path(config: &Config) -> PathBuf {
-    let prefix = config.global.prefix.to_string();
-    let suffix = config.global.node.global_mgmt_suffix.to_string();
-    Path::new(SHM_DIR).join(format!("{prefix}node.{ICEORYX2_VERSION}{suffix}"))
-}
-
-/// What [`precreate_node_counter`] found.
+/// Whose a shared-memory file is.
 pub(crate) enum Counter {
     /// The counter is this user's, mode 0600.
     Ours,
@@ -166,43 +144,6 @@ pub(crate) enum Counter {
         /// Its owner.
         owner: String,
     },
-}
-
-/// Creates the domain's node counter owner-only (mode 0600) unless it exists; an existing one
-/// of this user is made 0600, one of another user is reported.
-pub(crate) fn precreate_node_counter(config: &Config) -> Result<Counter> {
-    let storage_config =
-        <CounterStorage as iceoryx2_cal::named_concept::NamedConceptMgmt>::Configuration::default()
-            .prefix(&config.global.prefix)
-            .suffix(&counter_suffix(config)?)
-            .path_hint(config.global.root_path());
-    let name = FileName::new(b"node").map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let created =
-        <<CounterStorage as DynamicStorage<NodeCounter>>::Builder<'_> as NamedConceptBuilder<
-            CounterStorage,
-        >>::new(&name)
-        .config(&storage_config)
-        .has_ownership(false)
-        .enable_global_access(false)
-        .initializer(|counter, _| {
-            counter.write(NodeCounter::default());
-            true
-        })
-        .create();
-    let path = node_counter_path(config);
-    match created {
-        Ok(_) | Err(DynamicStorageCreateError::AlreadyExists) => owner_only_or_foreign(&path),
-        Err(e) => anyhow::bail!("cannot create {}: {e:?}", path.display()),
-    }
-}
-
-/// iceoryx2's node-counter suffix: `.<version><global_mgmt_suffix>`.
-fn counter_suffix(config: &Config) -> Result<FileName> {
-    let suffix = format!(
-        ".{ICEORYX2_VERSION}{}",
-        config.global.node.global_mgmt_suffix
-    );
-    FileName::new(suffix.as_bytes()).map_err(|e| anyhow::anyhow!("{e:?}"))
 }
 
 /// Whether the shared-memory file `path` is ours (then made 0600) or another user's.
@@ -223,16 +164,24 @@ fn owner_only_or_foreign(path: &Path) -> Result<Counter> {
     Ok(Counter::Ours)
 }
 
-/// After a node was created: its counter must be the file [`precreate_node_counter`] made (a
-/// different iceoryx2 version would name it otherwise and make it world-writable).
+/// After a node was created: iceoryx2's node counter of the domain (which it makes 0666) is
+/// made owner-only; one of another user is refused.
 pub(crate) fn check_node_counter(config: &Config) -> Result<()> {
-    let path = node_counter_path(config);
-    match owner_only_or_foreign(&path)? {
-        Counter::Ours => Ok(()),
-        Counter::Foreign { path, owner } => {
-            anyhow::bail!("{} belongs to {owner}, not to this user", path.display())
+    let prefix = config.global.prefix.to_string();
+    let tail = format!(
+        "node.{ICEORYX2_VERSION}{}",
+        config.global.node.global_mgmt_suffix
+    );
+    let entries = std::fs::read_dir(SHM_DIR).with_context(|| format!("cannot list {SHM_DIR}"))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        if name.starts_with(&prefix) && name.ends_with(&tail) {
+            if let Counter::Foreign { path, owner } = owner_only_or_foreign(&entry.path())? {
+                anyhow::bail!("{} belongs to {owner}, not to this user", path.display())
+            }
         }
     }
+    Ok(())
 }
 
 /// Every file in `/dev/shm` of the domain `iox_prefix` that is not this user's (its path and
@@ -264,13 +213,8 @@ pub(crate) fn start_fresh(run_dir: &Path, prefix: &str) -> Result<Config> {
             last = Some(taken);
             continue;
         }
-        match precreate_node_counter(&config)? {
-            Counter::Ours => {
-                write_token(run_dir, prefix, &token)?;
-                return Ok(config);
-            }
-            Counter::Foreign { path, owner } => last = Some((path, owner)),
-        }
+        write_token(run_dir, prefix, &token)?;
+        return Ok(config);
     }
     let (path, owner) = last.unwrap_or_default();
     Err(SetupError::Foreign {

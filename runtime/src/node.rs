@@ -127,9 +127,6 @@ pub fn domain_is_idle() -> Result<bool> {
 /// Removes what the domain of `config`, which has no live node, left: dead nodes' resources,
 /// then its node counter. Returns whether the counter was there to remove.
 fn retire(config: &Config) -> Result<bool> {
-    if let domain::Counter::Foreign { .. } = domain::precreate_node_counter(config)? {
-        return Ok(false);
-    }
     if let Ok(node) = NodeBuilder::new()
         .config(config)
         .signal_handling_mode(SignalHandlingMode::Disabled)

@@ -12,8 +12,8 @@ fn can_car_on(interface: &str) -> String {
     include_str!("../../config/rigs/awd-car-can.toml")
         .replace("mode = \"lockstep\"", "mode = \"realtime\"")
         .replacen(
-            "interface = \"sim\"",
-            &format!("interface = \"{interface}\""),
+            "\ninterface = \"sim\"",
+            &format!("\ninterface = \"{interface}\""),
             1,
         )
 }

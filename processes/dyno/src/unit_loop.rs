@@ -297,7 +297,10 @@ impl<'r> UnitLoop<'r> {
         if self.ports.answers.session_id() == NO_SESSION {
             self.ports.answers.bind(command.session_id);
         }
-        let described = self.ports.description().map(|d| (d.is_lockstep(), d.plant_pid));
+        let described = self
+            .ports
+            .description()
+            .map(|d| (d.is_lockstep(), d.plant_pid));
         let mode = match described {
             Some((true, _)) => Mode::Lockstep,
             Some((false, _)) => Mode::Realtime,

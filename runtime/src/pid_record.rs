@@ -86,7 +86,18 @@ pub fn read(rig: &str) -> Result<Option<Plant>, SetupError> {
         return Ok(None);
     };
     let plant = Plant { pid, start_time };
-    Ok(plant.runs().then_some(plant))
+    if !plant.runs() {
+        // A plant that was killed could not remove its record; nobody needs it any more.
+        let _ = std::fs::remove_file(&path);
+        return Ok(None);
+    }
+    Ok(Some(plant))
+}
+
+/// Removes the record of `rig` when the plant it names no longer runs (a SIGKILLed plant leaves
+/// its record behind): `hilrig run` calls it once its plant has exited.
+pub fn clear_stale(rig: &str) {
+    let _ = read(rig);
 }
 
 impl Plant {

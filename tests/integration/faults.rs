@@ -84,9 +84,16 @@ fn a_dyno_killed_at_a_random_tick_stops_the_rig_under_control() {
             "seed {seed}: killed after {delay_ms} ms; last answer to tick {last_echo}, fault at \
              tick {fault_tick} ({detected_after} ticks later, budget 200)"
         );
+        // Ticks the plant itself overran (a loaded machine) do not count against the unit;
+        // the reason says how many there were.
+        let overran: u64 = reason
+            .split(", besides ")
+            .nth(1)
+            .and_then(|rest| rest.split(' ').next())
+            .map_or(0, |n| n.parse().unwrap());
         assert!(
-            detected_after <= 200 + 2,
-            "detected {detected_after} ticks after the last answer"
+            detected_after <= 200 + 2 + overran,
+            "detected {detected_after} ticks after the last answer ({overran} overran)"
         );
         // The other unit: every command from the fault on asks for no torque, first in a
         // controlled stop, last in the terminal state.

@@ -139,10 +139,10 @@ fn a_killed_logger_is_named_dead() {
             "a fault line without its cause: {f}"
         );
     }
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let printed = std::fs::read_to_string(sb.dir.join("run.log")).unwrap();
     assert!(
-        stdout.contains("FAULT: logger exited (killed by signal 9)"),
-        "{stdout}"
+        printed.contains("FAULT: logger exited (killed by signal 9)"),
+        "{printed}"
     );
     sb.assert_no_ipc_leftovers();
 }

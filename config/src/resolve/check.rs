@@ -111,7 +111,7 @@ impl Check<'_> {
         if bad {
             self.fail(
                 key,
-                format!("must be {rule}, got {v} {unit}")
+                format!("must be {rule}, got {} {unit}", Shown(v))
                     .trim_end()
                     .to_string(),
             );
@@ -145,6 +145,22 @@ impl Check<'_> {
                 None
             }
             other => other,
+        }
+    }
+}
+
+/// A value as an error shows it: plain decimals for everyday magnitudes, the exponent form
+/// for tiny or huge ones (`1e-300`, not three hundred zeros).
+struct Shown(f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        let magnitude = v.abs();
+        if v.is_finite() && v != 0.0 && !(1e-4..1e9).contains(&magnitude) {
+            write!(f, "{v:e}")
+        } else {
+            write!(f, "{v}")
         }
     }
 }

@@ -435,6 +435,7 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
             all_done &= p.poll();
         }
         if all_done {
+            hilrig_runtime::pid_record::clear_stale(&rig.name);
             break;
         }
         if let Some(log) = &live_log

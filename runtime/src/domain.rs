@@ -175,10 +175,11 @@ pub(crate) fn check_node_counter(config: &Config) -> Result<()> {
     let entries = std::fs::read_dir(SHM_DIR).with_context(|| format!("cannot list {SHM_DIR}"))?;
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().to_string();
-        if name.starts_with(&prefix) && name.ends_with(&tail) {
-            if let Counter::Foreign { path, owner } = owner_only_or_foreign(&entry.path())? {
-                anyhow::bail!("{} belongs to {owner}, not to this user", path.display())
-            }
+        if name.starts_with(&prefix)
+            && name.ends_with(&tail)
+            && let Counter::Foreign { path, owner } = owner_only_or_foreign(&entry.path())?
+        {
+            anyhow::bail!("{} belongs to {owner}, not to this user", path.display())
         }
     }
     Ok(())

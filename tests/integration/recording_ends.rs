@@ -123,11 +123,18 @@ fn a_torn_tail_is_truncated_and_mid_file_damage_is_refused_or_salvaged() {
         let said = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{name}: {}", describe(&out));
         let at = number_after(&said, "flipped.mcap' is corrupt at byte ");
-        // The chunk holding the first flipped byte starts at most one chunk (64 KiB) before it.
-        assert!(
-            at as usize <= middle && at as usize + (80 << 10) > middle,
-            "{name}: {said}"
-        );
+        if said.contains("data section's CRC") {
+            // The flip hit a record no CRC of its own covers (a message index between chunks):
+            // the data section's CRC finds it, and names the section's end, after the damage.
+            assert!(at as usize > middle, "{name}: {said}");
+        } else {
+            // The damaged record (a chunk holding a flipped byte, or one whose header was
+            // flipped) starts at most one chunk (64 KiB) before the flips, or among them.
+            assert!(
+                (at as usize) < middle + 200 && at as usize + (80 << 10) > middle,
+                "{name}: {said}"
+            );
+        }
         assert!(said.contains("--salvage"), "{name}: {said}");
     }
     assert!(!sb.dir.join("flipped-csv").exists() && !sb.dir.join("flipped-report").exists());
@@ -138,13 +145,14 @@ fn a_torn_tail_is_truncated_and_mid_file_damage_is_refused_or_salvaged() {
         assert_eq!(out.status.code(), Some(0), "{name}: {}", describe(&out));
         if name == "replay" {
             let up_to = number_after(&said, "salvaged: identical up to tick ");
-            assert!(up_to > 100 && up_to < ticks, "{said}");
+            // Up to the end when the damage hit an index, not a message.
+            assert!(up_to > 100 && up_to <= ticks, "{said}");
             assert!(said.contains("damaged region"), "{said}");
         } else {
             let messages = number_after(&said, "salvaged ");
             let whole = Recording::open(&run).unwrap().message_count() as u64;
             assert!(
-                messages > whole * 9 / 10 && messages < whole,
+                messages > whole * 9 / 10 && messages <= whole,
                 "{name}: {said}"
             );
             assert!(said.contains("ticks missing"), "{name}: {said}");

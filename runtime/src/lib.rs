@@ -33,6 +33,7 @@ pub mod pid_record;
 pub mod realtime;
 pub mod rundir;
 pub mod shutdown;
+pub mod tick_span;
 
 /// Whether process `pid` of this machine still runs (exists and is not a zombie waiting for its
 /// parent). For a process that is not our child, where its iceoryx2 node may not be listed yet.

@@ -2,6 +2,7 @@
 //! in this unit's answers or hello, so the plant's supervision can be proven from the outside.
 
 use hilrig_ipc_schema::AxleFeedback;
+use hilrig_runtime::tick_span::TickSpan;
 
 /// A deliberate defect in this unit's answers or hello, to prove the plant's supervision from
 /// the outside (`hilrig dyno --inject KIND@TICK[+COUNT]`).
@@ -9,10 +10,8 @@ use hilrig_ipc_schema::AxleFeedback;
 pub struct Inject {
     /// What goes wrong.
     pub kind: InjectKind,
-    /// First command tick whose answer is broken.
-    pub at_tick: u64,
-    /// How many consecutive answers are broken (≥ 1).
-    pub count: u64,
+    /// The command ticks whose answers are broken.
+    pub span: TickSpan,
 }
 
 /// What [`Inject`] breaks.
@@ -49,26 +48,16 @@ impl Inject {
             "schema" => InjectKind::Schema,
             other => return Err(format!("'{other}' is not a kind of fault: {usage}")),
         };
-        let (tick, count) = rest.split_once('+').unwrap_or((rest, "1"));
-        let number = |t: &str| {
-            t.parse::<u64>()
-                .map_err(|_| format!("'{t}' in '{text}' is not a whole number: {usage}"))
-        };
-        let count = number(count)?;
-        if count == 0 {
-            return Err(format!("'{text}': COUNT must be at least 1"));
-        }
         Ok(Inject {
             kind,
-            at_tick: number(tick)?,
-            count,
+            span: TickSpan::parse(rest, text, usage)?,
         })
     }
 
     /// Breaks `answer` when its tick is in the injected span.
     pub(crate) fn apply(&self, answer: &mut AxleFeedback, torque_limit_nm: f64) {
         let t = answer.tick_echo;
-        if t < self.at_tick || t - self.at_tick >= self.count {
+        if !self.span.covers(t) {
             return;
         }
         match self.kind {

@@ -3,14 +3,13 @@
 //! can be proven from the outside. It busy-waits on the clock (no allocation, no system call),
 //! between the step and the publishing of its commands, as a slow model would.
 
-/// A deliberate overrun: on `count` ticks from `at_tick` on, the tick's work lasts three
-/// periods longer.
+use hilrig_runtime::tick_span::TickSpan;
+
+/// A deliberate overrun: on the ticks of `span`, the tick's work lasts three periods longer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PlantInject {
-    /// First tick that overruns.
-    pub at_tick: u64,
-    /// How many consecutive ticks overrun (≥ 1).
-    pub count: u64,
+    /// The ticks that overrun.
+    pub span: TickSpan,
 }
 
 /// Periods a stalled tick's work is lengthened by.
@@ -23,24 +22,14 @@ impl PlantInject {
         let rest = text
             .strip_prefix("stall@")
             .ok_or_else(|| format!("'{text}': {usage}"))?;
-        let (tick, count) = rest.split_once('+').unwrap_or((rest, "1"));
-        let number = |t: &str| {
-            t.parse::<u64>()
-                .map_err(|_| format!("'{t}' in '{text}' is not a whole number: {usage}"))
-        };
-        let count = number(count)?;
-        if count == 0 {
-            return Err(format!("'{text}': COUNT must be at least 1"));
-        }
         Ok(PlantInject {
-            at_tick: number(tick)?,
-            count,
+            span: TickSpan::parse(rest, text, usage)?,
         })
     }
 
     /// Whether `tick` is one that overruns.
     pub(crate) fn covers(&self, tick: u64) -> bool {
-        tick >= self.at_tick && tick - self.at_tick < self.count
+        self.span.covers(tick)
     }
 }
 
@@ -51,9 +40,9 @@ mod tests {
     #[test]
     fn parses_the_span_and_refuses_the_rest() {
         let i = PlantInject::parse("stall@100+20").unwrap();
-        assert_eq!((i.at_tick, i.count), (100, 20));
+        assert_eq!((i.span.at_tick, i.span.count), (100, 20));
         assert!(!i.covers(99) && i.covers(100) && i.covers(119) && !i.covers(120));
-        assert_eq!(PlantInject::parse("stall@7").unwrap().count, 1);
+        assert_eq!(PlantInject::parse("stall@7").unwrap().span.count, 1);
         for bad in [
             "nan-torque@1",
             "stall@",

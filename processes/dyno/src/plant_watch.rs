@@ -3,26 +3,29 @@
 //!
 //! In lockstep a healthy plant may be silent for longer than a unit's watchdog: it waits (up to
 //! `lockstep_timeout_s`) for another unit's answer or for its logger. Silence alone then cannot
-//! tell a waiting plant from a dead one, so a unit whose plant is on this host asks iceoryx2:
-//! the plant's node (`plant`, with the pid of the rig description) reads dead at once when its
-//! process dies, even before it is reaped. A dead plant fires the watchdog at `watchdog_s`, as
-//! in realtime; a live one is waited for up to `lockstep_timeout_s + 1`.
+//! tell a waiting plant from a dead one, so a unit whose plant is on this host watches the
+//! plant's process (the pid of the rig description) through a pidfd opened at the first
+//! command: it reads ready the moment the process dies, even before it is reaped. A dead plant
+//! fires the watchdog at `watchdog_s`, as in realtime; a live one is waited for up to
+//! `lockstep_timeout_s + 1`.
 //!
-//! The check lists the prefix's nodes (file-system reads, allocations), so it runs only while
-//! the plant is silent past the unit's own budget, and at most every [`CHECK_EVERY_NS`]: never
-//! while commands arrive. Its allocations are kept out of the hard-timed path's count (they are
-//! the silence's, not the answer's).
+//! A check is one `poll` with no timeout: no allocation, no file system. It still runs only
+//! while the plant is silent past the unit's own budget, at most every [`CHECK_EVERY_NS`].
 
-use hilrig_runtime::{alloc, clock};
+use hilrig_runtime::clock;
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 
 /// Longest time between two checks while the plant stays silent, ns.
 pub(crate) const CHECK_EVERY_NS: u64 = 20_000_000;
 
 /// The plant a lockstep unit watches.
-#[derive(Clone, Copy, Debug)]
+#[derive(Debug)]
 pub(crate) struct PlantWatch {
     /// The plant's process id, from its rig description.
     pub(crate) pid: u32,
+    /// A pidfd on the plant's process (`None`: it could not be opened; the plant then reads
+    /// alive and the lockstep budget applies).
+    process: Option<OwnedFd>,
     /// How long a live plant may stay silent, ns (`lockstep_timeout_s + 1`, at least the
     /// unit's watchdog).
     pub(crate) may_wait_ns: u64,
@@ -30,8 +33,6 @@ pub(crate) struct PlantWatch {
     next_check_ns: u64,
     /// The last check's answer.
     alive: bool,
-    /// Checks made so far.
-    pub(crate) checks: u64,
 }
 
 impl PlantWatch {
@@ -39,29 +40,49 @@ impl PlantWatch {
     pub(crate) fn new(pid: u32, may_wait_ns: u64) -> PlantWatch {
         PlantWatch {
             pid,
+            process: open_pidfd(pid),
             may_wait_ns,
             next_check_ns: 0,
             alive: true,
-            checks: 0,
         }
     }
 
-    /// Whether the plant's node is alive at `now` (ns), checked at most every
+    /// Whether the plant's process is alive at `now` (ns), checked at most every
     /// [`CHECK_EVERY_NS`]; an unanswerable check reads alive (the lockstep budget still
-    /// applies). Returns the allocations the check made.
-    pub(crate) fn alive(&mut self, now: u64) -> (bool, u64) {
+    /// applies).
+    pub(crate) fn alive(&mut self, now: u64) -> bool {
         if now < self.next_check_ns {
-            return (self.alive, 0);
+            return self.alive;
         }
-        let before = alloc::allocations();
-        self.alive = hilrig_runtime::node::is_alive("plant", self.pid).unwrap_or(true);
-        self.checks += 1;
+        self.alive = self.process.as_ref().is_none_or(|fd| !exited(fd));
         self.next_check_ns = clock::now_ns() + CHECK_EVERY_NS;
-        (self.alive, alloc::allocations() - before)
+        self.alive
     }
 
     /// When the unit must look again, ns on its clock.
     pub(crate) fn next_check_ns(&self) -> u64 {
         self.next_check_ns
     }
+}
+
+/// A pidfd on process `pid`, if it runs and may be watched.
+fn open_pidfd(pid: u32) -> Option<OwnedFd> {
+    let pid = libc::pid_t::try_from(pid).ok()?;
+    // SAFETY: pidfd_open takes a pid and flags and returns a new descriptor or -1.
+    let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid, 0) };
+    let fd = i32::try_from(fd).ok().filter(|fd| *fd >= 0)?;
+    // SAFETY: fd is a descriptor we own from here on.
+    Some(unsafe { OwnedFd::from_raw_fd(fd) })
+}
+
+/// Whether the process of pidfd `fd` has exited (the pidfd polls readable).
+fn exited(fd: &OwnedFd) -> bool {
+    let mut poll = libc::pollfd {
+        fd: fd.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    // SAFETY: one valid pollfd, no timeout.
+    let ready = unsafe { libc::poll(&mut poll, 1, 0) };
+    ready > 0 && poll.revents & libc::POLLIN != 0
 }

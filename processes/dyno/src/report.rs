@@ -36,11 +36,6 @@ pub(crate) struct Counters {
     allocations_after_last: u64,
     /// Allocations inside iceoryx2's send and notify after the first answer.
     ipc_allocations: u64,
-    /// Allocations made off the hard-timed path between two answers (checking a silent
-    /// plant's liveness, [`crate::plant_watch`]), not yet followed by an answer.
-    off_path_pending: u64,
-    /// The same, followed by an answer: taken out of the hard-timed path's count.
-    off_path: u64,
 }
 
 impl Counters {
@@ -59,16 +54,9 @@ impl Counters {
         let now = alloc::allocations();
         if self.allocations_after_first.is_some() {
             self.ipc_allocations += ipc_allocations;
-            self.off_path += self.off_path_pending;
         }
-        self.off_path_pending = 0;
         self.allocations_after_first.get_or_insert(now);
         self.allocations_after_last = now;
-    }
-
-    /// `n` allocations made off the hard-timed path since the last answer.
-    pub(crate) fn off_path(&mut self, n: u64) {
-        self.off_path_pending += n;
     }
 
     pub(crate) fn outcome(&self, exit_code: i32, message: String) -> DynoReport {
@@ -77,13 +65,10 @@ impl Counters {
             exit_code,
             message,
             ticks: self.ticks,
-            hot_path_allocations: self
-                .allocations_after_last
-                .saturating_sub(
-                    self.allocations_after_first
-                        .unwrap_or(self.allocations_after_last),
-                )
-                .saturating_sub(self.off_path),
+            hot_path_allocations: self.allocations_after_last.saturating_sub(
+                self.allocations_after_first
+                    .unwrap_or(self.allocations_after_last),
+            ),
             ipc_loans: 0,
             ipc_allocations: self.ipc_allocations,
             realtime: self.realtime.clone(),

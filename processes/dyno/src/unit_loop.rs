@@ -225,7 +225,7 @@ impl<'r> UnitLoop<'r> {
         if self.last_tick.is_some() && silent_ns > self.watchdog_ns {
             let plant_dead = match self.plant_waits(now, silent_ns) {
                 Some(true) => return Ok(None),
-                Some(false) => self.plant.map(|p| p.pid),
+                Some(false) => self.plant.as_ref().map(|p| p.pid),
                 None => None,
             };
             let (last_fresh_ns, watchdog_ns) = (self.last_fresh_ns, self.watchdog_ns);
@@ -264,14 +264,12 @@ impl<'r> UnitLoop<'r> {
     }
 
     /// Lockstep with a local plant, silent `silent_ns` past the watchdog's budget at `now`:
-    /// `Some(true)` while its node lives and it may still be waiting for someone, `Some(false)`
-    /// when its node is dead; `None` without a plant to ask, or once a live plant has been
+    /// `Some(true)` while its process lives and it may still be waiting for someone,
+    /// `Some(false)` when it is dead; `None` without a plant to ask, or once a live plant has been
     /// silent beyond its lockstep budget.
     fn plant_waits(&mut self, now: u64, silent_ns: u64) -> Option<bool> {
         let plant = self.plant.as_mut()?;
-        let (alive, allocations) = plant.alive(now);
-        self.counters.off_path(allocations);
-        match alive {
+        match plant.alive(now) {
             true if silent_ns <= plant.may_wait_ns => Some(true),
             true => None,
             false => Some(false),

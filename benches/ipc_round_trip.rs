@@ -8,7 +8,10 @@
 //!
 //! Beside them, a remote unit: the same iceoryx2 blackboards on each side, but the dyno in
 //! another iceoryx2 domain (prefix), reached through two `hilrig bridge` processes over Zenoh
-//! on TCP loopback — what a unit on another host costs, without the wire between the hosts.
+//! on loopback — what a unit on another host costs, without the wire between the hosts. Twice:
+//! over the secured link (TLS with mutual authentication, credentials made by `hilrig
+//! credentials`) and over an insecure one (plain TCP), in the same run, so that what security
+//! costs is read off two neighbouring rows.
 //!
 //! `cargo bench --bench ipc_round_trip` prints p50/p99/p99.9/max per transport.
 //! `HILRIG_BENCH_SAMPLES` sets the round trips per transport (default 5000);
@@ -46,16 +49,18 @@ enum Transport {
     UdpBusyPoll,
     UnixSocket,
     RemoteBridge,
+    RemoteBridgeTls,
 }
 
 impl Transport {
-    const ALL: [Transport; 7] = [
+    const ALL: [Transport; 8] = [
         Transport::IceoryxEvent,
         Transport::IceoryxBusyPoll,
         Transport::IceoryxPubSubEvent,
         Transport::Udp,
         Transport::UdpBusyPoll,
         Transport::UnixSocket,
+        Transport::RemoteBridgeTls,
         Transport::RemoteBridge,
     ];
     fn name(self) -> &'static str {
@@ -67,7 +72,10 @@ impl Transport {
             Transport::UdpBusyPoll => "UDP loopback, busy-poll (non-blocking receive in a loop)",
             Transport::UnixSocket => "Unix domain socket",
             Transport::RemoteBridge => {
-                "remote unit: iceoryx2 ⇄ hilrig bridge ⇄ Zenoh TCP loopback ⇄ hilrig bridge ⇄ iceoryx2"
+                "remote unit, insecure link: iceoryx2 ⇄ hilrig bridge ⇄ Zenoh TCP loopback ⇄ hilrig bridge ⇄ iceoryx2"
+            }
+            Transport::RemoteBridgeTls => {
+                "remote unit, mutual TLS (the default): iceoryx2 ⇄ hilrig bridge ⇄ Zenoh TLS loopback ⇄ hilrig bridge ⇄ iceoryx2"
             }
         }
     }
@@ -80,12 +88,16 @@ impl Transport {
             Transport::UdpBusyPoll => "udp-poll",
             Transport::UnixSocket => "uds",
             Transport::RemoteBridge => "remote",
+            Transport::RemoteBridgeTls => "remote-tls",
         }
     }
     fn is_event_driven(self) -> bool {
         matches!(
             self,
-            Transport::IceoryxEvent | Transport::IceoryxPubSubEvent | Transport::RemoteBridge
+            Transport::IceoryxEvent
+                | Transport::IceoryxPubSubEvent
+                | Transport::RemoteBridge
+                | Transport::RemoteBridgeTls
         )
     }
     fn from_key(key: &str) -> Option<Transport> {
@@ -167,7 +179,8 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
         Transport::IceoryxEvent
         | Transport::IceoryxBusyPoll
         | Transport::IceoryxPubSubEvent
-        | Transport::RemoteBridge => {
+        | Transport::RemoteBridge
+        | Transport::RemoteBridgeTls => {
             // Named and saying hello as a unit does: the bridge checks that the unit runs.
             let node = hilrig_runtime::node::create("dyno-a").unwrap();
             let s = RigServices::new(&node, &rig_name(transport));
@@ -330,8 +343,11 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
     let warmup = 200;
     // A remote unit lives in its own iceoryx2 domain, joined only by the two bridges.
     let unit_prefix = format!("hb{}r_", std::process::id());
-    let bridges =
-        (transport == Transport::RemoteBridge).then(|| start_bridges(&dir, &prefix, &unit_prefix));
+    let remote = matches!(
+        transport,
+        Transport::RemoteBridge | Transport::RemoteBridgeTls
+    );
+    let bridges = remote.then(|| start_bridges(transport, &dir, &prefix, &unit_prefix));
     let echo_prefix = if bridges.is_some() {
         &unit_prefix
     } else {
@@ -348,7 +364,8 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
         Transport::IceoryxEvent
         | Transport::IceoryxBusyPoll
         | Transport::IceoryxPubSubEvent
-        | Transport::RemoteBridge => {
+        | Transport::RemoteBridge
+        | Transport::RemoteBridgeTls => {
             // Named and describing the rig as a plant does: the bridge relays nothing before
             // the description and checks that the plant runs.
             let node = hilrig_runtime::node::create("plant").unwrap();
@@ -532,24 +549,57 @@ fn free_port() -> u16 {
         .port()
 }
 
-/// The two bridges of the remote transport: "control" in the plant's domain, "stand-b" in the
-/// unit's, both on loopback, with the smallest rig whose one unit is remote.
-fn start_bridges(dir: &std::path::Path, plant_prefix: &str, unit_prefix: &str) -> Vec<Child> {
+/// The two bridges of a remote transport: "control" in the plant's domain, "stand-b" in the
+/// unit's, both on loopback, with the smallest rig whose one unit is remote; TLS with
+/// credentials `hilrig credentials` makes, or plain TCP with `insecure_link = true`.
+fn start_bridges(
+    transport: Transport,
+    dir: &std::path::Path,
+    plant_prefix: &str,
+    unit_prefix: &str,
+) -> Vec<Child> {
+    let tls = transport == Transport::RemoteBridgeTls;
     let config = dir.join("remote.toml");
+    let (scheme, insecure) = if tls {
+        ("tls", "")
+    } else {
+        ("tcp", "insecure_link = true\n")
+    };
+    let host = |name: &str| {
+        let creds = if tls {
+            format!(
+                "ca_certificate = \"creds/rig-ca.pem\"\ncertificate = \"creds/{name}.pem\"\n\
+                 private_key = \"creds/{name}.key\"\n"
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            "[[host]]\nname = \"{name}\"\nlisten = [\"{scheme}/127.0.0.1:{}\"]\n{creds}\n",
+            free_port()
+        )
+    };
     std::fs::write(
         &config,
         format!(
-            "[rig]\nname = \"{}\"\nplant_host = \"control\"\n\n[vehicle]\nmass_kg = 1500.0\n\n\
+            "[rig]\nname = \"{}\"\nplant_host = \"control\"\n{insecure}\n[vehicle]\nmass_kg = 1500.0\n\n\
              [[axle]]\nid = \"a\"\nunit = \"a\"\nwheel_radius_m = 0.33\ninertia_kgm2 = 2.5\n\n\
-             [[unit]]\nid = \"a\"\nbackend = \"sim\"\nhost = \"stand-b\"\n\n\
-             [[host]]\nname = \"control\"\nlisten = [\"tcp/127.0.0.1:{}\"]\n\n\
-             [[host]]\nname = \"stand-b\"\nlisten = [\"tcp/127.0.0.1:{}\"]\n",
-            rig_name(Transport::RemoteBridge),
-            free_port(),
-            free_port()
+             [[unit]]\nid = \"a\"\nbackend = \"sim\"\nhost = \"stand-b\"\n\n{}{}",
+            rig_name(transport),
+            host("control"),
+            host("stand-b"),
         ),
     )
     .unwrap();
+    if tls {
+        let made = Command::new(env!("CARGO_BIN_EXE_hilrig"))
+            .args(["credentials", config.to_str().unwrap(), "--out"])
+            .arg(dir.join("creds"))
+            .stdout(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert!(made.success(), "hilrig credentials failed");
+    }
     [("control", plant_prefix), ("stand-b", unit_prefix)]
         .into_iter()
         .map(|(host, prefix)| {
@@ -611,6 +661,17 @@ fn main() {
             .find(|(t, _)| *t == which)
             .map(|(_, p)| p.p99)
     };
+    // What securing the link costs: the two remote rows side by side.
+    let row = |which: Transport| results.iter().find(|(t, _)| *t == which).map(|(_, p)| p);
+    if let (Some(tls), Some(tcp)) = (row(Transport::RemoteBridgeTls), row(Transport::RemoteBridge))
+    {
+        let pct = |a: f64, b: f64| 100.0 * (a - b) / b;
+        println!(
+            "mutual TLS against plain TCP: p50 {:+.1} %, p99 {:+.1} %",
+            pct(tls.p50, tcp.p50),
+            pct(tls.p99, tcp.p99)
+        );
+    }
     // Like against like (sleeping against sleeping, spinning against spinning), and the rig's
     // busy-poll against the UDP a rig would otherwise block on.
     for (iox, udp) in [

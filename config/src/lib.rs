@@ -36,6 +36,7 @@ pub use defaults::{
     RIG as DEFAULT_RIG,
 };
 pub use error::{ConfigError, ConfigErrors};
+pub use resolve::{HostAddresses, check_credential_files, listen_addresses};
 pub use rig::*;
 
 use std::path::Path;

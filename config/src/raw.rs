@@ -188,9 +188,17 @@ pub struct RawPowerFlow {
 pub struct RawHost {
     /// Host name as `[rig] plant_host`, `[[unit]] host` and `hilrig bridge --host` name it.
     pub name: String,
-    /// Zenoh endpoints this host's bridge listens on, e.g. `["tcp/10.0.0.2:7447"]`; the other
-    /// hosts' bridges connect to them. Nothing else is opened.
+    /// Zenoh endpoints this host's bridge listens on, e.g. `["tls/10.0.0.2:7447"]` (`tcp/` only
+    /// with `[rig] insecure_link = true`); the other hosts' bridges connect to them. Nothing else
+    /// is opened.
     pub listen: Vec<String>,
+    /// The rig's CA certificate (PEM), which signed every host's certificate: a peer is let in
+    /// only with a certificate it signed. Relative to the config file's folder.
+    pub ca_certificate: Option<String>,
+    /// This host's certificate (PEM), signed by the rig's CA, naming the addresses of `listen`.
+    pub certificate: Option<String>,
+    /// This host's private key (PEM, PKCS#8), readable by its owner only (mode 0600).
+    pub private_key: Option<String>,
 }
 
 /// `[safety]`
@@ -269,6 +277,9 @@ pub struct RawRigSection {
     pub lockstep_timeout_s: Option<f64>,
     /// The `[[host]]` the plant runs on (required once any `[[unit]]` names a `host`).
     pub plant_host: Option<String>,
+    /// Run the link between hosts without authentication or encryption (plain TCP; default
+    /// false). Without it a rig with units on other hosts needs every `[[host]]`'s credentials.
+    pub insecure_link: Option<bool>,
 }
 
 /// `road_load = { a_n, b_n_per_mps, c_n_per_mps2 }`

@@ -469,10 +469,11 @@ fn remote_car(hosts: &str) -> String {
 fn remote_units_need_known_hosts_a_plant_host_and_tcp_endpoints() {
     let hosts = "[[host]]\nname = \"control\"\nlisten = [\"tcp/10.0.0.1:7447\"]\n\n\
                  [[host]]\nname = \"stand-b\"\nlisten = [\"tcp/10.0.0.2:7447\"]\n";
-    // Accepted as written, with plant_host.
+    // Accepted as written, with plant_host (and an insecure link: the credentials' own test is
+    // in credentials.rs).
     let good = remote_car(hosts).replacen(
         "rate_hz = 1000",
-        "rate_hz = 1000\nplant_host = \"control\"",
+        "rate_hz = 1000\nplant_host = \"control\"\ninsecure_link = true",
         1,
     );
     let rig = parse(&good, "remote.toml", None).expect("a valid two-host rig");

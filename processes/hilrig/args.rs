@@ -90,6 +90,12 @@ pub enum Cmd {
     Start(StartArgs),
     /// Check a rig config and print what it describes; starts nothing.
     Check(CheckArgs),
+    /// Make the link's credentials for a rig's hosts: a rig CA certificate (its key is not
+    /// kept) and one certificate and private key (mode 0600) per [[host]], naming its listen
+    /// addresses. Prints the [[host]] keys to add.
+    ///
+    /// Exit codes: 0 written, 2 bad config or a file that exists already, 4 cannot write.
+    Credentials(CredentialsArgs),
     /// Export a recording as CSV: one file per topic, headers with units (`speed [m/s]`).
     Export(ExportArgs),
     /// Identify what a recorded test did not measure: a virtual duplicate of the vehicle
@@ -265,6 +271,20 @@ pub struct StartArgs {
 pub struct CheckArgs {
     /// Rig config (TOML path or builtin:NAME).
     pub config: String,
+    /// Check the credential files of this [[host]] only (each machine holds only its own
+    /// private key); default: every host's.
+    #[arg(long)]
+    pub host: Option<String>,
+}
+
+// `hilrig credentials`.
+#[derive(clap::Args, Debug)]
+pub struct CredentialsArgs {
+    /// Rig config (TOML path) whose [[host]] tables to make credentials for.
+    pub config: PathBuf,
+    /// Folder to write them to (created; existing files are never overwritten).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 // `hilrig export`.

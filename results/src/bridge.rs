@@ -15,6 +15,11 @@ pub struct BridgeReport {
     pub up: u64,
     /// Messages refused (not hilrig, another schema, wrong direction or unit).
     pub refused: u64,
+    /// Connections refused at the transport: TLS handshakes that failed on this bridge's listen
+    /// endpoints (no certificate, or one the rig's CA did not sign, or no TLS at all). Such a
+    /// peer never had a Zenoh session. Always 0 on an insecure link, which refuses no one.
+    #[serde(default)]
+    pub refused_peers: u64,
 }
 
 impl BridgeReport {

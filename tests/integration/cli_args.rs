@@ -105,3 +105,26 @@ fn fault_injection_is_accepted_but_hidden() {
         );
     }
 }
+
+#[test]
+fn credentials_and_check_take_their_hosts() {
+    let Cmd::Credentials(c) = command(&["hilrig", "credentials", "rig.toml", "--out", "creds"])
+    else {
+        panic!("credentials");
+    };
+    assert_eq!(c.config, std::path::Path::new("rig.toml"));
+    assert_eq!(c.out, std::path::Path::new("creds"));
+    let missing_out = parse_only(["hilrig", "credentials", "rig.toml"]).map(|_| ());
+    assert_eq!(
+        missing_out.unwrap_err().kind(),
+        ErrorKind::MissingRequiredArgument
+    );
+    let Cmd::Check(check) = command(&["hilrig", "check", "rig.toml", "--host", "stand-b"]) else {
+        panic!("check");
+    };
+    assert_eq!(check.host.as_deref(), Some("stand-b"));
+    let Cmd::Check(check) = command(&["hilrig", "check", "rig.toml"]) else {
+        panic!("check");
+    };
+    assert_eq!(check.host, None);
+}

@@ -12,6 +12,7 @@ mod can_backend;
 mod cli_args;
 mod config_errors;
 mod coupling;
+mod credentials;
 mod determinism;
 mod dyno_modes;
 mod end_to_end;

@@ -6,6 +6,11 @@
 //! it starts for the remote unit). Host B ("stand-b") runs `hilrig bridge --host stand-b` and
 //! `hilrig dyno --unit rear`, as a stand PC would.
 //!
+//! The link is secured as a real rig's is: credentials made by `hilrig credentials` in the
+//! test, TLS with mutual authentication between the bridges. Rogue Zenoh clients
+//! ([`rogue_peer`], this test binary run again inside a namespace) knock on both bridges' ports
+//! during the lockstep run, without credentials, with another CA's and without TLS.
+//!
 //! Network namespaces need root (CAP_NET_ADMIN). Where CI requires them
 //! (`HILRIG_REQUIRE_NETNS` set) their absence fails the tests; elsewhere they skip, saying so.
 
@@ -113,27 +118,76 @@ impl Drop for Hosts {
     }
 }
 
-/// The car with its rear unit on host "stand-b": `[[host]]` tables, `plant_host`, and the
-/// remote unit's own budgets.
+/// The car with its rear unit on host "stand-b": `[[host]]` tables with their credentials
+/// (`creds/`, made by [`credentials`]), `plant_host`, and the remote unit's own budgets.
 fn remote_car(mode: &str, duration_s: f64) -> String {
+    let creds = |host: &str| {
+        format!(
+            "ca_certificate = \"creds/rig-ca.pem\"\ncertificate = \"creds/{host}.pem\"\n\
+             private_key = \"creds/{host}.key\"\n"
+        )
+    };
+    two_hosts(mode, duration_s, "", "tls")
+        .replace("\n[[host]]\nname = \"control\"\n", &format!("\n[[host]]\nname = \"control\"\n{}", creds("control")))
+        .replace("\n[[host]]\nname = \"stand-b\"\n", &format!("\n[[host]]\nname = \"stand-b\"\n{}", creds("stand-b")))
+}
+
+/// The two-host car without credentials; `rig_extra` goes into `[rig]`, `scheme` is the
+/// endpoints' transport.
+fn two_hosts(mode: &str, duration_s: f64, rig_extra: &str, scheme: &str) -> String {
     car_config(mode, "builtin:hilrig-default", duration_s)
-        .replace("rate_hz = 1000", "rate_hz = 1000\nplant_host = \"control\"")
+        .replace(
+            "rate_hz = 1000",
+            &format!("rate_hz = 1000\nplant_host = \"control\"\n{rig_extra}"),
+        )
         .replace(
             "inertia_kgm2 = 0.06\n",
             "inertia_kgm2 = 0.06\nhost = \"stand-b\"\nlatency_budget_ticks = 2\n",
         )
         + &format!(
-            "\n[[host]]\nname = \"control\"\nlisten = [\"tcp/{ADDR_A}:7447\"]\n\
-             \n[[host]]\nname = \"stand-b\"\nlisten = [\"tcp/{ADDR_B}:7447\"]\n"
+            "\n[[host]]\nname = \"control\"\nlisten = [\"{scheme}/{ADDR_A}:7447\"]\n\
+             \n[[host]]\nname = \"stand-b\"\nlisten = [\"{scheme}/{ADDR_B}:7447\"]\n"
         )
 }
 
-/// Host B's two processes, started as a stand PC's operator would.
-fn start_host_b(b: &Sandbox, config: &str) -> (std::process::Child, std::process::Child) {
-    let path = b.write("rig.toml", config);
+/// Writes `config` as `rig.toml` into both hosts' folders, makes its credentials with `hilrig
+/// credentials` into `a`'s `creds/` and hands them to `b` (each host would get only its own key;
+/// here both folders are on one disk).
+fn credentials(a: &Sandbox, b: &Sandbox, config: &str) {
+    let path = a.write("rig.toml", config);
+    b.write("rig.toml", config);
+    let out = a.run(
+        &["credentials", path.to_str().unwrap(), "--out", "creds"],
+        Duration::from_secs(30),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    copy_dir(&a.dir.join("creds"), &b.dir.join("creds"));
+}
+
+/// Copies a folder's files, modes included.
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
+    }
+}
+
+/// Host B's two processes, started as a stand PC's operator would, on `b`'s `rig.toml`.
+fn start_host_b(b: &Sandbox) -> (std::process::Child, std::process::Child) {
+    let path = b.dir.join("rig.toml");
     let path = path.to_str().unwrap();
     let bridge = b.spawn_logged(
-        &["bridge", path, "--host", "stand-b", "--start-timeout", "60"],
+        &[
+            "bridge",
+            path,
+            "--host",
+            "stand-b",
+            "--start-timeout",
+            "60",
+            "--result",
+            "bridge.json",
+        ],
         "bridge.log",
     );
     let dyno = b.spawn_logged(&["dyno", path, "--unit", "rear"], "dyno.log");
@@ -194,14 +248,33 @@ fn a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host() {
 
     let a = Sandbox::new("remote-lockstep-a").in_netns(&hosts.a);
     let b = Sandbox::new("remote-lockstep-b").in_netns(&hosts.b);
-    let config = remote_car("lockstep", 8.0);
-    let (bridge_b, dyno_b) = start_host_b(&b, &config);
-    let path = a.write("rig.toml", &config);
-    let out = a.run(
-        &["run", path.to_str().unwrap(), "--out", "out"],
-        Duration::from_secs(180),
+    credentials(&a, &b, &remote_car("lockstep", 8.0));
+    // Another rig's credentials for the same hosts: a certificate the rig's CA did not sign.
+    let wrong = Sandbox::new("remote-lockstep-wrong");
+    let other = wrong.write("rig.toml", &remote_car("lockstep", 8.0));
+    let made = wrong.run(
+        &["credentials", other.to_str().unwrap(), "--out", "creds"],
+        Duration::from_secs(30),
     );
-    assert!(out.status.success(), "{}", describe(&out));
+    assert!(made.status.success(), "{}", describe(&made));
+
+    let (bridge_b, dyno_b) = start_host_b(&b);
+    let path = a.dir.join("rig.toml");
+    let run = a.spawn_logged(&["run", path.to_str().unwrap(), "--out", "out"], "run.log");
+    wait_for_line(&b.dir.join("bridge.log"), "is up", Duration::from_secs(60));
+    // While the rig runs: rogues on host B knock on the plant's bridge, rogues on host A on
+    // the stand's, each kind in turn.
+    let rogues: Vec<_> = [(&hosts.b, ADDR_A), (&hosts.a, ADDR_B)]
+        .into_iter()
+        .flat_map(|(ns, target)| {
+            ["none", "wrong", "plain"].map(|kind| {
+                Rogue::start(ns, kind, target, &a.dir.join("creds"), &wrong.dir.join("creds"))
+            })
+        })
+        .collect();
+    let out = wait_output(run, Duration::from_secs(180), "hilrig run");
+    assert!(out.status.success(), "{}", log(&a, "run.log"));
+    let tried: Vec<(String, RogueOutcome)> = rogues.into_iter().map(Rogue::finish).collect();
     assert_eq!(
         wait_exit(dyno_b, Duration::from_secs(20), "host B's dyno"),
         0
@@ -214,6 +287,7 @@ fn a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host() {
     );
     let summary = read_json(&a.dir.join("out/summary.json"));
     assert_eq!(summary["units"][1]["host"], "stand-b");
+    check_refusals(&tried, &a, &b);
 
     // The summaries agree in everything repeatable, but where the remote unit's own report
     // stays on its host.
@@ -263,6 +337,188 @@ fn a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host() {
     }
 }
 
+/// Every rogue was refused every time: no session, no sample; each bridge counted at least as
+/// many refused connections as rogues knocked on its port, and logged them with their address.
+fn check_refusals(tried: &[(String, RogueOutcome)], a: &Sandbox, b: &Sandbox) {
+    for (what, r) in tried {
+        assert!(r.attempts >= 3, "{what}: {r:?}");
+        assert_eq!((r.sessions, r.received), (0, 0), "{what}: {r:?}");
+    }
+    for (result, target, from, log_file) in [
+        (a.dir.join("out/bridge.json"), ADDR_A, ADDR_B, a.dir.join("out/bridge.log")),
+        (b.dir.join("bridge.json"), ADDR_B, ADDR_A, b.dir.join("bridge.log")),
+    ] {
+        let knocks: u64 = tried
+            .iter()
+            .filter(|(what, _)| what.ends_with(target))
+            .map(|(_, r)| r.attempts)
+            .sum();
+        let report = read_json(&result);
+        let refused = report["refused_peers"].as_u64().unwrap();
+        assert!(refused >= knocks, "{}: {report:#} after {knocks} knocks", result.display());
+        let text = std::fs::read_to_string(&log_file).unwrap();
+        assert!(
+            text.contains(&format!("refused a connection from {from}:")),
+            "{}: {text}",
+            log_file.display()
+        );
+        eprintln!("{target}'s bridge refused {refused} connection(s) after {knocks} knocks");
+    }
+}
+
+/// What a rogue peer saw: connection attempts, sessions it got, samples it received.
+#[derive(Debug, Default)]
+struct RogueOutcome {
+    attempts: u64,
+    sessions: u64,
+    received: u64,
+}
+
+/// A rogue Zenoh client in a namespace: this test binary again, running [`rogue_peer`].
+struct Rogue {
+    what: String,
+    child: std::process::Child,
+}
+
+/// How many times a rogue knocks (every 200 ms, early in the run: every knock reaches a
+/// running bridge).
+const ROGUE_ATTEMPTS: &str = "3";
+
+impl Rogue {
+    /// `kind`: `none` (TLS, trusting the rig's CA, no certificate of its own), `wrong` (a
+    /// certificate of another CA) or `plain` (TCP, no TLS).
+    fn start(ns: &str, kind: &str, target: &str, creds: &std::path::Path, wrong: &std::path::Path) -> Rogue {
+        let child = Command::new("ip")
+            .args(["netns", "exec", ns])
+            .arg(std::env::current_exe().unwrap())
+            .args(["remote::rogue_peer", "--exact", "--ignored", "--nocapture"])
+            .env("HILRIG_ROGUE_KIND", kind)
+            .env("HILRIG_ROGUE_TARGET", target)
+            .env("HILRIG_ROGUE_CA", creds.join("rig-ca.pem"))
+            .env("HILRIG_ROGUE_CERT", wrong.join("stand-b.pem"))
+            .env("HILRIG_ROGUE_KEY", wrong.join("stand-b.key"))
+            .env("HILRIG_ROGUE_ATTEMPTS", ROGUE_ATTEMPTS)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start the rogue peer");
+        Rogue {
+            what: format!("rogue '{kind}' at {target}"),
+            child,
+        }
+    }
+
+    fn finish(self) -> (String, RogueOutcome) {
+        let out = wait_output(self.child, Duration::from_secs(60), &self.what);
+        let text = String::from_utf8_lossy(&out.stdout);
+        let line = text
+            .lines()
+            .find_map(|l| l.strip_prefix("ROGUE "))
+            .unwrap_or_else(|| panic!("{}: no outcome: {}", self.what, describe(&out)));
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let n = |k: &str| v[k].as_u64().unwrap();
+        (
+            self.what,
+            RogueOutcome {
+                attempts: n("attempts"),
+                sessions: n("sessions"),
+                received: n("received"),
+            },
+        )
+    }
+}
+
+/// The rogue peer itself, run by [`Rogue::start`] inside a namespace (ignored in a plain test
+/// run: it needs the variables that say whom to attack). It opens a Zenoh client session to the
+/// target bridge again and again; whenever one opens, it subscribes to every hilrig key and
+/// publishes forged answers for the remote unit. It prints what it got.
+#[test]
+#[ignore = "the rogue peer of the remote tests: started by them inside a namespace"]
+fn rogue_peer() {
+    use zenoh::Wait;
+    let var = |k: &str| std::env::var(k).unwrap_or_else(|_| panic!("{k} not set"));
+    let (kind, target) = (var("HILRIG_ROGUE_KIND"), var("HILRIG_ROGUE_TARGET"));
+    let tries: u64 = var("HILRIG_ROGUE_ATTEMPTS").parse().unwrap();
+    let scheme = if kind == "plain" { "tcp" } else { "tls" };
+    let mut config = zenoh::Config::default();
+    let mut settings = vec![
+        ("mode", "\"client\"".to_string()),
+        ("connect/endpoints", format!("[\"{scheme}/{target}:7447\"]")),
+        ("scouting/multicast/enabled", "false".to_string()),
+        ("transport/link/tls/root_ca_certificate", format!("{:?}", var("HILRIG_ROGUE_CA"))),
+    ];
+    if kind == "wrong" {
+        settings.push(("transport/link/tls/connect_certificate", format!("{:?}", var("HILRIG_ROGUE_CERT"))));
+        settings.push(("transport/link/tls/connect_private_key", format!("{:?}", var("HILRIG_ROGUE_KEY"))));
+    }
+    for (k, v) in settings {
+        config.insert_json5(k, &v).unwrap();
+    }
+    let received = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let (mut attempts, mut sessions) = (0u64, 0u64);
+    while attempts < tries {
+        attempts += 1;
+        if let Ok(session) = zenoh::open(config.clone()).wait() {
+            sessions += 1;
+            let count = received.clone();
+            let _sub = session
+                .declare_subscriber("hilrig/**")
+                .callback(move |_| {
+                    count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                })
+                .wait();
+            for _ in 0..100 {
+                let _ = session.put("hilrig/awd-car/unit/rear/up", vec![0x77u8; 64]).wait();
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            let _ = session.close().wait();
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    println!(
+        "ROGUE {{\"attempts\":{attempts},\"sessions\":{sessions},\"received\":{}}}",
+        received.load(std::sync::atomic::Ordering::Relaxed)
+    );
+}
+
+#[test]
+fn an_insecure_link_runs_and_every_process_says_so() {
+    let Some(hosts) = Hosts::new("an_insecure_link_runs_and_every_process_says_so") else {
+        return;
+    };
+    let a = Sandbox::new("remote-insecure-a").in_netns(&hosts.a);
+    let b = Sandbox::new("remote-insecure-b").in_netns(&hosts.b);
+    let config = two_hosts("lockstep", 2.0, "insecure_link = true", "tcp");
+    a.write("rig.toml", &config);
+    b.write("rig.toml", &config);
+    let (bridge_b, dyno_b) = start_host_b(&b);
+    let path = a.dir.join("rig.toml");
+    let out = a.run(
+        &["run", path.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(120),
+    );
+    assert!(out.status.success(), "{}", describe(&out));
+    assert_eq!(wait_exit(dyno_b, Duration::from_secs(20), "host B's dyno"), 0);
+    assert_eq!(wait_exit(bridge_b, Duration::from_secs(20), "host B's bridge"), 0);
+    let run_err = String::from_utf8_lossy(&out.stderr).into_owned();
+    for (what, text) in [
+        ("hilrig run", run_err),
+        ("plant", log(&a, "out/plant.log")),
+        ("plant's bridge", log(&a, "out/bridge.log")),
+        ("dyno 'front'", log(&a, "out/dyno-front.log")),
+        ("stand's bridge", log(&b, "bridge.log")),
+        ("dyno 'rear'", log(&b, "dyno.log")),
+    ] {
+        assert!(text.contains("WARNING: INSECURE LINK"), "{what}: {text}");
+    }
+    let report = read_json(&a.dir.join("out/bridge.json"));
+    assert_eq!(report["refused_peers"], 0, "{report:#}");
+    for sb in [&a, &b] {
+        sb.assert_no_ipc_leftovers();
+    }
+}
+
 #[test]
 fn a_remote_unit_runs_realtime_at_1_khz() {
     let Some(hosts) = Hosts::new("a_remote_unit_runs_realtime_at_1_khz") else {
@@ -270,9 +526,9 @@ fn a_remote_unit_runs_realtime_at_1_khz() {
     };
     let a = Sandbox::new("remote-realtime-a").in_netns(&hosts.a);
     let b = Sandbox::new("remote-realtime-b").in_netns(&hosts.b);
-    let config = remote_car("realtime", 8.0);
-    let (bridge_b, dyno_b) = start_host_b(&b, &config);
-    let path = a.write("rig.toml", &config);
+    credentials(&a, &b, &remote_car("realtime", 8.0));
+    let (bridge_b, dyno_b) = start_host_b(&b);
+    let path = a.dir.join("rig.toml");
     let out = a.run(
         &["run", path.to_str().unwrap(), "--out", "out"],
         Duration::from_secs(120),
@@ -316,9 +572,9 @@ fn cutting_the_link_mid_run_faults_both_sides_under_control() {
     };
     let a = Sandbox::new("remote-cut-a").in_netns(&hosts.a);
     let b = Sandbox::new("remote-cut-b").in_netns(&hosts.b);
-    let config = remote_car("realtime", 30.0);
-    let (bridge_b, dyno_b) = start_host_b(&b, &config);
-    let path = a.write("rig.toml", &config);
+    credentials(&a, &b, &remote_car("realtime", 30.0));
+    let (bridge_b, dyno_b) = start_host_b(&b);
+    let path = a.dir.join("rig.toml");
     let run = a.spawn_logged(&["run", path.to_str().unwrap(), "--out", "out"], "run.log");
     wait_for_line(&b.dir.join("bridge.log"), "is up", Duration::from_secs(60));
     // Running, and a few seconds into the cycle (the car is moving).

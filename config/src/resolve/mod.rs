@@ -16,6 +16,8 @@ mod driver;
 mod energy;
 mod files;
 mod hosts;
+
+pub use hosts::{HostAddresses, check_credential_files, listen_addresses};
 mod rig;
 mod road;
 mod run;
@@ -76,7 +78,7 @@ pub(crate) fn resolve(
     let unit_ids: Vec<&str> = raw.unit.iter().map(|u| u.id.as_str()).collect();
     let limits = safety::resolve_limits(&mut c, &raw.limit, &axle_ids, &unit_ids);
 
-    let hosts = hosts::resolve_hosts(&mut c, &raw.host);
+    let hosts = hosts::resolve_hosts(&mut c, &raw.host, dir);
     // A virtual unit has no process to place (its `host` is refused with the unit).
     let unit_hosts: Vec<Option<&str>> = raw
         .unit
@@ -85,6 +87,11 @@ pub(crate) fn resolve(
         .collect();
     let plant_host =
         hosts::resolve_plant_host(&mut c, raw.rig.plant_host.as_deref(), &hosts, &unit_hosts);
+    let remote = unit_hosts
+        .iter()
+        .any(|h| h.is_some() && *h != plant_host.as_deref());
+    let insecure_link =
+        hosts::resolve_insecure_link(&mut c, raw.rig.insecure_link, &hosts, remote);
     let energy = energy::resolve_energy(&mut c, raw.energy.as_ref());
 
     c.finish(|| Rig {
@@ -104,6 +111,7 @@ pub(crate) fn resolve(
         limits,
         hosts,
         plant_host,
+        insecure_link,
         energy,
         source: Source {
             label: file.to_string(),

@@ -10,7 +10,7 @@ mod timing;
 mod unit;
 
 pub use driver::{CycleSpec, Driver, PedalSpec, RunLimits};
-pub use host::Host;
+pub use host::{Credentials, Host};
 pub use safety::{
     AxleChannel, Channel, InvalidFeedback, Limit, Reaction, Safety, UnitChannel, VehicleChannel,
     parse_channel,
@@ -78,6 +78,9 @@ pub struct Rig {
     pub hosts: Vec<Host>,
     /// The host the plant runs on (`[rig] plant_host`); `None` on a one-machine rig.
     pub plant_host: Option<String>,
+    /// `[rig] insecure_link = true`: the bridges speak plain TCP, unauthenticated and
+    /// unencrypted; every process says so at start ([`Rig::link_is_insecure`]).
+    pub insecure_link: bool,
     /// The energy equipment every unit draws from and returns to (`[energy]`): genset, DC link,
     /// storage, brake resistor and the power-flow controller. `None`: the units are fed by an
     /// ideal supply and never limited.
@@ -102,6 +105,12 @@ impl Rig {
         unit.host
             .as_ref()
             .is_some_and(|h| Some(h) != self.plant_host.as_ref())
+    }
+
+    /// Whether units on other hosts reach the plant over a link nobody authenticates: what
+    /// every process of the rig warns about at start.
+    pub fn link_is_insecure(&self) -> bool {
+        self.insecure_link && self.units.iter().any(|u| self.is_remote(u))
     }
 
     /// The host named `name`.

@@ -25,7 +25,10 @@
 //! token `hilrig/<rig>/bridge/<host>` per bridge tells the others when a link goes.
 //!
 //! Only the endpoints the config names are opened (the host's `listen`, its peers' for
-//! connecting); multicast and gossip scouting are off. The bridge is not on any hard-timed
+//! connecting); multicast and gossip scouting are off. The link is TLS with mutual
+//! authentication ([`link`]): a peer without a certificate of the rig's CA is refused in the
+//! handshake, before it has a Zenoh session, and counted ([`refusals`]); a rig that says
+//! `insecure_link = true` runs plain TCP instead, which every process says at start. The bridge is not on any hard-timed
 //! path: it may allocate and lock; the plant and the dyno never wait for it except where they
 //! would wait for a unit or a plant anyway.
 
@@ -33,6 +36,7 @@
 
 mod link;
 mod plant_side;
+mod refusals;
 mod unit_side;
 
 use anyhow::{Result, anyhow, bail};
@@ -189,10 +193,14 @@ pub fn role(rig: &Rig, host: &str) -> Result<Role> {
     }
 }
 
-/// Runs the bridge of `options.host` until the rig ends, its units end, or a signal.
+/// Runs the bridge of `options.host` until the rig ends, its units end, or a signal. It installs
+/// the process's global `tracing` subscriber (the counter of refused peers): call it once per
+/// process.
 pub fn run(rig: &Rig, options: &BridgeOptions) -> Result<BridgeReport> {
     let role = role(rig, &options.host)?;
     let config = zenoh_config(rig, &options.host)?;
+    refusals::install(link::listen_addrs(rig, &options.host))?;
+    let refused_before = refusals::count();
     let session = link::open(config, rig, &options.host)?;
     let shared = Arc::new(Shared::new());
     let started_ns = clock::now_ns();
@@ -290,6 +298,7 @@ pub fn run(rig: &Rig, options: &BridgeOptions) -> Result<BridgeReport> {
         down: shared.down.load(Ordering::Relaxed),
         up: shared.up.load(Ordering::Relaxed),
         refused: shared.refused.load(Ordering::Relaxed),
+        refused_peers: refusals::count() - refused_before,
     })
 }
 

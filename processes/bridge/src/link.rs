@@ -1,4 +1,11 @@
-//! The Zenoh session of a bridge: what it listens on, whom it connects to, and who is there.
+//! The Zenoh session of a bridge: what it listens on, whom it connects to, how it proves who it
+//! is, and who is there.
+//!
+//! With credentials (the default for a rig with remote units) every link is TLS with mutual
+//! authentication: the bridge shows its host's certificate both when it listens and when it
+//! connects, accepts only peers whose certificate the rig's CA signed (`enable_mtls`), and when
+//! connecting checks that the other host's certificate names the address it dialled
+//! (`verify_name_on_connect`). Zenoh's TLS is rustls on ring.
 
 use crate::{Role, Shared};
 use anyhow::{Result, anyhow};
@@ -49,20 +56,53 @@ pub fn zenoh_config(rig: &Rig, host: &str) -> Result<zenoh::Config> {
         .into_iter()
         .map(|e| format!("{e}#retry_period_init_ms=100;retry_period_max_ms=500"))
         .collect();
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
+    let mut settings = vec![
         ("mode", "\"peer\"".to_string()),
         ("listen/endpoints", json(&me.listen)),
         ("connect/endpoints", json(&connect)),
         ("scouting/multicast/enabled", "false".to_string()),
         ("scouting/gossip/enabled", "false".to_string()),
         ("transport/link/tx/lease", LEASE_MS.to_string()),
-    ] {
+    ];
+    if let Some(c) = &me.credentials {
+        settings.extend(tls_settings(c));
+    }
+    let mut config = zenoh::Config::default();
+    for (key, value) in settings {
         config
             .insert_json5(key, &value)
             .map_err(|e| anyhow!("Zenoh config {key} = {value}: {e}"))?;
     }
     Ok(config)
+}
+
+/// Zenoh's TLS settings for a host with credentials `c`: its certificate and key for listening
+/// and connecting, the rig's CA as the only trust anchor, client certificates required.
+fn tls_settings(c: &hilrig_config::Credentials) -> Vec<(&'static str, String)> {
+    let path = |p: &std::path::Path| {
+        serde_json::to_string(&p.display().to_string()).unwrap_or_else(|_| "\"\"".to_string())
+    };
+    vec![
+        ("transport/link/tls/root_ca_certificate", path(&c.ca_certificate)),
+        ("transport/link/tls/listen_certificate", path(&c.certificate)),
+        ("transport/link/tls/listen_private_key", path(&c.private_key)),
+        ("transport/link/tls/connect_certificate", path(&c.certificate)),
+        ("transport/link/tls/connect_private_key", path(&c.private_key)),
+        ("transport/link/tls/enable_mtls", "true".to_string()),
+        ("transport/link/tls/verify_name_on_connect", "true".to_string()),
+    ]
+}
+
+/// The socket addresses of host `host`'s listen endpoints (`tls/` or `tcp/` `ADDR:PORT`).
+pub(crate) fn listen_addrs(rig: &Rig, host: &str) -> Vec<std::net::SocketAddr> {
+    rig.host(host)
+        .map(|h| {
+            h.listen
+                .iter()
+                .filter_map(|e| e.split_once('/').and_then(|(_, a)| a.parse().ok()))
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// Opens the session; a listen endpoint this host does not have is named in the error.
@@ -131,7 +171,10 @@ impl Peers {
             return;
         }
         match sample.kind() {
-            SampleKind::Put => eprintln!("bridge: link to host '{host}' is up"),
+            SampleKind::Put => {
+                crate::refusals::forget_closed();
+                eprintln!("bridge: link to host '{host}' is up");
+            }
             SampleKind::Delete => {
                 let side = match role {
                     Role::Plant(_) => "the plant stops the rig within the unit's budget",

@@ -1,6 +1,6 @@
 //! `hilrig bridge --host NAME`: relays a rig's unit services between hosts (`hilrig-bridge`).
 
-use super::load;
+use super::{config_errors, load};
 use crate::args::BridgeArgs;
 use anyhow::Result;
 use hilrig_results::ResultFile;
@@ -18,6 +18,9 @@ pub fn run(args: BridgeArgs) -> Result<i32> {
         eprintln!("hilrig: {e:#}");
         return Ok(exit::CONFIG);
     }
+    if let Err(errors) = hilrig_config::check_credential_files(&rig, Some(&host)) {
+        return Ok(config_errors(&errors));
+    }
     let outcome = hilrig_bridge::run(
         &rig,
         &hilrig_bridge::BridgeOptions {
@@ -29,8 +32,9 @@ pub fn run(args: BridgeArgs) -> Result<i32> {
         outcome.write(&path)?;
     }
     eprintln!(
-        "bridge[{}]: host '{host}': {} ({} messages down, {} up, {} refused)",
-        rig.name, outcome.message, outcome.down, outcome.up, outcome.refused
+        "bridge[{}]: host '{host}': {} ({} messages down, {} up, {} refused; {} connections \
+         refused at the transport)",
+        rig.name, outcome.message, outcome.down, outcome.up, outcome.refused, outcome.refused_peers
     );
     Ok(outcome.exit_code)
 }

@@ -1,9 +1,10 @@
 //! `hilrig check`: loads a rig config and prints what it describes — the rig, where each axle's
-//! unit runs, and the energy equipment — starting nothing.
+//! unit runs, and the energy equipment — starting nothing. It also reads the link's credential
+//! files (every host's, or `--host`'s only), which loading alone does not.
 //!
 //! The text is for people; its words are also what the integration tests look for.
 
-use super::load;
+use super::{config_errors, load};
 use crate::args::CheckArgs;
 use hilrig_config::{Backend, Rig, Unit};
 use hilrig_model::energy::{DispatchMode, EnergyParams, StorageParams};
@@ -15,6 +16,21 @@ pub fn run(args: CheckArgs) -> i32 {
         Ok(r) => r,
         Err(code) => return code,
     };
+    if let Some(host) = &args.host
+        && rig.host(host).is_none()
+    {
+        eprintln!("hilrig: {}: no [[host]] named '{host}'", rig.source.label);
+        return exit::CONFIG;
+    }
+    if let Err(errors) = hilrig_config::check_credential_files(&rig, args.host.as_deref()) {
+        if args.host.is_none() {
+            eprintln!(
+                "hilrig: (each machine needs only its own host's key: `hilrig check CONFIG \
+                 --host NAME` checks one host's files)"
+            );
+        }
+        return config_errors(&errors);
+    }
     println!(
         "{}: rig '{}' is valid: {} mode at {} Hz, {} kg, {} axle(s), {} unit(s), config hash {:016x}",
         rig.source.label,

@@ -8,6 +8,7 @@
 mod bridge;
 mod check;
 mod control;
+mod credentials;
 mod dyno;
 mod export;
 mod identify;
@@ -34,6 +35,7 @@ pub fn run(command: Cmd) -> Result<i32> {
         Cmd::Stop(a) => Ok(control::stop(a)),
         Cmd::Start(a) => Ok(control::start(a)),
         Cmd::Check(a) => Ok(check::run(a)),
+        Cmd::Credentials(a) => Ok(credentials::run(a)),
         Cmd::Export(a) => Ok(export::run(a)),
         Cmd::Identify(a) => Ok(identify::run(a)),
         Cmd::Replay(a) => Ok(replay::run(a)),
@@ -41,15 +43,28 @@ pub fn run(command: Cmd) -> Result<i32> {
     }
 }
 
-/// The rig `spec` names, or (its errors printed) the exit code for a bad config.
+/// The rig `spec` names, or (its errors printed) the exit code for a bad config. A rig whose
+/// link between hosts is insecure is said so, loudly, by every process that loads it.
 fn load(spec: &str) -> Result<Rig, i32> {
-    hilrig_config::load(spec).map_err(|errors| {
-        eprintln!("hilrig: the rig config has errors:");
-        for e in &errors.0 {
-            eprintln!("  {e}");
-        }
-        exit::CONFIG
-    })
+    let rig = hilrig_config::load(spec).map_err(|errors| config_errors(&errors))?;
+    if rig.link_is_insecure() {
+        eprintln!(
+            "hilrig: WARNING: INSECURE LINK: rig '{}' has `insecure_link = true`: its bridges \
+             speak plain TCP, unauthenticated and unencrypted; anyone who reaches their ports \
+             can read and command the rig",
+            rig.name
+        );
+    }
+    Ok(rig)
+}
+
+/// Prints a config's errors; the exit code for a bad config.
+fn config_errors(errors: &hilrig_config::ConfigErrors) -> i32 {
+    eprintln!("hilrig: the rig config has errors:");
+    for e in &errors.0 {
+        eprintln!("  {e}");
+    }
+    exit::CONFIG
 }
 
 /// `name` in the folder of `file` (the folder itself for an empty name).

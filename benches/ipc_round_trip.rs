@@ -663,8 +663,10 @@ fn main() {
     };
     // What securing the link costs: the two remote rows side by side.
     let row = |which: Transport| results.iter().find(|(t, _)| *t == which).map(|(_, p)| p);
-    if let (Some(tls), Some(tcp)) = (row(Transport::RemoteBridgeTls), row(Transport::RemoteBridge))
-    {
+    if let (Some(tls), Some(tcp)) = (
+        row(Transport::RemoteBridgeTls),
+        row(Transport::RemoteBridge),
+    ) {
         let pct = |a: f64, b: f64| 100.0 * (a - b) / b;
         println!(
             "mutual TLS against plain TCP: p50 {:+.1} %, p99 {:+.1} %",

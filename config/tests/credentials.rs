@@ -58,8 +58,12 @@ fn a_remote_rig_without_credentials_is_refused_unless_it_says_insecure_link() {
             &[host, "no credentials", "insecure_link = true"],
         );
     }
-    let rig = parse(&remote_car("insecure_link = true", "tcp", "", ""), "ok", None)
-        .expect("an insecure two-host rig");
+    let rig = parse(
+        &remote_car("insecure_link = true", "tcp", "", ""),
+        "ok",
+        None,
+    )
+    .expect("an insecure two-host rig");
     assert!(rig.insecure_link && rig.link_is_insecure());
     assert!(rig.hosts.iter().all(|h| h.credentials.is_none()));
 
@@ -148,15 +152,28 @@ fn credential_files_must_exist_be_pem_and_keep_the_key_private() {
     check_credential_files(&rig, Some("control")).expect("control's files are fine");
     assert!(check_credential_files(&rig, Some("stand-b")).is_err());
     std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o620)).unwrap();
-    assert!(check_credential_files(&rig, Some("stand-b")).is_err(), "group-writable");
+    assert!(
+        check_credential_files(&rig, Some("stand-b")).is_err(),
+        "group-writable"
+    );
     std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
 
     std::fs::remove_file(dir.join("creds/rig-ca.pem")).unwrap();
     std::fs::write(dir.join("creds/control.pem"), "secret line\n").unwrap();
     let e = check_credential_files(&rig, None).unwrap_err();
-    named(&e, "rig.toml", "host[0].ca_certificate", &["cannot read", "rig-ca.pem"]);
+    named(
+        &e,
+        "rig.toml",
+        "host[0].ca_certificate",
+        &["cannot read", "rig-ca.pem"],
+    );
     named(&e, "rig.toml", "host[1].ca_certificate", &["cannot read"]);
-    let m = named(&e, "rig.toml", "host[0].certificate", &["is not a PEM certificate"]);
+    let m = named(
+        &e,
+        "rig.toml",
+        "host[0].certificate",
+        &["is not a PEM certificate"],
+    );
     assert!(!m.reason.contains("secret line"), "never quoted: {m}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -22,7 +22,10 @@ fn two_hosts(rig_extra: &str, scheme: &str, host_extra: &str) -> String {
             "rate_hz = 1000",
             &format!("rate_hz = 1000\nplant_host = \"control\"\n{rig_extra}"),
         )
-        .replace("inertia_kgm2 = 0.06\n", "inertia_kgm2 = 0.06\nhost = \"stand-b\"\n")
+        .replace(
+            "inertia_kgm2 = 0.06\n",
+            "inertia_kgm2 = 0.06\nhost = \"stand-b\"\n",
+        )
         + &host("control", "10.0.0.1")
         + &host("stand-b", "10.0.0.2")
 }
@@ -47,18 +50,28 @@ fn credentials_are_made_for_every_host_and_checked() {
     let out = sb.run(&["credentials", config, "--out", "creds"], t);
     assert!(out.status.success(), "{}", describe(&out));
     let said = String::from_utf8_lossy(&out.stdout);
-    assert!(said.contains("private_key = \"creds/stand-b.key\""), "{said}");
+    assert!(
+        said.contains("private_key = \"creds/stand-b.key\""),
+        "{said}"
+    );
     assert_eq!(mode(&sb.dir.join("creds/rig-ca.pem")), 0o644);
     for host in ["control", "stand-b"] {
         assert_eq!(mode(&sb.dir.join(format!("creds/{host}.key"))), 0o600);
         let cert = std::fs::read_to_string(sb.dir.join(format!("creds/{host}.pem"))).unwrap();
         assert!(cert.starts_with("-----BEGIN CERTIFICATE-----"), "{cert}");
     }
-    assert!(!sb.dir.join("creds/rig-ca.key").exists(), "the CA's key is not kept");
+    assert!(
+        !sb.dir.join("creds/rig-ca.key").exists(),
+        "the CA's key is not kept"
+    );
     // Never over existing credentials.
     let again = sb.run(&["credentials", config, "--out", "creds"], t);
     assert_eq!(again.status.code(), Some(2), "{}", describe(&again));
-    assert!(stderr(&again).contains("never overwritten"), "{}", describe(&again));
+    assert!(
+        stderr(&again).contains("never overwritten"),
+        "{}",
+        describe(&again)
+    );
 
     let out = sb.run(&["check", config], t);
     assert!(out.status.success(), "{}", describe(&out));
@@ -86,7 +99,11 @@ fn credentials_are_made_for_every_host_and_checked() {
     std::fs::remove_file(sb.dir.join("creds/control.key")).unwrap();
     let out = sb.run(&["check", config, "--host", "control"], t);
     assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
-    assert!(stderr(&out).contains("host[0].private_key"), "{}", describe(&out));
+    assert!(
+        stderr(&out).contains("host[0].private_key"),
+        "{}",
+        describe(&out)
+    );
     assert!(stderr(&out).contains("control.key"), "{}", describe(&out));
 }
 
@@ -103,8 +120,15 @@ fn a_remote_rig_without_credentials_is_refused_unless_insecure_link_says_so() {
         "{err}"
     );
 
-    let path = sb.write("insecure.toml", &two_hosts("insecure_link = true", "tcp", ""));
+    let path = sb.write(
+        "insecure.toml",
+        &two_hosts("insecure_link = true", "tcp", ""),
+    );
     let out = sb.run(&["check", path.to_str().unwrap()], t);
     assert!(out.status.success(), "{}", describe(&out));
-    assert!(stderr(&out).contains("WARNING: INSECURE LINK"), "{}", describe(&out));
+    assert!(
+        stderr(&out).contains("WARNING: INSECURE LINK"),
+        "{}",
+        describe(&out)
+    );
 }

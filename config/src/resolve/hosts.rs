@@ -201,7 +201,10 @@ pub fn listen_addresses(text: &str, label: &str) -> Result<HostAddresses, Config
     let mut c = Check::new(label);
     c.id("rig.name", &raw.rig.name);
     if raw.host.is_empty() {
-        c.fail("host", "no [[host]] table: a rig on one machine has no link to secure");
+        c.fail(
+            "host",
+            "no [[host]] table: a rig on one machine has no link to secure",
+        );
     }
     let mut out = Vec::new();
     for (i, h) in raw.host.iter().enumerate() {

@@ -90,8 +90,7 @@ pub(crate) fn resolve(
     let remote = unit_hosts
         .iter()
         .any(|h| h.is_some() && *h != plant_host.as_deref());
-    let insecure_link =
-        hosts::resolve_insecure_link(&mut c, raw.rig.insecure_link, &hosts, remote);
+    let insecure_link = hosts::resolve_insecure_link(&mut c, raw.rig.insecure_link, &hosts, remote);
     let energy = energy::resolve_energy(&mut c, raw.energy.as_ref());
 
     c.finish(|| Rig {

@@ -28,9 +28,10 @@
 //! connecting); multicast and gossip scouting are off. The link is TLS with mutual
 //! authentication ([`link`]): a peer without a certificate of the rig's CA is refused in the
 //! handshake, before it has a Zenoh session, and counted ([`refusals`]); a rig that says
-//! `insecure_link = true` runs plain TCP instead, which every process says at start. The bridge is not on any hard-timed
-//! path: it may allocate and lock; the plant and the dyno never wait for it except where they
-//! would wait for a unit or a plant anyway.
+//! `insecure_link = true` runs plain TCP instead, which every process says at start.
+//!
+//! The bridge is not on any hard-timed path: it may allocate and lock; the plant and the dyno
+//! never wait for it except where they would wait for a unit or a plant anyway.
 
 #![warn(missing_docs)]
 

@@ -83,13 +83,31 @@ fn tls_settings(c: &hilrig_config::Credentials) -> Vec<(&'static str, String)> {
         serde_json::to_string(&p.display().to_string()).unwrap_or_else(|_| "\"\"".to_string())
     };
     vec![
-        ("transport/link/tls/root_ca_certificate", path(&c.ca_certificate)),
-        ("transport/link/tls/listen_certificate", path(&c.certificate)),
-        ("transport/link/tls/listen_private_key", path(&c.private_key)),
-        ("transport/link/tls/connect_certificate", path(&c.certificate)),
-        ("transport/link/tls/connect_private_key", path(&c.private_key)),
+        (
+            "transport/link/tls/root_ca_certificate",
+            path(&c.ca_certificate),
+        ),
+        (
+            "transport/link/tls/listen_certificate",
+            path(&c.certificate),
+        ),
+        (
+            "transport/link/tls/listen_private_key",
+            path(&c.private_key),
+        ),
+        (
+            "transport/link/tls/connect_certificate",
+            path(&c.certificate),
+        ),
+        (
+            "transport/link/tls/connect_private_key",
+            path(&c.private_key),
+        ),
         ("transport/link/tls/enable_mtls", "true".to_string()),
-        ("transport/link/tls/verify_name_on_connect", "true".to_string()),
+        (
+            "transport/link/tls/verify_name_on_connect",
+            "true".to_string(),
+        ),
     ]
 }
 

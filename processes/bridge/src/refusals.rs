@@ -16,8 +16,8 @@
 
 use std::collections::HashSet;
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr};
-use std::sync::{Mutex, OnceLock};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, OnceLock};
 use tracing::field::{Field, Visit};
 use tracing::span::{Attributes, Id, Record};
 use tracing::subscriber::Interest;
@@ -45,7 +45,9 @@ static SEEN: Mutex<Option<HashSet<SocketAddr>>> = Mutex::new(None);
 pub(crate) fn install(listen: Vec<SocketAddr>) -> anyhow::Result<()> {
     let _ = LISTEN.set(listen);
     tracing::subscriber::set_global_default(RefusalCounter).map_err(|e| {
-        anyhow::anyhow!("cannot watch the link for refused peers (a tracing subscriber exists): {e}")
+        anyhow::anyhow!(
+            "cannot watch the link for refused peers (a tracing subscriber exists): {e}"
+        )
     })
 }
 

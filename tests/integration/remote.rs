@@ -356,19 +356,13 @@ fn check_refusals(tried: &[(String, RogueOutcome)], a: &Sandbox, b: &Sandbox) {
         assert!(r.attempts >= 3, "{what}: {r:?}");
         assert_eq!((r.sessions, r.received), (0, 0), "{what}: {r:?}");
     }
-    for (result, target, from, log_file) in [
+    for (result, target, log_file) in [
         (
             a.dir.join("out/bridge.json"),
             ADDR_A,
-            ADDR_B,
             a.dir.join("out/bridge.log"),
         ),
-        (
-            b.dir.join("bridge.json"),
-            ADDR_B,
-            ADDR_A,
-            b.dir.join("bridge.log"),
-        ),
+        (b.dir.join("bridge.json"), ADDR_B, b.dir.join("bridge.log")),
     ] {
         let knocks: u64 = tried
             .iter()
@@ -386,7 +380,6 @@ fn check_refusals(tried: &[(String, RogueOutcome)], a: &Sandbox, b: &Sandbox) {
         let text = std::fs::read_to_string(&log_file).unwrap();
         let logged = text.matches("refused a connection from").count() as u64;
         assert!(logged >= knocks, "{}: {text}", log_file.display());
-        let _ = from;
         eprintln!("{target}'s bridge refused {refused} connection(s) after {knocks} knocks");
     }
 }

@@ -1,6 +1,6 @@
 //! `hilrig bridge --host NAME`: relays a rig's unit services between hosts (`hilrig-bridge`).
 
-use super::load;
+use super::{config_errors, load};
 use crate::args::BridgeArgs;
 use anyhow::Result;
 use hilrig_results::ResultFile;
@@ -17,6 +17,9 @@ pub fn run(args: BridgeArgs) -> Result<i32> {
         eprintln!("hilrig: {e:#}");
         return Ok(exit::CONFIG);
     }
+    if let Err(errors) = hilrig_config::check_credential_files(&rig, Some(&host)) {
+        return Ok(config_errors(&errors));
+    }
     let outcome = hilrig_bridge::run(
         &rig,
         &hilrig_bridge::BridgeOptions {
@@ -28,8 +31,9 @@ pub fn run(args: BridgeArgs) -> Result<i32> {
         outcome.write(&path)?;
     }
     eprintln!(
-        "bridge[{}]: host '{host}': {} ({} messages down, {} up, {} refused)",
-        rig.name, outcome.message, outcome.down, outcome.up, outcome.refused
+        "bridge[{}]: host '{host}': {} ({} messages down, {} up, {} refused; {} connections \
+         refused at the transport)",
+        rig.name, outcome.message, outcome.down, outcome.up, outcome.refused, outcome.refused_peers
     );
     Ok(outcome.exit_code)
 }

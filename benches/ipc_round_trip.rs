@@ -9,8 +9,8 @@
 //! Beside them, a remote unit: the same iceoryx2 blackboards on each side, but the dyno in
 //! another iceoryx2 domain (prefix), reached through two `hilrig bridge` processes over Zenoh
 //! on loopback — what a unit on another host costs, without the wire between the hosts. Twice:
-//! over the secured link (TLS with mutual authentication, credentials made by `hilrig
-//! credentials`) and over an insecure one (plain TCP), in the same run, so that what security
+//! over the secured link (QUIC: TLS 1.3 with mutual authentication, credentials made by
+//! `hilrig credentials`) and over an insecure one (plain TCP), in the same run, so that what security
 //! costs is read off two neighbouring rows.
 //!
 //! `cargo bench --bench ipc_round_trip` prints p50/p99/p99.9/max per transport.
@@ -49,7 +49,7 @@ enum Transport {
     UdpBusyPoll,
     UnixSocket,
     RemoteBridge,
-    RemoteBridgeTls,
+    RemoteBridgeQuic,
 }
 
 impl Transport {
@@ -60,7 +60,7 @@ impl Transport {
         Transport::Udp,
         Transport::UdpBusyPoll,
         Transport::UnixSocket,
-        Transport::RemoteBridgeTls,
+        Transport::RemoteBridgeQuic,
         Transport::RemoteBridge,
     ];
     fn name(self) -> &'static str {
@@ -74,8 +74,8 @@ impl Transport {
             Transport::RemoteBridge => {
                 "remote unit, insecure link: iceoryx2 ⇄ hilrig bridge ⇄ Zenoh TCP loopback ⇄ hilrig bridge ⇄ iceoryx2"
             }
-            Transport::RemoteBridgeTls => {
-                "remote unit, mutual TLS (the default): iceoryx2 ⇄ hilrig bridge ⇄ Zenoh TLS loopback ⇄ hilrig bridge ⇄ iceoryx2"
+            Transport::RemoteBridgeQuic => {
+                "remote unit, QUIC with mutual TLS 1.3 (the default): iceoryx2 ⇄ hilrig bridge ⇄ Zenoh QUIC loopback ⇄ hilrig bridge ⇄ iceoryx2"
             }
         }
     }
@@ -88,7 +88,7 @@ impl Transport {
             Transport::UdpBusyPoll => "udp-poll",
             Transport::UnixSocket => "uds",
             Transport::RemoteBridge => "remote",
-            Transport::RemoteBridgeTls => "remote-tls",
+            Transport::RemoteBridgeQuic => "remote-quic",
         }
     }
     fn is_event_driven(self) -> bool {
@@ -97,7 +97,7 @@ impl Transport {
             Transport::IceoryxEvent
                 | Transport::IceoryxPubSubEvent
                 | Transport::RemoteBridge
-                | Transport::RemoteBridgeTls
+                | Transport::RemoteBridgeQuic
         )
     }
     fn from_key(key: &str) -> Option<Transport> {
@@ -180,7 +180,7 @@ fn echo(transport: Transport, samples: u64, parent_dir: PathBuf) {
         | Transport::IceoryxBusyPoll
         | Transport::IceoryxPubSubEvent
         | Transport::RemoteBridge
-        | Transport::RemoteBridgeTls => {
+        | Transport::RemoteBridgeQuic => {
             // Named and saying hello as a unit does: the bridge checks that the unit runs.
             let node = hilrig_runtime::node::create("dyno-a").unwrap();
             let s = RigServices::new(&node, &rig_name(transport));
@@ -345,7 +345,7 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
     let unit_prefix = format!("hb{}r_", std::process::id());
     let remote = matches!(
         transport,
-        Transport::RemoteBridge | Transport::RemoteBridgeTls
+        Transport::RemoteBridge | Transport::RemoteBridgeQuic
     );
     let bridges = remote.then(|| start_bridges(transport, &dir, &prefix, &unit_prefix));
     let echo_prefix = if bridges.is_some() {
@@ -365,7 +365,7 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
         | Transport::IceoryxBusyPoll
         | Transport::IceoryxPubSubEvent
         | Transport::RemoteBridge
-        | Transport::RemoteBridgeTls => {
+        | Transport::RemoteBridgeQuic => {
             // Named and describing the rig as a plant does: the bridge relays nothing before
             // the description and checks that the plant runs.
             let node = hilrig_runtime::node::create("plant").unwrap();
@@ -540,17 +540,19 @@ fn measure(transport: Transport, samples: u64) -> Percentiles {
     histogram.percentiles_us()
 }
 
-/// A free TCP port on loopback (bound and released: a moment later the bridge binds it).
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+/// A free port on loopback, UDP for QUIC (`udp`) or TCP (bound and released: a moment later
+/// the bridge binds it).
+fn free_port(udp: bool) -> u16 {
+    let addr = if udp {
+        std::net::UdpSocket::bind("127.0.0.1:0").and_then(|s| s.local_addr())
+    } else {
+        std::net::TcpListener::bind("127.0.0.1:0").and_then(|s| s.local_addr())
+    };
+    addr.unwrap().port()
 }
 
 /// The two bridges of a remote transport: "control" in the plant's domain, "stand-b" in the
-/// unit's, both on loopback, with the smallest rig whose one unit is remote; TLS with
+/// unit's, both on loopback, with the smallest rig whose one unit is remote; QUIC with
 /// credentials `hilrig credentials` makes, or plain TCP with `insecure_link = true`.
 fn start_bridges(
     transport: Transport,
@@ -558,15 +560,15 @@ fn start_bridges(
     plant_prefix: &str,
     unit_prefix: &str,
 ) -> Vec<Child> {
-    let tls = transport == Transport::RemoteBridgeTls;
+    let secured = transport == Transport::RemoteBridgeQuic;
     let config = dir.join("remote.toml");
-    let (scheme, insecure) = if tls {
-        ("tls", "")
+    let (scheme, insecure) = if secured {
+        ("quic", "")
     } else {
         ("tcp", "insecure_link = true\n")
     };
     let host = |name: &str| {
-        let creds = if tls {
+        let creds = if secured {
             format!(
                 "ca_certificate = \"creds/rig-ca.pem\"\ncertificate = \"creds/{name}.pem\"\n\
                  private_key = \"creds/{name}.key\"\n"
@@ -576,7 +578,7 @@ fn start_bridges(
         };
         format!(
             "[[host]]\nname = \"{name}\"\nlisten = [\"{scheme}/127.0.0.1:{}\"]\n{creds}\n",
-            free_port()
+            free_port(secured)
         )
     };
     std::fs::write(
@@ -591,7 +593,7 @@ fn start_bridges(
         ),
     )
     .unwrap();
-    if tls {
+    if secured {
         let made = Command::new(env!("CARGO_BIN_EXE_hilrig"))
             .args(["credentials", config.to_str().unwrap(), "--out"])
             .arg(dir.join("creds"))
@@ -663,15 +665,15 @@ fn main() {
     };
     // What securing the link costs: the two remote rows side by side.
     let row = |which: Transport| results.iter().find(|(t, _)| *t == which).map(|(_, p)| p);
-    if let (Some(tls), Some(tcp)) = (
-        row(Transport::RemoteBridgeTls),
+    if let (Some(quic), Some(tcp)) = (
+        row(Transport::RemoteBridgeQuic),
         row(Transport::RemoteBridge),
     ) {
         let pct = |a: f64, b: f64| 100.0 * (a - b) / b;
         println!(
-            "mutual TLS against plain TCP: p50 {:+.1} %, p99 {:+.1} %",
-            pct(tls.p50, tcp.p50),
-            pct(tls.p99, tcp.p99)
+            "QUIC with mutual TLS against plain TCP: p50 {:+.1} %, p99 {:+.1} %",
+            pct(quic.p50, tcp.p50),
+            pct(quic.p99, tcp.p99)
         );
     }
     // Like against like (sleeping against sleeping, spinning against spinning), and the rig's

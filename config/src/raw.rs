@@ -188,7 +188,7 @@ pub struct RawPowerFlow {
 pub struct RawHost {
     /// Host name as `[rig] plant_host`, `[[unit]] host` and `hilrig bridge --host` name it.
     pub name: String,
-    /// Zenoh endpoints this host's bridge listens on, e.g. `["tls/10.0.0.2:7447"]` (`tcp/` only
+    /// Zenoh endpoints this host's bridge listens on, e.g. `["quic/10.0.0.2:7447"]` (`tcp/` only
     /// with `[rig] insecure_link = true`); the other hosts' bridges connect to them. Nothing else
     /// is opened.
     pub listen: Vec<String>,

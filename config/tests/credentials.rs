@@ -43,7 +43,7 @@ fn creds(host: &str) -> String {
 }
 
 fn secured() -> String {
-    remote_car("", "tls", &creds("control"), &creds("stand-b"))
+    remote_car("", "quic", &creds("control"), &creds("stand-b"))
 }
 
 #[test]
@@ -73,7 +73,7 @@ fn a_remote_rig_without_credentials_is_refused_unless_it_says_insecure_link() {
 }
 
 #[test]
-fn credentials_resolve_from_the_config_folder_and_need_tls_endpoints() {
+fn credentials_resolve_from_the_config_folder_and_need_quic_endpoints() {
     let rig = parse(&secured(), "rig.toml", Some(Path::new("/lab/rig"))).expect("secured rig");
     assert!(!rig.insecure_link && !rig.link_is_insecure());
     let c = rig.hosts[1].credentials.as_ref().unwrap();
@@ -87,12 +87,12 @@ fn credentials_resolve_from_the_config_folder_and_need_tls_endpoints() {
         &refused(label, &text),
         label,
         "host[1].listen[0]",
-        &["plain TCP", "tls/"],
+        &["plain TCP", "quic/"],
     );
 
     let label = "broken/partial.toml";
     let partial = creds("stand-b").replace("private_key = \"creds/stand-b.key\"", "");
-    let text = remote_car("", "tls", &creds("control"), &partial);
+    let text = remote_car("", "quic", &creds("control"), &partial);
     named(
         &refused(label, &text),
         label,
@@ -103,7 +103,7 @@ fn credentials_resolve_from_the_config_folder_and_need_tls_endpoints() {
     let label = "broken/both.toml";
     let text = remote_car(
         "insecure_link = true",
-        "tls",
+        "quic",
         &creds("control"),
         &creds("stand-b"),
     );
@@ -112,6 +112,16 @@ fn credentials_resolve_from_the_config_folder_and_need_tls_endpoints() {
         label,
         "rig.insecure_link",
         &["has credentials"],
+    );
+
+    // Zenoh's TLS over TCP is refused with its reason, with credentials or without.
+    let label = "broken/tls.toml";
+    let text = remote_car("", "tls", &creds("control"), &creds("stand-b"));
+    named(
+        &refused(label, &text),
+        label,
+        "host[0].listen[0]",
+        &["TLS over TCP", "both directions", "quic/"],
     );
 }
 

@@ -44,7 +44,7 @@ fn mode(path: &std::path::Path) -> u32 {
 #[test]
 fn credentials_are_made_for_every_host_and_checked() {
     let sb = Sandbox::new("credentials-made");
-    let path = sb.write("rig.toml", &two_hosts("", "tls", CREDS));
+    let path = sb.write("rig.toml", &two_hosts("", "quic", CREDS));
     let config = path.to_str().unwrap();
     let t = Duration::from_secs(30);
     let out = sb.run(&["credentials", config, "--out", "creds"], t);

@@ -127,7 +127,7 @@ fn remote_car(mode: &str, duration_s: f64) -> String {
              private_key = \"creds/{host}.key\"\n"
         )
     };
-    two_hosts(mode, duration_s, "", "tls")
+    two_hosts(mode, duration_s, "", "quic")
         .replace(
             "\n[[host]]\nname = \"control\"\n",
             &format!("\n[[host]]\nname = \"control\"\n{}", creds("control")),
@@ -350,7 +350,8 @@ fn a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host() {
 }
 
 /// Every rogue was refused every time: no session, no sample; each bridge counted and logged at
-/// least as many refused connections as rogues knocked on its port.
+/// least as many refused connections as rogues knocked on its port with QUIC (a plain TCP rogue
+/// finds no listener at all: the kernel refuses it before any bridge sees it).
 fn check_refusals(tried: &[(String, RogueOutcome)], a: &Sandbox, b: &Sandbox) {
     for (what, r) in tried {
         assert!(r.attempts >= 3, "{what}: {r:?}");
@@ -366,7 +367,7 @@ fn check_refusals(tried: &[(String, RogueOutcome)], a: &Sandbox, b: &Sandbox) {
     ] {
         let knocks: u64 = tried
             .iter()
-            .filter(|(what, _)| what.ends_with(target))
+            .filter(|(what, _)| what.ends_with(target) && !what.contains("'plain'"))
             .map(|(_, r)| r.attempts)
             .sum();
         let report = read_json(&result);
@@ -376,12 +377,25 @@ fn check_refusals(tried: &[(String, RogueOutcome)], a: &Sandbox, b: &Sandbox) {
             "{}: {report:#} after {knocks} knocks",
             result.display()
         );
-        // Each refusal is logged; the address where the kernel still lists the connection.
+        // Each refusal is logged with its reason.
         let text = std::fs::read_to_string(&log_file).unwrap();
-        let logged = text.matches("refused a connection from").count() as u64;
+        let logged = text.matches("refused a connection").count() as u64;
         assert!(logged >= knocks, "{}: {text}", log_file.display());
         eprintln!("{target}'s bridge refused {refused} connection(s) after {knocks} knocks");
     }
+}
+
+/// A line of `ss -H -lntu` for the UDP socket of a QUIC link this bridge dialled: unconnected,
+/// on any address, on an ephemeral port (never the configured 7447).
+fn is_dialled_quic_socket(line: &str) -> bool {
+    let fields: Vec<&str> = line.split(' ').collect();
+    let port = fields
+        .get(4)
+        .and_then(|a| a.rsplit_once(':'))
+        .and_then(|(_, p)| p.parse::<u16>().ok());
+    fields.first() == Some(&"udp")
+        && fields.get(4).is_some_and(|a| a.starts_with("0.0.0.0:"))
+        && port.is_some_and(|p| p >= 32768)
 }
 
 /// What a rogue peer saw: connection attempts, sessions it got, samples it received.
@@ -403,7 +417,7 @@ struct Rogue {
 const ROGUE_ATTEMPTS: &str = "3";
 
 impl Rogue {
-    /// `kind`: `none` (TLS, trusting the rig's CA, no certificate of its own), `wrong` (a
+    /// `kind`: `none` (QUIC, trusting the rig's CA, no certificate of its own), `wrong` (a
     /// certificate of another CA) or `plain` (TCP, no TLS).
     fn start(
         ns: &str,
@@ -464,7 +478,7 @@ fn rogue_peer() {
     let var = |k: &str| std::env::var(k).unwrap_or_else(|_| panic!("{k} not set"));
     let (kind, target) = (var("HILRIG_ROGUE_KIND"), var("HILRIG_ROGUE_TARGET"));
     let tries: u64 = var("HILRIG_ROGUE_ATTEMPTS").parse().unwrap();
-    let scheme = if kind == "plain" { "tcp" } else { "tls" };
+    let scheme = if kind == "plain" { "tcp" } else { "quic" };
     let mut config = zenoh::Config::default();
     let mut settings = vec![
         ("mode", "\"client\"".to_string()),
@@ -626,7 +640,9 @@ fn cutting_the_link_mid_run_faults_both_sides_under_control() {
     );
     std::thread::sleep(Duration::from_secs(4));
     // Each host's bridge listens on its configured endpoint and nothing else (no scouting
-    // sockets, no other ports): what `ss` lists in each namespace while the rig runs.
+    // sockets, no other ports): what `ss` lists in each namespace while the rig runs. Beside
+    // the listener, a QUIC link that a bridge dialled has a UDP socket of its own on an
+    // ephemeral port; it is a client endpoint that accepts no connection.
     for (ns, addr) in [(&hosts.a, ADDR_A), (&hosts.b, ADDR_B)] {
         let out = Command::new("ip")
             .args(["netns", "exec", ns, "ss", "-H", "-lntu"])
@@ -635,10 +651,11 @@ fn cutting_the_link_mid_run_faults_both_sides_under_control() {
         let listening: Vec<String> = String::from_utf8_lossy(&out.stdout)
             .lines()
             .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
+            .filter(|l| !is_dialled_quic_socket(l))
             .collect();
         assert_eq!(listening.len(), 1, "{ns}: {listening:#?}");
         assert!(
-            listening[0].starts_with("tcp LISTEN")
+            listening[0].starts_with("udp UNCONN")
                 && listening[0].contains(&format!("{addr}:7447")),
             "{ns}: {listening:#?}"
         );

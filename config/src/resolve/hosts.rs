@@ -1,5 +1,5 @@
 //! `[[host]]`, `[rig] plant_host`, `[rig] insecure_link` and `[[unit]] host`, checked: unique
-//! host names with TLS (or, on an insecure link, TCP) endpoints, each host's credentials, and
+//! host names with QUIC (or, on an insecure link, TCP) endpoints, each host's credentials, and
 //! every host named by the plant or a unit one of them. What hosts are for: [`Host`].
 //!
 //! The credential files are not read here: every host loads the same file, and each machine
@@ -15,7 +15,10 @@ use std::net::{IpAddr, SocketAddr};
 use std::os::unix::fs::PermissionsExt;
 use std::path::Path;
 
-/// The transport of an authenticated link (the `zenoh` crate's `transport_tls` feature).
+/// The transport of an authenticated link: QUIC, whose TLS 1.3 handshake authenticates both
+/// hosts (the `zenoh` crate's `transport_quic` feature).
+const QUIC: &str = "quic/";
+/// Zenoh's TLS over TCP, which this build does not speak (see [`resolve_listen`]).
 const TLS: &str = "tls/";
 /// The transport of an insecure link (`[rig] insecure_link = true`).
 const TCP: &str = "tcp/";
@@ -77,15 +80,18 @@ fn resolve_credentials(
     })
 }
 
-/// A host's `listen` endpoints: `tls/ADDR:PORT` with credentials, `tcp/ADDR:PORT` without.
+/// A host's `listen` endpoints: `quic/ADDR:PORT` with credentials, `tcp/ADDR:PORT` without.
+/// `tls/` is refused with its reason: Zenoh 1.10's TLS-over-TCP link lets its reader and writer
+/// use one rustls connection at once, and under a rig's traffic in both directions the writer
+/// sees the reader's transient state and drops the link within seconds.
 fn resolve_listen(c: &mut Check, key: &str, listen: &[String], secured: bool) {
     if listen.is_empty() {
         c.fail(
             &format!("{key}.listen"),
-            "give at least one Zenoh endpoint to listen on, e.g. [\"tls/10.0.0.2:7447\"]",
+            "give at least one Zenoh endpoint to listen on, e.g. [\"quic/10.0.0.2:7447\"]",
         );
     }
-    let (want, other) = if secured { (TLS, TCP) } else { (TCP, TLS) };
+    let (want, other) = if secured { (QUIC, TCP) } else { (TCP, QUIC) };
     for (j, endpoint) in listen.iter().enumerate() {
         let shown = bounded(endpoint);
         let reason = match endpoint.strip_prefix(want) {
@@ -94,12 +100,21 @@ fn resolve_listen(c: &mut Check, key: &str, listen: &[String], secured: bool) {
                 "'{shown}' is not a Zenoh endpoint: write {want}ADDRESS:PORT with a numeric \
                  address, e.g. \"{want}10.0.0.2:7447\""
             ),
+            None if endpoint.starts_with(TLS) => format!(
+                "'{shown}' is Zenoh's TLS over TCP, which drops a rig's link under traffic in \
+                 both directions (Zenoh 1.10): write \"{want}…\"{}",
+                if secured {
+                    " (QUIC: TLS 1.3 with mutual authentication, over UDP)"
+                } else {
+                    ""
+                }
+            ),
             None if endpoint.starts_with(other) && secured => format!(
-                "'{shown}' is plain TCP, but this host has credentials: write \"{TLS}…\" (the \
-                 link is TLS with mutual authentication)"
+                "'{shown}' is plain TCP, but this host has credentials: write \"{QUIC}…\" (the \
+                 link is QUIC: TLS 1.3 with mutual authentication)"
             ),
             None if endpoint.starts_with(other) => format!(
-                "'{shown}' is TLS, but this host has no credentials: give its ca_certificate, \
+                "'{shown}' is QUIC, but this host has no credentials: give its ca_certificate, \
                  certificate and private_key (or, on an insecure link, write \"{TCP}…\")"
             ),
             None => format!(
@@ -212,7 +227,7 @@ pub fn listen_addresses(text: &str, label: &str) -> Result<HostAddresses, Config
         let mut ips = Vec::new();
         for (j, endpoint) in h.listen.iter().enumerate() {
             let addr = endpoint
-                .strip_prefix(TLS)
+                .strip_prefix(QUIC)
                 .or_else(|| endpoint.strip_prefix(TCP))
                 .and_then(|a| a.parse::<SocketAddr>().ok());
             match addr {
@@ -220,8 +235,8 @@ pub fn listen_addresses(text: &str, label: &str) -> Result<HostAddresses, Config
                 None => c.fail(
                     &format!("host[{i}].listen[{j}]"),
                     format!(
-                        "'{}' is not a Zenoh endpoint: write {TLS}ADDRESS:PORT with a numeric \
-                         address, e.g. \"{TLS}10.0.0.2:7447\"",
+                        "'{}' is not a Zenoh endpoint: write {QUIC}ADDRESS:PORT with a numeric \
+                         address, e.g. \"{QUIC}10.0.0.2:7447\"",
                         bounded(endpoint)
                     ),
                 ),

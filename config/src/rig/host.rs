@@ -10,7 +10,7 @@
 //! endpoints and connects to its peers' (the plant's host to every host with units, each of
 //! those to the plant's host); multicast and gossip scouting stay off.
 //!
-//! The link is TLS with mutual authentication: each host holds a certificate and key signed by
+//! The link is QUIC, whose TLS 1.3 handshake authenticates both ends: each host holds a certificate and key signed by
 //! the rig's own CA ([`Credentials`]), and a bridge lets in only a peer that shows one. A rig
 //! says `[rig] insecure_link = true` to run plain TCP instead ([`crate::Rig::insecure_link`]).
 
@@ -21,7 +21,7 @@ use std::path::PathBuf;
 pub struct Host {
     /// Host name (`hilrig bridge --host NAME`).
     pub name: String,
-    /// Zenoh endpoints its bridge listens on (`tls/ADDR:PORT`, or `tcp/ADDR:PORT` on an
+    /// Zenoh endpoints its bridge listens on (`quic/ADDR:PORT`, or `tcp/ADDR:PORT` on an
     /// insecure link), in config order.
     pub listen: Vec<String>,
     /// The files its bridge authenticates with; `None` on a rig without a secured link.

@@ -25,8 +25,8 @@
 //! token `hilrig/<rig>/bridge/<host>` per bridge tells the others when a link goes.
 //!
 //! Only the endpoints the config names are opened (the host's `listen`, its peers' for
-//! connecting); multicast and gossip scouting are off. The link is TLS with mutual
-//! authentication ([`link`]): a peer without a certificate of the rig's CA is refused in the
+//! connecting); multicast and gossip scouting are off. The link is QUIC, whose TLS 1.3
+//! handshake authenticates both ends ([`link`]): a peer without a certificate of the rig's CA is refused in the
 //! handshake, before it has a Zenoh session, and counted ([`refusals`]); a rig that says
 //! `insecure_link = true` runs plain TCP instead, which every process says at start.
 //!
@@ -200,7 +200,7 @@ pub fn role(rig: &Rig, host: &str) -> Result<Role> {
 pub fn run(rig: &Rig, options: &BridgeOptions) -> Result<BridgeReport> {
     let role = role(rig, &options.host)?;
     let config = zenoh_config(rig, &options.host)?;
-    refusals::install(link::listen_addrs(rig, &options.host))?;
+    refusals::install()?;
     let refused_before = refusals::count();
     let session = link::open(config, rig, &options.host)?;
     let shared = Arc::new(Shared::new());

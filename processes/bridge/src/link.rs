@@ -1,11 +1,12 @@
 //! The Zenoh session of a bridge: what it listens on, whom it connects to, how it proves who it
 //! is, and who is there.
 //!
-//! With credentials (the default for a rig with remote units) every link is TLS with mutual
-//! authentication: the bridge shows its host's certificate both when it listens and when it
-//! connects, accepts only peers whose certificate the rig's CA signed (`enable_mtls`), and when
-//! connecting checks that the other host's certificate names the address it dialled
-//! (`verify_name_on_connect`). Zenoh's TLS is rustls on ring.
+//! With credentials (the default for a rig with remote units) every link is QUIC, whose TLS 1.3
+//! handshake authenticates both ends: the bridge shows its host's certificate both when it
+//! listens and when it connects, accepts only peers whose certificate the rig's CA signed
+//! (`enable_mtls`), and when connecting checks that the other host's certificate names the
+//! address it dialled (`verify_name_on_connect`). Zenoh's QUIC is quinn with rustls on ring; the
+//! TLS settings are Zenoh's `transport/link/tls/*` keys, which its QUIC link reads too.
 
 use crate::{Role, Shared};
 use anyhow::{Result, anyhow};
@@ -18,6 +19,9 @@ use zenoh::sample::SampleKind;
 /// long is gone. The plant's own budgets decide about the rig much sooner; this only says which
 /// link went.
 const LEASE_MS: u64 = 1000;
+
+/// How long the bridge waits for its Zenoh session to close when it ends.
+const CLOSE_WAIT: Duration = Duration::from_millis(500);
 
 /// Endpoints this host connects to: the plant's host connects to every host with remote units,
 /// each of those to the plant's host. Both sides also listen, so either may start first.
@@ -76,7 +80,7 @@ pub fn zenoh_config(rig: &Rig, host: &str) -> Result<zenoh::Config> {
     Ok(config)
 }
 
-/// Zenoh's TLS settings for a host with credentials `c`: its certificate and key for listening
+/// Zenoh's TLS settings (QUIC's handshake) for a host with credentials `c`: its certificate and key for listening
 /// and connecting, the rig's CA as the only trust anchor, client certificates required.
 fn tls_settings(c: &hilrig_config::Credentials) -> Vec<(&'static str, String)> {
     let path = |p: &std::path::Path| {
@@ -111,18 +115,6 @@ fn tls_settings(c: &hilrig_config::Credentials) -> Vec<(&'static str, String)> {
     ]
 }
 
-/// The socket addresses of host `host`'s listen endpoints (`tls/` or `tcp/` `ADDR:PORT`).
-pub(crate) fn listen_addrs(rig: &Rig, host: &str) -> Vec<std::net::SocketAddr> {
-    rig.host(host)
-        .map(|h| {
-            h.listen
-                .iter()
-                .filter_map(|e| e.split_once('/').and_then(|(_, a)| a.parse().ok()))
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 /// Opens the session; a listen endpoint this host does not have is named in the error.
 pub(crate) fn open(config: zenoh::Config, rig: &Rig, host: &str) -> Result<zenoh::Session> {
     zenoh::open(config).wait().map_err(|e| {
@@ -137,8 +129,18 @@ pub(crate) fn open(config: zenoh::Config, rig: &Rig, host: &str) -> Result<zenoh
     })
 }
 
+/// Closes the session, waiting at most [`CLOSE_WAIT`]. A QUIC session whose peer has already
+/// gone may take Zenoh up to its own 10 s timeout to close; the bridge has nothing left to
+/// relay by then, and the peer learns of the end from the liveliness token or the lease anyway.
 pub(crate) fn close(session: zenoh::Session) {
-    let _ = session.close().wait();
+    let (done, closed) = std::sync::mpsc::channel();
+    let closer = std::thread::spawn(move || {
+        let _ = session.close().wait();
+        let _ = done.send(());
+    });
+    if closed.recv_timeout(CLOSE_WAIT).is_ok() {
+        let _ = closer.join();
+    }
 }
 
 /// This bridge's liveliness token and the other bridges' tokens.
@@ -190,7 +192,6 @@ impl Peers {
         }
         match sample.kind() {
             SampleKind::Put => {
-                crate::refusals::forget_closed();
                 eprintln!("bridge: link to host '{host}' is up");
             }
             SampleKind::Delete => {

@@ -180,7 +180,7 @@ fn print_keys(args: &CredentialsArgs, hosts: &[(String, Vec<IpAddr>)]) {
     println!(
         "wrote {}: rig-ca.pem and, per host, HOST.pem and HOST.key (0600); the CA's key is not \
          kept. Give each host the CA certificate and its own certificate and key, and add to \
-         each [[host]] (with tls/ endpoints):",
+         each [[host]] (with quic/ endpoints):",
         args.out.display()
     );
     for (name, _) in hosts {

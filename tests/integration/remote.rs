@@ -159,11 +159,22 @@ fn two_hosts(mode: &str, duration_s: f64, rig_extra: &str, scheme: &str) -> Stri
 /// Writes `config` as `rig.toml` into both hosts' folders, makes its credentials with `hilrig
 /// credentials` into `a`'s `creds/` and hands them to `b` (each host would get only its own key;
 /// here both folders are on one disk).
+/// The certificates are made for one more host, "spare", that the rig does not have: the rig's
+/// CA signed its certificate, but it is no bridge's peer (the rogue "stranger" shows it).
 fn credentials(a: &Sandbox, b: &Sandbox, config: &str) {
-    let path = a.write("rig.toml", config);
+    a.write("rig.toml", config);
     b.write("rig.toml", config);
+    let with_spare = a.write(
+        "rig-with-spare.toml",
+        &format!("{config}\n[[host]]\nname = \"spare\"\nlisten = [\"quic/10.77.0.3:7447\"]\n"),
+    );
     let out = a.run(
-        &["credentials", path.to_str().unwrap(), "--out", "creds"],
+        &[
+            "credentials",
+            with_spare.to_str().unwrap(),
+            "--out",
+            "creds",
+        ],
         Duration::from_secs(30),
     );
     assert!(out.status.success(), "{}", describe(&out));
@@ -273,7 +284,7 @@ fn a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host() {
     let rogues: Vec<_> = [(&hosts.b, ADDR_A), (&hosts.a, ADDR_B)]
         .into_iter()
         .flat_map(|(ns, target)| {
-            ["none", "wrong", "plain"].map(|kind| {
+            ["none", "wrong", "plain", "stranger"].map(|kind| {
                 Rogue::start(
                     ns,
                     kind,
@@ -351,11 +362,18 @@ fn a_remote_unit_runs_a_lockstep_cycle_identical_to_one_host() {
 
 /// Every rogue was refused every time: no session, no sample; each bridge counted and logged at
 /// least as many refused connections as rogues knocked on its port with QUIC (a plain TCP rogue
-/// finds no listener at all: the kernel refuses it before any bridge sees it).
+/// finds no listener at all: the kernel refuses it before any bridge sees it). The stranger's
+/// certificate is the rig CA's, so its handshake passes, but the bridges' access control lets
+/// it declare nothing and sends it nothing.
 fn check_refusals(tried: &[(String, RogueOutcome)], a: &Sandbox, b: &Sandbox) {
     for (what, r) in tried {
+        eprintln!("{what}: {r:?}");
         assert!(r.attempts >= 3, "{what}: {r:?}");
-        assert_eq!((r.sessions, r.received), (0, 0), "{what}: {r:?}");
+        if what.contains("'stranger'") {
+            assert_eq!(r.received, 0, "{what}: {r:?}");
+        } else {
+            assert_eq!((r.sessions, r.received), (0, 0), "{what}: {r:?}");
+        }
     }
     for (result, target, log_file) in [
         (
@@ -367,11 +385,15 @@ fn check_refusals(tried: &[(String, RogueOutcome)], a: &Sandbox, b: &Sandbox) {
     ] {
         let knocks: u64 = tried
             .iter()
-            .filter(|(what, _)| what.ends_with(target) && !what.contains("'plain'"))
+            .filter(|(what, _)| {
+                what.ends_with(target) && !what.contains("'plain'") && !what.contains("'stranger'")
+            })
             .map(|(_, r)| r.attempts)
             .sum();
         let report = read_json(&result);
         let refused = report["refused_peers"].as_u64().unwrap();
+        // No rogue's message reached a relay (the stranger's forged answers included).
+        assert_eq!(report["refused"], 0, "{}: {report:#}", result.display());
         assert!(
             refused >= knocks,
             "{}: {report:#} after {knocks} knocks",
@@ -406,6 +428,20 @@ struct RogueOutcome {
     received: u64,
 }
 
+/// The certificate and key a rogue of `kind` shows: another CA's for `wrong`, the rig CA's for
+/// the spare host for `stranger`.
+fn cert_of(
+    kind: &str,
+    creds: &std::path::Path,
+    wrong: &std::path::Path,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    if kind == "stranger" {
+        (creds.join("spare.pem"), creds.join("spare.key"))
+    } else {
+        (wrong.join("stand-b.pem"), wrong.join("stand-b.key"))
+    }
+}
+
 /// A rogue Zenoh client in a namespace: this test binary again, running [`rogue_peer`].
 struct Rogue {
     what: String,
@@ -418,7 +454,8 @@ const ROGUE_ATTEMPTS: &str = "3";
 
 impl Rogue {
     /// `kind`: `none` (QUIC, trusting the rig's CA, no certificate of its own), `wrong` (a
-    /// certificate of another CA) or `plain` (TCP, no TLS).
+    /// certificate of another CA), `plain` (TCP, no TLS) or `stranger` (the rig CA's
+    /// certificate of a host that is no bridge's peer).
     fn start(
         ns: &str,
         kind: &str,
@@ -433,8 +470,8 @@ impl Rogue {
             .env("HILRIG_ROGUE_KIND", kind)
             .env("HILRIG_ROGUE_TARGET", target)
             .env("HILRIG_ROGUE_CA", creds.join("rig-ca.pem"))
-            .env("HILRIG_ROGUE_CERT", wrong.join("stand-b.pem"))
-            .env("HILRIG_ROGUE_KEY", wrong.join("stand-b.key"))
+            .env("HILRIG_ROGUE_CERT", cert_of(kind, creds, wrong).0)
+            .env("HILRIG_ROGUE_KEY", cert_of(kind, creds, wrong).1)
             .env("HILRIG_ROGUE_ATTEMPTS", ROGUE_ATTEMPTS)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -489,7 +526,9 @@ fn rogue_peer() {
             format!("{:?}", var("HILRIG_ROGUE_CA")),
         ),
     ];
-    if kind == "wrong" {
+    if kind == "wrong" || kind == "stranger" {
+        // Zenoh's client shows its certificate only with mTLS on.
+        settings.push(("transport/link/tls/enable_mtls", "true".to_string()));
         settings.push((
             "transport/link/tls/connect_certificate",
             format!("{:?}", var("HILRIG_ROGUE_CERT")),
@@ -511,8 +550,11 @@ fn rogue_peer() {
             let count = received.clone();
             let _sub = session
                 .declare_subscriber("hilrig/**")
-                .callback(move |_| {
-                    count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                .callback(move |sample| {
+                    // Its own forged answers come back to it locally; only others' count.
+                    if sample.payload().to_bytes().as_ref() != [0x77u8; 64] {
+                        count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
                 })
                 .wait();
             for _ in 0..100 {

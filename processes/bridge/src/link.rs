@@ -23,13 +23,13 @@ const LEASE_MS: u64 = 1000;
 /// How long the bridge waits for its Zenoh session to close when it ends.
 const CLOSE_WAIT: Duration = Duration::from_millis(500);
 
-/// Endpoints this host connects to: the plant's host connects to every host with remote units,
-/// each of those to the plant's host. Both sides also listen, so either may start first.
-fn peers_of(rig: &Rig, host: &str) -> Vec<String> {
+/// The hosts this host's bridge talks to: the plant's host to every host with remote units,
+/// each of those to the plant's host.
+fn peer_hosts<'r>(rig: &'r Rig, host: &str) -> impl Iterator<Item = &'r hilrig_config::Host> {
     let plant_host = rig.plant_host.as_deref();
-    let mut out = Vec::new();
-    for h in &rig.hosts {
-        let wanted = if plant_host == Some(host) {
+    let on_plant_host = plant_host == Some(host);
+    rig.hosts.iter().filter(move |h| {
+        if on_plant_host {
             h.name != host
                 && rig
                     .units
@@ -37,12 +37,16 @@ fn peers_of(rig: &Rig, host: &str) -> Vec<String> {
                     .any(|u| u.host.as_deref() == Some(h.name.as_str()))
         } else {
             Some(h.name.as_str()) == plant_host
-        };
-        if wanted {
-            out.extend(h.listen.iter().cloned());
         }
-    }
-    out
+    })
+}
+
+/// Endpoints this host connects to: its peers' `listen` endpoints. Both sides also listen, so
+/// either may start first.
+fn peers_of(rig: &Rig, host: &str) -> Vec<String> {
+    peer_hosts(rig, host)
+        .flat_map(|h| h.listen.iter().cloned())
+        .collect()
 }
 
 /// The Zenoh configuration of host `host`'s bridge: peer mode, listening only on the host's
@@ -70,6 +74,7 @@ pub fn zenoh_config(rig: &Rig, host: &str) -> Result<zenoh::Config> {
     ];
     if let Some(c) = &me.credentials {
         settings.extend(tls_settings(c));
+        settings.push(("access_control", access_control(rig, host)));
     }
     let mut config = zenoh::Config::default();
     for (key, value) in settings {
@@ -78,6 +83,38 @@ pub fn zenoh_config(rig: &Rig, host: &str) -> Result<zenoh::Config> {
             .map_err(|e| anyhow!("Zenoh config {key} = {value}: {e}"))?;
     }
     Ok(config)
+}
+
+/// Zenoh's access control for a secured link: only this host's peers, known by the common name
+/// of the certificate they showed (`hilrig credentials` writes the host's name there), may
+/// declare, publish or receive anything, and only on the rig's own keys; everything else is
+/// denied. The handshake already refuses a certificate the rig's CA did not sign; this also
+/// refuses a certificate of the rig's CA for a host that is not this one's peer, and a server
+/// this bridge dialled that showed a certificate of a public CA (Zenoh's QUIC client trusts the
+/// web's roots beside the rig's CA when it checks the host it dialled).
+fn access_control(rig: &Rig, host: &str) -> String {
+    let names: Vec<String> = peer_hosts(rig, host)
+        .map(|h| serde_json::to_string(&h.name).unwrap_or_default())
+        .collect();
+    let keys = serde_json::to_string(&format!("hilrig/{}/**", rig.name)).unwrap_or_default();
+    format!(
+        r#"{{
+            enabled: true,
+            default_permission: "deny",
+            rules: [{{
+                id: "rig",
+                messages: ["put", "delete", "declare_subscriber", "query", "declare_queryable",
+                           "reply", "liveliness_token", "declare_liveliness_subscriber",
+                           "liveliness_query"],
+                flows: ["ingress", "egress"],
+                permission: "allow",
+                key_exprs: [{keys}],
+            }}],
+            subjects: [{{ id: "peers", cert_common_names: [{}] }}],
+            policies: [{{ rules: ["rig"], subjects: ["peers"] }}],
+        }}"#,
+        names.join(",")
+    )
 }
 
 /// Zenoh's TLS settings (QUIC's handshake) for a host with credentials `c`: its certificate and key for listening

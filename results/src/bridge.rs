@@ -17,7 +17,8 @@ pub struct BridgeReport {
     pub refused: u64,
     /// Connections refused at the transport: QUIC (TLS 1.3) handshakes that failed on this
     /// bridge's listen endpoints (no certificate, or one the rig's CA did not sign). Such a peer
-    /// never had a Zenoh session; one that tries plain TCP or TLS over TCP finds no listener. Always 0 on an insecure link, which refuses no one.
+    /// never had a Zenoh session; one that tries plain TCP or TLS over TCP finds no listener.
+    /// Always 0 on an insecure link, which refuses no one.
     #[serde(default)]
     pub refused_peers: u64,
 }

@@ -510,13 +510,13 @@ fn remote_units_need_known_hosts_a_plant_host_and_tcp_endpoints() {
     named(&e, label, "unit[1].host", &["stand-c", "control, stand-b"]);
 
     let label = "broken/endpoint.toml";
-    let text = good.replacen("tcp/10.0.0.2:7447", "quic/host-b:7447", 1);
+    let text = good.replacen("tcp/10.0.0.2:7447", "udp/host-b:7447", 1);
     let e = refused(label, &text);
     named(
         &e,
         label,
         "host[1].listen[0]",
-        &["quic/host-b:7447", "tcp/ADDRESS:PORT"],
+        &["udp/host-b:7447", "tcp/ADDRESS:PORT"],
     );
 
     let label = "broken/budget.toml";

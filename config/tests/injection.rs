@@ -47,8 +47,10 @@ fn a_vcan_is_simulated_and_a_real_interface_is_not() {
 fn a_unit_on_another_host_refuses_injection_and_one_on_the_plants_does_not() {
     let hosts = "\n[[host]]\nname = \"control\"\nlisten = [\"tcp/10.0.0.1:7447\"]\n\
                  \n[[host]]\nname = \"stand-b\"\nlisten = [\"tcp/10.0.0.2:7447\"]\n";
-    let car = include_str!("../rigs/awd-car.toml")
-        .replace("rate_hz = 1000", "rate_hz = 1000\nplant_host = \"control\"");
+    let car = include_str!("../rigs/awd-car.toml").replace(
+        "rate_hz = 1000",
+        "rate_hz = 1000\nplant_host = \"control\"\ninsecure_link = true",
+    );
     let on = |host: &str| {
         car.replace(
             "inertia_kgm2 = 0.06",

@@ -351,7 +351,14 @@ fn logger_and_bridge_json_keep_their_keys() {
     );
     assert_keys(
         &BridgeReport::default(),
-        &["exit_code", "message", "down", "up", "refused"],
+        &[
+            "exit_code",
+            "message",
+            "down",
+            "up",
+            "refused",
+            "refused_peers",
+        ],
     );
 }
 

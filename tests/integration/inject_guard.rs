@@ -21,7 +21,10 @@ fn can_car_on(interface: &str) -> String {
 /// The car with its rear unit on host "stand-b".
 fn car_with_remote_unit() -> String {
     car_config("lockstep", "builtin:accel-brake", 1.0)
-        .replace("rate_hz = 1000", "rate_hz = 1000\nplant_host = \"control\"")
+        .replace(
+            "rate_hz = 1000",
+            "rate_hz = 1000\nplant_host = \"control\"\ninsecure_link = true",
+        )
         .replace(
             "inertia_kgm2 = 0.06\n",
             "inertia_kgm2 = 0.06\nhost = \"stand-b\"\nlatency_budget_ticks = 2\n",

@@ -127,16 +127,6 @@ fn civil_date(days: i64) -> (i32, u8, u8) {
     (year, month, day)
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn civil_dates_of_known_days() {
-        assert_eq!(super::civil_date(0), (1970, 1, 1));
-        assert_eq!(super::civil_date(11_016), (2000, 2, 29));
-        assert_eq!(super::civil_date(20_808), (2026, 12, 21));
-    }
-}
-
 /// Writes every file into `out` (created), none over an existing one; the exit code on failure.
 fn write_all(out: &Path, files: &[File]) -> Option<i32> {
     if let Some(f) = files.iter().find(|f| out.join(&f.name).exists()) {
@@ -198,4 +188,14 @@ fn relative(path: &Path, dir: &Path) -> String {
         .strip_prefix(abs(dir))
         .map(|p| p.display().to_string())
         .unwrap_or_else(|_| path.display().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn civil_dates_of_known_days() {
+        assert_eq!(super::civil_date(0), (1970, 1, 1));
+        assert_eq!(super::civil_date(11_016), (2000, 2, 29));
+        assert_eq!(super::civil_date(20_808), (2026, 12, 21));
+    }
 }

@@ -94,6 +94,9 @@ pub enum OpenErrorKind {
     Missing,
     /// Creating a blackboard that exists: another process already writes it.
     Exists,
+    /// The service exists with another message type: the process that made it was built from
+    /// another hilrig version (another schema). A refusal, like a hello of another schema.
+    OtherSchema,
     /// Anything else; see the reason.
     Other,
 }
@@ -188,7 +191,12 @@ impl<'node> RigServices<'node> {
             .map_err(|e| OpenError {
                 service: full,
                 reason: pubsub_reason(&e),
-                kind: OpenErrorKind::Other,
+                kind: match e {
+                    PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                        PublishSubscribeOpenError::IncompatibleTypes,
+                    ) => OpenErrorKind::OtherSchema,
+                    _ => OpenErrorKind::Other,
+                },
             })
     }
 

@@ -268,3 +268,71 @@ fn finish(sb: &Sandbox, mut child: Child, then: Then) -> Option<i32> {
     let _ = child.wait();
     None
 }
+
+/// A dyno that meets a rig service another hilrig version made (its hello service with another
+/// message type, as a plant of an older schema leaves it) is refused like a hello of another
+/// schema: exit 1 with the reason, not an internal error. The other version is played by
+/// [`foreign_schema_service`] in a process of its own.
+#[test]
+fn a_dyno_meeting_another_schema_is_refused_with_exit_1() {
+    let sb = Sandbox::new("exit-foreign-schema");
+    let config = sb.write(
+        "rig.toml",
+        &car_config("lockstep", "builtin:hilrig-default", 1.0),
+    );
+    let mut foreign = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "exit_codes::foreign_schema_service",
+            "--exact",
+            "--ignored",
+            "--nocapture",
+        ])
+        .env("HILRIG_IPC_PREFIX", &sb.prefix)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start the foreign-schema process");
+    let mut said = String::new();
+    let mut out = std::io::BufReader::new(foreign.stdout.take().unwrap());
+    while !said.contains("FOREIGN READY") {
+        let mut line = String::new();
+        let n = std::io::BufRead::read_line(&mut out, &mut line).unwrap();
+        assert!(n > 0, "the foreign-schema process ended: {said}");
+        said.push_str(&line);
+    }
+    let dyno = sb.run(
+        &["dyno", config.to_str().unwrap(), "--unit", "rear"],
+        Duration::from_secs(30),
+    );
+    drop(foreign.stdin.take());
+    assert!(foreign.wait().unwrap().success());
+    assert_eq!(dyno.status.code(), Some(1), "{}", describe(&dyno));
+    let err = String::from_utf8_lossy(&dyno.stderr);
+    assert!(
+        err.contains("hilrig/awd-car/unit/rear/hello") && err.contains("another hilrig version"),
+        "{err}"
+    );
+    sb.assert_no_ipc_leftovers();
+}
+
+/// The other hilrig version of [`a_dyno_meeting_another_schema_is_refused_with_exit_1`]: makes
+/// unit `rear`'s hello service of rig `awd-car` with a message type that is not `UnitHello`,
+/// says so, and holds it until its stdin closes (ignored in a plain run: the test starts it).
+#[test]
+#[ignore = "the other hilrig version of a test: started by it"]
+fn foreign_schema_service() {
+    let node = hilrig_runtime::node::create("foreign-schema").unwrap();
+    let name: iceoryx2::prelude::ServiceName = "hilrig/awd-car/unit/rear/hello".try_into().unwrap();
+    let service = node
+        .service_builder(&name)
+        .publish_subscribe::<[u64; 3]>()
+        .open_or_create()
+        .unwrap();
+    println!("FOREIGN READY");
+    let mut rest = Vec::new();
+    let _ = std::io::Read::read_to_end(&mut std::io::stdin(), &mut rest);
+    drop(service);
+    drop(node);
+    hilrig_runtime::node::remove_idle_domain().unwrap();
+}

@@ -30,6 +30,7 @@ pub mod handoff;
 pub mod histogram;
 pub mod node;
 pub mod pid_record;
+pub mod process_watch;
 pub mod realtime;
 pub mod rundir;
 pub mod shutdown;

@@ -13,7 +13,7 @@
 //! while the plant is silent past the unit's own budget, at most every [`CHECK_EVERY_NS`].
 
 use hilrig_runtime::clock;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use hilrig_runtime::process_watch::ProcessWatch;
 
 /// Longest time between two checks while the plant stays silent, ns.
 pub(crate) const CHECK_EVERY_NS: u64 = 20_000_000;
@@ -21,11 +21,9 @@ pub(crate) const CHECK_EVERY_NS: u64 = 20_000_000;
 /// The plant a lockstep unit watches.
 #[derive(Debug)]
 pub(crate) struct PlantWatch {
-    /// The plant's process id, from its rig description.
-    pub(crate) pid: u32,
-    /// A pidfd on the plant's process (`None`: it could not be opened; the plant then reads
-    /// alive and the lockstep budget applies).
-    process: Option<OwnedFd>,
+    /// The plant's process (the pid of its rig description); one that cannot be watched reads
+    /// alive and the lockstep budget applies.
+    pub(crate) process: ProcessWatch,
     /// How long a live plant may stay silent, ns (`lockstep_timeout_s + 1`, at least the
     /// unit's watchdog).
     pub(crate) may_wait_ns: u64,
@@ -39,8 +37,7 @@ impl PlantWatch {
     /// Watches the plant with process id `pid`, which may stay silent `may_wait_ns` while alive.
     pub(crate) fn new(pid: u32, may_wait_ns: u64) -> PlantWatch {
         PlantWatch {
-            pid,
-            process: open_pidfd(pid),
+            process: ProcessWatch::open(pid),
             may_wait_ns,
             next_check_ns: 0,
             alive: true,
@@ -54,7 +51,7 @@ impl PlantWatch {
         if now < self.next_check_ns {
             return self.alive;
         }
-        self.alive = self.process.as_ref().is_none_or(|fd| !exited(fd));
+        self.alive = self.process.alive();
         self.next_check_ns = clock::now_ns() + CHECK_EVERY_NS;
         self.alive
     }
@@ -63,26 +60,4 @@ impl PlantWatch {
     pub(crate) fn next_check_ns(&self) -> u64 {
         self.next_check_ns
     }
-}
-
-/// A pidfd on process `pid`, if it runs and may be watched.
-fn open_pidfd(pid: u32) -> Option<OwnedFd> {
-    let pid = libc::pid_t::try_from(pid).ok()?;
-    // SAFETY: pidfd_open takes a pid and flags and returns a new descriptor or -1.
-    let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid, 0) };
-    let fd = i32::try_from(fd).ok().filter(|fd| *fd >= 0)?;
-    // SAFETY: fd is a descriptor we own from here on.
-    Some(unsafe { OwnedFd::from_raw_fd(fd) })
-}
-
-/// Whether the process of pidfd `fd` has exited (the pidfd polls readable).
-fn exited(fd: &OwnedFd) -> bool {
-    let mut poll = libc::pollfd {
-        fd: fd.as_raw_fd(),
-        events: libc::POLLIN,
-        revents: 0,
-    };
-    // SAFETY: one valid pollfd, no timeout.
-    let ready = unsafe { libc::poll(&mut poll, 1, 0) };
-    ready > 0 && poll.revents & libc::POLLIN != 0
 }

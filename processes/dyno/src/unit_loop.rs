@@ -225,7 +225,7 @@ impl<'r> UnitLoop<'r> {
         if self.last_tick.is_some() && silent_ns > self.watchdog_ns {
             let plant_dead = match self.plant_waits(now, silent_ns) {
                 Some(true) => return Ok(None),
-                Some(false) => self.plant.as_ref().map(|p| p.pid),
+                Some(false) => self.plant.as_ref().map(|p| p.process.pid),
                 None => None,
             };
             let (last_fresh_ns, watchdog_ns) = (self.last_fresh_ns, self.watchdog_ns);

@@ -17,6 +17,7 @@ use hilrig_ipc_schema::{
 use hilrig_plant_core::session::{AnswerGate, Seen};
 use hilrig_runtime::exit::Failure;
 use hilrig_runtime::handoff::YieldPoll;
+use hilrig_runtime::process_watch::ProcessWatch;
 use hilrig_runtime::{alloc, clock, shutdown};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
@@ -74,8 +75,8 @@ pub(crate) struct Ports {
     fresh: [bool; MAX_UNITS],
     /// Process id each unit gave in its hello (0 before it).
     hello_pids: [u32; MAX_UNITS],
-    /// Process id of the logger the plant waits for, from its progress (0 before it).
-    logger_pid: u32,
+    /// The logger the plant waits for, watched from its first progress on (`None` before it).
+    logger: Option<ProcessWatch>,
     /// Last command per axle (for the terminal command).
     last_commands: [AxleCommand; MAX_AXLES],
     fault_count: u32,
@@ -200,7 +201,7 @@ impl Ports {
             latest: [AxleFeedback::default(); MAX_UNITS],
             fresh: [false; MAX_UNITS],
             hello_pids: [0; MAX_UNITS],
-            logger_pid: 0,
+            logger: None,
             last_commands: [AxleCommand::default(); MAX_AXLES],
             fault_count: 0,
             loans: 0,
@@ -381,13 +382,12 @@ impl Ports {
             || hilrig_runtime::node::is_alive(&format!("dyno-{}", unit.id), pid).unwrap_or(true)
     }
 
-    /// Whether the logger the plant waits for still runs (its iceoryx2 node `logger-<pid>` is
-    /// alive), with its pid; true while unknown. Lists the nodes: for the fault path only.
+    /// Whether the logger the plant waits for still runs, with its pid; true while unknown. One
+    /// `poll` on its pidfd: no allocation, fit for the tick loop.
     pub(crate) fn logger_alive(&self) -> (bool, u32) {
-        let pid = self.logger_pid;
-        let alive = pid == 0
-            || hilrig_runtime::node::is_alive(&format!("logger-{pid}"), pid).unwrap_or(true);
-        (alive, pid)
+        self.logger
+            .as_ref()
+            .map_or((true, 0), |w| (w.alive(), w.pid))
     }
 
     /// The pid unit `ui` gave in its hello.
@@ -409,7 +409,7 @@ impl Ports {
         let deadline = clock::now_ns() + (timeout_s * 1e9) as u64;
         loop {
             if let Ok(Some(p)) = self.progress.receive() {
-                self.logger_pid = p.pid;
+                self.logger = Some(ProcessWatch::open(p.pid));
                 return Ok(());
             }
             if shutdown::requested().is_some() {
@@ -480,7 +480,6 @@ impl Ports {
             let mut logger_behind = false;
             if let Some((logger_tick, next_tick, window)) = logger.as_mut() {
                 while let Ok(Some(p)) = self.progress.receive() {
-                    self.logger_pid = p.pid;
                     if p.last_tick != u64::MAX
                         && (**logger_tick == u64::MAX || p.last_tick > **logger_tick)
                     {

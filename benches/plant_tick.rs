@@ -56,6 +56,7 @@ impl Tick {
             stop: None,
             deadline_misses: 0,
             late_feedback: 0,
+            plan: None,
         });
         for (ui, unit) in self.rig.units.iter().enumerate() {
             self.virtuals

@@ -36,7 +36,7 @@ pub use defaults::{
     LOCKSTEP_YIELD_US as DEFAULT_LOCKSTEP_YIELD_US, READING_TIMEOUT_S as DEFAULT_READING_TIMEOUT_S,
     RIG as DEFAULT_RIG,
 };
-pub use error::{ConfigError, ConfigErrors};
+pub use error::{ConfigError, ConfigErrors, line_col};
 pub use resolve::{HostAddresses, check_credential_files, listen_addresses};
 pub use rig::*;
 

@@ -20,6 +20,7 @@ use hilrig_model::{
     AxleCoupling, AxleInput, Cycle, CycleSample, Driver, PedalProfile, Pedals, Route, Vehicle,
     VehicleState,
 };
+use hilrig_plan::{Directive, Drive};
 use hilrig_stand::PowerUnitParams;
 
 /// A controlled stop's speed ramp: from the speed when it began, down at a constant rate.
@@ -105,6 +106,10 @@ pub struct TickContext {
     pub deadline_misses: u64,
     /// Late answers so far, all units, recorded in the state.
     pub late_feedback: u64,
+    /// What a test plan has the driver do this tick, with the road grade
+    /// ([`hilrig_plan::Sequencer::target`]): it takes the place of the cycle and of the pedal
+    /// profile. `None` without a plan (or once it ended).
+    pub plan: Option<Directive>,
 }
 
 /// What the core keeps of each unit: the axle it drives and its power unit (for the electrical
@@ -261,33 +266,45 @@ impl PlantCore {
             stop,
             deadline_misses,
             late_feedback,
+            plan,
         } = *ctx;
         let period_s = self.period_s;
         let axle_count = self.axle_count;
         let time_s = self.vehicle.state().time_s;
-        let (target, cycle_grade) = match self.cycle.as_mut() {
-            Some(c) => {
+        let (target, cycle_grade) = match (plan, self.cycle.as_mut()) {
+            (Some(d), _) => (plan_target(&d), d.grade),
+            (None, Some(c)) => {
                 let s = c.sample(time_s);
                 (Some(s), s.grade)
             }
-            None => (None, 0.0),
+            (None, None) => (None, 0.0),
         };
         let speed_mps = self.vehicle.state().speed_mps;
         let stop_target = stop.map(|ramp| ramp.target(time_s, cycle_grade));
-        let pedals = match (stop_target, target, self.pedal_profile.as_mut()) {
-            (Some(ramp), _, _) => Pedals {
+        let pedals = match (stop_target, target, plan, self.pedal_profile.as_mut()) {
+            (Some(ramp), _, _, _) => Pedals {
                 accel: 0.0,
                 ..self.driver.update(period_s, ramp, speed_mps)
             },
-            (None, Some(t), _) => self.driver.update(period_s, t, speed_mps),
-            (None, None, Some(profile)) => profile.sample(time_s),
-            (None, None, None) => Pedals::default(),
+            (None, Some(t), _, _) => self.driver.update(period_s, t, speed_mps),
+            (
+                None,
+                None,
+                Some(Directive {
+                    drive: Drive::Pedals { accel, brake },
+                    ..
+                }),
+                _,
+            ) => Pedals { accel, brake },
+            (None, None, _, Some(profile)) => profile.sample(time_s),
+            (None, None, _, None) => Pedals::default(),
         };
         let grade = self
             .route
             .grade_at(self.vehicle.state().distance_m)
             .unwrap_or(cycle_grade);
         if let Some(t) = target
+            && plan.is_none()
             && time_s <= self.cycle_len_s
             && stop_target.is_none()
         {
@@ -394,5 +411,21 @@ fn apply_answer(input: &mut AxleInput, answer: Option<&AxleFeedback>, on_time: b
             input.shaft_speed_radps = f64::NAN;
             input.shaft_accel_radps2 = 0.0;
         }
+    }
+}
+
+/// The driver's target of a plan's directive: a speed to track (with the directive's grade),
+/// or none when the plan holds the pedals itself.
+fn plan_target(d: &Directive) -> Option<CycleSample> {
+    match d.drive {
+        Drive::Speed {
+            speed_mps,
+            accel_mps2,
+        } => Some(CycleSample {
+            speed_mps,
+            accel_mps2,
+            grade: d.grade,
+        }),
+        Drive::Pedals { .. } => None,
     }
 }

@@ -354,6 +354,7 @@ pub fn replay_with(
             stop: ramp.filter(|_| rig_state == RigState::Stopping),
             deadline_misses: number(states, state_f.deadline_misses.name, state_row) as u64,
             late_feedback: number(states, state_f.late_feedback.name, state_row) as u64,
+            plan: None,
         });
         note_stop_speed(&core, &mut speed_at_stop);
         let differ = |topic: String, field: &str, recorded: f64, replayed: f64| {

@@ -331,6 +331,7 @@ impl<'r> PlantLoop<'r> {
             stop: self.sm.stop_ramp(),
             deadline_misses: self.timing.deadline_misses,
             late_feedback: self.late_total,
+            plan: None,
         })
     }
 

@@ -1,0 +1,97 @@
+//! A plan file as TOML gives it: every table and key a plan may have, nothing else (unknown
+//! keys are refused by name). [`crate::compile`] checks the values and turns them into a
+//! [`crate::Plan`].
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// The whole file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPlan {
+    pub(crate) plan: RawHeader,
+    #[serde(default)]
+    pub(crate) step: Vec<Spanned<RawStep>>,
+}
+
+/// `[plan]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawHeader {
+    pub(crate) name: String,
+    /// The rig it runs on: a config path (relative to the plan's folder) or `builtin:NAME`.
+    pub(crate) rig: Option<String>,
+    pub(crate) description: Option<String>,
+}
+
+/// One `[[step]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawStep {
+    pub(crate) name: Option<String>,
+    pub(crate) kind: String,
+    /// `hold`: the speed the driver holds; `ramp`: `[from, to]`.
+    pub(crate) speed_kmh: Option<RawValueOrRamp>,
+    /// `hold`: the road grade (rise/run); `ramp`: `[from, to]`. Default 0 (level).
+    pub(crate) grade: Option<RawValueOrRamp>,
+    /// `hold`: pedal positions held instead of a speed.
+    pub(crate) pedal: Option<RawPedal>,
+    pub(crate) duration_s: Option<f64>,
+    pub(crate) until: Option<RawUntil>,
+    pub(crate) timeout_s: Option<f64>,
+    #[serde(default)]
+    pub(crate) measure: Vec<RawMeasure>,
+    #[serde(default)]
+    pub(crate) check: Vec<RawCheck>,
+}
+
+/// A value held, or a ramp `[from, to]`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum RawValueOrRamp {
+    Value(f64),
+    Ramp([f64; 2]),
+}
+
+/// `pedal = { accel = …, brake = … }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPedal {
+    pub(crate) accel: Option<f64>,
+    pub(crate) brake: Option<f64>,
+}
+
+/// `until = { channel = …, above = … }` (or `below`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawUntil {
+    pub(crate) channel: String,
+    pub(crate) above: Option<f64>,
+    pub(crate) below: Option<f64>,
+}
+
+/// `[[step.measure]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawMeasure {
+    pub(crate) name: String,
+    pub(crate) channel: String,
+    pub(crate) stat: String,
+    /// Window start, s after the step began (the time to settle); default 0.
+    pub(crate) from_s: Option<f64>,
+}
+
+/// `[[step.check]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawCheck {
+    pub(crate) name: Option<String>,
+    /// The name of a measure of this step.
+    pub(crate) result: String,
+    pub(crate) low: Option<f64>,
+    pub(crate) high: Option<f64>,
+    pub(crate) target: Option<f64>,
+    pub(crate) tolerance: Option<f64>,
+    pub(crate) tolerance_pct: Option<f64>,
+    pub(crate) severity: Option<String>,
+}

@@ -1,0 +1,87 @@
+//! Running a plan allocates nothing: every table is sized when the sequencer is made, so the
+//! plant's hard-timed path stays free of allocation with a plan on it. Counted with a global
+//! allocator of this test binary's own.
+
+use hilrig_config::{BUILTIN_RIGS, parse};
+use hilrig_plan::{Sequencer, compile};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: the caller's layout, passed on.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: a pointer System gave for this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+const PLAN: &str = r#"
+[plan]
+name = "busy"
+[[step]]
+kind = "ramp"
+speed_kmh = [0.0, 50.0]
+grade = [0.0, 0.05]
+duration_s = 2.0
+  [[step.measure]]
+  name = "torque"
+  channel = "unit.rear.shaft_torque_nm"
+  stat = "rms"
+[[step]]
+kind = "hold"
+speed_kmh = 50.0
+duration_s = 2.0
+  [[step.measure]]
+  name = "speed"
+  channel = "plant.speed_mps"
+  stat = "mean"
+  from_s = 0.5
+  [[step.measure]]
+  name = "slip"
+  channel = "axle.front.slip"
+  stat = "max"
+  [[step.check]]
+  result = "speed"
+  low = 0.0
+[[step]]
+kind = "hold"
+pedal = { brake = 0.3 }
+until = { channel = "plant.speed_mps", below = 0.5 }
+timeout_s = 3.0
+"#;
+
+#[test]
+fn a_whole_plan_runs_without_one_allocation() {
+    let (_, text) = BUILTIN_RIGS
+        .iter()
+        .find(|(name, _)| *name == "awd-car")
+        .unwrap();
+    let rig = parse(text, "builtin:awd-car", None).unwrap();
+    let mut seq = Sequencer::new(compile(PLAN, "plan.toml", &rig).unwrap());
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    assert!(before > 0, "the counter counts (compiling allocated)");
+    let mut k = 0u64;
+    while !seq.finished() && k < 100_000 {
+        let t = k as f64 * 1e-3;
+        let _ = seq.target(t);
+        let speed = (14.0 - (t - 4.0).max(0.0) * 7.0).max(0.0);
+        let _ = seq.observe(t + 1e-3, |_| Some(speed));
+        k += 1;
+    }
+    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    assert!(seq.finished(), "the plan ends");
+    assert_eq!(during, 0, "{during} allocations in {k} ticks");
+    assert_eq!(seq.verdict(), hilrig_plan::Verdict::Passed);
+}

@@ -11,6 +11,8 @@ pub const CONFIG: i32 = 2;
 pub const ABORTED: i32 = 3;
 /// An internal error (I/O, IPC set-up): see the message.
 pub const INTERNAL: i32 = 4;
+/// `hilrig test`: the plan ran on a healthy rig and a `fail` check failed (or a step timed out).
+pub const TEST_FAILED: i32 = 5;
 
 /// What exit code `code` means, in a few words (the README's table).
 pub const fn word(code: i32) -> &'static str {
@@ -20,6 +22,7 @@ pub const fn word(code: i32) -> &'static str {
         CONFIG => "bad usage or config",
         ABORTED => "stopped by a signal or a request",
         INTERNAL => "internal error",
+        TEST_FAILED => "test plan failed",
         _ => "not a hilrig exit code",
     }
 }

@@ -32,6 +32,7 @@ pub mod exit;
 mod logger;
 mod plant;
 mod summary;
+mod test;
 #[cfg(test)]
 mod tests;
 
@@ -46,6 +47,7 @@ pub use plant::{
 pub use summary::{
     LoggerSummary, MutualLoad, ProcessRecord, RigMutualLoad, Summary, Timing, UnitSummary,
 };
+pub use test::{CheckReport, StepReport, TestReport};
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;

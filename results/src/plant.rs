@@ -1,6 +1,7 @@
 //! `plant.json`: what the plant reports at the end of a run (`hilrig plant --result`), merged
 //! into `summary.json` by `hilrig run`.
 
+use crate::TestReport;
 use crate::exit::Outcome;
 use serde::{Deserialize, Serialize};
 
@@ -54,6 +55,9 @@ pub struct PlantReport {
     /// Where the energy went (rigs with `[energy]` equipment only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub energy: Option<EnergyReport>,
+    /// The test plan's results (runs of `hilrig test` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub test: Option<TestReport>,
     /// Set by the plant while it runs when a signal stopped the run; never in the file (whose
     /// `outcome` says `aborted` once [`PlantReport::finish`] ran).
     #[serde(skip)]

@@ -16,10 +16,12 @@
 //! `recuperated_kwh`, `stored_kwh`, `dissipated_kwh`, `residual_kwh`, `relative_residual`,
 //! `tolerance`, `balance_closes`, DC link extremes and limits, `limited_ticks`, `units` […]}
 //! ([`EnergyReport`]); per unit `backend` (`sim`, `can`, `virtual`).
+//!
+//! Test plans (`hilrig test`): `test` {`plan`, `verdict`, `steps` […]} ([`TestReport`]).
 
 use crate::exit::Outcome;
 use crate::{
-    CanReport, EnergyReport, LimitReport, ReactionRecord, SpeedError, TimingReport,
+    CanReport, EnergyReport, LimitReport, ReactionRecord, SpeedError, TestReport, TimingReport,
     TransitionRecord, UnitEnergy,
 };
 use serde::{Deserialize, Serialize};
@@ -90,6 +92,9 @@ pub struct Summary {
     /// without one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mutual_load: Option<RigMutualLoad>,
+    /// The test plan's results (`hilrig test` only; see [`TestReport`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub test: Option<TestReport>,
 }
 
 /// One unit in `summary.json`: the plant's account of it (flattened: `id`, `axle`,

@@ -217,6 +217,7 @@ fn plant_report() -> PlantReport {
 fn summary() -> Summary {
     let plant = plant_report();
     Summary {
+        test: None,
         rig: "car".to_string(),
         mode: "lockstep".to_string(),
         ticks: 3,

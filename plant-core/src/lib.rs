@@ -28,6 +28,7 @@
 
 #![warn(missing_docs)]
 
+pub mod channels;
 mod energy;
 pub mod session;
 mod tick;

@@ -13,9 +13,8 @@
 //! not rejected: realtime counts it and uses it, as any sampled rig would.
 
 use core::fmt::Write;
-use hilrig_config::{AxleChannel, Channel, Limit, Reaction, Unit, UnitChannel, VehicleChannel};
+use hilrig_config::{Limit, Reaction, Unit};
 use hilrig_ipc_schema::{AxleFeedback, FixedStr, REASON_LEN, reaction};
-use hilrig_model::VehicleState;
 use hilrig_results::Rejected;
 
 /// A reason for people, formatted without allocation.
@@ -226,39 +225,6 @@ impl LimitWatch {
     }
 }
 
-/// The value of `channel` this tick: the vehicle state after the step, and each unit's answer
-/// as accepted. `None` before a unit has answered.
-pub(crate) fn channel_value(
-    channel: Channel,
-    state: &VehicleState,
-    answer: impl Fn(usize) -> Option<AxleFeedback>,
-) -> Option<f64> {
-    Some(match channel {
-        Channel::Vehicle(VehicleChannel::SpeedMps) => state.speed_mps,
-        Channel::Vehicle(VehicleChannel::AccelMps2) => state.accel_mps2,
-        Channel::Axle { axle, field } => {
-            let a = state.axles.get(axle)?;
-            match field {
-                AxleChannel::Slip => a.slip,
-                AxleChannel::FzN => a.fz_n,
-                AxleChannel::OmegaRadps => a.omega_radps,
-                AxleChannel::ShaftSpeedSetpointRadps => a.shaft_speed_radps,
-            }
-        }
-        Channel::Unit { unit, field } => {
-            let f = answer(unit)?;
-            match field {
-                UnitChannel::ShaftTorqueNm => f.shaft_torque_nm,
-                UnitChannel::ShaftSpeedRadps => f.shaft_speed_radps,
-                UnitChannel::ShaftAccelRadps2 => f.shaft_accel_radps2,
-                UnitChannel::DynoTorqueNm => f.dyno_torque_nm,
-                UnitChannel::PuTorqueNm => f.pu_torque_nm,
-                UnitChannel::SpeedErrorRadps => f.shaft_speed_radps - f.shaft_speed_setpoint_radps,
-            }
-        }
-    })
-}
-
 /// The wire value of a config reaction.
 pub(crate) const fn reaction_wire(r: Reaction) -> u32 {
     match r {
@@ -271,6 +237,7 @@ pub(crate) const fn reaction_wire(r: Reaction) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hilrig_config::{Channel, VehicleChannel};
 
     fn limit(
         warn: (Option<f64>, Option<f64>),

@@ -4,7 +4,7 @@
 
 use crate::program::{
     Check, Condition, End, MAX_PER_STEP, MAX_STEPS, Measure, Plan, Profile, Severity, Stat, Step,
-    Target,
+    StepKind, Target,
 };
 use crate::raw::{RawCheck, RawMeasure, RawPlan, RawStep, RawUntil, RawValueOrRamp};
 use hilrig_config::{ConfigError, ConfigErrors, Rig, parse_channel};
@@ -12,6 +12,13 @@ use hilrig_config::{ConfigError, ConfigErrors, Rig, parse_channel};
 /// The kinds of step this build runs, with what each is for (in the refusal of another kind).
 const KINDS: &str = "hold (a speed or pedals, for a duration or until a condition) and ramp \
                      (a speed or grade from → to over a duration)";
+
+/// The rig plan file `text` names (`[plan] rig`: a config path relative to the plan's folder,
+/// or `builtin:NAME`), read before the rig is loaded; `None` when it names none.
+pub fn rig_of(text: &str, file: &str) -> Result<Option<String>, ConfigErrors> {
+    let raw: RawPlan = toml::from_str(text).map_err(|e| ConfigError::from_toml(file, text, &e))?;
+    Ok(raw.plan.rig)
+}
 
 /// Checks plan file `text` (labelled `file` in errors) against `rig` (its channels name the
 /// rig's axles and units).
@@ -102,9 +109,9 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, ids: &Ids) -> Option
     let duration_s = raw
         .duration_s
         .and_then(|d| e.number(&format!("{key}.duration_s"), d, 1e-3, 1e6, "s"));
-    let (target, grade) = match raw.kind.as_str() {
-        "hold" => hold(e, key, raw, duration_s)?,
-        "ramp" => ramp(e, key, raw, duration_s)?,
+    let (kind, (target, grade)) = match raw.kind.as_str() {
+        "hold" => (StepKind::Hold, hold(e, key, raw, duration_s)?),
+        "ramp" => (StepKind::Ramp, ramp(e, key, raw, duration_s)?),
         other => {
             e.fail(
                 &format!("{key}.kind"),
@@ -115,9 +122,11 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, ids: &Ids) -> Option
     };
     let end = end(e, key, raw, duration_s, ids)?;
     let measures = measures(e, key, &raw.measure, ids);
-    let checks = checks(e, key, &raw.check, &measures);
+    let declared: Vec<&str> = raw.measure.iter().map(|m| m.name.as_str()).collect();
+    let checks = checks(e, key, &raw.check, &measures, &declared);
     Some(Step {
         name,
+        kind,
         target,
         grade,
         end,
@@ -404,7 +413,14 @@ fn measures(e: &mut Errors, key: &str, raw: &[RawMeasure], ids: &Ids) -> Vec<Mea
 }
 
 /// `[[step.check]]`: a measure of the step against bounds (low/high, or target ± tolerance).
-fn checks(e: &mut Errors, key: &str, raw: &[RawCheck], measures: &[Measure]) -> Vec<Check> {
+/// A check of a measure that was `declared` but refused is skipped: its problem is reported.
+fn checks(
+    e: &mut Errors,
+    key: &str,
+    raw: &[RawCheck],
+    measures: &[Measure],
+    declared: &[&str],
+) -> Vec<Check> {
     if raw.len() > MAX_PER_STEP {
         e.fail(
             &format!("{key}.check"),
@@ -415,6 +431,9 @@ fn checks(e: &mut Errors, key: &str, raw: &[RawCheck], measures: &[Measure]) -> 
     for (j, c) in raw.iter().enumerate() {
         let k = format!("{key}.check[{j}]");
         let measure = measures.iter().position(|m| m.name == c.result);
+        if measure.is_none() && declared.contains(&c.result.as_str()) {
+            continue;
+        }
         if measure.is_none() {
             let names: Vec<&str> = measures.iter().map(|m| m.name.as_str()).collect();
             e.fail(

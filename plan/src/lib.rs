@@ -45,9 +45,9 @@ mod program;
 mod raw;
 mod sequencer;
 
-pub use compile::compile;
+pub use compile::{compile, rig_of};
 pub use program::{
     Check, Condition, End, MAX_PER_STEP, MAX_STEPS, Measure, Plan, Profile, Severity, Stat, Step,
-    Target,
+    StepKind, Target,
 };
 pub use sequencer::{Directive, Drive, Sequencer, StepOutcome, StepResult, Verdict};

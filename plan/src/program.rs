@@ -27,6 +27,8 @@ pub struct Plan {
 pub struct Step {
     /// Its name (`step N` when the file gives none).
     pub name: String,
+    /// Its kind, as the file says.
+    pub kind: StepKind,
     /// What the driver does during the step.
     pub target: Target,
     /// The road grade during the step, rise/run, positive uphill.
@@ -37,6 +39,25 @@ pub struct Step {
     pub measures: Vec<Measure>,
     /// What the measures are checked against when the step ends.
     pub checks: Vec<Check>,
+}
+
+/// The kinds of step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepKind {
+    /// A condition held (a speed or pedals, a grade).
+    Hold,
+    /// A speed or grade from → to over the step's duration.
+    Ramp,
+}
+
+impl StepKind {
+    /// Its name in a plan.
+    pub fn name(self) -> &'static str {
+        match self {
+            StepKind::Hold => "hold",
+            StepKind::Ramp => "ramp",
+        }
+    }
 }
 
 /// What a step has the driver do.

@@ -63,6 +63,13 @@ impl Cli {
 pub enum Cmd {
     /// Run a whole rig here: plant, one dyno process per unit, and a logger.
     Run(RunArgs),
+    /// Run a test plan on a whole rig, as `run` does: the plan's steps drive the vehicle,
+    /// its measures and checks give a verdict (summary.json `test`).
+    ///
+    /// Exit codes: 0 the plan passed, 5 it ran on a healthy rig and failed, 1 the rig
+    /// faulted, 2 bad plan or config (nothing started), 3 stopped by a signal, 4 internal
+    /// error.
+    Test(TestArgs),
     /// Run the plant (the virtual vehicle) of a rig.
     Plant(PlantArgs),
     /// Run the dyno process of one unit (one stand).
@@ -139,6 +146,26 @@ pub struct RunArgs {
     pub inject: Vec<(String, String)>,
 }
 
+// `hilrig test`.
+#[derive(clap::Args, Debug)]
+pub struct TestArgs {
+    /// The test plan (TOML).
+    pub plan: PathBuf,
+    /// The rig to run it on, overriding the plan's `[plan] rig` (a config path or
+    /// `builtin:NAME`).
+    #[arg(long)]
+    pub rig: Option<String>,
+    /// Output folder: run.mcap, summary.json (with `test`), the processes' logs.
+    #[arg(long, default_value = "runs/latest")]
+    pub out: PathBuf,
+    /// Override the config's mode.
+    #[arg(long, value_parser = one_of(MODES))]
+    pub mode: Option<Mode>,
+    /// Run without a logger (no recording).
+    #[arg(long)]
+    pub no_log: bool,
+}
+
 // `hilrig plant`.
 #[derive(clap::Args, Debug)]
 pub struct PlantArgs {
@@ -174,6 +201,10 @@ pub struct PlantArgs {
     /// to TICK+COUNT-1 last three periods longer (stall@TICK[+COUNT]). Never on a real rig.
     #[arg(long, value_parser = hilrig_plant::PlantInject::parse, hide = true)]
     pub inject: Option<hilrig_plant::PlantInject>,
+    /// Run this test plan instead of the config's cycle: its steps drive the vehicle, the run
+    /// ends with its last step, and its results go into the report (`hilrig test` passes it).
+    #[arg(long, value_name = "PLAN.toml")]
+    pub plan: Option<PathBuf>,
 }
 
 // `hilrig dyno`.
@@ -230,6 +261,10 @@ pub struct LogArgs {
     /// Rig config to store in the recording's metadata (optional).
     #[arg(long)]
     pub config: Option<String>,
+    /// The test plan the rig runs, stored in the recording's metadata so that `hilrig replay`
+    /// runs the same steps (`hilrig test` passes it).
+    #[arg(long, value_name = "PLAN.toml")]
+    pub plan: Option<PathBuf>,
     /// Seconds to wait for the rig's plant to appear.
     #[arg(long, default_value_t = 60.0)]
     pub attach_timeout: f64,

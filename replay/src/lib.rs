@@ -42,6 +42,8 @@
 use hilrig_config::Rig;
 use hilrig_ipc_schema::recording::{Field, Recorded, fields, topic};
 use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantEnergy, PlantState, RigState};
+use hilrig_plan::Sequencer;
+use hilrig_plant_core::channels::channel_value;
 use hilrig_plant_core::{PlantCore, StopRamp, TickContext, TickOutput};
 use hilrig_report::recording::{FileEnd, ReadMode, Recording, Skipped, Table, element_column};
 use std::collections::BTreeMap;
@@ -167,6 +169,18 @@ fn same(recorded: f64, replayed: f64) -> bool {
 
 /// The rig a recording was made with: its config text, or `config` when given (then it must
 /// have the recorded config hash).
+/// The test plan the recording's run followed (none for a run without one), checked against
+/// `rig` as the plant checked it.
+fn recorded_plan(rec: &Recording, rig: &Rig) -> Result<Option<Sequencer>, ReplayError> {
+    let Some(text) = rec.info.plan_text.as_deref() else {
+        return Ok(None);
+    };
+    let label = format!("{} (recorded test plan)", rec.path.display());
+    hilrig_plan::compile(text, &label, rig)
+        .map(|p| Some(Sequencer::new(p)))
+        .map_err(|e| ReplayError(e.to_string()))
+}
+
 fn recorded_rig(rec: &Recording, config: Option<&str>) -> Result<Rig, ReplayError> {
     let path = rec.path.display();
     let rig = match config {
@@ -311,6 +325,9 @@ pub fn replay_with(
     });
 
     let mut core = PlantCore::new(&rig).map_err(|e| ReplayError(format!("{e:#}")))?;
+    // A test plan's run: the same steps drive the duplicate, tick by tick as in the plant.
+    let mut plan = recorded_plan(&rec, &rig)?;
+    let mut last_answers: Vec<Option<AxleFeedback>> = vec![None; rig.units.len()];
     let mut ramp: Option<StopRamp> = None;
     let mut speed_at_stop: Option<f64> = None;
     let mut compared = 0u64;
@@ -335,6 +352,9 @@ pub fn replay_with(
             });
             let on_time = answer.is_some_and(|a| a.tick_echo + 1 == tick);
             core.accept(ui, answer.as_ref(), on_time);
+            if answer.is_some() {
+                last_answers[ui] = answer;
+            }
         }
         let state_row = state_rows[&tick];
         let rig_state = commands
@@ -348,14 +368,25 @@ pub fn replay_with(
                 decel_mps2: rig.safety.stop_decel_mps2,
             });
         }
+        let time_s = core.state().time_s;
+        let directive = plan
+            .as_mut()
+            .filter(|_| rig_state == RigState::Running)
+            .and_then(|p| p.target(time_s));
         let out: TickOutput = core.step(&TickContext {
             tick,
             rig_state,
             stop: ramp.filter(|_| rig_state == RigState::Stopping),
             deadline_misses: number(states, state_f.deadline_misses.name, state_row) as u64,
             late_feedback: number(states, state_f.late_feedback.name, state_row) as u64,
-            plan: None,
+            plan: directive,
         });
+        if let Some(p) = plan.as_mut().filter(|_| rig_state == RigState::Running) {
+            let state = core.state();
+            p.observe(state.time_s, |c| {
+                channel_value(c, state, |ui| last_answers.get(ui).copied().flatten())
+            });
+        }
         note_stop_speed(&core, &mut speed_at_stop);
         let differ = |topic: String, field: &str, recorded: f64, replayed: f64| {
             (!same(recorded, replayed)).then(|| Difference {

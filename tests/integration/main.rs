@@ -37,3 +37,4 @@ mod session;
 mod shutdown;
 mod small_errors;
 mod terminal;
+mod test_plans;

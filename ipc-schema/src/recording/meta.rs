@@ -4,7 +4,7 @@
 //! [`PLANT_SCHEMA_VERSION`], [`SESSION_ID`], [`MODE`], [`RATE_HZ`] and [`AXLES`] from the plant's rig
 //! description; whoever starts the logger adds [`SOFTWARE_VERSION`], [`SCHEMA_VERSION`],
 //! [`HOST`], [`START_TIME_UNIX_S`] and, when it knows the config, [`CONFIG`] and
-//! [`CONFIG_TEXT`]. [`DROPPED`], written last, counts the samples the logger lost, keyed by
+//! [`CONFIG_TEXT`] (and, for a test plan, [`PLAN`] and [`PLAN_TEXT`]). [`DROPPED`], written last, counts the samples the logger lost, keyed by
 //! topic.
 
 /// Name of the record that describes the run.
@@ -25,6 +25,10 @@ pub const AXLES: &str = "axles";
 pub const CONFIG: &str = "config";
 /// The rig config's text.
 pub const CONFIG_TEXT: &str = "config_text";
+/// The test plan's file as given (`hilrig test` runs only).
+pub const PLAN: &str = "plan";
+/// The test plan's text: replay runs the same steps.
+pub const PLAN_TEXT: &str = "plan_text";
 /// Hash of the config text, 16 hex digits.
 pub const CONFIG_HASH: &str = "config_hash";
 /// `hilrig X.Y.Z` of the logger.

@@ -15,7 +15,7 @@ pub fn run(args: LogArgs) -> Result<i32> {
         out: args.out.clone(),
         attach_timeout_s: args.attach_timeout,
         idle_timeout_s: 10.0,
-        metadata: metadata(args.config.as_deref()),
+        metadata: metadata(args.config.as_deref(), args.plan.as_deref()),
         buffer_samples: args.buffer_samples as usize,
         live: args.live.options(),
     }) {
@@ -52,8 +52,9 @@ pub fn run(args: LogArgs) -> Result<i32> {
 }
 
 /// The recording's metadata: software, schema, host, start time and, when `config` loads, the
-/// rig config's label and text (a config that does not load is said and left out).
-fn metadata(config: Option<&str>) -> Vec<(String, String)> {
+/// rig config's label and text (a config that does not load is said and left out); the test
+/// plan's path and text when the rig runs one.
+fn metadata(config: Option<&str>, plan: Option<&std::path::Path>) -> Vec<(String, String)> {
     let mut metadata = vec![
         (
             meta::SOFTWARE_VERSION.to_string(),
@@ -75,6 +76,19 @@ fn metadata(config: Option<&str>) -> Vec<(String, String)> {
             Err(e) => eprintln!(
                 "logger: config '{}' not stored: {e}",
                 hilrig_config::quote::cut(spec)
+            ),
+        }
+    }
+    if let Some(path) = plan {
+        let label = path.display().to_string();
+        match std::fs::read_to_string(path) {
+            Ok(text) => {
+                metadata.push((meta::PLAN.to_string(), label));
+                metadata.push((meta::PLAN_TEXT.to_string(), text));
+            }
+            Err(e) => eprintln!(
+                "logger: test plan '{}' not stored: {e}",
+                hilrig_config::quote::cut(&label)
             ),
         }
     }

@@ -17,6 +17,7 @@ mod plant;
 mod replay;
 mod report;
 mod run;
+mod test;
 
 use crate::args::{Cmd, LiveArgs, RealtimeArgs};
 use anyhow::Result;
@@ -28,6 +29,7 @@ use std::path::{Path, PathBuf};
 pub fn run(command: Cmd) -> Result<i32> {
     match command {
         Cmd::Run(a) => run::run(a),
+        Cmd::Test(a) => test::run(a),
         Cmd::Plant(a) => plant::run(a),
         Cmd::Dyno(a) => dyno::run(a),
         Cmd::Bridge(a) => bridge::run(a),

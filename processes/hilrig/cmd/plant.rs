@@ -18,6 +18,13 @@ pub fn run(args: PlantArgs) -> Result<i32> {
         eprintln!("hilrig: --inject refused: {why}");
         return Ok(hilrig_runtime::exit::CONFIG);
     }
+    let plan = match &args.plan {
+        None => None,
+        Some(path) => match super::test::read_plan(path, &rig) {
+            Ok(plan) => Some(plan),
+            Err(code) => return Ok(code),
+        },
+    };
     let options = hilrig_plant::PlantOptions {
         mode: args.mode,
         wait_logger: args.wait_logger,
@@ -29,6 +36,7 @@ pub fn run(args: PlantArgs) -> Result<i32> {
         },
         realtime: args.realtime.request(&rig.timing.plant),
         inject: args.inject,
+        plan,
     };
     let mut report = hilrig_plant::run(&rig, &options)?;
     report.finish();

@@ -51,6 +51,7 @@ pub fn run(args: RunArgs) -> Result<i32> {
         }),
         exe: std::env::current_exe()?,
         inject: args.inject,
+        plan: None,
     };
     eprintln!(
         "hilrig: running rig '{}' ({}, {}, {}) → {}",

@@ -46,6 +46,8 @@ pub struct RunOptions {
     pub inject: Vec<(String, String)>,
     /// The `hilrig` executable to start the children with.
     pub exe: PathBuf,
+    /// A test plan for the plant (`hilrig test`), an absolute path.
+    pub plan: Option<PathBuf>,
 }
 
 /// `hilrig log --live`'s settings, passed on to the logger the run starts.
@@ -332,6 +334,9 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
             "--result".into(),
             out_dir.join(LoggerReport::FILE_NAME).display().to_string(),
         ];
+        if let Some(plan) = &options.plan {
+            logger_args.extend(["--plan".into(), plan.display().to_string()]);
+        }
         if let Some(live) = &options.live {
             logger_args.extend([
                 "--live".into(),
@@ -359,6 +364,10 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     ];
     if options.log {
         plant_args.push("--wait-logger".into());
+    }
+    if let Some(plan) = &options.plan {
+        plant_args.push("--plan".into());
+        plant_args.push(plan.display().to_string());
     }
     procs.push(spawn(
         &options.exe,

@@ -47,6 +47,7 @@ pub fn assemble(
         logger: None,
         energy: None,
         mutual_load: None,
+        test: None,
     };
     match PlantReport::read(plant_report) {
         Ok(r) => take_plant_report(&mut s, r, rig),
@@ -94,6 +95,7 @@ fn take_plant_report(s: &mut Summary, r: PlantReport, rig: &Rig) {
     s.ticks = r.ticks;
     s.sim_time_s = r.sim_time_s;
     s.outcome = r.outcome;
+    s.test = r.test.clone();
     s.faults = r.faults;
     s.speed_error_kmh = r.speed_error_kmh;
     s.deadline_misses = r.deadline_misses;

@@ -137,6 +137,13 @@ impl PlantLoop<'_> {
         self.ports
             .publish_terminal(self.rig, end_state, self.tick, final_time_s);
         let first_fault = self.sm.first_fault.map(|r| r.reaction());
+        if let Some(seq) = &self.plan {
+            self.report.test = Some(crate::test_plan::test_report(
+                seq,
+                end_state,
+                ending.aborted,
+            ));
+        }
         complete_report(
             &mut self.report,
             &self.sm,

@@ -43,6 +43,7 @@ mod session;
 mod start;
 mod state_machine;
 mod supervise;
+mod test_plan;
 mod tick_loop;
 mod timing;
 
@@ -76,6 +77,9 @@ pub struct PlantOptions {
     pub realtime: RealtimeRequest,
     /// A deliberate overrun (the fault-injection suite; never on a real rig).
     pub inject: Option<PlantInject>,
+    /// A test plan to run (`hilrig test`): its steps drive the vehicle instead of the cycle,
+    /// and the run ends with its last step.
+    pub plan: Option<hilrig_plan::Plan>,
 }
 
 impl Default for PlantOptions {
@@ -88,6 +92,7 @@ impl Default for PlantOptions {
             timing: TimingOptions::default(),
             realtime: RealtimeRequest::default(),
             inject: None,
+            plan: None,
         }
     }
 }

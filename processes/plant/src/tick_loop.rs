@@ -10,7 +10,7 @@ use crate::inject::{PlantInject, STALL_PERIODS};
 use crate::ports::{AwaitTimeout, Handoff, Ports};
 use crate::start::{Start, apply};
 use crate::state_machine::{Cause, Record, StateMachine, Via};
-use crate::supervise::{LimitOutcome, LimitWatch, Reason, channel_value};
+use crate::supervise::{LimitOutcome, LimitWatch, Reason};
 use crate::timing::{LoopTiming, Notice, Reporter};
 use crate::{LOGGER_WINDOW_TICKS, PlantOptions};
 use anyhow::Result;
@@ -19,6 +19,7 @@ use hilrig_config::{Mode, Reaction, Rig};
 use hilrig_ipc_schema::{
     Ipc, MAX_UNITS, PlantTiming, RigState, control_command, dyno_mode, event_kind, reaction,
 };
+use hilrig_plant_core::channels::channel_value;
 use hilrig_plant_core::{PlantCore, TickContext, TickOutput, VirtualUnits};
 use hilrig_results::PlantReport;
 use hilrig_runtime::handoff::{NoPolling, YieldPoll};
@@ -58,6 +59,8 @@ pub(crate) struct PlantLoop<'r> {
     pub(crate) overrun_blamed: bool,
     /// A deliberate overrun (`hilrig plant --inject`).
     pub(crate) inject: Option<PlantInject>,
+    /// The test plan being run, if any.
+    pub(crate) plan: Option<hilrig_plan::Sequencer>,
     /// The last tick the logger confirmed (lockstep with `wait_logger`).
     pub(crate) logger_tick: u64,
     pub(crate) handoff: YieldPoll,
@@ -122,6 +125,7 @@ impl<'r> PlantLoop<'r> {
             late_total: 0,
             overrun_blamed: false,
             inject: options.inject,
+            plan: options.plan.clone().map(hilrig_plan::Sequencer::new),
             logger_tick: u64::MAX,
             handoff,
             waits_awake: 0,
@@ -162,6 +166,7 @@ impl<'r> PlantLoop<'r> {
             self.stall_if_injected();
             self.publish(&out);
             self.watch_limits();
+            self.follow_plan();
             self.tick += 1;
             self.at_tick_end = self.counters();
             if self.run_is_over() {
@@ -325,13 +330,14 @@ impl<'r> PlantLoop<'r> {
     /// Stage *step*: driver and vehicle; in a controlled stop the brake follows a ramp to
     /// standstill and no unit is asked for torque.
     fn step(&mut self) -> TickOutput {
+        let plan = self.plan_directive();
         self.core.step(&TickContext {
             tick: self.tick,
             rig_state: self.sm.state,
             stop: self.sm.stop_ramp(),
             deadline_misses: self.timing.deadline_misses,
             late_feedback: self.late_total,
-            plan: None,
+            plan,
         })
     }
 
@@ -440,6 +446,14 @@ impl<'r> PlantLoop<'r> {
         if self.sm.state == RigState::Stopping {
             if let Some(event) = self.sm.check_stop(self.tick, t, speed_mps) {
                 self.ports.send_event(event);
+            }
+            return self.sm.end.is_some();
+        }
+        // A test plan's run ends with its last step, and only so (every step has an end).
+        if self.plan.is_some() {
+            if self.plan_finished() {
+                let reason = Reason::new_truncated("test plan completed");
+                self.sm.end_now(RigState::Stopped, reason);
             }
             return self.sm.end.is_some();
         }

@@ -86,6 +86,8 @@ pub struct RunInfo {
     pub config: Option<String>,
     /// The rig config's text as the logger stored it.
     pub config_text: Option<String>,
+    /// The test plan's text, for a run of `hilrig test`.
+    pub plan_text: Option<String>,
     /// Hash of the config text (16 hex digits).
     pub config_hash: Option<String>,
     /// `hilrig X.Y.Z` of the logger.
@@ -692,6 +694,7 @@ fn run_info(record: Option<&BTreeMap<String, String>>, tables: &[Table]) -> RunI
         axles,
         config: get(meta::CONFIG),
         config_text: record.and_then(|m| m.get(meta::CONFIG_TEXT)).cloned(),
+        plan_text: record.and_then(|m| m.get(meta::PLAN_TEXT)).cloned(),
         config_hash: get(meta::CONFIG_HASH),
         software_version: get(meta::SOFTWARE_VERSION),
         schema_version: get(meta::SCHEMA_VERSION),

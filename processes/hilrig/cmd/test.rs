@@ -1,0 +1,155 @@
+//! `hilrig test`: a test plan run on a whole rig, as `hilrig run` runs the rig (plant, units,
+//! logger, summary), with the plan's steps driving the vehicle and its verdict added to the
+//! outputs.
+//!
+//! The plan names its rig (`[plan] rig`, a config path relative to the plan's folder or
+//! `builtin:NAME`; `--rig` overrides). Plan and rig are both checked before anything starts: a
+//! bad plan exits 2 with every problem named. The exit code is the run's; a run that completed
+//! on a healthy rig but whose plan failed exits [`exit::TEST_FAILED`] (5).
+
+use super::load;
+use crate::args::TestArgs;
+use anyhow::Result;
+use hilrig_config::Rig;
+use hilrig_plan::Plan;
+use hilrig_runtime::exit;
+use std::path::Path;
+
+/// Runs the plan and prints its summary and verdict; the exit code.
+pub fn run(args: TestArgs) -> Result<i32> {
+    let (text, label) = match read(&args.plan) {
+        Ok(t) => t,
+        Err(code) => return Ok(code),
+    };
+    let spec = match (&args.rig, hilrig_plan::rig_of(&text, &label)) {
+        (Some(rig), _) => rig.clone(),
+        (None, Ok(Some(rig))) => beside_plan(&args.plan, &rig),
+        (None, Ok(None)) => {
+            eprintln!(
+                "hilrig: {label}: [plan] names no rig: add rig = \"builtin:NAME\" (or a config \
+                 path), or give --rig"
+            );
+            return Ok(exit::CONFIG);
+        }
+        (None, Err(errors)) => return Ok(plan_errors(&errors)),
+    };
+    let rig = match load(&spec) {
+        Ok(r) => r,
+        Err(code) => return Ok(code),
+    };
+    let plan = match hilrig_plan::compile(&text, &label, &rig) {
+        Ok(p) => p,
+        Err(errors) => return Ok(plan_errors(&errors)),
+    };
+    let options = hilrig_launcher::RunOptions {
+        config: spec,
+        out: args.out,
+        mode: args.mode,
+        log: !args.no_log,
+        live: None,
+        exe: std::env::current_exe()?,
+        inject: Vec::new(),
+        plan: Some(std::path::absolute(&args.plan)?),
+    };
+    eprintln!(
+        "hilrig: test plan '{}' ({} steps) on rig '{}' ({}) → {}",
+        plan.name,
+        plan.steps.len(),
+        rig.name,
+        options.mode.unwrap_or(rig.mode).name(),
+        options.out.display()
+    );
+    let (summary, code) = hilrig_launcher::run(&rig, &options)?;
+    print!("{}", summary.human());
+    let verdict = summary
+        .test
+        .as_ref()
+        .map_or("error", |t| t.verdict.as_str());
+    if let Some(t) = &summary.test {
+        print_checks(t);
+    }
+    println!("  test plan '{}': {verdict}", plan.name);
+    println!("  summary: {}", options.out.join("summary.json").display());
+    Ok(if code == exit::OK && verdict != "passed" {
+        exit::TEST_FAILED
+    } else {
+        code
+    })
+}
+
+/// Plan file `path` for `hilrig plant --plan`: read and checked against `rig`, or (its
+/// problems printed) the exit code for a bad plan.
+pub fn read_plan(path: &Path, rig: &Rig) -> Result<Plan, i32> {
+    let (text, label) = read(path)?;
+    hilrig_plan::compile(&text, &label, rig).map_err(|errors| plan_errors(&errors))
+}
+
+/// The plan file's text and its label, or (said why) the exit code for a file that cannot be
+/// read. A file that is not text is named, never quoted.
+fn read(path: &Path) -> Result<(String, String), i32> {
+    let label = path.display().to_string();
+    std::fs::read_to_string(path)
+        .map(|text| (text, label.clone()))
+        .map_err(|e| {
+            eprintln!(
+                "hilrig: cannot read the test plan '{}': {e}",
+                hilrig_config::quote::cut(&label)
+            );
+            exit::CONFIG
+        })
+}
+
+/// A plan's `rig` resolved from the plan's folder (a `builtin:` name as it is).
+fn beside_plan(plan: &Path, rig: &str) -> String {
+    if rig.starts_with("builtin:") || Path::new(rig).is_absolute() {
+        return rig.to_string();
+    }
+    plan.parent().map_or_else(
+        || rig.to_string(),
+        |dir| dir.join(rig).display().to_string(),
+    )
+}
+
+/// Prints a plan's problems; the exit code for a bad plan.
+fn plan_errors(errors: &hilrig_config::ConfigErrors) -> i32 {
+    eprintln!("hilrig: the test plan has errors:");
+    for e in &errors.0 {
+        eprintln!("  {e}");
+    }
+    exit::CONFIG
+}
+
+/// Each step's outcome and every check that did not pass.
+fn print_checks(t: &hilrig_results::TestReport) {
+    for s in &t.steps {
+        let failed: Vec<String> = s
+            .checks
+            .iter()
+            .filter(|c| c.passed != Some(true))
+            .map(|c| {
+                let shown = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.6}"));
+                format!(
+                    "{} {} = {} not in [{}, {}]",
+                    c.severity,
+                    c.name,
+                    shown(c.value),
+                    shown(c.low),
+                    shown(c.high)
+                )
+            })
+            .collect();
+        println!(
+            "  step {} '{}' ({}): {}, {} check(s){}",
+            s.index + 1,
+            s.name,
+            s.kind,
+            s.outcome,
+            s.checks.len(),
+            if failed.is_empty() {
+                String::new()
+            } else {
+                format!(": {}", failed.join("; "))
+            }
+        );
+    }
+}

@@ -1,0 +1,168 @@
+//! `hilrig test`: a plan run on the whole built-in car (plant, two stand processes, logger),
+//! its verdict in `summary.json` and in the exit code; a bad plan refused before anything
+//! starts; a lockstep plan run repeated bit for bit, and replayed from its recording.
+
+use crate::harness::*;
+use std::time::Duration;
+
+/// Accelerate to 36 km/h in 3 s, hold it 3 s, measure the mean speed after 1 s of settling and
+/// check it against `low`..`high` m/s.
+fn plan(low: f64, high: f64) -> String {
+    format!(
+        r#"
+[plan]
+name = "hold 36"
+rig = "builtin:awd-car"
+
+[[step]]
+name = "accelerate"
+kind = "ramp"
+speed_kmh = [0.0, 36.0]
+duration_s = 3.0
+
+[[step]]
+name = "hold"
+kind = "hold"
+speed_kmh = 36.0
+duration_s = 3.0
+  [[step.measure]]
+  name = "speed"
+  channel = "plant.speed_mps"
+  stat = "mean"
+  from_s = 1.0
+  [[step.measure]]
+  name = "rear torque"
+  channel = "unit.rear.shaft_torque_nm"
+  stat = "mean"
+  from_s = 1.0
+  [[step.check]]
+  result = "speed"
+  low = {low}
+  high = {high}
+"#
+    )
+}
+
+fn test_run(sb: &Sandbox, plan_text: &str, out: &str) -> (Option<i32>, serde_json::Value) {
+    let path = sb.write("plan.toml", plan_text);
+    let run = sb.run(
+        &[
+            "test",
+            path.to_str().unwrap(),
+            "--mode",
+            "lockstep",
+            "--out",
+            out,
+        ],
+        Duration::from_secs(120),
+    );
+    let summary = read_json(&sb.dir.join(out).join("summary.json"));
+    eprintln!("{}", String::from_utf8_lossy(&run.stdout));
+    (run.status.code(), summary)
+}
+
+#[test]
+fn a_passing_plan_exits_0_and_its_verdict_and_steps_are_in_the_summary() {
+    let sb = Sandbox::new("plan-pass");
+    let (code, s) = test_run(&sb, &plan(9.9, 10.1), "out");
+    assert_eq!(code, Some(0), "{s:#}");
+    assert_eq!(s["outcome"], "completed");
+    assert_eq!(s["end_reason"], "test plan completed");
+    let t = &s["test"];
+    assert_eq!(t["plan"], "hold 36");
+    assert_eq!(t["verdict"], "passed");
+    let steps = t["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 2);
+    assert_eq!(steps[0]["kind"], "ramp");
+    assert_eq!(steps[1]["outcome"], "completed");
+    assert!((steps[1]["start_s"].as_f64().unwrap() - 3.0).abs() < 2e-3);
+    assert!((steps[1]["end_s"].as_f64().unwrap() - 6.0).abs() < 2e-3);
+    // The driver held the speed the plan asked, on the real stands' torque.
+    let speed = steps[1]["results"]["speed"].as_f64().unwrap();
+    assert!((speed - 10.0).abs() < 0.1, "{speed}");
+    assert!(steps[1]["results"]["rear torque"].as_f64().unwrap() > 0.0);
+    let check = &steps[1]["checks"][0];
+    assert_eq!(check["passed"], true);
+    assert_eq!(
+        (check["low"].as_f64(), check["high"].as_f64()),
+        (Some(9.9), Some(10.1))
+    );
+    // The run ended with the plan: 6 s simulated, not the config's cycle.
+    assert!(
+        (s["sim_time_s"].as_f64().unwrap() - 6.0).abs() < 2e-3,
+        "{s:#}"
+    );
+    // The plan's stage allocates nothing in the plant's loop.
+    assert_eq!(
+        s["timing"]["hot_path_allocations"].as_u64(),
+        Some(0),
+        "{:#}",
+        s["timing"]
+    );
+    sb.assert_no_ipc_leftovers();
+}
+
+#[test]
+fn a_failing_check_exits_5_with_its_value_and_bounds() {
+    let sb = Sandbox::new("plan-fail");
+    let (code, s) = test_run(&sb, &plan(10.5, 11.0), "out");
+    assert_eq!(code, Some(5), "{s:#}");
+    // The rig itself was healthy.
+    assert_eq!(s["outcome"], "completed");
+    assert_eq!(s["test"]["verdict"], "failed");
+    let check = &s["test"]["steps"][1]["checks"][0];
+    assert_eq!(check["passed"], false);
+    assert_eq!(check["severity"], "fail");
+    assert!(check["value"].as_f64().unwrap() < 10.5, "{check}");
+    sb.assert_no_ipc_leftovers();
+}
+
+#[test]
+fn a_bad_plan_exits_2_naming_file_line_and_key_and_starts_nothing() {
+    let sb = Sandbox::new("plan-bad");
+    let bad = plan(9.9, 10.1).replace("channel = \"plant.speed_mps\"", "channel = \"plant.sped\"");
+    let path = sb.write("plan.toml", &bad);
+    let out = sb.run(
+        &["test", path.to_str().unwrap(), "--out", "out"],
+        Duration::from_secs(30),
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("plan.toml:")
+            && err.contains("step[1].measure[0].channel")
+            && err.contains("plant.sped"),
+        "{err}"
+    );
+    // The second [[step]] header is on line 12 of the plan.
+    assert!(err.contains("plan.toml:12:"), "{err}");
+    // The check on the refused measure is not refused a second time.
+    assert!(!err.contains("step[1].check[0]"), "{err}");
+    assert!(!sb.dir.join("out").exists(), "nothing started");
+}
+
+#[test]
+fn a_lockstep_plan_run_repeats_bit_for_bit() {
+    let sb = Sandbox::new("plan-twice");
+    let text = plan(9.9, 10.1);
+    let (a, first) = test_run(&sb, &text, "one");
+    let (b, second) = test_run(&sb, &text, "two");
+    assert_eq!((a, b), (Some(0), Some(0)));
+    assert_eq!(first["test"], second["test"]);
+    let x = mcap_messages(&sb.dir.join("one/run.mcap"));
+    let y = mcap_messages(&sb.dir.join("two/run.mcap"));
+    let (x, y) = (by_topic(&x), by_topic(&y));
+    for topic in ["/plant/state", "/axle/rear/command", "/axle/rear/feedback"] {
+        let (p, q) = (&x[topic], &y[topic]);
+        assert!(p.len() >= 6000, "{topic}: {}", p.len());
+        assert_eq!(p.len(), q.len(), "{topic}");
+        for (i, (m, n)) in p.iter().zip(q).enumerate() {
+            assert_eq!(m, n, "{topic}: message {i} differs");
+        }
+    }
+    // The recording carries the plan: replay runs the same steps and finds every value equal.
+    let run = sb.dir.join("one/run.mcap");
+    let same = sb.run(&["replay", run.to_str().unwrap()], Duration::from_secs(120));
+    assert_eq!(same.status.code(), Some(0), "{}", describe(&same));
+    sb.assert_no_ipc_leftovers();
+}

@@ -164,6 +164,10 @@ pub struct TestArgs {
     /// Run without a logger (no recording).
     #[arg(long)]
     pub no_log: bool,
+    /// Also write the verdict as JUnit XML: one test suite for the plan, one test case per
+    /// check (a failure carries its value, bounds and step), one per step that timed out.
+    #[arg(long, value_name = "FILE")]
+    pub junit: Option<PathBuf>,
 }
 
 // `hilrig plant`.

@@ -374,6 +374,24 @@ pub fn repeatable_summary(mut s: serde_json::Value) -> serde_json::Value {
     s
 }
 
+/// Whether python3 has `module`; when not, a skip is recorded, or (with the environment
+/// variable `require` set, as CI sets it) the test fails.
+pub fn python_module_available(module: &str, require: &str, test: &str) -> bool {
+    let have = Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have {
+        if std::env::var_os(require).is_some() {
+            panic!("python3 with the `{module}` package is required here (pip install {module})");
+        }
+        crate::skipped::skipped(format!(
+            "{test}: python3 -c 'import {module}' failed (pip install {module})"
+        ));
+    }
+    have
+}
+
 /// Whether `python3` with the `mcap` package is here for `test` to use. Where CI requires it
 /// (`HILRIG_REQUIRE_PYTHON_MCAP` set) its absence fails the test; elsewhere the test skips, saying
 /// so.

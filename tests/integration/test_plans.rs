@@ -44,18 +44,26 @@ duration_s = 3.0
 }
 
 fn test_run(sb: &Sandbox, plan_text: &str, out: &str) -> (Option<i32>, serde_json::Value) {
+    test_run_with(sb, plan_text, out, &[])
+}
+
+fn test_run_with(
+    sb: &Sandbox,
+    plan_text: &str,
+    out: &str,
+    extra: &[&str],
+) -> (Option<i32>, serde_json::Value) {
     let path = sb.write("plan.toml", plan_text);
-    let run = sb.run(
-        &[
-            "test",
-            path.to_str().unwrap(),
-            "--mode",
-            "lockstep",
-            "--out",
-            out,
-        ],
-        Duration::from_secs(120),
-    );
+    let mut args = vec![
+        "test",
+        path.to_str().unwrap(),
+        "--mode",
+        "lockstep",
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    let run = sb.run(&args, Duration::from_secs(120));
     let summary = read_json(&sb.dir.join(out).join("summary.json"));
     eprintln!("{}", String::from_utf8_lossy(&run.stdout));
     (run.status.code(), summary)
@@ -105,7 +113,7 @@ fn a_passing_plan_exits_0_and_its_verdict_and_steps_are_in_the_summary() {
 #[test]
 fn a_failing_check_exits_5_with_its_value_and_bounds() {
     let sb = Sandbox::new("plan-fail");
-    let (code, s) = test_run(&sb, &plan(10.5, 11.0), "out");
+    let (code, s) = test_run_with(&sb, &plan(10.5, 11.0), "out", &["--junit", "junit.xml"]);
     assert_eq!(code, Some(5), "{s:#}");
     // The rig itself was healthy.
     assert_eq!(s["outcome"], "completed");
@@ -113,8 +121,78 @@ fn a_failing_check_exits_5_with_its_value_and_bounds() {
     let check = &s["test"]["steps"][1]["checks"][0];
     assert_eq!(check["passed"], false);
     assert_eq!(check["severity"], "fail");
-    assert!(check["value"].as_f64().unwrap() < 10.5, "{check}");
+    let value = check["value"].as_f64().unwrap();
+    assert!(value < 10.5, "{check}");
+    // The JUnit file, as Python's junitparser (nobody's code here) reads it: the failing case
+    // with its value, bounds and step.
+    if python_module_available(
+        "junitparser",
+        "HILRIG_REQUIRE_JUNITPARSER",
+        "plan-fail junit",
+    ) {
+        let cases = junit_cases(&sb.dir.join("junit.xml"));
+        let failed: Vec<&String> = cases.iter().filter(|c| c.starts_with("FAIL")).collect();
+        assert_eq!(failed.len(), 1, "{cases:#?}");
+        let f = failed[0];
+        assert!(
+            f.contains("hold 36 step 2 hold")
+                && f.contains(&format!("speed = {value} against [10.5, 11]"))
+                && f.contains("step 2 'hold'"),
+            "{f}"
+        );
+    }
     sb.assert_no_ipc_leftovers();
+}
+
+#[test]
+fn a_passing_plan_writes_junit_without_failures() {
+    let sb = Sandbox::new("plan-junit-pass");
+    let (code, _) = test_run_with(&sb, &plan(9.9, 10.1), "out", &["--junit", "junit.xml"]);
+    assert_eq!(code, Some(0));
+    if python_module_available(
+        "junitparser",
+        "HILRIG_REQUIRE_JUNITPARSER",
+        "plan-pass junit",
+    ) {
+        let cases = junit_cases(&sb.dir.join("junit.xml"));
+        assert_eq!(
+            cases,
+            ["PASS hold 36 | hold 36 step 2 hold | speed"],
+            "{cases:#?}"
+        );
+    }
+    sb.assert_no_ipc_leftovers();
+}
+
+/// Every test case of a JUnit file as junitparser reads it: `PASS suite | class | name` or
+/// `FAIL suite | class | name | message`.
+fn junit_cases(path: &std::path::Path) -> Vec<String> {
+    let script = r#"
+import sys
+from junitparser import JUnitXml, Failure, Error
+xml = JUnitXml.fromfile(sys.argv[1])
+for suite in xml:
+    for case in suite:
+        bad = [r for r in case.result if isinstance(r, (Failure, Error))]
+        if bad:
+            print("FAIL", suite.name, "|", case.classname, "|", case.name, "|", bad[0].message)
+        else:
+            print("PASS", suite.name, "|", case.classname, "|", case.name)
+"#;
+    let out = std::process::Command::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .expect("python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(str::to_string)
+        .collect()
 }
 
 #[test]

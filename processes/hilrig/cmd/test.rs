@@ -9,10 +9,12 @@
 
 use super::load;
 use crate::args::TestArgs;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use hilrig_config::Rig;
 use hilrig_plan::Plan;
+use hilrig_results::TestReport;
 use hilrig_runtime::exit;
+use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
 use std::path::Path;
 
 /// Runs the plan and prints its summary and verdict; the exit code.
@@ -68,6 +70,16 @@ pub fn run(args: TestArgs) -> Result<i32> {
     if let Some(t) = &summary.test {
         print_checks(t);
     }
+    if let Some(path) = &args.junit {
+        let report = summary.test.clone().unwrap_or_else(|| TestReport {
+            plan: plan.name.clone(),
+            verdict: "error".to_string(),
+            steps: Vec::new(),
+        });
+        std::fs::write(path, junit(&report, &summary.end_reason)?)
+            .with_context(|| format!("cannot write the JUnit file '{}'", path.display()))?;
+        println!("  junit: {}", path.display());
+    }
     println!("  test plan '{}': {verdict}", plan.name);
     println!("  summary: {}", options.out.join("summary.json").display());
     Ok(if code == exit::OK && verdict != "passed" {
@@ -117,6 +129,76 @@ fn plan_errors(errors: &hilrig_config::ConfigErrors) -> i32 {
         eprintln!("  {e}");
     }
     exit::CONFIG
+}
+
+/// The plan's verdict as JUnit XML: a test suite named after the plan, a test case per check
+/// (class: its step; a failed `fail` check is a failure with its value, bounds and step; a
+/// failed `warn` check passes and says so in its output), a failure per step that timed out,
+/// and an error case when the plan has no verdict of its own (`why`: how the run ended).
+fn junit(t: &TestReport, why: &str) -> Result<String> {
+    let mut suite = TestSuite::new(t.plan.as_str());
+    for s in &t.steps {
+        let class = format!("{} step {} {}", t.plan, s.index + 1, s.name);
+        if s.outcome == "timed_out" {
+            let mut status = TestCaseStatus::non_success(NonSuccessKind::Failure);
+            status.set_message(format!(
+                "step {} '{}' timed out before its condition was met",
+                s.index + 1,
+                s.name
+            ));
+            let mut case = TestCase::new(format!("{} ended", s.name), status);
+            case.set_classname(class.as_str());
+            suite.add_test_case(case);
+        }
+        for c in &s.checks {
+            suite.add_test_case(check_case(c, s, &class, why));
+        }
+    }
+    if t.verdict == "error" {
+        let mut status = TestCaseStatus::non_success(NonSuccessKind::Error);
+        status.set_message(format!("the plan did not run to its end: {why}"));
+        suite.add_test_case(TestCase::new("plan ran to its end", status));
+    }
+    let mut report = Report::new(format!("hilrig test {}", t.plan));
+    report.add_test_suite(suite);
+    Ok(report.to_string()?)
+}
+
+/// One check as a JUnit test case of class `class`.
+fn check_case(
+    c: &hilrig_results::CheckReport,
+    s: &hilrig_results::StepReport,
+    class: &str,
+    why: &str,
+) -> TestCase {
+    let shown = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v}"));
+    let what = format!(
+        "{} = {} against [{}, {}] ({} check) in step {} '{}'",
+        c.name,
+        shown(c.value),
+        shown(c.low),
+        shown(c.high),
+        c.severity,
+        s.index + 1,
+        s.name
+    );
+    let status = match (c.passed, c.severity.as_str()) {
+        (Some(true), _) | (Some(false), "warn") => TestCaseStatus::success(),
+        (Some(false), _) => {
+            let mut st = TestCaseStatus::non_success(NonSuccessKind::Failure);
+            st.set_message(what.clone()).set_type("check failed");
+            st
+        }
+        (None, _) => {
+            let mut st = TestCaseStatus::non_success(NonSuccessKind::Error);
+            st.set_message(format!("not decided: the run ended first ({why})"));
+            st
+        }
+    };
+    let mut case = TestCase::new(c.name.as_str(), status);
+    case.set_classname(class);
+    case.set_system_out(what);
+    case
 }
 
 /// Each step's outcome and every check that did not pass.

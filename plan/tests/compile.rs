@@ -1,15 +1,11 @@
 //! Plans are checked against their rig before anything runs: a good plan compiles to the steps
 //! it says, and each bad one is refused naming the file, the step's line, the key and why.
 
-use hilrig_config::{BUILTIN_RIGS, ConfigErrors, Rig, parse};
+use hilrig_config::{ConfigErrors, Rig, load};
 use hilrig_plan::{End, Profile, Severity, Stat, Target, compile};
 
 fn car() -> Rig {
-    let (_, text) = BUILTIN_RIGS
-        .iter()
-        .find(|(name, _)| *name == "awd-car")
-        .expect("the built-in car");
-    parse(text, "builtin:awd-car", None).expect("the built-in car parses")
+    load("builtin:awd-car").expect("the built-in car loads")
 }
 
 const GOOD: &str = r#"

@@ -2,7 +2,7 @@
 //! plant's hard-timed path stays free of allocation with a plan on it. Counted with a global
 //! allocator of this test binary's own.
 
-use hilrig_config::{BUILTIN_RIGS, parse};
+use hilrig_config::load;
 use hilrig_plan::{Sequencer, compile};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -64,11 +64,7 @@ timeout_s = 3.0
 
 #[test]
 fn a_whole_plan_runs_without_one_allocation() {
-    let (_, text) = BUILTIN_RIGS
-        .iter()
-        .find(|(name, _)| *name == "awd-car")
-        .unwrap();
-    let rig = parse(text, "builtin:awd-car", None).unwrap();
+    let rig = load("builtin:awd-car").unwrap();
     let mut seq = Sequencer::new(compile(PLAN, "plan.toml", &rig).unwrap());
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     assert!(before > 0, "the counter counts (compiling allocated)");

@@ -2,17 +2,13 @@
 //! targets follow the steps, the measures give the mean, extremes, rms and integral of what
 //! they saw, steps end by duration or condition, and the verdict follows the checks.
 
-use hilrig_config::{BUILTIN_RIGS, Channel, Rig, VehicleChannel, parse};
+use hilrig_config::{Channel, Rig, VehicleChannel, load};
 use hilrig_plan::{Drive, Sequencer, StepOutcome, Verdict, compile};
 
 const DT_S: f64 = 1e-3;
 
 fn car() -> Rig {
-    let (_, text) = BUILTIN_RIGS
-        .iter()
-        .find(|(name, _)| *name == "awd-car")
-        .expect("the built-in car");
-    parse(text, "builtin:awd-car", None).expect("the built-in car parses")
+    load("builtin:awd-car").expect("the built-in car loads")
 }
 
 /// Runs `plan` at 1 kHz with `plant.speed_mps` = `speed(t)` (and every other channel 0) until

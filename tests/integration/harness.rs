@@ -396,17 +396,5 @@ pub fn python_module_available(module: &str, require: &str, test: &str) -> bool 
 /// (`HILRIG_REQUIRE_PYTHON_MCAP` set) its absence fails the test; elsewhere the test skips, saying
 /// so.
 pub fn python_mcap_available(test: &str) -> bool {
-    let have = Command::new("python3")
-        .args(["-c", "import mcap"])
-        .status()
-        .is_ok_and(|s| s.success());
-    if !have {
-        if std::env::var_os("HILRIG_REQUIRE_PYTHON_MCAP").is_some() {
-            panic!("python3 with the `mcap` package is required here (pip install mcap)");
-        }
-        crate::skipped::skipped(format!(
-            "{test}: python3 -c 'import mcap' failed (pip install mcap)"
-        ));
-    }
-    have
+    python_module_available("mcap", "HILRIG_REQUIRE_PYTHON_MCAP", test)
 }

@@ -89,6 +89,16 @@ impl Errors<'_> {
         self.found.push(e);
     }
 
+    /// A problem with `key` when a step has more than [`MAX_PER_STEP`] `what`.
+    fn at_most(&mut self, key: &str, count: usize, what: &str) {
+        if count > MAX_PER_STEP {
+            self.fail(
+                key,
+                format!("{count} {what}: a step has at most {MAX_PER_STEP}"),
+            );
+        }
+    }
+
     /// `value` if it is finite and within `low..=high`, else a problem with `key`.
     fn number(&mut self, key: &str, value: f64, low: f64, high: f64, unit: &str) -> Option<f64> {
         if value.is_finite() && (low..=high).contains(&value) {
@@ -110,7 +120,7 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, ids: &Ids) -> Option
         .duration_s
         .and_then(|d| e.number(&format!("{key}.duration_s"), d, 1e-3, 1e6, "s"));
     let (kind, (target, grade)) = match raw.kind.as_str() {
-        "hold" => (StepKind::Hold, hold(e, key, raw, duration_s)?),
+        "hold" => (StepKind::Hold, hold(e, key, raw)?),
         "ramp" => (StepKind::Ramp, ramp(e, key, raw, duration_s)?),
         other => {
             e.fail(
@@ -136,12 +146,7 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, ids: &Ids) -> Option
 }
 
 /// A `hold`: a speed or pedals, a constant grade.
-fn hold(
-    e: &mut Errors,
-    key: &str,
-    raw: &RawStep,
-    _duration_s: Option<f64>,
-) -> Option<(Target, Profile)> {
+fn hold(e: &mut Errors, key: &str, raw: &RawStep) -> Option<(Target, Profile)> {
     let grade = match &raw.grade {
         None => 0.0,
         Some(RawValueOrRamp::Value(g)) => e.number(&format!("{key}.grade"), *g, -0.5, 0.5, "")?,
@@ -298,8 +303,7 @@ fn end(
             None
         }
         (None, None, Some(_)) => None,
-        (Some(u), _, _) if raw.kind == "ramp" => {
-            let _ = u;
+        (Some(_), _, _) if raw.kind == "ramp" => {
             e.fail(
                 &format!("{key}.until"),
                 "a ramp ends with its duration; a hold ends on a condition",
@@ -363,12 +367,7 @@ fn until(e: &mut Errors, key: &str, u: &RawUntil, ids: &Ids) -> Option<Condition
 
 /// `[[step.measure]]`: unique names, known channels and statistics.
 fn measures(e: &mut Errors, key: &str, raw: &[RawMeasure], ids: &Ids) -> Vec<Measure> {
-    if raw.len() > MAX_PER_STEP {
-        e.fail(
-            &format!("{key}.measure"),
-            format!("{} measures: a step has at most {MAX_PER_STEP}", raw.len()),
-        );
-    }
+    e.at_most(&format!("{key}.measure"), raw.len(), "measures");
     let mut out = Vec::with_capacity(raw.len());
     for (j, m) in raw.iter().enumerate() {
         let k = format!("{key}.measure[{j}]");
@@ -421,12 +420,7 @@ fn checks(
     measures: &[Measure],
     declared: &[&str],
 ) -> Vec<Check> {
-    if raw.len() > MAX_PER_STEP {
-        e.fail(
-            &format!("{key}.check"),
-            format!("{} checks: a step has at most {MAX_PER_STEP}", raw.len()),
-        );
-    }
+    e.at_most(&format!("{key}.check"), raw.len(), "checks");
     let mut out = Vec::with_capacity(raw.len());
     for (j, c) in raw.iter().enumerate() {
         let k = format!("{key}.check[{j}]");

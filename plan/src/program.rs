@@ -226,3 +226,13 @@ pub enum Severity {
     /// Reported; the verdict stands.
     Warn,
 }
+
+impl Severity {
+    /// Its name in a plan and a report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Severity::Fail => "fail",
+            Severity::Warn => "warn",
+        }
+    }
+}

@@ -54,6 +54,18 @@ pub enum StepOutcome {
     TimedOut,
 }
 
+impl StepOutcome {
+    /// Its word in a report (`summary.json` `test.steps[].outcome`).
+    pub fn name(self) -> &'static str {
+        match self {
+            StepOutcome::Pending => "pending",
+            StepOutcome::Running => "running",
+            StepOutcome::Completed => "completed",
+            StepOutcome::TimedOut => "timed_out",
+        }
+    }
+}
+
 /// A step's results, in place from the start and filled in as the step runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepResult {

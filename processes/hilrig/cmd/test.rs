@@ -111,15 +111,13 @@ fn read(path: &Path) -> Result<(String, String), i32> {
         })
 }
 
-/// A plan's `rig` resolved from the plan's folder (a `builtin:` name as it is).
+/// A plan's `rig` resolved from the plan's folder (a `builtin:` name as it is; an absolute
+/// path stays what it is).
 fn beside_plan(plan: &Path, rig: &str) -> String {
-    if rig.starts_with("builtin:") || Path::new(rig).is_absolute() {
+    if rig.starts_with("builtin:") {
         return rig.to_string();
     }
-    plan.parent().map_or_else(
-        || rig.to_string(),
-        |dir| dir.join(rig).display().to_string(),
-    )
+    super::beside(plan, rig).display().to_string()
 }
 
 /// Prints a plan's problems; the exit code for a bad plan.

@@ -8,7 +8,7 @@
 
 use crate::tick_loop::PlantLoop;
 use hilrig_ipc_schema::RigState;
-use hilrig_plan::{Directive, Sequencer, Severity, StepOutcome, Verdict};
+use hilrig_plan::{Directive, Sequencer, Verdict};
 use hilrig_plant_core::channels::channel_value;
 use hilrig_results::{CheckReport, StepReport, TestReport};
 use std::collections::BTreeMap;
@@ -74,13 +74,7 @@ pub(crate) fn test_report(seq: &Sequencer, end_state: RigState, aborted: bool) -
                 kind: step.kind.name().to_string(),
                 start_s: known(r.start_s),
                 end_s: known(r.end_s),
-                outcome: match r.outcome {
-                    StepOutcome::Pending => "pending",
-                    StepOutcome::Running => "running",
-                    StepOutcome::Completed => "completed",
-                    StepOutcome::TimedOut => "timed_out",
-                }
-                .to_string(),
+                outcome: r.outcome.name().to_string(),
                 results: step
                     .measures
                     .iter()
@@ -97,11 +91,7 @@ pub(crate) fn test_report(seq: &Sequencer, end_state: RigState, aborted: bool) -
                         low: bound(c.low),
                         high: bound(c.high),
                         passed: *passed,
-                        severity: match c.severity {
-                            Severity::Fail => "fail",
-                            Severity::Warn => "warn",
-                        }
-                        .to_string(),
+                        severity: c.severity.name().to_string(),
                     })
                     .collect(),
             }

@@ -53,14 +53,6 @@ fn main() {
     }
     let code = match cmd::run(command) {
         Ok(code) => code,
-        Err(e) if is_setup_error(&e) => {
-            eprintln!("hilrig: {e:#}");
-            exit::CONFIG
-        }
-        Err(e) if is_schema_refusal(&e) => {
-            eprintln!("hilrig: {e:#}");
-            exit::FAULT
-        }
         Err(e) => {
             eprintln!("hilrig: {e:#}");
             exit::code_of(e.as_ref())
@@ -72,21 +64,4 @@ fn main() {
         eprintln!("hilrig: {e:#}");
     }
     std::process::exit(code);
-}
-
-/// Whether `e` is a service of the rig that another hilrig version made (another message type):
-/// refused like a hello of another schema (exit 1), not an internal error.
-fn is_schema_refusal(e: &anyhow::Error) -> bool {
-    e.chain().any(|cause| {
-        cause
-            .downcast_ref::<hilrig_ipc_schema::OpenError>()
-            .is_some_and(|o| o.kind == hilrig_ipc_schema::OpenErrorKind::OtherSchema)
-    })
-}
-
-/// Whether `e` comes from a shared-memory set-up this user cannot have (bad usage or a bad
-/// environment: exit 2, nothing started).
-fn is_setup_error(e: &anyhow::Error) -> bool {
-    e.chain()
-        .any(|cause| cause.is::<hilrig_runtime::rundir::SetupError>())
 }

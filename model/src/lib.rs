@@ -61,8 +61,8 @@ pub use route::{
 };
 pub use tyre::{TyreCurve, TyreParams};
 pub use vehicle::{
-    AxleCoupling, AxleInput, AxleState, Energy, MEASURED_SURFACE_SPEED_LIMIT_MPS, Vehicle,
-    VehicleState,
+    AxleCoupling, AxleInput, AxleState, Conditions, ConditionsError, Energy,
+    MEASURED_SURFACE_SPEED_LIMIT_MPS, Vehicle, VehicleState,
 };
 
 /// Largest number of axles a [`Vehicle`] supports; fixes the size of every per-axle buffer so

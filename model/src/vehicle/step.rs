@@ -153,13 +153,18 @@ impl Vehicle {
                 RoadSource::Fixed {
                     grade,
                     friction_scale,
-                } => (grade, friction_scale),
+                } => {
+                    let global = self.conditions.friction_scale;
+                    (grade, friction_scale.map(|f| f * global))
+                }
                 RoadSource::Route { route, cycle_grade } => {
                     let x_m = self.state.distance_m;
                     let grade = sane_grade(route.grade_at(x_m).unwrap_or(cycle_grade));
                     let mut scales = [1.0; MAX_AXLES];
+                    let global = self.conditions.friction_scale;
                     for (s, c) in scales.iter_mut().zip(self.consts.iter()).take(n) {
-                        *s = sane_friction(route.friction_scale_at(x_m + c.x_m, c.peak_mu));
+                        *s =
+                            sane_friction(route.friction_scale_at(x_m + c.x_m, c.peak_mu) * global);
                     }
                     (grade, scales)
                 }
@@ -331,7 +336,8 @@ impl Vehicle {
 
         // Body.
         let fx_sum_n: f64 = fx_n.iter().take(n).sum();
-        let road_n = self.params.road_load.force_n(v, normal_sum_n);
+        let road_n =
+            self.params.road_load.force_n(v, normal_sum_n) * self.conditions.road_load_scale;
         let grade_n = m * GRAVITY_MPS2 * sin_theta;
         let accel_mps2 = (fx_sum_n - road_n - grade_n) / m;
         let v_new = v + h_s * accel_mps2;

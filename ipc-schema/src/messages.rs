@@ -487,6 +487,12 @@ pub mod event_kind {
     pub const STOP_TIMEOUT: u32 = 7;
     /// The plant missed too many periods (overrun policy).
     pub const OVERRUN: u32 = 8;
+    /// A run-time parameter changed (a test plan's `set`): `channel` is its key, `value`
+    /// the new value, `threshold` the old one, `reason` who set it.
+    pub const PARAMETER_SET: u32 = 9;
+    /// A test plan's step ended: `value` is its index, `threshold` its failed `fail`
+    /// checks, `reason` its name, outcome and checks.
+    pub const PLAN_STEP: u32 = 10;
 }
 
 /// Values of [`RigEvent::reaction`] (the config words of `[[limit]] reaction`).

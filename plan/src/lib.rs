@@ -40,14 +40,20 @@
 
 #![warn(missing_docs)]
 
+mod builtin;
 mod compile;
+pub mod compliance;
+mod derived;
+pub mod fit;
 mod program;
 mod raw;
 mod sequencer;
 
+pub use builtin::{BUILTIN_NAMES, builtin, read};
 pub use compile::{compile, rig_of};
+pub use derived::{COASTDOWN_RESULTS, DRIVE_RESULTS};
 pub use program::{
-    Check, Condition, End, MAX_PER_STEP, MAX_STEPS, Measure, Plan, Profile, Severity, Stat, Step,
-    StepKind, Target,
+    Bounds, Check, CoastdownSpec, Condition, DriveSpec, End, MAX_PER_STEP, MAX_STEPS, Measure,
+    Parameter, Plan, Profile, Setting, Severity, Stat, Step, StepKind, Target,
 };
 pub use sequencer::{Directive, Drive, Sequencer, StepOutcome, StepResult, Verdict};

@@ -1,7 +1,9 @@
 //! A test plan as the plant runs it: every step, measure and check resolved and checked, in
 //! tables fixed at start-up. Nothing here is parsed or allocated while the rig runs.
 
+use crate::compliance::TraceRule;
 use hilrig_config::Channel;
+use hilrig_model::{Conditions, Cycle};
 
 /// Most steps a plan may have (a documented size: a longer plan is refused).
 pub const MAX_STEPS: usize = 256;
@@ -20,6 +22,8 @@ pub struct Plan {
     pub description: Option<String>,
     /// The steps, in order.
     pub steps: Vec<Step>,
+    /// The run-time parameters when the plan starts: the rig's configuration.
+    pub initial_conditions: Conditions,
 }
 
 /// One step: what the vehicle is brought to, when the step ends, what is measured and checked.
@@ -37,8 +41,138 @@ pub struct Step {
     pub end: End,
     /// What is measured over the step.
     pub measures: Vec<Measure>,
-    /// What the measures are checked against when the step ends.
+    /// The results the step's kind computes itself (after the measures in the step's
+    /// results): a drive's trace compliance, a coastdown's fit.
+    pub derived: &'static [&'static str],
+    /// What the results are checked against when the step ends.
     pub checks: Vec<Check>,
+    /// What a `set` step changes, in order (empty for other kinds).
+    pub settings: Vec<Setting>,
+    /// A `drive` step's cycle and rule.
+    pub drive: Option<DriveSpec>,
+    /// A `coastdown` step's speeds and what its fit is compared with.
+    pub coastdown: Option<CoastdownSpec>,
+}
+
+impl Step {
+    /// The name of result `index` (measures first, then [`Step::derived`]).
+    pub fn result_name(&self, index: usize) -> &str {
+        match self.measures.get(index) {
+            Some(m) => &m.name,
+            None => self
+                .derived
+                .get(index - self.measures.len())
+                .unwrap_or(&"?"),
+        }
+    }
+
+    /// How many results the step has (measures and derived).
+    pub fn result_count(&self) -> usize {
+        self.measures.len() + self.derived.len()
+    }
+}
+
+/// A run-time parameter a `set` step (or `hilrig set`) changes, and its new value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setting {
+    /// Which.
+    pub parameter: Parameter,
+    /// The new value, in the parameter's unit.
+    pub value: f64,
+}
+
+/// The parameters that can change while the rig runs ([`hilrig_model::Conditions`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Parameter {
+    /// Tyre adhesion multiplier, 0..=1.
+    FrictionScale,
+    /// Road-load multiplier, 0..=2.
+    RoadLoadScale,
+    /// Wind over ground, m/s, positive a tail wind.
+    WindMps,
+}
+
+impl Parameter {
+    /// Every parameter with its key in a plan (and in `hilrig set`).
+    pub const ALL: [(Parameter, &'static str); 3] = [
+        (Parameter::FrictionScale, "friction_scale"),
+        (Parameter::RoadLoadScale, "road_load_scale"),
+        (Parameter::WindMps, "wind_mps"),
+    ];
+
+    /// Its key.
+    pub fn name(self) -> &'static str {
+        Parameter::ALL
+            .iter()
+            .find(|(p, _)| *p == self)
+            .map_or("?", |(_, n)| n)
+    }
+
+    /// The parameter of `key`.
+    pub fn named(key: &str) -> Option<Parameter> {
+        Parameter::ALL
+            .iter()
+            .find(|(_, n)| *n == key)
+            .map(|(p, _)| *p)
+    }
+
+    /// Its value in `c`.
+    pub fn get(self, c: &Conditions) -> f64 {
+        match self {
+            Parameter::FrictionScale => c.friction_scale,
+            Parameter::RoadLoadScale => c.road_load_scale,
+            Parameter::WindMps => c.wind_mps,
+        }
+    }
+
+    /// `c` with this parameter at `value`.
+    pub fn with(self, mut c: Conditions, value: f64) -> Conditions {
+        match self {
+            Parameter::FrictionScale => c.friction_scale = value,
+            Parameter::RoadLoadScale => c.road_load_scale = value,
+            Parameter::WindMps => c.wind_mps = value,
+        }
+        c
+    }
+}
+
+/// A `drive` step: a cycle followed by the driver, its trace checked against a rule.
+#[derive(Clone, Debug)]
+pub struct DriveSpec {
+    /// The cycle, from the step's start.
+    pub cycle: Cycle,
+    /// Its name as written (`builtin:NAME`, or `rig` for the rig's own cycle).
+    pub cycle_name: String,
+    /// The trace rule and its name (`epa`, `wltp`, `custom`); `None`: no compliance check.
+    pub rule: Option<(TraceRule, &'static str)>,
+}
+
+impl PartialEq for DriveSpec {
+    fn eq(&self, other: &DriveSpec) -> bool {
+        self.cycle_name == other.cycle_name
+            && self.rule == other.rule
+            && self.cycle.points().eq(other.cycle.points())
+    }
+}
+
+/// A `coastdown` step (SAE J2263): in each direction (the grade's sign), accelerate past
+/// `from_mps`, release the pedals, and fit F = −m_eff·dv/dt between `from_mps` and `to_mps`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoastdownSpec {
+    /// Speed the coast is measured from, m/s.
+    pub from_mps: f64,
+    /// Speed it is measured down to, m/s (< `from_mps`).
+    pub to_mps: f64,
+    /// Grade magnitude, rise/run: the first direction runs uphill on it, the second downhill.
+    pub grade: f64,
+    /// The vehicle's effective mass, kg: its mass and its rotating parts' inertia at the
+    /// wheels, what a coast's deceleration is multiplied by to give the force.
+    pub effective_mass_kg: f64,
+    /// The configured road load on level ground (A N, B N/(m/s), C N/(m/s)²) with the
+    /// stands' driveline drag in A: what the fit is compared with.
+    pub target: crate::fit::RoadLoad,
+    /// The stands' drag at the wheels while the units coast, N (part of `target.a_n`).
+    pub driveline_drag_n: f64,
 }
 
 /// The kinds of step.
@@ -48,6 +182,12 @@ pub enum StepKind {
     Hold,
     /// A speed or grade from → to over the step's duration.
     Ramp,
+    /// A drive cycle, its trace optionally checked against a rule.
+    Drive,
+    /// Run-time parameters changed; lasts one tick.
+    Set,
+    /// Coastdowns in both directions and a road-load fit.
+    Coastdown,
 }
 
 impl StepKind {
@@ -56,6 +196,9 @@ impl StepKind {
         match self {
             StepKind::Hold => "hold",
             StepKind::Ramp => "ramp",
+            StepKind::Drive => "drive",
+            StepKind::Set => "set",
+            StepKind::Coastdown => "coastdown",
         }
     }
 }
@@ -72,6 +215,12 @@ pub enum Target {
         /// Brake, 0..1.
         brake: f64,
     },
+    /// Follow the step's cycle ([`Step::drive`]).
+    Cycle,
+    /// Accelerate, then coast, in each direction ([`Step::coastdown`]).
+    Coastdown,
+    /// Whatever the previous step had the driver do at its end (a `set` step).
+    Previous,
 }
 
 /// A value over a step: constant, or linear from → to over the step's duration.
@@ -117,6 +266,12 @@ pub enum End {
     Until {
         /// The condition.
         condition: Condition,
+        /// The longest the step may run, s.
+        timeout_s: f64,
+    },
+    /// When the step's procedure is done (a coastdown's two coasts); a step still running
+    /// `timeout_s` after it began ends as timed out.
+    Done {
         /// The longest the step may run, s.
         timeout_s: f64,
     },
@@ -201,20 +356,63 @@ impl Stat {
 pub struct Check {
     /// The check's name (the result's when the file gives none).
     pub name: String,
-    /// Index of the measure it checks, in its step's [`Step::measures`].
-    pub measure: usize,
-    /// Lowest value that passes (inclusive); `-inf` when unbounded.
-    pub low: f64,
-    /// Highest value that passes (inclusive); `+inf` when unbounded.
-    pub high: f64,
+    /// Index of the result it checks ([`Step::result_name`]).
+    pub result: usize,
+    /// What the result must be within.
+    pub bounds: Bounds,
     /// What a failure means.
     pub severity: Severity,
 }
 
+/// A check's bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bounds {
+    /// Fixed: `low..=high` (either may be infinite).
+    Fixed {
+        /// Lowest value that passes.
+        low: f64,
+        /// Highest value that passes.
+        high: f64,
+    },
+    /// Around another result of the step (e.g. the configured value beside a measured one):
+    /// within `tolerance` (in the result's unit) or `tolerance`% of its magnitude.
+    Around {
+        /// Index of the result that is the target.
+        target: usize,
+        /// The half-width, in the unit or in percent.
+        tolerance: f64,
+        /// Whether `tolerance` is in percent of the target's magnitude.
+        percent: bool,
+    },
+}
+
 impl Check {
-    /// Whether `value` passes (a value that is not a number never does).
-    pub fn passes(&self, value: f64) -> bool {
-        value >= self.low && value <= self.high
+    /// The bounds as numbers, given the step's result `values` (NaN when the target result
+    /// has no value).
+    pub fn limits(&self, values: &[f64]) -> (f64, f64) {
+        match self.bounds {
+            Bounds::Fixed { low, high } => (low, high),
+            Bounds::Around {
+                target,
+                tolerance,
+                percent,
+            } => {
+                let t = values.get(target).copied().unwrap_or(f64::NAN);
+                let half = if percent {
+                    tolerance / 100.0 * t.abs()
+                } else {
+                    tolerance
+                };
+                (t - half, t + half)
+            }
+        }
+    }
+
+    /// Whether result `values` pass (a value that is not a number never does).
+    pub fn passes(&self, values: &[f64]) -> bool {
+        let (low, high) = self.limits(values);
+        let v = values.get(self.result).copied().unwrap_or(f64::NAN);
+        v >= low && v <= high
     }
 }
 

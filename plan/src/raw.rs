@@ -39,6 +39,12 @@ pub(crate) struct RawStep {
     pub(crate) duration_s: Option<f64>,
     pub(crate) until: Option<RawUntil>,
     pub(crate) timeout_s: Option<f64>,
+    /// `drive`: the cycle (`builtin:NAME`, or `rig` for the rig's own).
+    pub(crate) cycle: Option<String>,
+    /// `drive`: the trace rule (`"epa"`, `"wltp"`, or a table).
+    pub(crate) compliance: Option<RawCompliance>,
+    /// `set`: parameter = value.
+    pub(crate) set: Option<std::collections::BTreeMap<String, f64>>,
     #[serde(default)]
     pub(crate) measure: Vec<RawMeasure>,
     #[serde(default)]
@@ -51,6 +57,36 @@ pub(crate) struct RawStep {
 pub(crate) enum RawValueOrRamp {
     Value(f64),
     Ramp([f64; 2]),
+}
+
+/// `compliance = "epa"` or `{ speed_kmh = …, time_s = …, max_excursion_s = …, … }`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum RawCompliance {
+    Named(String),
+    Table(RawRule),
+}
+
+/// An explicit trace rule.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRule {
+    /// Half-width in speed, km/h.
+    pub(crate) speed_kmh: f64,
+    /// Half-width in time, s.
+    pub(crate) time_s: f64,
+    /// Longest excursion tolerated, s (default 0).
+    pub(crate) max_excursion_s: Option<f64>,
+    /// Most excursions tolerated (default: any number).
+    pub(crate) max_excursions: Option<u32>,
+}
+
+/// A check's target: a number, or the name of another result of the step.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum RawTarget {
+    Value(f64),
+    Result(String),
 }
 
 /// `pedal = { accel = …, brake = … }`.
@@ -90,7 +126,7 @@ pub(crate) struct RawCheck {
     pub(crate) result: String,
     pub(crate) low: Option<f64>,
     pub(crate) high: Option<f64>,
-    pub(crate) target: Option<f64>,
+    pub(crate) target: Option<RawTarget>,
     pub(crate) tolerance: Option<f64>,
     pub(crate) tolerance_pct: Option<f64>,
     pub(crate) severity: Option<String>,

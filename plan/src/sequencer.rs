@@ -8,8 +8,11 @@
 //! 2. [`Sequencer::observe`] after it, with the tick's channel values: the measures take them,
 //!    and a step whose end has come ends (its checks are decided) and the next begins.
 
-use crate::program::{End, Plan, Severity, Stat, Step, Target};
-use hilrig_config::Channel;
+use crate::compliance::TraceCompliance;
+use crate::fit::RoadLoadFit;
+use crate::program::{CoastdownSpec, End, Plan, Severity, Stat, Step, StepKind, Target};
+use hilrig_config::{Channel, VehicleChannel};
+use hilrig_model::{Conditions, Cycle};
 
 /// What the driver does this tick, with the road grade.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,6 +23,8 @@ pub struct Directive {
     pub drive: Drive,
     /// Road grade, rise/run, positive uphill.
     pub grade: f64,
+    /// The run-time parameters in force ([`crate::Parameter`]).
+    pub conditions: Conditions,
 }
 
 /// The driver's part of a [`Directive`].
@@ -75,10 +80,13 @@ pub struct StepResult {
     pub start_s: f64,
     /// See `start_s`.
     pub end_s: f64,
-    /// Each measure's value, in the step's order (NaN: its window saw no tick).
+    /// Each result's value: the measures in the step's order, then the kind's derived
+    /// results (NaN: not known, e.g. a window that saw no tick).
     pub values: Vec<f64>,
     /// Each check's verdict, in the step's order (`None` until the step ends).
     pub passed: Vec<Option<bool>>,
+    /// Each check's bounds as decided when the step ended (NaN before).
+    pub limits: Vec<(f64, f64)>,
 }
 
 /// The plan's verdict so far.
@@ -144,6 +152,32 @@ impl Accumulator {
     }
 }
 
+/// A coastdown in progress: which direction, which phase, the fit of each direction.
+#[derive(Clone, Copy, Debug, Default)]
+struct Coast {
+    /// 0: uphill, 1: downhill, 2: both done.
+    direction: usize,
+    /// Pedals released (else accelerating past the start speed).
+    coasting: bool,
+    fits: [RoadLoadFit; 2],
+    /// While accelerating: the highest speed so far, m/s, and the step time it was reached
+    /// (last grew by [`TOP_SPEED_GAIN_MPS`]), s.
+    best_mps: f64,
+    best_s: f64,
+    /// The speed each direction's coast is measured from, m/s: the step's, or below the
+    /// vehicle's top speed when it cannot reach it.
+    from_mps: [f64; 2],
+}
+
+/// A coastdown's acceleration counts as at the vehicle's top speed when the speed has not grown
+/// by this much, m/s, in [`TOP_SPEED_WAIT_S`].
+const TOP_SPEED_GAIN_MPS: f64 = 0.5 / 3.6;
+/// See [`TOP_SPEED_GAIN_MPS`], s.
+const TOP_SPEED_WAIT_S: f64 = 10.0;
+
+/// How far past its start speed a coastdown accelerates before it releases the pedals, m/s.
+const COAST_LEAD_MPS: f64 = 1.0 / 3.6;
+
 /// A plan being run.
 #[derive(Debug)]
 pub struct Sequencer {
@@ -153,6 +187,15 @@ pub struct Sequencer {
     /// The current step's accumulators, one per measure (sized for the longest step).
     accumulators: Vec<Accumulator>,
     results: Vec<StepResult>,
+    /// The run-time parameters in force.
+    conditions: Conditions,
+    /// A sampling copy of each `drive` step's cycle.
+    cycles: Vec<Option<Cycle>>,
+    /// Each `drive` step's trace compliance.
+    compliance: Vec<Option<TraceCompliance>>,
+    coast: Coast,
+    /// The last directive's drive and grade (what a `set` step keeps).
+    last: (Drive, f64),
 }
 
 impl Sequencer {
@@ -171,16 +214,50 @@ impl Sequencer {
                 outcome: StepOutcome::Pending,
                 start_s: f64::NAN,
                 end_s: f64::NAN,
-                values: vec![f64::NAN; s.measures.len()],
+                values: vec![f64::NAN; s.result_count()],
                 passed: vec![None; s.checks.len()],
+                limits: vec![(f64::NAN, f64::NAN); s.checks.len()],
+            })
+            .collect();
+        let cycles = plan
+            .steps
+            .iter()
+            .map(|s| s.drive.as_ref().map(|d| d.cycle.clone()))
+            .collect();
+        let compliance = plan
+            .steps
+            .iter()
+            .map(|s| {
+                let d = s.drive.as_ref()?;
+                let (rule, _) = d.rule?;
+                Some(TraceCompliance::new(
+                    rule,
+                    d.cycle.points().map(|(t, v, _)| (t, v)),
+                ))
             })
             .collect();
         Sequencer {
-            plan,
-            current: 0,
+            conditions: plan.initial_conditions,
             accumulators: vec![Accumulator::new(); widest],
             results,
+            cycles,
+            compliance,
+            current: 0,
+            coast: Coast::default(),
+            last: (
+                Drive::Pedals {
+                    accel: 0.0,
+                    brake: 0.0,
+                },
+                0.0,
+            ),
+            plan,
         }
+    }
+
+    /// The trace compliance of step `index` (a `drive` step with a rule).
+    pub fn compliance(&self, index: usize) -> Option<&TraceCompliance> {
+        self.compliance.get(index)?.as_ref()
     }
 
     /// The plan.
@@ -199,29 +276,59 @@ impl Sequencer {
     }
 
     /// What the driver does at `time_s` (simulated, s); `None` once the plan is done. The
-    /// first call of a step begins it at `time_s`.
+    /// first call of a step begins it at `time_s` (a `set` step's changes take effect then).
     pub fn target(&mut self, time_s: f64) -> Option<Directive> {
-        let step = self.plan.steps.get(self.current)?;
-        let result = &mut self.results[self.current];
+        let index = self.current;
+        let step = self.plan.steps.get(index)?;
+        let result = &mut self.results[index];
         if result.outcome == StepOutcome::Pending {
             result.outcome = StepOutcome::Running;
             result.start_s = time_s;
+            self.coast = Coast {
+                best_s: f64::NAN,
+                from_mps: [f64::NAN; 2],
+                ..Coast::default()
+            };
+            for s in &step.settings {
+                self.conditions = s.parameter.with(self.conditions, s.value);
+            }
         }
         let elapsed_s = time_s - result.start_s;
-        let drive = match step.target {
+        let (drive, grade) = match step.target {
             Target::Speed(profile) => {
                 let (speed_mps, accel_mps2) = profile.at(elapsed_s);
-                Drive::Speed {
+                let drive = Drive::Speed {
                     speed_mps: speed_mps.max(0.0),
                     accel_mps2,
-                }
+                };
+                (drive, step.grade.at(elapsed_s).0)
             }
-            Target::Pedals { accel, brake } => Drive::Pedals { accel, brake },
+            Target::Pedals { accel, brake } => {
+                (Drive::Pedals { accel, brake }, step.grade.at(elapsed_s).0)
+            }
+            Target::Cycle => match self.cycles[index].as_mut() {
+                Some(cycle) => {
+                    let s = cycle.sample(elapsed_s);
+                    let drive = Drive::Speed {
+                        speed_mps: s.speed_mps,
+                        accel_mps2: s.accel_mps2,
+                    };
+                    (drive, s.grade)
+                }
+                None => self.last,
+            },
+            Target::Coastdown => match step.coastdown {
+                Some(spec) => coast_target(&spec, &self.coast),
+                None => self.last,
+            },
+            Target::Previous => held(self.last),
         };
+        self.last = (drive, grade);
         Some(Directive {
-            step: self.current,
+            step: index,
             drive,
-            grade: step.grade.at(elapsed_s).0,
+            grade,
+            conditions: self.conditions,
         })
     }
 
@@ -249,19 +356,53 @@ impl Sequencer {
                 acc.add(time_s, v);
             }
         }
+        let speed = value(Channel::Vehicle(VehicleChannel::SpeedMps));
+        match step.kind {
+            StepKind::Drive => {
+                if let (Some(c), Some(v)) = (self.compliance[index].as_mut(), speed) {
+                    c.observe(elapsed_s, v);
+                }
+            }
+            StepKind::Coastdown => {
+                if let Some(spec) = &step.coastdown {
+                    let accel = value(Channel::Vehicle(VehicleChannel::AccelMps2));
+                    follow_coast(spec, &mut self.coast, elapsed_s, speed, accel);
+                }
+            }
+            _ => {}
+        }
+        let coast_done = step.kind == StepKind::Coastdown && self.coast.direction >= 2;
         let outcome = match step.end {
+            _ if coast_done => Some(StepOutcome::Completed),
             End::After(d) if elapsed_s >= d - 1e-9 => Some(StepOutcome::Completed),
             End::Until { condition, .. }
                 if value(condition.channel).is_some_and(|v| condition.holds(v)) =>
             {
                 Some(StepOutcome::Completed)
             }
-            End::Until { timeout_s, .. } if elapsed_s >= timeout_s - 1e-9 => {
+            End::Until { timeout_s, .. } | End::Done { timeout_s }
+                if elapsed_s >= timeout_s - 1e-9 =>
+            {
                 Some(StepOutcome::TimedOut)
             }
             _ => None,
         }?;
-        end_step(step, result, &mut self.accumulators, time_s, outcome);
+        if let Some(c) = self.compliance[index].as_mut() {
+            c.finish(elapsed_s);
+        }
+        let derived = Derived {
+            compliance: self.compliance[index].as_ref(),
+            coast: (step.kind == StepKind::Coastdown).then_some(&self.coast),
+            coastdown: step.coastdown.as_ref(),
+        };
+        end_step(
+            step,
+            result,
+            &mut self.accumulators,
+            &derived,
+            time_s,
+            outcome,
+        );
         self.current += 1;
         Some(index)
     }
@@ -285,12 +426,20 @@ impl Sequencer {
     }
 }
 
-/// Ends `step` at `time_s`: its values from the accumulators (reset for the next step), its
-/// checks decided.
+/// What a step's kind computed itself, for its derived results.
+struct Derived<'a> {
+    compliance: Option<&'a TraceCompliance>,
+    coast: Option<&'a Coast>,
+    coastdown: Option<&'a CoastdownSpec>,
+}
+
+/// Ends `step` at `time_s`: its values from the accumulators (reset for the next step) and
+/// its kind's derived results, its checks decided.
 fn end_step(
     step: &Step,
     result: &mut StepResult,
     accumulators: &mut [Accumulator],
+    derived: &Derived,
     time_s: f64,
     outcome: StepOutcome,
 ) {
@@ -305,7 +454,95 @@ fn end_step(
         *v = acc.value(m.stat);
         *acc = Accumulator::new();
     }
-    for (c, p) in step.checks.iter().zip(&mut result.passed) {
-        *p = Some(result.values.get(c.measure).is_some_and(|v| c.passes(*v)));
+    let out = &mut result.values[step.measures.len()..];
+    if let Some(c) = derived.compliance {
+        crate::derived::drive(c, out);
+    }
+    if let (Some(coast), Some(spec)) = (derived.coast, derived.coastdown) {
+        crate::derived::coastdown(spec, &coast.fits, coast.from_mps, out);
+    }
+    for ((c, p), l) in step
+        .checks
+        .iter()
+        .zip(&mut result.passed)
+        .zip(&mut result.limits)
+    {
+        *l = c.limits(&result.values);
+        *p = Some(c.passes(&result.values));
+    }
+}
+
+/// The drive a `set` step holds: the previous step's end, with no acceleration.
+fn held((drive, grade): (Drive, f64)) -> (Drive, f64) {
+    match drive {
+        Drive::Speed { speed_mps, .. } => (
+            Drive::Speed {
+                speed_mps,
+                accel_mps2: 0.0,
+            },
+            grade,
+        ),
+        pedals => (pedals, grade),
+    }
+}
+
+/// A coastdown's directive: past the start speed at full demand, then pedals released; the
+/// grade's sign is the direction's.
+fn coast_target(spec: &CoastdownSpec, coast: &Coast) -> (Drive, f64) {
+    let grade = if coast.direction == 0 {
+        spec.grade
+    } else {
+        -spec.grade
+    };
+    let drive = if coast.coasting {
+        Drive::Pedals {
+            accel: 0.0,
+            brake: 0.0,
+        }
+    } else {
+        Drive::Speed {
+            speed_mps: spec.from_mps + 2.0 * COAST_LEAD_MPS,
+            accel_mps2: 0.0,
+        }
+    };
+    (drive, grade)
+}
+
+/// A coastdown's tick: past the start speed (or at the vehicle's top speed, below it) the
+/// pedals are released; while coasting between the two speeds each tick is a sample
+/// F = −m_eff·a; below the end speed the direction is done.
+fn follow_coast(
+    spec: &CoastdownSpec,
+    coast: &mut Coast,
+    elapsed_s: f64,
+    speed: Option<f64>,
+    accel: Option<f64>,
+) {
+    let (Some(v), Some(a)) = (speed, accel) else {
+        return;
+    };
+    let d = coast.direction;
+    if d >= 2 {
+        return;
+    }
+    if !coast.coasting {
+        if v > coast.best_mps + TOP_SPEED_GAIN_MPS || coast.best_s.is_nan() {
+            coast.best_mps = v;
+            coast.best_s = elapsed_s;
+        }
+        let at_top = elapsed_s - coast.best_s > TOP_SPEED_WAIT_S;
+        if v >= spec.from_mps + COAST_LEAD_MPS || at_top {
+            coast.coasting = true;
+            coast.from_mps[d] = spec.from_mps.min(v - COAST_LEAD_MPS);
+        }
+        return;
+    }
+    if v < spec.to_mps {
+        coast.direction += 1;
+        coast.coasting = false;
+        coast.best_mps = 0.0;
+        coast.best_s = f64::NAN;
+    } else if v <= coast.from_mps[d] {
+        coast.fits[d].add(v, -spec.effective_mass_kg * a);
     }
 }

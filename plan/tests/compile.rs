@@ -75,13 +75,14 @@ fn a_good_plan_compiles_to_what_it_says() {
     assert_eq!(hold.measures[0].stat, Stat::Mean);
     assert_eq!(hold.measures[0].from_s, 5.0);
     let speed = &hold.checks[0];
-    assert_eq!(speed.measure, 0);
-    assert!((speed.low - 13.889 * 0.99).abs() < 1e-12);
-    assert!((speed.high - 13.889 * 1.01).abs() < 1e-12);
+    assert_eq!(speed.result, 0);
+    let (low, high) = speed.limits(&[]);
+    assert!((low - 13.889 * 0.99).abs() < 1e-12);
+    assert!((high - 13.889 * 1.01).abs() < 1e-12);
     assert_eq!(speed.severity, Severity::Fail);
     let torque = &hold.checks[1];
     assert_eq!(torque.name, "rear stays in range");
-    assert_eq!((torque.low, torque.high), (f64::NEG_INFINITY, 400.0));
+    assert_eq!(torque.limits(&[]), (f64::NEG_INFINITY, 400.0));
     assert_eq!(torque.severity, Severity::Warn);
 
     let coast = &plan.steps[2];

@@ -60,6 +60,15 @@ kind = "hold"
 pedal = { brake = 0.3 }
 until = { channel = "plant.speed_mps", below = 0.5 }
 timeout_s = 3.0
+
+[[step]]
+kind = "set"
+set = { friction_scale = 0.6, road_load_scale = 1.2, wind_mps = 2.0 }
+
+[[step]]
+kind = "drive"
+cycle = "builtin:accel-brake"
+compliance = "wltp"
 "#;
 
 #[test]
@@ -79,5 +88,8 @@ fn a_whole_plan_runs_without_one_allocation() {
     let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
     assert!(seq.finished(), "the plan ends");
     assert_eq!(during, 0, "{during} allocations in {k} ticks");
-    assert_eq!(seq.verdict(), hilrig_plan::Verdict::Passed);
+    // The drive's trace (the speed above, 0 by then) leaves the band: its excursions are
+    // counted in place.
+    assert!(seq.compliance(4).unwrap().excursion_count() > 0);
+    assert_eq!(seq.verdict(), hilrig_plan::Verdict::Failed);
 }

@@ -208,6 +208,11 @@ impl PlantCore {
         })
     }
 
+    /// The run-time parameters in force ([`hilrig_model::Conditions`]).
+    pub fn conditions(&self) -> hilrig_model::Conditions {
+        self.vehicle.conditions()
+    }
+
     /// The vehicle now.
     pub fn state(&self) -> &VehicleState {
         self.vehicle.state()
@@ -270,6 +275,13 @@ impl PlantCore {
         } = *ctx;
         let period_s = self.period_s;
         let axle_count = self.axle_count;
+        if let Some(d) = plan
+            && d.conditions != self.vehicle.conditions()
+        {
+            // The plan's compiler checked every setting against this vehicle's road load and
+            // the ranges, so the vehicle takes it.
+            let _ = self.vehicle.set_conditions(d.conditions);
+        }
         let time_s = self.vehicle.state().time_s;
         let (target, cycle_grade) = match (plan, self.cycle.as_mut()) {
             (Some(d), _) => (plan_target(&d), d.grade),

@@ -47,7 +47,7 @@ pub use plant::{
 pub use summary::{
     LoggerSummary, MutualLoad, ProcessRecord, RigMutualLoad, Summary, Timing, UnitSummary,
 };
-pub use test::{CheckReport, StepReport, TestReport};
+pub use test::{CheckReport, ExcursionReport, StepReport, TestReport};
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;

@@ -29,7 +29,7 @@ pub struct StepReport {
     pub index: usize,
     /// Its name.
     pub name: String,
-    /// `hold` or `ramp`.
+    /// `hold`, `ramp`, `drive`, `set` or `coastdown`.
     pub kind: String,
     /// Simulated time it began, s (`null`: it never began).
     pub start_s: Option<f64>,
@@ -37,10 +37,29 @@ pub struct StepReport {
     pub end_s: Option<f64>,
     /// `completed`, `timed_out`, `running` (the run ended during it) or `pending`.
     pub outcome: String,
-    /// Each measure's value by name, in the channel's unit (`null`: its window saw no tick).
+    /// Each result's value by name: the measures, in their channel's unit (`null`: the
+    /// window saw no tick), and what the step's kind computed (a drive's trace compliance, a
+    /// coastdown's fit; `null` when it could not).
     pub results: BTreeMap<String, Option<f64>>,
     /// Each check.
     pub checks: Vec<CheckReport>,
+    /// A drive with a trace rule: the first times the speed left the band (at most 64; the
+    /// `excursions` result counts them all). Absent for other steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excursions: Option<Vec<ExcursionReport>>,
+}
+
+/// A time a drive's speed was outside its trace band.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct ExcursionReport {
+    /// Cycle time it left the band, s from the drive's start.
+    pub start_s: f64,
+    /// Cycle time it was back, s (the drive's end if it never was).
+    pub end_s: f64,
+    /// Farthest it was outside the band, km/h.
+    pub worst_kmh: f64,
+    /// Above the band (too fast) rather than below.
+    pub above: bool,
 }
 
 /// One check's outcome.

@@ -219,10 +219,22 @@ fn a_bad_plan_exits_2_naming_file_line_and_key_and_starts_nothing() {
     assert!(!sb.dir.join("out").exists(), "nothing started");
 }
 
+/// [`plan`] with a `set` step between the ramp and the hold: a wet road, more road load and a
+/// head wind from then on.
+fn plan_with_set() -> String {
+    plan(9.0, 11.0).replace(
+        "[[step]]\nname = \"hold\"",
+        "[[step]]\nname = \"wet, loaded, windy\"\nkind = \"set\"\n\
+         set = { friction_scale = 0.7, road_load_scale = 1.5, wind_mps = -4.0 }\n\n\
+         [[step]]\nname = \"hold\"",
+    )
+}
+
 #[test]
-fn a_lockstep_plan_run_repeats_bit_for_bit() {
+fn a_lockstep_plan_run_with_set_steps_repeats_bit_for_bit_and_replays() {
     let sb = Sandbox::new("plan-twice");
-    let text = plan(9.9, 10.1);
+    let text = plan_with_set();
+    assert!(text.contains("kind = \"set\""));
     let (a, first) = test_run(&sb, &text, "one");
     let (b, second) = test_run(&sb, &text, "two");
     assert_eq!((a, b), (Some(0), Some(0)));
@@ -238,9 +250,106 @@ fn a_lockstep_plan_run_repeats_bit_for_bit() {
             assert_eq!(m, n, "{topic}: message {i} differs");
         }
     }
+    // The set step changed the conditions at its tick, recorded on /rig/events.
+    let sets: Vec<_> = x["/rig/events"]
+        .iter()
+        .map(|e| serde_json::from_slice::<serde_json::Value>(e).unwrap())
+        .filter(|e| e["kind"] == 9)
+        .map(|e| {
+            let key = e["channel"].as_str().unwrap().to_string();
+            (key, e["value"].as_f64().unwrap())
+        })
+        .collect();
+    assert_eq!(
+        sets,
+        [
+            ("friction_scale".to_string(), 0.7),
+            ("road_load_scale".to_string(), 1.5),
+            ("wind_mps".to_string(), -4.0)
+        ]
+    );
     // The recording carries the plan: replay runs the same steps and finds every value equal.
     let run = sb.dir.join("one/run.mcap");
     let same = sb.run(&["replay", run.to_str().unwrap()], Duration::from_secs(120));
     assert_eq!(same.status.code(), Some(0), "{}", describe(&same));
+    sb.assert_no_ipc_leftovers();
+}
+
+/// The built-in road-load derivation on the built-in car: coastdowns both ways, the fit
+/// against the configured road load (f_r·m·g with the stands' drag, 0, ½ρ·CdA).
+#[test]
+fn road_load_derivation_recovers_the_cars_configured_road_load() {
+    let sb = Sandbox::new("plan-road-load");
+    let run = sb.run(
+        &[
+            "test",
+            "builtin:road-load-derivation",
+            "--rig",
+            "builtin:awd-car",
+            "--out",
+            "out",
+            "--no-log",
+        ],
+        Duration::from_secs(300),
+    );
+    assert_eq!(run.status.code(), Some(0), "{}", describe(&run));
+    let s = read_json(&sb.dir.join("out/summary.json"));
+    let step = &s["test"]["steps"][0];
+    assert_eq!(step["outcome"], "completed", "{step:#}");
+    let r = &step["results"];
+    let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+    // The configured road load in closed form: A = f_r·m·g + drag, C = ½·ρ·CdA.
+    let drag_n = f("target_driveline_drag_n");
+    let a_n = 0.009 * 1850.0 * 9.80665 + drag_n;
+    assert!((f("target_a_n") - a_n).abs() < 1e-9);
+    assert!((f("target_c_n_per_mps2") - 0.5 * 1.2 * 0.62).abs() < 1e-12);
+    // Two stands, 1.5 N·m bearings, half on the unit's side, G = 9, η = 0.97, r = 0.33 m.
+    assert!(
+        (drag_n - 2.0 * 0.75 * 9.0 / (0.97 * 0.33)).abs() < 1e-9,
+        "{drag_n}"
+    );
+    assert!((f("a_n") - a_n).abs() / a_n < 0.01, "{r:#}");
+    assert!(f("b_error_pct").abs() < 3.0, "{r:#}");
+    assert!((f("c_n_per_mps2") / 0.372 - 1.0).abs() < 0.01, "{r:#}");
+    assert!(f("residual_n") < 5.0, "{r:#}");
+    assert!((f("a_lbf") - f("a_n") / 4.448_221_615_260_5).abs() < 1e-9);
+    assert!(f("samples") > 1e5);
+    sb.assert_no_ipc_leftovers();
+}
+
+/// A drive of the built-in cycle under the WLTP trace rule: the built-in car keeps to it; a
+/// car whose units have a tenth of the power cannot, and the failure names the times.
+#[test]
+fn a_wltp_drive_passes_on_the_car_and_fails_with_the_times_on_a_weak_one() {
+    let sb = Sandbox::new("plan-drive");
+    let drive = |rig: &str| {
+        format!(
+            "[plan]\nname = \"wltp drive\"\nrig = \"{rig}\"\n\n[[step]]\nname = \"cycle\"\n\
+             kind = \"drive\"\ncycle = \"builtin:accel-brake\"\ncompliance = \"wltp\"\n"
+        )
+    };
+    let (code, s) = test_run_with(&sb, &drive("builtin:awd-car"), "strong", &["--no-log"]);
+    assert_eq!(code, Some(0), "{s:#}");
+    let step = &s["test"]["steps"][0];
+    assert_eq!(step["results"]["excursions"], 0.0, "{step:#}");
+    assert_eq!(step["checks"][0]["passed"], true);
+
+    let weak = include_str!("../../config/rigs/awd-car.toml")
+        .replace("max_power_kw = 120.0", "max_power_kw = 8.0")
+        .replace("max_power_kw = 150.0", "max_power_kw = 8.0");
+    sb.write("weak.toml", &weak);
+    let (code, s) = test_run_with(&sb, &drive("weak.toml"), "weak", &["--no-log"]);
+    assert_eq!(code, Some(5), "{s:#}");
+    let step = &s["test"]["steps"][0];
+    assert_eq!(step["checks"][0]["passed"], false, "{step:#}");
+    assert!(step["results"]["violations"].as_f64().unwrap() >= 1.0);
+    let first = &step["excursions"][0];
+    let (start, end) = (
+        first["start_s"].as_f64().unwrap(),
+        first["end_s"].as_f64().unwrap(),
+    );
+    assert!(start > 0.0 && end > start, "{first:#}");
+    assert_eq!(first["above"], false, "a weak car is slow: {first:#}");
+    assert!(first["worst_kmh"].as_f64().unwrap() > 0.0);
     sb.assert_no_ipc_leftovers();
 }

@@ -81,7 +81,7 @@ fn metadata(config: Option<&str>, plan: Option<&std::path::Path>) -> Vec<(String
     }
     if let Some(path) = plan {
         let label = path.display().to_string();
-        match std::fs::read_to_string(path) {
+        match hilrig_plan::read(path) {
             Ok(text) => {
                 metadata.push((meta::PLAN.to_string(), label));
                 metadata.push((meta::PLAN_TEXT.to_string(), text));

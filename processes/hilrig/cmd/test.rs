@@ -51,7 +51,11 @@ pub fn run(args: TestArgs) -> Result<i32> {
         live: None,
         exe: std::env::current_exe()?,
         inject: Vec::new(),
-        plan: Some(std::path::absolute(&args.plan)?),
+        plan: Some(if args.plan.to_string_lossy().starts_with("builtin:") {
+            args.plan.clone()
+        } else {
+            std::path::absolute(&args.plan)?
+        }),
     };
     eprintln!(
         "hilrig: test plan '{}' ({} steps) on rig '{}' ({}) → {}",
@@ -100,7 +104,7 @@ pub fn read_plan(path: &Path, rig: &Rig) -> Result<Plan, i32> {
 /// read. A file that is not text is named, never quoted.
 fn read(path: &Path) -> Result<(String, String), i32> {
     let label = path.display().to_string();
-    std::fs::read_to_string(path)
+    hilrig_plan::read(path)
         .map(|text| (text, label.clone()))
         .map_err(|e| {
             eprintln!(

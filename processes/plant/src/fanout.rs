@@ -227,6 +227,8 @@ impl Publishers {
                     event_kind::UNIT_ENDED => "unit ended",
                     event_kind::STOP_REQUEST => "request",
                     event_kind::STOP_TIMEOUT => "stop timeout",
+                    event_kind::PARAMETER_SET => "set",
+                    event_kind::PLAN_STEP => "step",
                     _ => "event",
                 };
                 eprintln!(

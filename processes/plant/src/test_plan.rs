@@ -6,12 +6,15 @@
 //! so the stage allocates nothing; the directive depends only on the plan and simulated time,
 //! so lockstep runs of a plan repeat bit for bit.
 
+use crate::supervise::Reason;
 use crate::tick_loop::PlantLoop;
-use hilrig_ipc_schema::RigState;
-use hilrig_plan::{Directive, Sequencer, Verdict};
+use hilrig_ipc_schema::{FixedStr, RigEvent, RigState, event_kind, reaction};
+use hilrig_plan::compliance::TraceCompliance;
+use hilrig_plan::{Directive, Parameter, Sequencer, Severity, Verdict};
 use hilrig_plant_core::channels::channel_value;
-use hilrig_results::{CheckReport, StepReport, TestReport};
+use hilrig_results::{CheckReport, ExcursionReport, StepReport, TestReport};
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 
 impl PlantLoop<'_> {
     /// The plan's directive for this tick: while the rig runs and the plan has steps left.
@@ -34,12 +37,102 @@ impl PlantLoop<'_> {
         }
         let state = self.core.state();
         let tracks = &self.tracks;
-        seq.observe(state.time_s, |channel| {
+        let ended = seq.observe(state.time_s, |channel| {
             channel_value(channel, state, |ui| {
                 let t = &tracks[ui];
                 (t.seen && !t.lost).then_some(t.last)
             })
         });
+        if let Some(index) = ended {
+            self.record_step_end(index);
+        }
+    }
+
+    /// Records each run-time parameter the directive changes, before the step that applies
+    /// it: `/rig/events` `PARAMETER_SET` (key, old, new, and the plan's step as the source).
+    /// No allocation.
+    pub(crate) fn record_settings(&mut self, d: &Directive) {
+        let now = self.core.conditions();
+        if d.conditions == now {
+            return;
+        }
+        let Some(seq) = self.plan.as_ref() else {
+            return;
+        };
+        let step = &seq.plan().steps[d.step];
+        for (parameter, key) in Parameter::ALL {
+            let (old, new) = (parameter.get(&now), parameter.get(&d.conditions));
+            if old == new {
+                continue;
+            }
+            let mut reason = Reason::empty();
+            let _ = write!(
+                reason,
+                "{key} {old} -> {new}, set by the plan's step {} '{}'",
+                d.step + 1,
+                step.name
+            );
+            let event = self.info_event(event_kind::PARAMETER_SET, key, new, old, reason);
+            self.ports.send_event(event);
+        }
+    }
+
+    /// Records the end of plan step `index` on `/rig/events` (`PLAN_STEP`): its outcome and
+    /// how its checks came out, which the terminal shows as they complete. No allocation.
+    fn record_step_end(&mut self, index: usize) {
+        let Some(seq) = self.plan.as_ref() else {
+            return;
+        };
+        let step = &seq.plan().steps[index];
+        let r = &seq.results()[index];
+        let passed = r.passed.iter().filter(|p| **p == Some(true)).count();
+        let failed_fail = step
+            .checks
+            .iter()
+            .zip(&r.passed)
+            .filter(|(c, p)| c.severity == Severity::Fail && **p == Some(false))
+            .count();
+        let mut reason = Reason::empty();
+        let _ = write!(
+            reason,
+            "step {}/{} '{}' {}: {passed}/{} checks passed",
+            index + 1,
+            seq.plan().steps.len(),
+            step.name,
+            r.outcome.name(),
+            step.checks.len()
+        );
+        let event = self.info_event(
+            event_kind::PLAN_STEP,
+            "",
+            index as f64,
+            failed_fail as f64,
+            reason,
+        );
+        self.ports.send_event(event);
+    }
+
+    /// An event that only informs (no reaction, no unit).
+    fn info_event(
+        &self,
+        kind: u32,
+        channel: &str,
+        value: f64,
+        threshold: f64,
+        reason: Reason,
+    ) -> RigEvent {
+        RigEvent {
+            tick: self.tick,
+            time_s: self.core.state().time_s,
+            kind,
+            reaction: reaction::WARN,
+            unit_index: u32::MAX,
+            reserved: 0,
+            value,
+            threshold,
+            channel: FixedStr::new_truncated(channel),
+            reason,
+        }
     }
 
     /// Whether the plan has run its last step.
@@ -75,21 +168,22 @@ pub(crate) fn test_report(seq: &Sequencer, end_state: RigState, aborted: bool) -
                 start_s: known(r.start_s),
                 end_s: known(r.end_s),
                 outcome: r.outcome.name().to_string(),
-                results: step
-                    .measures
+                results: r
+                    .values
                     .iter()
-                    .zip(&r.values)
-                    .map(|(m, v)| (m.name.clone(), known(*v)))
+                    .enumerate()
+                    .map(|(i, v)| (step.result_name(i).to_string(), known(*v)))
                     .collect::<BTreeMap<_, _>>(),
+                excursions: seq.compliance(index).map(excursions),
                 checks: step
                     .checks
                     .iter()
-                    .zip(&r.passed)
-                    .map(|(c, passed)| CheckReport {
+                    .zip(r.passed.iter().zip(&r.limits))
+                    .map(|(c, (passed, (low, high)))| CheckReport {
                         name: c.name.clone(),
-                        value: r.values.get(c.measure).copied().and_then(known),
-                        low: bound(c.low),
-                        high: bound(c.high),
+                        value: r.values.get(c.result).copied().and_then(known),
+                        low: bound(*low),
+                        high: bound(*high),
                         passed: *passed,
                         severity: c.severity.name().to_string(),
                     })
@@ -102,4 +196,17 @@ pub(crate) fn test_report(seq: &Sequencer, end_state: RigState, aborted: bool) -
         verdict: verdict.to_string(),
         steps,
     }
+}
+
+/// A drive's excursions as the report lists them (the first ones, with their times).
+fn excursions(c: &TraceCompliance) -> Vec<ExcursionReport> {
+    c.excursions()
+        .iter()
+        .map(|x| ExcursionReport {
+            start_s: x.start_s,
+            end_s: x.end_s,
+            worst_kmh: x.worst_mps * 3.6,
+            above: x.above,
+        })
+        .collect()
 }

@@ -331,6 +331,9 @@ impl<'r> PlantLoop<'r> {
     /// standstill and no unit is asked for torque.
     fn step(&mut self) -> TickOutput {
         let plan = self.plan_directive();
+        if let Some(d) = &plan {
+            self.record_settings(d);
+        }
         self.core.step(&TickContext {
             tick: self.tick,
             rig_state: self.sm.state,

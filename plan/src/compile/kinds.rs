@@ -1,0 +1,292 @@
+//! The steps with a procedure of their own: `drive` (a cycle, its trace against a rule),
+//! `set` (run-time parameters) and `coastdown` (SAE J2263 coasts and a road-load fit).
+
+use super::Errors;
+use crate::compliance::TraceRule;
+use crate::fit::RoadLoad;
+use crate::program::{CoastdownSpec, DriveSpec, Parameter, Setting};
+use crate::raw::{RawCompliance, RawStep, RawValueOrRamp};
+use hilrig_config::{Backend, CycleSpec, Rig};
+use hilrig_model::{Conditions, Cycle, GRAVITY_MPS2, RoadLoad as ModelRoadLoad};
+use hilrig_stand::params::PU_FRICTION_SHARE;
+
+/// What cannot change while the rig runs, and why (the refusal of a `set` of it).
+const FIXED: &[(&str, &str)] = &[
+    (
+        "mass_kg",
+        "the mass sizes the axle-load solve and the integration sub-step",
+    ),
+    (
+        "payload_kg",
+        "a payload is mass, which sizes the axle-load solve and the sub-step",
+    ),
+    (
+        "cd_a_m2",
+        "the drag area sizes the sub-step; use road_load_scale to change the road load",
+    ),
+    (
+        "rolling_coeff",
+        "the rolling coefficient is part of the configured road load; use road_load_scale",
+    ),
+    (
+        "grade",
+        "the grade is each step's own: give grade = … on the steps",
+    ),
+];
+
+/// A `drive` step: its cycle and its trace rule.
+pub(super) fn drive(e: &mut Errors, key: &str, raw: &RawStep, rig: &Rig) -> Option<DriveSpec> {
+    for (present, name) in [
+        (raw.speed_kmh.is_some(), "speed_kmh"),
+        (raw.pedal.is_some(), "pedal"),
+        (raw.grade.is_some(), "grade"),
+        (raw.until.is_some(), "until"),
+    ] {
+        if present {
+            e.fail(
+                &format!("{key}.{name}"),
+                "a drive follows its cycle's speed and grade (and ends with it, or after \
+                 duration_s)",
+            );
+        }
+    }
+    let Some(name) = &raw.cycle else {
+        e.fail(
+            &format!("{key}.cycle"),
+            "a drive needs its cycle: cycle = \"builtin:NAME\" or \"rig\" (the rig's own)",
+        );
+        return None;
+    };
+    let cycle = cycle(e, &format!("{key}.cycle"), name, rig)?;
+    let rule = match &raw.compliance {
+        None => None,
+        Some(c) => Some(rule(e, &format!("{key}.compliance"), c)?),
+    };
+    Some(DriveSpec {
+        cycle,
+        cycle_name: name.clone(),
+        rule,
+    })
+}
+
+/// The cycle `name` names.
+fn cycle(e: &mut Errors, key: &str, name: &str, rig: &Rig) -> Option<Cycle> {
+    if name == "rig" {
+        return match &rig.driver.cycle {
+            CycleSpec::Table { cycle, .. } => Some(cycle.clone()),
+            CycleSpec::Coast => {
+                e.fail(key, "the rig has no cycle (it coasts or follows pedals)");
+                None
+            }
+        };
+    }
+    let found = name.strip_prefix("builtin:").and_then(Cycle::builtin);
+    if found.is_none() {
+        e.fail(
+            key,
+            format!(
+                "'{}' is no cycle: builtin:NAME ({}) or \"rig\"",
+                hilrig_config::quote::cut(name),
+                Cycle::BUILTIN_NAMES.join(", ")
+            ),
+        );
+    }
+    found
+}
+
+/// A trace rule: `"epa"`, `"wltp"`, or explicit tolerances.
+fn rule(e: &mut Errors, key: &str, raw: &RawCompliance) -> Option<(TraceRule, &'static str)> {
+    match raw {
+        RawCompliance::Named(n) => match TraceRule::named(n) {
+            Some(r) if n == "epa" => Some((r, "epa")),
+            Some(r) => Some((r, "wltp")),
+            None => {
+                e.fail(
+                    key,
+                    format!(
+                        "'{}' is no trace rule: \"epa\", \"wltp\", or {{ speed_kmh = …, \
+                         time_s = … }}",
+                        hilrig_config::quote::cut(n)
+                    ),
+                );
+                None
+            }
+        },
+        RawCompliance::Table(t) => {
+            let speed = e.number(&format!("{key}.speed_kmh"), t.speed_kmh, 1e-3, 50.0, "km/h");
+            let time = e.number(&format!("{key}.time_s"), t.time_s, 0.0, 10.0, "s");
+            let excursion = e.number(
+                &format!("{key}.max_excursion_s"),
+                t.max_excursion_s.unwrap_or(0.0),
+                0.0,
+                60.0,
+                "s",
+            );
+            Some((
+                TraceRule {
+                    speed_tolerance_mps: speed? / 3.6,
+                    time_tolerance_s: time?,
+                    max_excursion_s: excursion?,
+                    max_excursions: t.max_excursions,
+                },
+                "custom",
+            ))
+        }
+    }
+}
+
+/// A `set` step's changes, checked against the conditions `now` (which they update) and the
+/// rig's road load.
+pub(super) fn set(
+    e: &mut Errors,
+    key: &str,
+    raw: &RawStep,
+    rig: &Rig,
+    now: &mut Conditions,
+) -> Vec<Setting> {
+    let Some(table) = &raw.set else {
+        e.fail(
+            &format!("{key}.set"),
+            format!(
+                "a set step needs what to set: set = {{ {} = … }}",
+                Parameter::ALL.map(|(_, n)| n).join(" | ")
+            ),
+        );
+        return Vec::new();
+    };
+    let mut out = Vec::with_capacity(table.len());
+    for (name, value) in table {
+        let k = format!("{key}.set.{name}");
+        let Some(parameter) = Parameter::named(name) else {
+            let reason = match FIXED.iter().find(|(n, _)| n == name) {
+                Some((_, why)) => format!("cannot change while the rig runs: {why}"),
+                None => format!(
+                    "'{}' is no run-time parameter: {}",
+                    hilrig_config::quote::cut(name),
+                    Parameter::ALL.map(|(_, n)| n).join(", ")
+                ),
+            };
+            e.fail(&k, reason);
+            continue;
+        };
+        let next = parameter.with(*now, *value);
+        match next.check(&rig.vehicle.road_load) {
+            Ok(()) if value.is_finite() => {
+                *now = next;
+                out.push(Setting {
+                    parameter,
+                    value: *value,
+                });
+            }
+            Ok(()) => e.fail(&k, format!("{value} is not a number")),
+            Err(reason) => e.fail(&k, reason.to_string()),
+        }
+    }
+    out
+}
+
+/// A `coastdown` step: `speed_kmh = [FROM, TO]`, a grade magnitude, and the configured road
+/// load under `conditions` to compare the fit with.
+pub(super) fn coastdown(
+    e: &mut Errors,
+    key: &str,
+    raw: &RawStep,
+    rig: &Rig,
+    conditions: &Conditions,
+) -> Option<CoastdownSpec> {
+    let (from, to) = match &raw.speed_kmh {
+        Some(RawValueOrRamp::Ramp([from, to])) => (*from, *to),
+        _ => {
+            e.fail(
+                &format!("{key}.speed_kmh"),
+                "a coastdown needs its speeds: speed_kmh = [FROM, TO], e.g. [115.0, 15.0]",
+            );
+            return None;
+        }
+    };
+    let k = format!("{key}.speed_kmh");
+    let from = e.number(&k, from, 5.0, 300.0, "km/h")?;
+    let to = e.number(&k, to, 1.0, 300.0, "km/h")?;
+    if to >= from {
+        e.fail(&k, "a coast goes down: FROM above TO");
+        return None;
+    }
+    let grade = match &raw.grade {
+        None => 0.0,
+        Some(RawValueOrRamp::Value(g)) => e.number(&format!("{key}.grade"), *g, 0.0, 0.1, "")?,
+        Some(RawValueOrRamp::Ramp(_)) => {
+            e.fail(
+                &format!("{key}.grade"),
+                "one grade magnitude: the coast runs uphill on it, then downhill",
+            );
+            return None;
+        }
+    };
+    Some(CoastdownSpec {
+        from_mps: from / 3.6,
+        to_mps: to / 3.6,
+        grade,
+        effective_mass_kg: rig.vehicle.effective_mass_kg(),
+        target: configured_road_load(rig, conditions),
+        driveline_drag_n: driveline_drag_n(rig),
+    })
+}
+
+/// The constant drag the stands add at the wheels while the units coast, N: each simulated
+/// stand's bearing friction on the power-unit side of its torque sensor
+/// (`PU_FRICTION_SHARE · shaft.friction_nm`, which the sensor reads), through its axle's gear
+/// in overrun (`·G / (η_overrun · r)`). A coastdown measures it in A, as a track coastdown
+/// measures a vehicle's driveline drag. CAN stands' friction is not configured (0 here: their
+/// drag is in the fitted A); a virtual unit has none.
+fn driveline_drag_n(rig: &Rig) -> f64 {
+    rig.units
+        .iter()
+        .filter_map(|u| match &u.backend {
+            Backend::Sim(stand) => {
+                let axle = rig.vehicle.axles.get(u.axle)?;
+                let torque_nm = PU_FRICTION_SHARE * stand.shaft.friction_nm;
+                Some(
+                    torque_nm * axle.gear_ratio
+                        / (axle.gear_efficiency_overrun * axle.wheel_radius_m),
+                )
+            }
+            _ => None,
+        })
+        .sum()
+}
+
+/// The rig's road load on level ground under `c` as A + B·v + C·v² (v above the wind), with
+/// the stands' drag at the wheels in A ([`driveline_drag_n`]): a
+/// physical road load's rolling resistance f_r·m·g is A, its drag ½ρ·CdA·(v − w)² gives
+/// ½ρ·CdA·w² to A, −ρ·CdA·w to B and ½ρ·CdA to C.
+fn configured_road_load(rig: &Rig, c: &Conditions) -> RoadLoad {
+    let s = c.road_load_scale;
+    let drag_n = driveline_drag_n(rig);
+    let (a_n, b_n_per_mps, c_n_per_mps2) = match rig.vehicle.road_load {
+        ModelRoadLoad::Physical {
+            cd_a_m2,
+            air_density_kgpm3,
+            rolling_coeff,
+            ..
+        } => {
+            let half_rho_cda = 0.5 * air_density_kgpm3 * cd_a_m2;
+            let w = c.wind_mps;
+            (
+                rolling_coeff * rig.vehicle.mass_kg * GRAVITY_MPS2 + half_rho_cda * w * w,
+                -2.0 * half_rho_cda * w,
+                half_rho_cda,
+            )
+        }
+        ModelRoadLoad::Coastdown {
+            a_n,
+            b_n_per_mps,
+            c_n_per_mps2,
+        } => (a_n, b_n_per_mps, c_n_per_mps2),
+    };
+    RoadLoad {
+        a_n: a_n * s + drag_n,
+        b_n_per_mps: b_n_per_mps * s,
+        c_n_per_mps2: c_n_per_mps2 * s,
+        residual_rms_n: 0.0,
+    }
+}

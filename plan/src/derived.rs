@@ -1,0 +1,113 @@
+//! The results a step's kind computes itself, by name, written into the step's result table
+//! when it ends (after its measures): what a `drive` step's trace compliance found, what a
+//! `coastdown` step's fit gives beside the configured road load.
+
+use crate::compliance::TraceCompliance;
+use crate::fit::{RoadLoad, RoadLoadFit};
+use crate::program::CoastdownSpec;
+
+/// A `drive` step's results, in this order.
+pub const DRIVE_RESULTS: &[&str] = &[
+    "excursions",
+    "violations",
+    "time_outside_s",
+    "longest_excursion_s",
+    "compliant",
+];
+
+/// A `coastdown` step's results, in this order: the fit (SI and EPA units), its residual, the
+/// configured road load beside it as `target_…` (A with the stands' driveline drag, which a
+/// coastdown measures; `target_driveline_drag_n` says how much), and each coefficient's error
+/// in percent.
+/// `from_kmh` is the speed the coasts were measured from: the step's, or just below the
+/// vehicle's top speed when it cannot reach it.
+/// `b_error_pct` is B's error as a force at the coast's middle speed, in percent of the
+/// configured road load there: a configured B is often 0, so its own percentage has no
+/// meaning.
+pub const COASTDOWN_RESULTS: &[&str] = &[
+    "a_n",
+    "b_n_per_mps",
+    "c_n_per_mps2",
+    "a_lbf",
+    "b_lbf_per_mph",
+    "c_lbf_per_mph2",
+    "residual_n",
+    "samples",
+    "from_kmh",
+    "target_a_n",
+    "target_b_n_per_mps",
+    "target_c_n_per_mps2",
+    "target_a_lbf",
+    "target_b_lbf_per_mph",
+    "target_c_lbf_per_mph2",
+    "target_driveline_drag_n",
+    "a_error_pct",
+    "b_error_pct",
+    "c_error_pct",
+];
+
+/// Writes a drive's results into `out` (in [`DRIVE_RESULTS`] order).
+pub(crate) fn drive(c: &TraceCompliance, out: &mut [f64]) {
+    let values = [
+        c.excursion_count() as f64,
+        c.violation_count() as f64,
+        c.time_outside_s(),
+        c.longest_excursion_s(),
+        if c.passed() { 1.0 } else { 0.0 },
+    ];
+    for (o, v) in out.iter_mut().zip(values) {
+        *o = v;
+    }
+}
+
+/// Writes a coastdown's results into `out` (in [`COASTDOWN_RESULTS`] order): the mean of the
+/// two directions' fits (SAE J2263 averages a pair; the grade's force, equal and opposite,
+/// cancels in A). NaN where a direction gave no fit.
+pub(crate) fn coastdown(
+    spec: &CoastdownSpec,
+    fits: &[RoadLoadFit; 2],
+    from_mps: [f64; 2],
+    out: &mut [f64],
+) {
+    let from_mps = from_mps[0].min(from_mps[1]);
+    let samples = (fits[0].samples() + fits[1].samples()) as f64;
+    let fit = match (fits[0].solve(), fits[1].solve()) {
+        (Some(up), Some(down)) => up.mean(&down),
+        _ => RoadLoad {
+            a_n: f64::NAN,
+            b_n_per_mps: f64::NAN,
+            c_n_per_mps2: f64::NAN,
+            residual_rms_n: f64::NAN,
+        },
+    };
+    let t = &spec.target;
+    let mid_mps = 0.5 * (from_mps + spec.to_mps);
+    let pct = |x: f64, of: f64| 100.0 * x / of.abs();
+    let values = [
+        fit.a_n,
+        fit.b_n_per_mps,
+        fit.c_n_per_mps2,
+        fit.a_lbf(),
+        fit.b_lbf_per_mph(),
+        fit.c_lbf_per_mph2(),
+        fit.residual_rms_n,
+        samples,
+        from_mps * 3.6,
+        t.a_n,
+        t.b_n_per_mps,
+        t.c_n_per_mps2,
+        t.a_lbf(),
+        t.b_lbf_per_mph(),
+        t.c_lbf_per_mph2(),
+        spec.driveline_drag_n,
+        pct(fit.a_n - t.a_n, t.a_n),
+        pct(
+            (fit.b_n_per_mps - t.b_n_per_mps) * mid_mps,
+            t.force_n(mid_mps),
+        ),
+        pct(fit.c_n_per_mps2 - t.c_n_per_mps2, t.c_n_per_mps2),
+    ];
+    for (o, v) in out.iter_mut().zip(values) {
+        *o = v;
+    }
+}

@@ -57,6 +57,7 @@ impl Tick {
             deadline_misses: 0,
             late_feedback: 0,
             plan: None,
+            conditions: None,
         });
         for (ui, unit) in self.rig.units.iter().enumerate() {
             self.virtuals

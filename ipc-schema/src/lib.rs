@@ -34,7 +34,7 @@ pub use services::*;
 
 /// Version of every type in this crate; part of each unit's hello and of the rig description,
 /// so a unit built from another schema is refused with a message that names both versions.
-pub const SCHEMA_VERSION: u32 = 5;
+pub const SCHEMA_VERSION: u32 = 6;
 
 /// The session id that means "none" ([`RigDescription::session_id`]): a blackboard's initial
 /// value, an answer written before its unit knew its run. A plant never draws it.

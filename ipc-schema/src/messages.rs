@@ -70,7 +70,7 @@ impl RigState {
 /// Also published for undriven axles (nobody listens but loggers), so every axle's wheel state
 /// is recorded the same way.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleCommand/v5")]
+#[type_name("hilrig::AxleCommand/v6")]
 #[repr(C)]
 pub struct AxleCommand {
     /// Tick this command belongs to; the unit echoes it in its feedback.
@@ -177,7 +177,7 @@ pub mod unit_status {
 /// The plant republishes what it consumed each tick on `hilrig/<rig>/axle/<axle>/feedback` for
 /// loggers, with [`AxleFeedback::consumed_tick`] set.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::AxleFeedback/v5")]
+#[type_name("hilrig::AxleFeedback/v6")]
 #[repr(C)]
 pub struct AxleFeedback {
     /// The command tick this answers (the plant checks freshness with it).
@@ -250,7 +250,7 @@ impl Default for AxleFeedback {
 
 /// Plant → loggers, every tick. Service `hilrig/<rig>/plant/state`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantState/v5")]
+#[type_name("hilrig::PlantState/v6")]
 #[repr(C)]
 pub struct PlantState {
     /// Tick number, from 0.
@@ -284,7 +284,7 @@ pub struct PlantState {
 /// A unit → plant, once at start and whenever it (re)starts. Service
 /// `hilrig/<rig>/unit/<unit>/hello`, history 1.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::UnitHello/v5")]
+#[type_name("hilrig::UnitHello/v6")]
 #[repr(C)]
 pub struct UnitHello {
     /// The unit's id, as in the config.
@@ -314,7 +314,7 @@ pub struct AxleInfo {
 /// Plant → anyone, history 1: what this rig is, so a logger attaching later discovers the axles
 /// and units from the plant itself instead of guessing. Service `hilrig/<rig>/rig`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigDescription/v5")]
+#[type_name("hilrig::RigDescription/v6")]
 #[repr(C)]
 pub struct RigDescription {
     /// Rig name.
@@ -359,7 +359,7 @@ pub mod rig_mode {
 
 /// Plant → anyone, on every state change, history 1. Service `hilrig/<rig>/status`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigStatus/v5")]
+#[type_name("hilrig::RigStatus/v6")]
 #[repr(C)]
 pub struct RigStatus {
     /// [`RigState::to_wire`].
@@ -380,7 +380,7 @@ pub struct RigStatus {
 /// lockstep runs as fast as its processes allow, and a recording of a lockstep run must hold
 /// every tick to be bit-for-bit repeatable. In realtime mode nothing waits for any logger.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::LoggerProgress/v5")]
+#[type_name("hilrig::LoggerProgress/v6")]
 #[repr(C)]
 pub struct LoggerProgress {
     /// Highest plant tick whose state the logger has received, or `u64::MAX` before the first.
@@ -395,7 +395,7 @@ pub struct LoggerProgress {
 /// Percentiles are computed at the end of the run (they walk the histogram); this carries the
 /// counters and the maxima so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantTiming/v5")]
+#[type_name("hilrig::PlantTiming/v6")]
 #[repr(C)]
 pub struct PlantTiming {
     /// Tick at which these counters were taken.
@@ -421,7 +421,7 @@ pub struct PlantTiming {
 ///
 /// Signs: unit power positive drawn from the link; storage power positive discharging into it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::PlantEnergy/v5")]
+#[type_name("hilrig::PlantEnergy/v6")]
 #[repr(C)]
 pub struct PlantEnergy {
     /// Tick number.
@@ -518,7 +518,7 @@ pub mod reaction {
 /// `hilrig/<rig>/events`. Recorded, so the samples before and after the event are in the same
 /// file; state changes themselves are on [`RigStatus`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::RigEvent/v5")]
+#[type_name("hilrig::RigEvent/v6")]
 #[repr(C)]
 pub struct RigEvent {
     /// Tick at which it was seen.
@@ -551,11 +551,25 @@ pub mod control_command {
     pub const ESTOP: u32 = 2;
     /// Start a plant that holds the rig `armed` (`hilrig plant --hold`).
     pub const START: u32 = 3;
+    /// Change a run-time parameter ([`ControlRequest::parameter`] to
+    /// [`ControlRequest::value`]) at the next tick boundary (`hilrig set`).
+    pub const SET: u32 = 4;
+}
+
+/// Values of [`ControlRequest::parameter`]: the run-time parameters (`hilrig set KEY=VALUE`,
+/// a test plan's `set`).
+pub mod parameter {
+    /// `friction_scale`: every tyre's adhesion multiplied, 0..=1.
+    pub const FRICTION_SCALE: u32 = 1;
+    /// `road_load_scale`: the road load multiplied, 0..=2.
+    pub const ROAD_LOAD_SCALE: u32 = 2;
+    /// `wind_mps`: wind over ground, m/s, positive a tail wind.
+    pub const WIND_MPS: u32 = 3;
 }
 
 /// Anyone → plant, request-response service `hilrig/<rig>/control` (`hilrig stop`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::ControlRequest/v5")]
+#[type_name("hilrig::ControlRequest/v6")]
 #[repr(C)]
 pub struct ControlRequest {
     /// [`control_command`].
@@ -564,11 +578,17 @@ pub struct ControlRequest {
     pub pid: u32,
     /// Who or why, for the record.
     pub reason: FixedStr<CHANNEL_LEN>,
+    /// [`control_command::SET`]: which parameter ([`parameter`]); 0 otherwise.
+    pub parameter: u32,
+    /// Zero.
+    pub reserved: u32,
+    /// [`control_command::SET`]: the new value, in the parameter's unit; 0 otherwise.
+    pub value: f64,
 }
 
 /// Plant → the requester of a [`ControlRequest`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("hilrig::ControlResponse/v5")]
+#[type_name("hilrig::ControlResponse/v6")]
 #[repr(C)]
 pub struct ControlResponse {
     /// 1 when the plant took the request, 0 when it refused it (see `message`).

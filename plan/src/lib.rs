@@ -50,7 +50,7 @@ mod raw;
 mod sequencer;
 
 pub use builtin::{BUILTIN_NAMES, builtin, read};
-pub use compile::{compile, rig_of};
+pub use compile::{compile, rig_of, why_fixed};
 pub use derived::{COASTDOWN_RESULTS, DRIVE_RESULTS};
 pub use program::{
     Bounds, Check, CoastdownSpec, Condition, DriveSpec, End, MAX_PER_STEP, MAX_STEPS, Measure,

@@ -116,6 +116,24 @@ impl Parameter {
             .map(|(p, _)| *p)
     }
 
+    /// Its number on the control service (`hilrig_ipc_schema::parameter`).
+    pub fn wire(self) -> u32 {
+        use hilrig_ipc_schema::parameter;
+        match self {
+            Parameter::FrictionScale => parameter::FRICTION_SCALE,
+            Parameter::RoadLoadScale => parameter::ROAD_LOAD_SCALE,
+            Parameter::WindMps => parameter::WIND_MPS,
+        }
+    }
+
+    /// The parameter of a control-service number.
+    pub fn from_wire(value: u32) -> Option<Parameter> {
+        Parameter::ALL
+            .iter()
+            .map(|(p, _)| *p)
+            .find(|p| p.wire() == value)
+    }
+
     /// Its value in `c`.
     pub fn get(self, c: &Conditions) -> f64 {
         match self {

@@ -255,6 +255,12 @@ impl Sequencer {
         }
     }
 
+    /// Changes the run-time parameters from the next directive on (`hilrig set` from outside
+    /// the plan); a later `set` step changes them again.
+    pub fn set_conditions(&mut self, conditions: Conditions) {
+        self.conditions = conditions;
+    }
+
     /// The trace compliance of step `index` (a `drive` step with a rule).
     pub fn compliance(&self, index: usize) -> Option<&TraceCompliance> {
         self.compliance.get(index)?.as_ref()

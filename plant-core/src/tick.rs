@@ -110,6 +110,9 @@ pub struct TickContext {
     /// ([`hilrig_plan::Sequencer::target`]): it takes the place of the cycle and of the pedal
     /// profile. `None` without a plan (or once it ended).
     pub plan: Option<Directive>,
+    /// The run-time parameters from this tick on (a plan's `set`, `hilrig set`); `None`: the
+    /// plan's directive's, or unchanged without one.
+    pub conditions: Option<hilrig_model::Conditions>,
 }
 
 /// What the core keeps of each unit: the axle it drives and its power unit (for the electrical
@@ -272,15 +275,16 @@ impl PlantCore {
             deadline_misses,
             late_feedback,
             plan,
+            conditions,
         } = *ctx;
         let period_s = self.period_s;
         let axle_count = self.axle_count;
-        if let Some(d) = plan
-            && d.conditions != self.vehicle.conditions()
+        if let Some(c) = conditions.or(plan.map(|d| d.conditions))
+            && c != self.vehicle.conditions()
         {
-            // The plan's compiler checked every setting against this vehicle's road load and
-            // the ranges, so the vehicle takes it.
-            let _ = self.vehicle.set_conditions(d.conditions);
+            // Checked before they got here (the plan's compiler, the control service) against
+            // this vehicle's road load and the ranges, so the vehicle takes them.
+            let _ = self.vehicle.set_conditions(c);
         }
         let time_s = self.vehicle.state().time_s;
         let (target, cycle_grade) = match (plan, self.cycle.as_mut()) {

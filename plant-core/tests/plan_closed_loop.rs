@@ -92,6 +92,7 @@ fn run(rig: &Rig, plan: &str) -> Sequencer {
             deadline_misses: 0,
             late_feedback: 0,
             plan: directive,
+            conditions: None,
         });
         for (ui, unit) in rig.units.iter().enumerate() {
             units.answer(ui, ui as u32, &out.commands[unit.axle]);

@@ -96,6 +96,14 @@ pub enum Cmd {
     /// Exit codes: 0 the plant took the request, 1 it refused it (not armed), 2 no plant runs
     /// that rig, 4 the plant did not answer.
     Start(StartArgs),
+    /// Change run-time parameters of a running rig at its next tick boundary:
+    /// `hilrig set --rig NAME friction_scale=0.6 wind_mps=-5`. Recorded on `/rig/events`
+    /// (key, old, new, who), applied again by `hilrig replay` at the same ticks.
+    ///
+    /// Exit codes: 0 the plant took every change, 1 it refused one (unknown key, out of range,
+    /// rig ended), 2 no plant runs that rig or a malformed KEY=VALUE, 4 the plant did not
+    /// answer.
+    Set(SetArgs),
     /// Check a rig config and print what it describes; starts nothing.
     Check(CheckArgs),
     /// Make the link's credentials for a rig's hosts: a rig CA certificate (its key is not
@@ -294,6 +302,20 @@ pub struct StopArgs {
     /// safe state at once.
     #[arg(long)]
     pub estop: bool,
+    /// Seconds to wait for the plant's answer.
+    #[arg(long, default_value_t = 2.0)]
+    pub timeout: f64,
+}
+
+// `hilrig set`.
+#[derive(clap::Args, Debug)]
+pub struct SetArgs {
+    /// Rig name ([rig] name in its config).
+    #[arg(long, value_parser = rig_name)]
+    pub rig: String,
+    /// KEY=VALUE: friction_scale (0..1), road_load_scale (0..2), wind_mps (m/s, + tail wind).
+    #[arg(required = true)]
+    pub settings: Vec<String>,
     /// Seconds to wait for the plant's answer.
     #[arg(long, default_value_t = 2.0)]
     pub timeout: f64,

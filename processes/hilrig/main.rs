@@ -42,7 +42,13 @@ fn main() {
     // `run` cleans up after its children itself; `check` never touches shared memory.
     let single_ipc_process = matches!(
         command,
-        Cmd::Plant(_) | Cmd::Dyno(_) | Cmd::Bridge(_) | Cmd::Log(_) | Cmd::Stop(_) | Cmd::Start(_)
+        Cmd::Plant(_)
+            | Cmd::Dyno(_)
+            | Cmd::Bridge(_)
+            | Cmd::Log(_)
+            | Cmd::Stop(_)
+            | Cmd::Start(_)
+            | Cmd::Set(_)
     );
     // A bad prefix or a run directory that is not this user's alone: nothing starts.
     if (single_ipc_process || matches!(command, Cmd::Run(_)))

@@ -41,8 +41,8 @@
 
 use hilrig_config::Rig;
 use hilrig_ipc_schema::recording::{Field, Recorded, fields, topic};
-use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantEnergy, PlantState, RigState};
-use hilrig_plan::Sequencer;
+use hilrig_ipc_schema::{AxleCommand, AxleFeedback, PlantEnergy, PlantState, RigState, event_kind};
+use hilrig_plan::{Parameter, Sequencer};
 use hilrig_plant_core::channels::channel_value;
 use hilrig_plant_core::{PlantCore, StopRamp, TickContext, TickOutput};
 use hilrig_report::recording::{FileEnd, ReadMode, Recording, Skipped, Table, element_column};
@@ -169,6 +169,27 @@ fn same(recorded: f64, replayed: f64) -> bool {
 
 /// The rig a recording was made with: its config text, or `config` when given (then it must
 /// have the recorded config hash).
+/// Every run-time parameter change the recording holds (`/rig/events` kind
+/// `PARAMETER_SET`): the tick it took effect, the parameter, the new value.
+fn recorded_settings(rec: &Recording) -> Vec<(u64, Parameter, f64)> {
+    let Some(t) = rec.table(topic::RIG_EVENTS) else {
+        return Vec::new();
+    };
+    let f = fields::RIG_EVENT;
+    let (Some(ticks), Some(kinds), Some(values), Some(keys)) = (
+        t.numbers(f.tick.name),
+        t.numbers(f.kind.name),
+        t.numbers(f.value.name),
+        t.texts(f.channel.name),
+    ) else {
+        return Vec::new();
+    };
+    (0..t.len())
+        .filter(|&i| kinds[i] == f64::from(event_kind::PARAMETER_SET))
+        .filter_map(|i| Some((ticks[i] as u64, Parameter::named(&keys[i])?, values[i])))
+        .collect()
+}
+
 /// The test plan the recording's run followed (none for a run without one), checked against
 /// `rig` as the plant checked it.
 fn recorded_plan(rec: &Recording, rig: &Rig) -> Result<Option<Sequencer>, ReplayError> {
@@ -325,6 +346,8 @@ pub fn replay_with(
     });
 
     let mut core = PlantCore::new(&rig).map_err(|e| ReplayError(format!("{e:#}")))?;
+    let settings = recorded_settings(&rec);
+    let mut conditions = core.conditions();
     // A test plan's run: the same steps drive the duplicate, tick by tick as in the plant.
     let mut plan = recorded_plan(&rec, &rig)?;
     let mut last_answers: Vec<Option<AxleFeedback>> = vec![None; rig.units.len()];
@@ -368,6 +391,14 @@ pub fn replay_with(
                 decel_mps2: rig.safety.stop_decel_mps2,
             });
         }
+        // The run-time parameters changed at this tick (by the plan or by `hilrig set`), as
+        // the plant recorded them before its step.
+        for (_, parameter, value) in settings.iter().filter(|(t, _, _)| *t == tick) {
+            conditions = parameter.with(conditions, *value);
+        }
+        if let Some(p) = plan.as_mut() {
+            p.set_conditions(conditions);
+        }
         let time_s = core.state().time_s;
         let directive = plan
             .as_mut()
@@ -380,6 +411,7 @@ pub fn replay_with(
             deadline_misses: number(states, state_f.deadline_misses.name, state_row) as u64,
             late_feedback: number(states, state_f.late_feedback.name, state_row) as u64,
             plan: directive,
+            conditions: Some(conditions),
         });
         if let Some(p) = plan.as_mut().filter(|_| rig_state == RigState::Running) {
             let state = core.state();

@@ -198,6 +198,7 @@ fn run(text: &str) -> Vec<Msg> {
             deadline_misses: 0,
             late_feedback: 0,
             plan: None,
+            conditions: None,
         });
         for (ai, axle) in rig.axles.iter().enumerate() {
             msgs.push(Msg::of(&topic::axle_command(&axle.id), &out.commands[ai]));

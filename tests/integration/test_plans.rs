@@ -353,3 +353,75 @@ fn a_wltp_drive_passes_on_the_car_and_fails_with_the_times_on_a_weak_one() {
     assert!(first["worst_kmh"].as_f64().unwrap() > 0.0);
     sb.assert_no_ipc_leftovers();
 }
+
+/// `hilrig set` from another process while a realtime rig runs: taken at the next tick,
+/// recorded with its tick and who set it, and the run replays bit for bit; a value out of
+/// range is refused (exit 1), an unknown key named (exit 2), a fixed one refused with why.
+#[test]
+fn hilrig_set_during_a_realtime_run_is_recorded_and_the_run_replays_bit_for_bit() {
+    let sb = Sandbox::new("plan-set-live");
+    sb.write(
+        "rt.toml",
+        &car_config("realtime", "builtin:hilrig-default", 5.0),
+    );
+    let run = sb.spawn_logged(&["run", "rt.toml", "--out", "out"], "run.log");
+    wait_for_line(
+        &sb.dir.join("out/plant.log"),
+        "running at tick",
+        Duration::from_secs(60),
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    let set = sb.run(
+        &[
+            "set",
+            "--rig",
+            "awd-car",
+            "friction_scale=0.6",
+            "wind_mps=-7",
+        ],
+        Duration::from_secs(10),
+    );
+    assert_eq!(set.status.code(), Some(0), "{}", describe(&set));
+    let high = sb.run(
+        &["set", "--rig", "awd-car", "friction_scale=3"],
+        Duration::from_secs(10),
+    );
+    assert_eq!(high.status.code(), Some(1), "{}", describe(&high));
+    assert!(String::from_utf8_lossy(&high.stderr).contains("outside 0..=1"));
+    let fixed = sb.run(
+        &["set", "--rig", "awd-car", "mass_kg=3000"],
+        Duration::from_secs(10),
+    );
+    assert_eq!(fixed.status.code(), Some(2), "{}", describe(&fixed));
+    assert!(String::from_utf8_lossy(&fixed.stderr).contains("cannot change while the rig runs"));
+    let out = wait_output(run, Duration::from_secs(60), "hilrig run");
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+
+    let mcap = sb.dir.join("out/run.mcap");
+    let events = by_topic(&mcap_messages(&mcap));
+    let sets: Vec<serde_json::Value> = events["/rig/events"]
+        .iter()
+        .map(|e| serde_json::from_slice::<serde_json::Value>(e).unwrap())
+        .filter(|e| e["kind"] == 9)
+        .collect();
+    assert_eq!(sets.len(), 2, "{sets:?}");
+    assert_eq!(sets[0]["channel"], "friction_scale");
+    assert_eq!(
+        (sets[0]["value"].as_f64(), sets[0]["threshold"].as_f64()),
+        (Some(0.6), Some(1.0))
+    );
+    assert_eq!(sets[1]["channel"], "wind_mps");
+    assert!(sets[0]["tick"].as_u64().unwrap() > 500, "{sets:?}");
+    assert!(
+        sets[0]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("hilrig set (pid")
+    );
+    let replay = sb.run(
+        &["replay", mcap.to_str().unwrap()],
+        Duration::from_secs(120),
+    );
+    assert_eq!(replay.status.code(), Some(0), "{}", describe(&replay));
+    sb.assert_no_ipc_leftovers();
+}

@@ -196,7 +196,7 @@ recorded! {
     RIG_EVENT: RigEventFields = RigEvent as "hilrig.RigEvent" {
         tick: "plant tick",
         time_s: "s",
-        kind: "1 limit warn, 2 limit shutdown, 3 answer rejected, 4 unit lost, 5 unit ended, 6 stop request, 7 stop timeout, 8 overrun",
+        kind: "1 limit warn, 2 limit shutdown, 3 answer rejected, 4 unit lost, 5 unit ended, 6 stop request, 7 stop timeout, 8 overrun, 9 parameter set (channel: key, value: new, threshold: old), 10 plan step ended",
         reaction: "0 warn, 1 controlled stop, 2 torque-off",
         unit_index: "unit index, 4294967295 for none",
         value: "the channel's value, in its unit",

@@ -11,7 +11,7 @@ use hilrig_model::{Conditions, Cycle, GRAVITY_MPS2, RoadLoad as ModelRoadLoad};
 use hilrig_stand::params::PU_FRICTION_SHARE;
 
 /// What cannot change while the rig runs, and why (the refusal of a `set` of it).
-const FIXED: &[(&str, &str)] = &[
+pub(crate) const FIXED: &[(&str, &str)] = &[
     (
         "mass_kg",
         "the mass sizes the axle-load solve and the integration sub-step",
@@ -158,8 +158,8 @@ pub(super) fn set(
     for (name, value) in table {
         let k = format!("{key}.set.{name}");
         let Some(parameter) = Parameter::named(name) else {
-            let reason = match FIXED.iter().find(|(n, _)| n == name) {
-                Some((_, why)) => format!("cannot change while the rig runs: {why}"),
+            let reason = match crate::why_fixed(name) {
+                Some(why) => format!("cannot change while the rig runs: {why}"),
                 None => format!(
                     "'{}' is no run-time parameter: {}",
                     hilrig_config::quote::cut(name),

@@ -18,6 +18,15 @@ const KINDS: &str = "hold (a speed or pedals, for a duration or until a conditio
                      rule), set (run-time parameters) and coastdown (coasts both ways, a \
                      road-load fit)";
 
+/// Why `key` cannot change while the rig runs (`None`: it is no parameter hilrig knows of as
+/// fixed; see [`crate::Parameter`] for what can).
+pub fn why_fixed(key: &str) -> Option<&'static str> {
+    kinds::FIXED
+        .iter()
+        .find(|(n, _)| *n == key)
+        .map(|(_, why)| *why)
+}
+
 /// The longest a coastdown may take when its step gives no `timeout_s`, s.
 const COASTDOWN_TIMEOUT_S: f64 = 1800.0;
 

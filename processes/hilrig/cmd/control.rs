@@ -1,4 +1,4 @@
-//! `hilrig stop` and `hilrig start`: one control request to a running rig's plant, and its
+//! `hilrig stop`, `hilrig start` and `hilrig set`: one control request (per setting) to a running rig's plant, and its
 //! answer; for an e-stop the plant cannot be asked over its control service, the e-stop signal
 //! to the plant its pid record names.
 //!
@@ -6,7 +6,8 @@
 //! and exited), 1 it refused it, 2 no plant of this user runs that rig (or a bad `--timeout`,
 //! prefix or run directory), 4 the plant did not answer.
 
-use crate::args::{StartArgs, StopArgs};
+use crate::args::{SetArgs, StartArgs, StopArgs};
+use hilrig_plan::Parameter;
 use hilrig_plant::{ControlCommand, ControlError};
 use hilrig_runtime::pid_record::Plant;
 use hilrig_runtime::{exit, shutdown};
@@ -38,6 +39,56 @@ pub fn start(args: StartArgs) -> i32 {
         Ok(answer) => answered(&args.rig, &answer),
         Err(e) => unanswered(&e),
     }
+}
+
+/// `hilrig set KEY=VALUE …`: every setting checked before the first is sent, then one request
+/// each; the first refusal ends it.
+pub fn set(args: SetArgs) -> i32 {
+    let Some(timeout) = timeout(args.timeout) else {
+        return exit::CONFIG;
+    };
+    let mut settings = Vec::with_capacity(args.settings.len());
+    for text in &args.settings {
+        match setting(text) {
+            Ok(s) => settings.push(s),
+            Err(why) => {
+                eprintln!("hilrig: '{}': {why}", hilrig_config::quote::cut(text));
+                return exit::CONFIG;
+            }
+        }
+    }
+    for (parameter, value) in settings {
+        let command = ControlCommand::Set(parameter, value);
+        let code = match hilrig_plant::request(&args.rig, command, timeout) {
+            Ok(answer) => answered(&args.rig, &answer),
+            Err(e) => unanswered(&e),
+        };
+        if code != exit::OK {
+            return code;
+        }
+    }
+    exit::OK
+}
+
+/// One `KEY=VALUE`.
+fn setting(text: &str) -> Result<(Parameter, f64), String> {
+    let keys = || Parameter::ALL.map(|(_, n)| n).join(", ");
+    let Some((key, value)) = text.split_once('=') else {
+        return Err(format!("write KEY=VALUE ({})", keys()));
+    };
+    let key = key.trim();
+    let parameter = Parameter::named(key).ok_or_else(|| match hilrig_plan::why_fixed(key) {
+        Some(why) => format!("cannot change while the rig runs: {why}"),
+        None => format!("no run-time parameter of that name ({})", keys()),
+    })?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| "the value is not a number".to_string())?;
+    if !value.is_finite() {
+        return Err("the value is not a number".to_string());
+    }
+    Ok((parameter, value))
 }
 
 /// `--timeout`, if it is a positive number of seconds.

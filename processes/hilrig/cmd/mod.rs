@@ -36,6 +36,7 @@ pub fn run(command: Cmd) -> Result<i32> {
         Cmd::Log(a) => log::run(a),
         Cmd::Stop(a) => Ok(control::stop(a)),
         Cmd::Start(a) => Ok(control::start(a)),
+        Cmd::Set(a) => Ok(control::set(a)),
         Cmd::Check(a) => Ok(check::run(a)),
         Cmd::Credentials(a) => Ok(credentials::run(a)),
         Cmd::Export(a) => Ok(export::run(a)),

@@ -1,4 +1,5 @@
-//! The client side of the plant's control service (`hilrig stop`, `hilrig start`).
+//! The client side of the plant's control service (`hilrig stop`, `hilrig start`,
+//! `hilrig set`).
 //!
 //! The plant serves `hilrig/<rig>/control` from its side thread; a request raises a flag that
 //! its tick reads, so a stop arrives within one tick of the response, and asking never touches
@@ -10,7 +11,7 @@ use hilrig_ipc_schema::{
 use std::time::{Duration, Instant};
 
 /// What to ask the plant.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ControlCommand {
     /// Controlled stop: units to zero torque, the vehicle braked to standstill, then stopped.
     Stop,
@@ -18,6 +19,8 @@ pub enum ControlCommand {
     Estop,
     /// Start a plant held in state `armed` (`hilrig plant --hold`).
     Start,
+    /// Change a run-time parameter at the next tick boundary (`hilrig set`).
+    Set(hilrig_plan::Parameter, f64),
 }
 
 impl ControlCommand {
@@ -26,6 +29,7 @@ impl ControlCommand {
             ControlCommand::Stop => control_command::STOP,
             ControlCommand::Estop => control_command::ESTOP,
             ControlCommand::Start => control_command::START,
+            ControlCommand::Set(..) => control_command::SET,
         }
     }
 }
@@ -87,13 +91,21 @@ pub fn request(
         .client_builder()
         .create()
         .map_err(|e| ControlError::Ipc(format!("cannot create a control client: {e:?}")))?;
+    let (parameter, value) = match command {
+        ControlCommand::Set(p, v) => (p.wire(), v),
+        _ => (0, 0.0),
+    };
     let request = ControlRequest {
         command: command.wire(),
         pid: std::process::id(),
         reason: FixedStr::new_truncated(match command {
             ControlCommand::Start => "hilrig start",
+            ControlCommand::Set(..) => "hilrig set",
             _ => "hilrig stop",
         }),
+        parameter,
+        reserved: 0,
+        value,
     };
     let pending = client
         .send_copy(request)

@@ -77,12 +77,33 @@ pub(crate) struct ControlFlags {
     pub(crate) tick: AtomicU64,
     /// [`RigState::to_wire`] of the newest state published.
     state: AtomicU32,
+    /// `hilrig set` requests not yet taken: bit `p` for parameter number `p`.
+    settings_pending: AtomicU32,
+    /// The newest value asked for each parameter number (f64 bits), and by whom.
+    settings: [AtomicU64; 4],
+    setter: AtomicU32,
 }
 
 impl ControlFlags {
     /// Takes a pending start request.
     pub(crate) fn take_start(&self) -> bool {
         self.start.swap(false, Ordering::AcqRel)
+    }
+
+    /// Takes the pending `hilrig set` requests: the value (or NaN: none) for each parameter
+    /// number, and the requester's pid. One atomic swap when there is none.
+    pub(crate) fn take_settings(&self) -> Option<([f64; 4], u32)> {
+        let pending = self.settings_pending.swap(0, Ordering::AcqRel);
+        if pending == 0 {
+            return None;
+        }
+        let mut values = [f64::NAN; 4];
+        for (p, v) in values.iter_mut().enumerate() {
+            if pending & (1 << p) != 0 {
+                *v = f64::from_bits(self.settings[p].load(Ordering::Acquire));
+            }
+        }
+        Some((values, self.setter.load(Ordering::Acquire)))
     }
 
     /// Takes the pending stop request: `(command, requester pid)`.
@@ -116,6 +137,8 @@ struct Publishers {
     events: Publisher<Ipc, RigEvent, ()>,
     control: Server<Ipc, ControlRequest, (), ControlResponse, ()>,
     rig: String,
+    /// The vehicle's road load (what a `hilrig set` of the wind is checked against).
+    road_load: hilrig_model::RoadLoad,
 }
 
 /// Maps a publisher creation failure to a message; a second plant is the usual cause.
@@ -197,6 +220,7 @@ impl Publishers {
             commands,
             feedback,
             rig: rig.name.clone(),
+            road_load: rig.vehicle.road_load.clone(),
         })
     }
 
@@ -231,13 +255,20 @@ impl Publishers {
                     event_kind::PLAN_STEP => "step",
                     _ => "event",
                 };
+                let informs = matches!(e.kind, event_kind::PARAMETER_SET | event_kind::PLAN_STEP);
+                let reacted = if informs {
+                    ""
+                } else {
+                    reaction::name(e.reaction)
+                };
                 eprintln!(
-                    "plant[{}]: {what} at tick {} (t = {:.3} s): {} [reaction: {}]",
+                    "plant[{}]: {what} at tick {} (t = {:.3} s): {}{}{reacted}{}",
                     self.rig,
                     e.tick,
                     e.time_s,
                     e.reason,
-                    reaction::name(e.reaction)
+                    if informs { "" } else { " [reaction: " },
+                    if informs { "" } else { "]" },
                 );
                 self.events.send_copy(e)
             }
@@ -250,6 +281,16 @@ impl Publishers {
             let r = *request.payload();
             let state = RigState::from_wire(flags.state.load(Ordering::Acquire));
             let tick = flags.tick.load(Ordering::Acquire);
+            if r.command == control_command::SET {
+                let (accepted, message) = self.answer_set(flags, &r, state);
+                let _ = request.send_copy(ControlResponse {
+                    accepted: u32::from(accepted),
+                    state: state.to_wire(),
+                    tick,
+                    message: FixedStr::new_truncated(&message),
+                });
+                continue;
+            }
             let stop = matches!(r.command, control_command::STOP | control_command::ESTOP);
             let start = r.command == control_command::START;
             let accepted = (stop && !state.is_terminal()) || (start && state == RigState::Armed);
@@ -302,6 +343,52 @@ impl Publishers {
                 message: FixedStr::new_truncated(&message),
             });
         }
+    }
+
+    /// A `hilrig set` request: checked (a known parameter, a value in its range, the rig not
+    /// over) and handed to the tick, which applies it at its next boundary and records it.
+    fn answer_set(
+        &self,
+        flags: &ControlFlags,
+        r: &ControlRequest,
+        state: RigState,
+    ) -> (bool, String) {
+        let Some(parameter) = hilrig_plan::Parameter::from_wire(r.parameter) else {
+            return (
+                false,
+                format!("unknown run-time parameter number {}", r.parameter),
+            );
+        };
+        if state.is_terminal() {
+            return (
+                false,
+                format!("rig '{}' is already {}", self.rig, state.name()),
+            );
+        }
+        let probe = hilrig_model::Conditions {
+            friction_scale: 1.0,
+            road_load_scale: 1.0,
+            wind_mps: 0.0,
+        };
+        if let Err(why) = parameter.with(probe, r.value).check(&self.road_load) {
+            return (false, format!("{}: {why}", parameter.name()));
+        }
+        let p = r.parameter as usize;
+        flags.settings[p].store(r.value.to_bits(), Ordering::Release);
+        flags.setter.store(r.pid, Ordering::Release);
+        flags.settings_pending.fetch_or(1 << p, Ordering::AcqRel);
+        eprintln!(
+            "plant[{}]: {} = {} requested by pid {} ({})",
+            self.rig,
+            parameter.name(),
+            r.value,
+            r.pid,
+            r.reason
+        );
+        (
+            true,
+            format!("{} = {} from the next tick", parameter.name(), r.value),
+        )
     }
 
     fn refresh(&self) {

@@ -9,6 +9,7 @@
 use crate::supervise::Reason;
 use crate::tick_loop::PlantLoop;
 use hilrig_ipc_schema::{FixedStr, RigEvent, RigState, event_kind, reaction};
+use hilrig_model::Conditions;
 use hilrig_plan::compliance::TraceCompliance;
 use hilrig_plan::{Directive, Parameter, Sequencer, Severity, Verdict};
 use hilrig_plant_core::channels::channel_value;
@@ -48,33 +49,61 @@ impl PlantLoop<'_> {
         }
     }
 
-    /// Records each run-time parameter the directive changes, before the step that applies
-    /// it: `/rig/events` `PARAMETER_SET` (key, old, new, and the plan's step as the source).
-    /// No allocation.
+    /// Records each run-time parameter the plan's directive changes, before the step that
+    /// applies it: `/rig/events` `PARAMETER_SET` (key, old, new, and the plan's step as the
+    /// source). No allocation.
     pub(crate) fn record_settings(&mut self, d: &Directive) {
-        let now = self.core.conditions();
-        if d.conditions == now {
+        if d.conditions == self.conditions {
             return;
         }
         let Some(seq) = self.plan.as_ref() else {
             return;
         };
-        let step = &seq.plan().steps[d.step];
+        let mut source = Reason::empty();
+        let _ = write!(
+            source,
+            "the plan's step {} '{}'",
+            d.step + 1,
+            seq.plan().steps[d.step].name
+        );
+        self.record_changes(d.conditions, &source);
+    }
+
+    /// Takes the `hilrig set` requests the control service received and records them; they
+    /// apply from this tick's step on (and to the plan's following directives). No allocation.
+    pub(crate) fn take_operator_settings(&mut self) {
+        let Some((values, pid)) = self.ports.control().take_settings() else {
+            return;
+        };
+        let mut next = self.conditions;
+        for (parameter, _) in Parameter::ALL {
+            let v = values[parameter.wire() as usize];
+            if !v.is_nan() {
+                next = parameter.with(next, v);
+            }
+        }
+        let mut source = Reason::empty();
+        let _ = write!(source, "hilrig set (pid {pid})");
+        self.record_changes(next, &source);
+        if let Some(seq) = self.plan.as_mut() {
+            seq.set_conditions(next);
+        }
+    }
+
+    /// Records every parameter that differs between the conditions in force and `next`, set
+    /// by `source`, and puts `next` in force.
+    fn record_changes(&mut self, next: Conditions, source: &Reason) {
         for (parameter, key) in Parameter::ALL {
-            let (old, new) = (parameter.get(&now), parameter.get(&d.conditions));
+            let (old, new) = (parameter.get(&self.conditions), parameter.get(&next));
             if old == new {
                 continue;
             }
             let mut reason = Reason::empty();
-            let _ = write!(
-                reason,
-                "{key} {old} -> {new}, set by the plan's step {} '{}'",
-                d.step + 1,
-                step.name
-            );
+            let _ = write!(reason, "{key} {old} -> {new}, set by {source}");
             let event = self.info_event(event_kind::PARAMETER_SET, key, new, old, reason);
             self.ports.send_event(event);
         }
+        self.conditions = next;
     }
 
     /// Records the end of plan step `index` on `/rig/events` (`PLAN_STEP`): its outcome and

@@ -61,6 +61,8 @@ pub(crate) struct PlantLoop<'r> {
     pub(crate) inject: Option<PlantInject>,
     /// The test plan being run, if any.
     pub(crate) plan: Option<hilrig_plan::Sequencer>,
+    /// The run-time parameters in force (a plan's `set`, `hilrig set`).
+    pub(crate) conditions: hilrig_model::Conditions,
     /// The last tick the logger confirmed (lockstep with `wait_logger`).
     pub(crate) logger_tick: u64,
     pub(crate) handoff: YieldPoll,
@@ -93,6 +95,7 @@ impl<'r> PlantLoop<'r> {
             node,
         } = start;
         let core = PlantCore::new(rig)?;
+        let conditions = core.conditions();
         let virtuals = VirtualUnits::new(rig, core.state())?;
         warn_torque_mode(rig, &core);
         let grant = realtime::apply(&options.realtime);
@@ -126,6 +129,7 @@ impl<'r> PlantLoop<'r> {
             overrun_blamed: false,
             inject: options.inject,
             plan: options.plan.clone().map(hilrig_plan::Sequencer::new),
+            conditions,
             logger_tick: u64::MAX,
             handoff,
             waits_awake: 0,
@@ -330,6 +334,7 @@ impl<'r> PlantLoop<'r> {
     /// Stage *step*: driver and vehicle; in a controlled stop the brake follows a ramp to
     /// standstill and no unit is asked for torque.
     fn step(&mut self) -> TickOutput {
+        self.take_operator_settings();
         let plan = self.plan_directive();
         if let Some(d) = &plan {
             self.record_settings(d);
@@ -341,6 +346,7 @@ impl<'r> PlantLoop<'r> {
             deadline_misses: self.timing.deadline_misses,
             late_feedback: self.late_total,
             plan,
+            conditions: Some(self.conditions),
         })
     }
 

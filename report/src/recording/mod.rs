@@ -208,6 +208,14 @@ impl Table {
         self.index.get(name).map(|&i| &self.columns[i])
     }
 
+    /// The texts of column `name`, if it exists and is text.
+    pub fn texts(&self, name: &str) -> Option<&[String]> {
+        match &self.column(name)?.values {
+            Values::Text(v) => Some(v),
+            Values::Number(_) => None,
+        }
+    }
+
     /// The numbers of column `name`, if it exists and is numeric.
     pub fn numbers(&self, name: &str) -> Option<&[f64]> {
         self.column(name).and_then(Column::numbers)

@@ -4,13 +4,14 @@
 use std::path::Path;
 
 /// Every built-in plan's name.
-pub const BUILTIN_NAMES: &[&str] = &["road-load-derivation", "grade-modes"];
+pub const BUILTIN_NAMES: &[&str] = &["road-load-derivation", "grade-modes", "dyno-response"];
 
 /// The text of built-in plan `name`.
 pub fn builtin(name: &str) -> Option<&'static str> {
     Some(match name {
         "road-load-derivation" => include_str!("../plans/road-load-derivation.toml"),
         "grade-modes" => include_str!("../plans/grade-modes.toml"),
+        "dyno-response" => include_str!("../plans/dyno-response.toml"),
         _ => return None,
     })
 }

@@ -5,6 +5,39 @@
 use crate::compliance::TraceCompliance;
 use crate::fit::{RoadLoad, RoadLoadFit};
 use crate::program::CoastdownSpec;
+use crate::response::StepResponse;
+
+/// A `dyno_step`'s results: the slowest stand's first, then each stand's as `UNIT.NAME`.
+pub const DYNO_STEP_RESULTS: &[&str] = &["rise_time_s", "settling_time_s", "overshoot_pct"];
+
+/// The names of a `dyno_step`'s results for stands `units`.
+pub(crate) fn dyno_step_names(units: &[(usize, usize, String)]) -> Vec<String> {
+    let mut names: Vec<String> = DYNO_STEP_RESULTS.iter().map(|n| n.to_string()).collect();
+    for (_, _, id) in units {
+        names.extend(DYNO_STEP_RESULTS.iter().map(|n| format!("{id}.{n}")));
+    }
+    names
+}
+
+/// Writes a dyno step's results into `out` ([`dyno_step_names`] order): the worst of the
+/// stands (a stand that never settled makes it NaN, which fails a check), then each stand's.
+pub(crate) fn dyno_step(responses: &[StepResponse], out: &mut [f64]) {
+    let per = |r: &StepResponse| [r.rise_time_s(), r.settling_time_s(), r.overshoot_pct()];
+    let mut worst = [f64::NEG_INFINITY; 3];
+    for r in responses {
+        for (w, v) in worst.iter_mut().zip(per(r)) {
+            *w = if v.is_nan() || w.is_nan() {
+                f64::NAN
+            } else {
+                w.max(v)
+            };
+        }
+    }
+    let values = worst.into_iter().chain(responses.iter().flat_map(per));
+    for (o, v) in out.iter_mut().zip(values) {
+        *o = v;
+    }
+}
 
 /// A `drive` step's results, in this order.
 pub const DRIVE_RESULTS: &[&str] = &[

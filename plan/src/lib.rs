@@ -47,13 +47,14 @@ mod derived;
 pub mod fit;
 mod program;
 mod raw;
+pub mod response;
 mod sequencer;
 
 pub use builtin::{BUILTIN_NAMES, builtin, read};
 pub use compile::{compile, rig_of, why_fixed};
-pub use derived::{COASTDOWN_RESULTS, DRIVE_RESULTS};
+pub use derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, DYNO_STEP_RESULTS};
 pub use program::{
-    Bounds, Check, CoastdownSpec, Condition, DriveSpec, End, MAX_PER_STEP, MAX_STEPS, Measure,
-    Parameter, Plan, Profile, Setting, Severity, Stat, Step, StepKind, Target,
+    Bounds, Check, CoastdownSpec, Condition, DriveSpec, DynoStepSpec, End, MAX_PER_STEP, MAX_STEPS,
+    Measure, Parameter, Plan, Profile, Setting, Severity, Stat, Step, StepKind, Target,
 };
-pub use sequencer::{Directive, Drive, Sequencer, StepOutcome, StepResult, Verdict};
+pub use sequencer::{Directive, Drive, DynoSetpoint, Sequencer, StepOutcome, StepResult, Verdict};

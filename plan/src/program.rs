@@ -43,7 +43,7 @@ pub struct Step {
     pub measures: Vec<Measure>,
     /// The results the step's kind computes itself (after the measures in the step's
     /// results): a drive's trace compliance, a coastdown's fit.
-    pub derived: &'static [&'static str],
+    pub derived: Vec<String>,
     /// What the results are checked against when the step ends.
     pub checks: Vec<Check>,
     /// What a `set` step changes, in order (empty for other kinds).
@@ -52,6 +52,29 @@ pub struct Step {
     pub drive: Option<DriveSpec>,
     /// A `coastdown` step's speeds and what its fit is compared with.
     pub coastdown: Option<CoastdownSpec>,
+    /// A `dyno_step` step's setpoints and stands.
+    pub dyno: Option<DynoStepSpec>,
+}
+
+/// A `dyno_step` step: the stepped stands taken off the virtual vehicle (which its brakes
+/// hold), their shaft speed setpoint at `from_radps` for `settle_s`, then stepped to
+/// `to_radps` for `hold_s` with their units' pedal stepped to `pedal`; each stand's response
+/// measured ([`crate::response::StepResponse`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynoStepSpec {
+    /// Setpoint before the step, rad/s at the shaft.
+    pub from_radps: f64,
+    /// Setpoint after it, rad/s.
+    pub to_radps: f64,
+    /// Time at `from_radps` before the step, s.
+    pub settle_s: f64,
+    /// Time after the step, s.
+    pub hold_s: f64,
+    /// The stepped units' pedal from the step on, 0..1 (before it: 0): a torque step at the
+    /// setpoint step, which the dyno's speed loop must hold its speed against.
+    pub pedal: f64,
+    /// The stands stepped: (unit index, axle index, unit id), at most one per axle.
+    pub units: Vec<(usize, usize, String)>,
 }
 
 impl Step {
@@ -62,7 +85,7 @@ impl Step {
             None => self
                 .derived
                 .get(index - self.measures.len())
-                .unwrap_or(&"?"),
+                .map_or("?", String::as_str),
         }
     }
 
@@ -206,6 +229,8 @@ pub enum StepKind {
     Set,
     /// Coastdowns in both directions and a road-load fit.
     Coastdown,
+    /// A speed-setpoint step on the stands, the vehicle held.
+    DynoStep,
 }
 
 impl StepKind {
@@ -217,6 +242,7 @@ impl StepKind {
             StepKind::Drive => "drive",
             StepKind::Set => "set",
             StepKind::Coastdown => "coastdown",
+            StepKind::DynoStep => "dyno_step",
         }
     }
 }
@@ -239,6 +265,8 @@ pub enum Target {
     Coastdown,
     /// Whatever the previous step had the driver do at its end (a `set` step).
     Previous,
+    /// The brakes held while the stands step ([`Step::dyno`]).
+    DynoStep,
 }
 
 /// A value over a step: constant, or linear from → to over the step's duration.

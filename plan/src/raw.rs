@@ -43,6 +43,16 @@ pub(crate) struct RawStep {
     pub(crate) cycle: Option<String>,
     /// `drive`: the trace rule (`"epa"`, `"wltp"`, or a table).
     pub(crate) compliance: Option<RawCompliance>,
+    /// `dyno_step`: `[FROM, TO]` shaft speed setpoints, rpm.
+    pub(crate) speed_rpm: Option<RawValueOrRamp>,
+    /// `dyno_step`: time at FROM before the step, s (default 1).
+    pub(crate) settle_s: Option<f64>,
+    /// `dyno_step`: time after the step, s (default 1).
+    pub(crate) hold_s: Option<f64>,
+    /// `dyno_step`: the stepped units' pedal from the step on (default 0).
+    pub(crate) unit_pedal: Option<f64>,
+    /// `dyno_step`: the stands stepped (default: every speed-controlled stand).
+    pub(crate) units: Option<Vec<String>>,
     /// `set`: parameter = value.
     pub(crate) set: Option<std::collections::BTreeMap<String, f64>>,
     #[serde(default)]

@@ -11,7 +11,9 @@
 use crate::compliance::TraceCompliance;
 use crate::fit::RoadLoadFit;
 use crate::program::{CoastdownSpec, End, Plan, Severity, Stat, Step, StepKind, Target};
+use crate::response::StepResponse;
 use hilrig_config::{Channel, VehicleChannel};
+use hilrig_ipc_schema::MAX_UNITS;
 use hilrig_model::{Conditions, Cycle};
 
 /// What the driver does this tick, with the road grade.
@@ -25,6 +27,21 @@ pub struct Directive {
     pub grade: f64,
     /// The run-time parameters in force ([`crate::Parameter`]).
     pub conditions: Conditions,
+    /// A `dyno_step`: the shaft speed setpoint the stands get instead of their wheel's.
+    pub dyno: Option<DynoSetpoint>,
+}
+
+/// The shaft speed a `dyno_step` commands to some stands, in place of the speed their virtual
+/// wheel would have.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DynoSetpoint {
+    /// Setpoint, rad/s at the shaft.
+    pub speed_radps: f64,
+    /// The axles whose stands take it: bit `i` for axle `i`. Their units' answers do not
+    /// drive the virtual wheels meanwhile.
+    pub axles: u32,
+    /// Those units' pedal, 0..1 (their regeneration 0).
+    pub pedal: f64,
 }
 
 /// The driver's part of a [`Directive`].
@@ -196,6 +213,8 @@ pub struct Sequencer {
     coast: Coast,
     /// The last directive's drive and grade (what a `set` step keeps).
     last: (Drive, f64),
+    /// A `dyno_step`'s responses, by position in its spec's units.
+    responses: [StepResponse; MAX_UNITS],
 }
 
 impl Sequencer {
@@ -244,6 +263,7 @@ impl Sequencer {
             compliance,
             current: 0,
             coast: Coast::default(),
+            responses: [StepResponse::new(0.0, 1.0, 0.0); MAX_UNITS],
             last: (
                 Drive::Pedals {
                     accel: 0.0,
@@ -295,6 +315,11 @@ impl Sequencer {
                 from_mps: [f64::NAN; 2],
                 ..Coast::default()
             };
+            if let Some(d) = &step.dyno {
+                for r in &mut self.responses {
+                    *r = StepResponse::new(d.from_radps, d.to_radps, time_s + d.settle_s);
+                }
+            }
             for s in &step.settings {
                 self.conditions = s.parameter.with(self.conditions, s.value);
             }
@@ -328,13 +353,29 @@ impl Sequencer {
                 None => self.last,
             },
             Target::Previous => held(self.last),
+            Target::DynoStep => (
+                Drive::Pedals {
+                    accel: 0.0,
+                    brake: 1.0,
+                },
+                0.0,
+            ),
         };
+        let dyno = step.dyno.as_ref().map(|d| {
+            let stepped = elapsed_s >= d.settle_s;
+            DynoSetpoint {
+                speed_radps: if stepped { d.to_radps } else { d.from_radps },
+                axles: d.units.iter().fold(0, |m, (_, axle, _)| m | (1 << axle)),
+                pedal: if stepped { d.pedal } else { 0.0 },
+            }
+        });
         self.last = (drive, grade);
         Some(Directive {
             step: index,
             drive,
             grade,
             conditions: self.conditions,
+            dyno,
         })
     }
 
@@ -369,6 +410,19 @@ impl Sequencer {
                     c.observe(elapsed_s, v);
                 }
             }
+            StepKind::DynoStep => {
+                for ((unit, _, _), r) in step
+                    .dyno
+                    .iter()
+                    .flat_map(|d| &d.units)
+                    .zip(&mut self.responses)
+                {
+                    let field = hilrig_config::UnitChannel::ShaftSpeedRadps;
+                    if let Some(v) = value(Channel::Unit { unit: *unit, field }) {
+                        r.observe(time_s, v);
+                    }
+                }
+            }
             StepKind::Coastdown => {
                 if let Some(spec) = &step.coastdown {
                     let accel = value(Channel::Vehicle(VehicleChannel::AccelMps2));
@@ -400,6 +454,7 @@ impl Sequencer {
             compliance: self.compliance[index].as_ref(),
             coast: (step.kind == StepKind::Coastdown).then_some(&self.coast),
             coastdown: step.coastdown.as_ref(),
+            responses: step.dyno.as_ref().map(|d| &self.responses[..d.units.len()]),
         };
         end_step(
             step,
@@ -437,6 +492,7 @@ struct Derived<'a> {
     compliance: Option<&'a TraceCompliance>,
     coast: Option<&'a Coast>,
     coastdown: Option<&'a CoastdownSpec>,
+    responses: Option<&'a [StepResponse]>,
 }
 
 /// Ends `step` at `time_s`: its values from the accumulators (reset for the next step) and
@@ -466,6 +522,9 @@ fn end_step(
     }
     if let (Some(coast), Some(spec)) = (derived.coast, derived.coastdown) {
         crate::derived::coastdown(spec, &coast.fits, coast.from_mps, out);
+    }
+    if let Some(r) = derived.responses {
+        crate::derived::dyno_step(r, out);
     }
     for ((c, p), l) in step
         .checks

@@ -336,6 +336,9 @@ impl PlantCore {
         for input in self.inputs.iter_mut().take(axle_count) {
             input.brake = friction_brake;
         }
+        if let Some(dyno) = plan.and_then(|d| d.dyno) {
+            off_the_vehicle(&mut self.inputs[..axle_count], dyno.axles);
+        }
         self.vehicle.step_on_route(
             period_s,
             &self.route,
@@ -372,6 +375,9 @@ impl PlantCore {
                 // The plant's ports stamp the run's on the way out.
                 session_id: NO_SESSION,
             };
+        }
+        if let Some(dyno) = plan.and_then(|d| d.dyno) {
+            step_dynos(&mut commands[..axle_count], dyno);
         }
         let energy = self.energy.as_mut().map(|circuit| {
             circuit.step(
@@ -426,6 +432,31 @@ fn apply_answer(input: &mut AxleInput, answer: Option<&AxleFeedback>, on_time: b
             input.shaft_torque_nm = 0.0;
             input.shaft_speed_radps = f64::NAN;
             input.shaft_accel_radps2 = 0.0;
+        }
+    }
+}
+
+/// A plan's `dyno_step`: the stands of the axles it names track its setpoint instead of their
+/// wheel's speed, their units at its pedal (the vehicle is held by its brakes meanwhile).
+fn step_dynos(commands: &mut [AxleCommand], dyno: hilrig_plan::DynoSetpoint) {
+    for (ai, c) in commands.iter_mut().enumerate() {
+        if dyno.axles & (1 << ai) != 0 {
+            c.shaft_speed_setpoint_radps = dyno.speed_radps;
+            c.shaft_accel_setpoint_radps2 = 0.0;
+            c.pedal = dyno.pedal;
+            c.regen = 0.0;
+        }
+    }
+}
+
+/// A `dyno_step`'s stands do not drive their virtual wheels: their axles' shaft inputs are
+/// none (the brakes hold the wheels).
+fn off_the_vehicle(inputs: &mut [AxleInput], axles: u32) {
+    for (ai, input) in inputs.iter_mut().enumerate() {
+        if axles & (1 << ai) != 0 {
+            input.shaft_torque_nm = 0.0;
+            input.shaft_accel_radps2 = 0.0;
+            input.shaft_speed_radps = f64::NAN;
         }
     }
 }

@@ -425,3 +425,51 @@ fn hilrig_set_during_a_realtime_run_is_recorded_and_the_run_replays_bit_for_bit(
     assert_eq!(replay.status.code(), Some(0), "{}", describe(&replay));
     sb.assert_no_ipc_leftovers();
 }
+
+/// The built-in dyno response on the car's stands: every step settles within 100 ms; with the
+/// rear stand's speed loop at 5 rad/s instead of 50 the plan fails (exit 5), each step's
+/// check names it, the rear stand never settles in its hold and the front still does.
+#[test]
+fn dyno_response_passes_on_the_cars_stands_and_fails_on_a_slow_one() {
+    let sb = Sandbox::new("plan-dyno");
+    let dyno = |rig: &str, out: &str| {
+        let args = [
+            "test",
+            "builtin:dyno-response",
+            "--rig",
+            rig,
+            "--out",
+            out,
+            "--no-log",
+        ];
+        let run = sb.run(&args, Duration::from_secs(120));
+        (
+            run.status.code(),
+            read_json(&sb.dir.join(out).join("summary.json")),
+        )
+    };
+    let (code, s) = dyno("builtin:awd-car", "good");
+    assert_eq!(code, Some(0), "{s:#}");
+    for step in s["test"]["steps"].as_array().unwrap() {
+        let settled = step["results"]["settling_time_s"].as_f64().unwrap();
+        assert!(settled > 0.0 && settled <= 0.1, "{step:#}");
+    }
+    let slow = include_str!("../../config/rigs/awd-car.toml").replace(
+        "inertia_kgm2 = 0.06",
+        "inertia_kgm2 = 0.06\n\n[unit.dyno]\nspeed_bandwidth_radps = 5.0",
+    );
+    sb.write("slow.toml", &slow);
+    let (code, s) = dyno("slow.toml", "slow");
+    assert_eq!(code, Some(5), "{s:#}");
+    let steps = s["test"]["steps"].as_array().unwrap();
+    assert_eq!(steps[0]["name"], "1000 to 1500 rpm");
+    for step in steps {
+        assert_eq!(step["checks"][0]["passed"], false, "{step:#}");
+        assert!(
+            step["results"]["rear.settling_time_s"].is_null(),
+            "{step:#}"
+        );
+        assert!(step["results"]["front.settling_time_s"].as_f64().unwrap() <= 0.1);
+    }
+    sb.assert_no_ipc_leftovers();
+}

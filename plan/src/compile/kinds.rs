@@ -4,10 +4,10 @@
 use super::Errors;
 use crate::compliance::TraceRule;
 use crate::fit::RoadLoad;
-use crate::program::{CoastdownSpec, DriveSpec, Parameter, Setting};
+use crate::program::{CoastdownSpec, DriveSpec, DynoStepSpec, Parameter, Setting};
 use crate::raw::{RawCompliance, RawStep, RawValueOrRamp};
 use hilrig_config::{Backend, CycleSpec, Rig};
-use hilrig_model::{Conditions, Cycle, GRAVITY_MPS2, RoadLoad as ModelRoadLoad};
+use hilrig_model::{AxleCoupling, Conditions, Cycle, GRAVITY_MPS2, RoadLoad as ModelRoadLoad};
 use hilrig_stand::params::PU_FRICTION_SHARE;
 
 /// What cannot change while the rig runs, and why (the refusal of a `set` of it).
@@ -289,4 +289,112 @@ fn configured_road_load(rig: &Rig, c: &Conditions) -> RoadLoad {
         c_n_per_mps2: c_n_per_mps2 * s,
         residual_rms_n: 0.0,
     }
+}
+
+/// A `dyno_step`: `speed_rpm = [FROM, TO]`, `settle_s`, `hold_s`, `unit_pedal`, and the
+/// stands (named, or every stand whose dyno runs in speed mode).
+pub(super) fn dyno_step(
+    e: &mut Errors,
+    key: &str,
+    raw: &RawStep,
+    rig: &Rig,
+) -> Option<DynoStepSpec> {
+    let k = format!("{key}.speed_rpm");
+    let (from, to) = match &raw.speed_rpm {
+        Some(RawValueOrRamp::Ramp([from, to])) => (*from, *to),
+        _ => {
+            e.fail(
+                &k,
+                "a dyno step needs its setpoints: speed_rpm = [FROM, TO]",
+            );
+            return None;
+        }
+    };
+    let from = e.number(&k, from, 0.0, 30_000.0, "rpm");
+    let to = e.number(&k, to, 0.0, 30_000.0, "rpm");
+    let settle_s = e.number(
+        &format!("{key}.settle_s"),
+        raw.settle_s.unwrap_or(1.0),
+        0.01,
+        60.0,
+        "s",
+    );
+    let hold_s = e.number(
+        &format!("{key}.hold_s"),
+        raw.hold_s.unwrap_or(1.0),
+        0.01,
+        60.0,
+        "s",
+    );
+    let pedal = e.number(
+        &format!("{key}.unit_pedal"),
+        raw.unit_pedal.unwrap_or(0.0),
+        0.0,
+        1.0,
+        "",
+    );
+    let (from, to) = (from?, to?);
+    if from == to {
+        e.fail(&k, "FROM and TO are the same: there is no step");
+        return None;
+    }
+    let units = stepped_units(e, key, raw, rig)?;
+    let rpm = std::f64::consts::PI / 30.0;
+    Some(DynoStepSpec {
+        from_radps: from * rpm,
+        to_radps: to * rpm,
+        settle_s: settle_s?,
+        hold_s: hold_s?,
+        pedal: pedal?,
+        units,
+    })
+}
+
+/// The stands a dyno step steps: each named one, or all; a unit without a speed-controlled
+/// dyno (a virtual unit, a torque-mode dyno) cannot be.
+fn stepped_units(
+    e: &mut Errors,
+    key: &str,
+    raw: &RawStep,
+    rig: &Rig,
+) -> Option<Vec<(usize, usize, String)>> {
+    let steppable =
+        |u: &hilrig_config::Unit| !u.is_virtual() && u.coupling() == AxleCoupling::ShaftTorque;
+    let mut out = Vec::new();
+    match &raw.units {
+        None => {
+            for (i, u) in rig.units.iter().enumerate().filter(|(_, u)| steppable(u)) {
+                out.push((i, u.axle, u.id.clone()));
+            }
+        }
+        Some(names) => {
+            for name in names {
+                match rig.units.iter().position(|u| &u.id == name) {
+                    Some(i) if steppable(&rig.units[i]) => {
+                        out.push((i, rig.units[i].axle, name.clone()));
+                    }
+                    Some(_) => e.fail(
+                        &format!("{key}.units"),
+                        format!(
+                            "unit '{}' has no speed-controlled dyno (a virtual unit, or \
+                             dyno_mode = \"torque\")",
+                            hilrig_config::quote::cut(name)
+                        ),
+                    ),
+                    None => e.fail(
+                        &format!("{key}.units"),
+                        format!("the rig has no unit '{}'", hilrig_config::quote::cut(name)),
+                    ),
+                }
+            }
+        }
+    }
+    if out.is_empty() {
+        e.fail(
+            &format!("{key}.units"),
+            "no stand to step: the rig's units are virtual or their dynos run in torque mode",
+        );
+        return None;
+    }
+    Some(out)
 }

@@ -6,7 +6,7 @@ mod kinds;
 mod motion;
 mod results;
 
-use crate::derived::{COASTDOWN_RESULTS, DRIVE_RESULTS};
+use crate::derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, dyno_step_names};
 use crate::program::{End, MAX_PER_STEP, MAX_STEPS, Plan, Profile, Step, StepKind, Target};
 use crate::raw::{RawPlan, RawStep};
 use hilrig_config::{ConfigError, ConfigErrors, Rig};
@@ -15,8 +15,8 @@ use hilrig_model::{Conditions, Vehicle};
 /// The kinds of step this build runs, with what each is for (in the refusal of another kind).
 const KINDS: &str = "hold (a speed or pedals, for a duration or until a condition), ramp \
                      (a speed or grade from → to over a duration), drive (a cycle, with a trace \
-                     rule), set (run-time parameters) and coastdown (coasts both ways, a \
-                     road-load fit)";
+                     rule), set (run-time parameters), coastdown (coasts both ways, a \
+                     road-load fit) and dyno_step (a speed-setpoint step on the stands)";
 
 /// Why `key` cannot change while the rig runs (`None`: it is no parameter hilrig knows of as
 /// fixed; see [`crate::Parameter`] for what can).
@@ -154,10 +154,11 @@ struct Kind {
     kind: StepKind,
     target: Target,
     grade: Profile,
-    derived: &'static [&'static str],
+    derived: Vec<String>,
     settings: Vec<crate::program::Setting>,
     drive: Option<crate::program::DriveSpec>,
     coastdown: Option<crate::program::CoastdownSpec>,
+    dyno: Option<crate::program::DynoStepSpec>,
 }
 
 impl Kind {
@@ -166,10 +167,11 @@ impl Kind {
             kind,
             target,
             grade: Profile::Hold(0.0),
-            derived: &[],
+            derived: Vec::new(),
             settings: Vec::new(),
             drive: None,
             coastdown: None,
+            dyno: None,
         }
     }
 }
@@ -191,6 +193,7 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, cx: &mut Context) ->
             duration_s.unwrap_or_else(|| kind.drive.as_ref().map_or(0.0, |d| d.cycle.duration_s())),
         ),
         StepKind::Set => End::After(0.0),
+        StepKind::DynoStep => End::After(kind.dyno.as_ref().map_or(0.0, |d| d.settle_s + d.hold_s)),
         StepKind::Coastdown => End::Done {
             timeout_s: match raw.timeout_s {
                 Some(t) => e.number(&format!("{key}.timeout_s"), t, 1.0, 1e6, "s")?,
@@ -203,7 +206,7 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, cx: &mut Context) ->
     let names: Vec<&str> = measures
         .iter()
         .map(|m| m.name.as_str())
-        .chain(kind.derived.iter().copied())
+        .chain(kind.derived.iter().map(String::as_str))
         .collect();
     let mut checks = results::checks(e, key, &raw.check, &names, &declared);
     if let Some((_, rule)) = kind.drive.as_ref().and_then(|d| d.rule) {
@@ -226,6 +229,7 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, cx: &mut Context) ->
         measures,
         derived: kind.derived,
         checks,
+        dyno: kind.dyno,
         settings: kind.settings,
         drive: kind.drive,
         coastdown: kind.coastdown,
@@ -254,7 +258,7 @@ fn kind(
         }
         "drive" => Kind {
             drive: Some(kinds::drive(e, key, raw, cx.rig)?),
-            derived: DRIVE_RESULTS,
+            derived: DRIVE_RESULTS.iter().map(|n| n.to_string()).collect(),
             ..Kind::new(StepKind::Drive, Target::Cycle)
         },
         "set" => Kind {
@@ -263,9 +267,17 @@ fn kind(
         },
         "coastdown" => Kind {
             coastdown: Some(kinds::coastdown(e, key, raw, cx.rig, &cx.conditions)?),
-            derived: COASTDOWN_RESULTS,
+            derived: COASTDOWN_RESULTS.iter().map(|n| n.to_string()).collect(),
             ..Kind::new(StepKind::Coastdown, Target::Coastdown)
         },
+        "dyno_step" => {
+            let spec = kinds::dyno_step(e, key, raw, cx.rig)?;
+            Kind {
+                derived: dyno_step_names(&spec.units),
+                dyno: Some(spec),
+                ..Kind::new(StepKind::DynoStep, Target::DynoStep)
+            }
+        }
         other => {
             e.fail(
                 &format!("{key}.kind"),
@@ -291,12 +303,37 @@ fn refuse_foreign_keys(e: &mut Errors, key: &str, raw: &RawStep) {
         ),
         (raw.set.is_some() && kind != "set", "set", "set"),
         (
-            raw.duration_s.is_some() && matches!(kind, "set" | "coastdown"),
+            raw.speed_rpm.is_some() && kind != "dyno_step",
+            "speed_rpm",
+            "dyno_step",
+        ),
+        (
+            raw.settle_s.is_some() && kind != "dyno_step",
+            "settle_s",
+            "dyno_step",
+        ),
+        (
+            raw.hold_s.is_some() && kind != "dyno_step",
+            "hold_s",
+            "dyno_step",
+        ),
+        (
+            raw.units.is_some() && kind != "dyno_step",
+            "units",
+            "dyno_step",
+        ),
+        (
+            raw.unit_pedal.is_some() && kind != "dyno_step",
+            "unit_pedal",
+            "dyno_step",
+        ),
+        (
+            raw.duration_s.is_some() && matches!(kind, "set" | "coastdown" | "dyno_step"),
             "duration_s",
             "hold, ramp or drive",
         ),
         (
-            raw.until.is_some() && matches!(kind, "set" | "coastdown" | "drive"),
+            raw.until.is_some() && matches!(kind, "set" | "coastdown" | "drive" | "dyno_step"),
             "until",
             "hold",
         ),

@@ -4,7 +4,12 @@
 use std::path::Path;
 
 /// Every built-in plan's name.
-pub const BUILTIN_NAMES: &[&str] = &["road-load-derivation", "grade-modes", "dyno-response"];
+pub const BUILTIN_NAMES: &[&str] = &[
+    "road-load-derivation",
+    "grade-modes",
+    "dyno-response",
+    "efficiency-map",
+];
 
 /// The text of built-in plan `name`.
 pub fn builtin(name: &str) -> Option<&'static str> {
@@ -12,6 +17,7 @@ pub fn builtin(name: &str) -> Option<&'static str> {
         "road-load-derivation" => include_str!("../plans/road-load-derivation.toml"),
         "grade-modes" => include_str!("../plans/grade-modes.toml"),
         "dyno-response" => include_str!("../plans/dyno-response.toml"),
+        "efficiency-map" => include_str!("../plans/efficiency-map.toml"),
         _ => return None,
     })
 }

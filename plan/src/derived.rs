@@ -4,7 +4,7 @@
 
 use crate::compliance::TraceCompliance;
 use crate::fit::{RoadLoad, RoadLoadFit};
-use crate::program::CoastdownSpec;
+use crate::program::{CoastdownSpec, EfficiencyMapSpec};
 use crate::response::StepResponse;
 
 /// A `dyno_step`'s results: the slowest stand's first, then each stand's as `UNIT.NAME`.
@@ -142,5 +142,68 @@ pub(crate) fn coastdown(
     ];
     for (o, v) in out.iter_mut().zip(values) {
         *o = v;
+    }
+}
+
+/// The name of an efficiency map's cell result: `UNIT.eta_SPEEDrpm_TORQUEnm`.
+pub fn map_cell_name(unit: &str, speed_rpm: f64, torque_nm: f64) -> String {
+    format!("{unit}.eta_{speed_rpm}rpm_{torque_nm}nm")
+}
+
+/// An `efficiency_map`'s results: `max_error_pct` and `points` over every unit, then per unit
+/// every cell's efficiency (NaN beyond the unit's envelope), `UNIT.max_error_pct` (the largest
+/// distance from the configured efficiency over the cells run, % of it) and `UNIT.points`
+/// (cells run).
+pub(crate) fn efficiency_map_names(spec: &EfficiencyMapSpec) -> Vec<String> {
+    let mut names = vec!["max_error_pct".to_string(), "points".to_string()];
+    for s in &spec.sweeps {
+        for rpm in &s.speeds_rpm {
+            names.extend(s.torques_nm.iter().map(|t| map_cell_name(&s.id, *rpm, *t)));
+        }
+        names.push(format!("{}.max_error_pct", s.id));
+        names.push(format!("{}.points", s.id));
+    }
+    names
+}
+
+/// Writes an efficiency map's results ([`efficiency_map_names`] order) from each point's
+/// sums `[Σ T·ω, Σ P_dc]`.
+pub(crate) fn efficiency_map(spec: &EfficiencyMapSpec, sums: &[[f64; 2]], out: &mut [f64]) {
+    out.iter_mut().for_each(|o| *o = f64::NAN);
+    let mut base = 2;
+    let (mut all_worst, mut all_run) = (0.0_f64, 0.0);
+    for (k, s) in spec.sweeps.iter().enumerate() {
+        let cells = s.speeds_rpm.len() * s.torques_nm.len();
+        let (mut worst_pct, mut run) = (0.0_f64, 0u32);
+        for (p, sum) in spec.points.iter().zip(sums).filter(|(p, _)| p.sweep == k) {
+            let eta = sum[0] / sum[1];
+            let index = base + p.cell.0 * s.torques_nm.len() + p.cell.1;
+            if let Some(o) = out.get_mut(index) {
+                *o = eta;
+            }
+            let error_pct = 100.0 * (eta - p.configured).abs() / p.configured;
+            worst_pct = if error_pct.is_nan() {
+                f64::NAN
+            } else {
+                worst_pct.max(error_pct)
+            };
+            run += 1;
+        }
+        if let Some(o) = out.get_mut(base + cells) {
+            *o = worst_pct;
+        }
+        if let Some(o) = out.get_mut(base + cells + 1) {
+            *o = f64::from(run);
+        }
+        all_worst = if worst_pct.is_nan() {
+            f64::NAN
+        } else {
+            all_worst.max(worst_pct)
+        };
+        all_run += f64::from(run);
+        base += cells + 2;
+    }
+    if let [worst, run, ..] = out {
+        (*worst, *run) = (all_worst, all_run);
     }
 }

@@ -45,6 +45,7 @@ mod compile;
 pub mod compliance;
 mod derived;
 pub mod fit;
+mod map_file;
 mod program;
 mod raw;
 pub mod response;
@@ -52,9 +53,11 @@ mod sequencer;
 
 pub use builtin::{BUILTIN_NAMES, builtin, read};
 pub use compile::{compile, rig_of, why_fixed};
-pub use derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, DYNO_STEP_RESULTS};
+pub use derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, DYNO_STEP_RESULTS, map_cell_name};
+pub use map_file::map_file;
 pub use program::{
-    Bounds, Check, CoastdownSpec, Condition, DriveSpec, DynoStepSpec, End, MAX_PER_STEP, MAX_STEPS,
-    Measure, Parameter, Plan, Profile, Setting, Severity, Stat, Step, StepKind, Target,
+    Bounds, Check, CoastdownSpec, Condition, DriveSpec, DynoStepSpec, EfficiencyMapSpec, End,
+    MAX_PER_STEP, MAX_STEPS, MapPoint, Measure, Parameter, Plan, Profile, Setting, Severity, Stat,
+    Step, StepKind, Target, UnitSweep,
 };
 pub use sequencer::{Directive, Drive, DynoSetpoint, Sequencer, StepOutcome, StepResult, Verdict};

@@ -54,6 +54,67 @@ pub struct Step {
     pub coastdown: Option<CoastdownSpec>,
     /// A `dyno_step` step's setpoints and stands.
     pub dyno: Option<DynoStepSpec>,
+    /// An `efficiency_map` step's grids and points.
+    pub map: Option<EfficiencyMapSpec>,
+}
+
+/// An `efficiency_map` step: each unit in turn on its stand, off the virtual vehicle, its
+/// dyno holding each grid speed while the unit is asked for each grid torque (the pedal that
+/// gives it, by the unit's characteristic); after `settle_s` its efficiency is measured for
+/// `measure_s` as Σ T_unit·ω / Σ P_dc. Points beyond the unit's envelope are not run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EfficiencyMapSpec {
+    /// Time at each point before it is measured, s.
+    pub settle_s: f64,
+    /// Time it is measured, s.
+    pub measure_s: f64,
+    /// One sweep per unit.
+    pub sweeps: Vec<UnitSweep>,
+    /// The points run, in order (every sweep's reachable cells).
+    pub points: Vec<MapPoint>,
+}
+
+/// One unit's grid in an [`EfficiencyMapSpec`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct UnitSweep {
+    /// The unit's index in the rig.
+    pub unit: usize,
+    /// Its axle's index.
+    pub axle: usize,
+    /// Its id.
+    pub id: String,
+    /// Grid speeds, rpm (rows of the map).
+    pub speeds_rpm: Vec<f64>,
+    /// Grid torques, N·m (columns).
+    pub torques_nm: Vec<f64>,
+}
+
+/// One point of an efficiency map that is run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapPoint {
+    /// Index of its sweep.
+    pub sweep: usize,
+    /// Its cell: (speed index, torque index).
+    pub cell: (usize, usize),
+    /// The dyno's speed setpoint, rad/s.
+    pub speed_radps: f64,
+    /// The unit's pedal, 0..1.
+    pub pedal: f64,
+    /// The configured efficiency there (what the measurement is compared with).
+    pub configured: f64,
+}
+
+impl EfficiencyMapSpec {
+    /// The point on `elapsed_s` after the step began, and whether it is being measured.
+    pub fn point_at(&self, elapsed_s: f64) -> Option<(usize, bool)> {
+        let period_s = self.settle_s + self.measure_s;
+        let index = (elapsed_s / period_s).floor();
+        if !(0.0..self.points.len() as f64).contains(&index) {
+            return None;
+        }
+        let within_s = elapsed_s - index * period_s;
+        Some((index as usize, within_s >= self.settle_s))
+    }
 }
 
 /// A `dyno_step` step: the stepped stands taken off the virtual vehicle (which its brakes
@@ -231,6 +292,8 @@ pub enum StepKind {
     Coastdown,
     /// A speed-setpoint step on the stands, the vehicle held.
     DynoStep,
+    /// Each unit's efficiency over a speed × torque grid, on its stand.
+    EfficiencyMap,
 }
 
 impl StepKind {
@@ -243,6 +306,7 @@ impl StepKind {
             StepKind::Set => "set",
             StepKind::Coastdown => "coastdown",
             StepKind::DynoStep => "dyno_step",
+            StepKind::EfficiencyMap => "efficiency_map",
         }
     }
 }

@@ -49,6 +49,14 @@ pub(crate) struct RawStep {
     pub(crate) settle_s: Option<f64>,
     /// `dyno_step`: time after the step, s (default 1).
     pub(crate) hold_s: Option<f64>,
+    /// `efficiency_map`: grid speeds, rpm (default: the unit's configured map's, or 20, 40,
+    /// 60 and 80 % of its maximum speed).
+    pub(crate) speeds_rpm: Option<Vec<f64>>,
+    /// `efficiency_map`: grid torques, N·m (default: the configured map's, or 25, 50, 75 and
+    /// 100 % of peak).
+    pub(crate) torques_nm: Option<Vec<f64>>,
+    /// `efficiency_map`: measuring time per point, s (default 1).
+    pub(crate) measure_s: Option<f64>,
     /// `dyno_step`: the stepped units' pedal from the step on (default 0).
     pub(crate) unit_pedal: Option<f64>,
     /// `dyno_step`: the stands stepped (default: every speed-controlled stand).

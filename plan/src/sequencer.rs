@@ -215,6 +215,8 @@ pub struct Sequencer {
     last: (Drive, f64),
     /// A `dyno_step`'s responses, by position in its spec's units.
     responses: [StepResponse; MAX_UNITS],
+    /// An `efficiency_map`'s sums per point: Σ T_unit·ω, Σ P_dc (sized for the largest).
+    map_sums: Vec<[f64; 2]>,
 }
 
 impl Sequencer {
@@ -264,6 +266,14 @@ impl Sequencer {
             current: 0,
             coast: Coast::default(),
             responses: [StepResponse::new(0.0, 1.0, 0.0); MAX_UNITS],
+            map_sums: vec![
+                [0.0; 2];
+                plan.steps
+                    .iter()
+                    .filter_map(|s| s.map.as_ref().map(|m| m.points.len()))
+                    .max()
+                    .unwrap_or(0)
+            ],
             last: (
                 Drive::Pedals {
                     accel: 0.0,
@@ -315,6 +325,7 @@ impl Sequencer {
                 from_mps: [f64::NAN; 2],
                 ..Coast::default()
             };
+            self.map_sums.iter_mut().for_each(|s| *s = [0.0; 2]);
             if let Some(d) = &step.dyno {
                 for r in &mut self.responses {
                     *r = StepResponse::new(d.from_radps, d.to_radps, time_s + d.settle_s);
@@ -361,6 +372,15 @@ impl Sequencer {
                 0.0,
             ),
         };
+        let mapped = step.map.as_ref().and_then(|m| {
+            let (i, _) = m.point_at(elapsed_s)?;
+            let p = m.points[i];
+            Some(DynoSetpoint {
+                speed_radps: p.speed_radps,
+                axles: 1 << m.sweeps[p.sweep].axle,
+                pedal: p.pedal,
+            })
+        });
         let dyno = step.dyno.as_ref().map(|d| {
             let stepped = elapsed_s >= d.settle_s;
             DynoSetpoint {
@@ -375,7 +395,7 @@ impl Sequencer {
             drive,
             grade,
             conditions: self.conditions,
-            dyno,
+            dyno: dyno.or(mapped),
         })
     }
 
@@ -408,6 +428,11 @@ impl Sequencer {
             StepKind::Drive => {
                 if let (Some(c), Some(v)) = (self.compliance[index].as_mut(), speed) {
                     c.observe(elapsed_s, v);
+                }
+            }
+            StepKind::EfficiencyMap => {
+                if let Some(m) = &step.map {
+                    measure_map_point(m, &mut self.map_sums, elapsed_s, &value);
                 }
             }
             StepKind::DynoStep => {
@@ -455,6 +480,10 @@ impl Sequencer {
             coast: (step.kind == StepKind::Coastdown).then_some(&self.coast),
             coastdown: step.coastdown.as_ref(),
             responses: step.dyno.as_ref().map(|d| &self.responses[..d.units.len()]),
+            map: step
+                .map
+                .as_ref()
+                .map(|m| (m, &self.map_sums[..m.points.len()])),
         };
         end_step(
             step,
@@ -493,6 +522,7 @@ struct Derived<'a> {
     coast: Option<&'a Coast>,
     coastdown: Option<&'a CoastdownSpec>,
     responses: Option<&'a [StepResponse]>,
+    map: Option<(&'a crate::program::EfficiencyMapSpec, &'a [[f64; 2]])>,
 }
 
 /// Ends `step` at `time_s`: its values from the accumulators (reset for the next step) and
@@ -525,6 +555,9 @@ fn end_step(
     }
     if let Some(r) = derived.responses {
         crate::derived::dyno_step(r, out);
+    }
+    if let Some((spec, sums)) = derived.map {
+        crate::derived::efficiency_map(spec, sums, out);
     }
     for ((c, p), l) in step
         .checks
@@ -609,5 +642,31 @@ fn follow_coast(
         coast.best_s = f64::NAN;
     } else if v <= coast.from_mps[d] {
         coast.fits[d].add(v, -spec.effective_mass_kg * a);
+    }
+}
+
+/// An efficiency map's tick: inside a point's measuring window, its unit's mechanical power
+/// (its own torque × shaft speed) and DC power are summed.
+fn measure_map_point(
+    m: &crate::program::EfficiencyMapSpec,
+    sums: &mut [[f64; 2]],
+    elapsed_s: f64,
+    value: &impl Fn(Channel) -> Option<f64>,
+) {
+    let Some((i, true)) = m.point_at(elapsed_s) else {
+        return;
+    };
+    let unit = m.sweeps[m.points[i].sweep].unit;
+    let read = |field| value(Channel::Unit { unit, field });
+    use hilrig_config::UnitChannel as U;
+    if let (Some(t), Some(w), Some(p)) = (
+        read(U::PuTorqueNm),
+        read(U::ShaftSpeedRadps),
+        read(U::ElectricalPowerW),
+    ) && (t * w).is_finite()
+        && p.is_finite()
+    {
+        sums[i][0] += t * w;
+        sums[i][1] += p;
     }
 }

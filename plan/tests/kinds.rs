@@ -74,6 +74,27 @@ fn bad_set_drive_and_coastdown_steps_are_refused_with_the_reason() {
         &["belongs to a drive step"],
     );
     refused(
+        "[[step]]\nkind = \"efficiency_map\"\nspeeds_rpm = [3000.0, 1000.0]",
+        "step[0].speeds_rpm",
+        &["strictly increasing"],
+    );
+    refused(
+        "[[step]]\nkind = \"dyno_step\"\nspeed_rpm = [1000.0, 1500.0]\nunits = [\"middle\"]",
+        "step[0].units",
+        &["no unit 'middle'"],
+    );
+    let mining = load("builtin:mining-dump-truck").unwrap();
+    let errors = compile(
+        &plan("[[step]]\nkind = \"efficiency_map\"\n"),
+        "bad.toml",
+        &mining,
+    )
+    .expect_err("a virtual unit has no stand to map it on");
+    assert!(
+        errors.0[0].reason.contains("no stand to step"),
+        "{errors:?}"
+    );
+    refused(
         "[[step]]\nkind = \"coastdown\"\nspeed_kmh = [15.0, 115.0]",
         "step[0].speed_kmh",
         &["FROM above TO"],

@@ -34,7 +34,26 @@ pub fn channel_value(
                 UnitChannel::DynoTorqueNm => f.dyno_torque_nm,
                 UnitChannel::PuTorqueNm => f.pu_torque_nm,
                 UnitChannel::SpeedErrorRadps => f.shaft_speed_radps - f.shaft_speed_setpoint_radps,
+                UnitChannel::ElectricalPowerW => f.pu_electrical_power_w,
+                UnitChannel::ShaftPowerW => f.shaft_torque_nm * f.shaft_speed_radps,
+                UnitChannel::Efficiency => efficiency(
+                    f.pu_torque_nm * f.shaft_speed_radps,
+                    f.pu_electrical_power_w,
+                ),
             }
         }
     })
+}
+
+/// A unit's efficiency from its mechanical power `mechanical_w` and its DC power
+/// `electrical_w` (W, both positive motoring): P_m/P_el motoring, P_el/P_m generating; NaN
+/// below 1 W or without a DC power.
+fn efficiency(mechanical_w: f64, electrical_w: f64) -> f64 {
+    if mechanical_w.abs() < 1.0 || !electrical_w.is_finite() || electrical_w.abs() < 1.0 {
+        f64::NAN
+    } else if mechanical_w > 0.0 {
+        mechanical_w / electrical_w
+    } else {
+        electrical_w / mechanical_w
+    }
 }

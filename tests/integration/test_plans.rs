@@ -473,3 +473,103 @@ fn dyno_response_passes_on_the_cars_stands_and_fails_on_a_slow_one() {
     }
     sb.assert_no_ipc_leftovers();
 }
+
+/// A configured efficiency map on the car's front unit.
+const FRONT_MAP: &str = "efficiency_map = { speeds_rpm = [1000.0, 4000.0, 8000.0], torques_nm = \
+                         [50.0, 150.0, 250.0], efficiency = [[0.80, 0.86, 0.84], [0.88, 0.95, \
+                         0.93], [0.85, 0.92, 0.90]] }";
+
+/// The car's config with `line` in its front unit's table.
+fn car_with_front(line: &str) -> String {
+    include_str!("../../config/rigs/awd-car.toml").replacen(
+        "inertia_kgm2 = 0.05      # rotor, ahead of the shaft sensor",
+        &format!("inertia_kgm2 = 0.05\n{line}"),
+        1,
+    )
+}
+
+/// The built-in efficiency map on the car with a configured map on its front unit: each
+/// point run measures the configured efficiency back (bilinear at the grid points: exactly the
+/// table), the constant-efficiency rear unit 0.92 everywhere, and the written map, put into a
+/// rig, loads as the very numbers measured.
+#[test]
+fn efficiency_map_measures_the_configured_map_back_and_writes_one_that_loads_unchanged() {
+    let sb = Sandbox::new("plan-map");
+    sb.write("mapped.toml", &car_with_front(FRONT_MAP));
+    let args = [
+        "test",
+        "builtin:efficiency-map",
+        "--rig",
+        "mapped.toml",
+        "--out",
+        "out",
+        "--no-log",
+    ];
+    let run = sb.run(&args, Duration::from_secs(120));
+    assert_eq!(run.status.code(), Some(0), "{}", describe(&run));
+    let s = read_json(&sb.dir.join("out/summary.json"));
+    let r = &s["test"]["steps"][0]["results"];
+    let table = [[0.80, 0.86, 0.84], [0.88, 0.95, 0.93], [0.85, 0.92, 0.90]];
+    let mut measured = 0;
+    for (i, rpm) in [1000, 4000, 8000].iter().enumerate() {
+        for (j, nm) in [50, 150, 250].iter().enumerate() {
+            let v = &r[format!("front.eta_{rpm}rpm_{nm}nm")];
+            // 8000 rpm is beyond 120 kW at 150 N·m: not run.
+            if *rpm == 8000 && *nm > 50 {
+                assert!(v.is_null(), "{rpm} {nm}: {v}");
+                continue;
+            }
+            let eta = v.as_f64().unwrap();
+            assert!(
+                (eta / table[i][j] - 1.0).abs() < 0.01,
+                "{rpm} rpm {nm} N·m: {eta}"
+            );
+            measured += 1;
+        }
+    }
+    assert_eq!(measured, 7);
+    assert_eq!(r["front.points"], 7.0);
+    let rear: Vec<f64> = r
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(k, _)| k.starts_with("rear.eta_"))
+        .filter_map(|(_, v)| v.as_f64())
+        .collect();
+    assert!(
+        rear.len() >= 8 && rear.iter().all(|e| (e - 0.92).abs() < 1e-6),
+        "{rear:?}"
+    );
+
+    // The written map: the front unit's line put into a rig loads as what was measured.
+    let file = std::fs::read_to_string(sb.dir.join("out/efficiency-map.toml")).unwrap();
+    let written: toml::Value = toml::from_str(&file).expect("the map file is TOML");
+    let front = &written["unit"][0];
+    assert_eq!(front["id"].as_str(), Some("front"));
+    let line = file
+        .lines()
+        .find(|l| l.starts_with("efficiency_map"))
+        .unwrap();
+    sb.write("remapped.toml", &car_with_front(line));
+    let rig = hilrig_config::load(sb.dir.join("remapped.toml").to_str().unwrap()).unwrap();
+    let map = rig.units[0]
+        .power_unit()
+        .efficiency_map
+        .clone()
+        .expect("a map");
+    let rows = front["efficiency_map"]["efficiency"].as_array().unwrap();
+    for (i, w) in map.speeds_radps().iter().enumerate() {
+        for (j, t) in map.torques_nm().iter().enumerate() {
+            let written = rows[i][j].as_float().unwrap();
+            assert_eq!(map.at(*t, *w).to_bits(), written.to_bits(), "cell {i},{j}");
+            if let Some(m) = r[format!("front.eta_{}rpm_{}nm", [1000, 4000, 8000][i], t)].as_f64() {
+                assert_eq!(
+                    m.to_bits(),
+                    written.to_bits(),
+                    "measured = written, cell {i},{j}"
+                );
+            }
+        }
+    }
+    sb.assert_no_ipc_leftovers();
+}

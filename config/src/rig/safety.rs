@@ -121,6 +121,16 @@ pub enum UnitChannel {
     PuTorqueNm,
     /// `unit.<id>.speed_error_radps`: measured shaft speed − the setpoint it tracked
     SpeedErrorRadps,
+    /// `unit.<id>.electrical_power_w`: the unit's DC power, W, positive drawn (NaN when the
+    /// unit does not measure it)
+    ElectricalPowerW,
+    /// `unit.<id>.shaft_power_w`: measured shaft torque × shaft speed, W, positive driving
+    ShaftPowerW,
+    /// `unit.<id>.efficiency`: the unit's own torque (`pu_torque_nm`) × shaft speed over its
+    /// DC power when motoring, DC power over it when generating; dimensionless, NaN below
+    /// 1 W either way or without a DC power. The unit's torque, not the sensor's: the bearing
+    /// friction on the sensor's unit side is the stand's, not the unit's.
+    Efficiency,
 }
 
 /// Which signal a [`Limit`] watches.
@@ -233,13 +243,16 @@ impl AxleChannel {
 
 impl UnitChannel {
     /// Every unit channel.
-    pub const ALL: [UnitChannel; 6] = [
+    pub const ALL: [UnitChannel; 9] = [
         UnitChannel::ShaftTorqueNm,
         UnitChannel::ShaftSpeedRadps,
         UnitChannel::ShaftAccelRadps2,
         UnitChannel::DynoTorqueNm,
         UnitChannel::PuTorqueNm,
         UnitChannel::SpeedErrorRadps,
+        UnitChannel::ElectricalPowerW,
+        UnitChannel::ShaftPowerW,
+        UnitChannel::Efficiency,
     ];
 
     /// The field name (after `unit.<id>.`).
@@ -251,6 +264,9 @@ impl UnitChannel {
             UnitChannel::DynoTorqueNm => "dyno_torque_nm",
             UnitChannel::PuTorqueNm => "pu_torque_nm",
             UnitChannel::SpeedErrorRadps => "speed_error_radps",
+            UnitChannel::ElectricalPowerW => "electrical_power_w",
+            UnitChannel::ShaftPowerW => "shaft_power_w",
+            UnitChannel::Efficiency => "efficiency",
         }
     }
 

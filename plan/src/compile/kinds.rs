@@ -4,7 +4,10 @@
 use super::Errors;
 use crate::compliance::TraceRule;
 use crate::fit::RoadLoad;
-use crate::program::{CoastdownSpec, DriveSpec, DynoStepSpec, Parameter, Setting};
+use crate::program::{
+    CoastdownSpec, DriveSpec, DynoStepSpec, EfficiencyMapSpec, MapPoint, Parameter, Setting,
+    UnitSweep,
+};
 use crate::raw::{RawCompliance, RawStep, RawValueOrRamp};
 use hilrig_config::{Backend, CycleSpec, Rig};
 use hilrig_model::{AxleCoupling, Conditions, Cycle, GRAVITY_MPS2, RoadLoad as ModelRoadLoad};
@@ -352,7 +355,7 @@ pub(super) fn dyno_step(
 
 /// The stands a dyno step steps: each named one, or all; a unit without a speed-controlled
 /// dyno (a virtual unit, a torque-mode dyno) cannot be.
-fn stepped_units(
+pub(super) fn stepped_units(
     e: &mut Errors,
     key: &str,
     raw: &RawStep,
@@ -397,4 +400,109 @@ fn stepped_units(
         return None;
     }
     Some(out)
+}
+
+/// An `efficiency_map`: per unit (named, or every stand in speed mode) a grid — given, the
+/// unit's configured map's, or a default over its envelope — and the cells it can reach.
+pub(super) fn efficiency_map(
+    e: &mut Errors,
+    key: &str,
+    raw: &RawStep,
+    rig: &Rig,
+) -> Option<EfficiencyMapSpec> {
+    let settle_s = e.number(
+        &format!("{key}.settle_s"),
+        raw.settle_s.unwrap_or(1.0),
+        0.05,
+        60.0,
+        "s",
+    );
+    let measure_s = e.number(
+        &format!("{key}.measure_s"),
+        raw.measure_s.unwrap_or(1.0),
+        0.01,
+        60.0,
+        "s",
+    );
+    let speeds = grid(e, &format!("{key}.speeds_rpm"), raw.speeds_rpm.as_deref())?;
+    let torques = grid(e, &format!("{key}.torques_nm"), raw.torques_nm.as_deref())?;
+    let units = stepped_units(e, key, raw, rig)?;
+    let mut sweeps = Vec::with_capacity(units.len());
+    let mut points = Vec::new();
+    for (unit, axle, id) in units {
+        let pu = rig.units[unit].power_unit();
+        let (speeds_rpm, torques_nm) = unit_grid(pu, speeds.clone(), torques.clone());
+        for (i, rpm) in speeds_rpm.iter().enumerate() {
+            let speed_radps = rpm * std::f64::consts::PI / 30.0;
+            let envelope_nm = pu.torque_limit_nm(speed_radps);
+            for (j, torque_nm) in torques_nm.iter().enumerate() {
+                if *torque_nm > envelope_nm || envelope_nm <= 0.0 {
+                    continue;
+                }
+                points.push(MapPoint {
+                    sweep: sweeps.len(),
+                    cell: (i, j),
+                    speed_radps,
+                    pedal: torque_nm / envelope_nm,
+                    configured: pu.efficiency_at(*torque_nm, speed_radps),
+                });
+            }
+        }
+        sweeps.push(UnitSweep {
+            unit,
+            axle,
+            id,
+            speeds_rpm,
+            torques_nm,
+        });
+    }
+    Some(EfficiencyMapSpec {
+        settle_s: settle_s?,
+        measure_s: measure_s?,
+        sweeps,
+        points,
+    })
+}
+
+/// A grid given in the plan: at least 2 values, ≥ 0, strictly increasing, at most 16.
+fn grid(e: &mut Errors, key: &str, values: Option<&[f64]>) -> Option<Option<Vec<f64>>> {
+    let Some(v) = values else {
+        return Some(None);
+    };
+    let increasing = v.windows(2).all(|w| w[0] < w[1]);
+    if v.len() < 2 || v.len() > 16 || !increasing || v.iter().any(|x| !(x.is_finite() && *x > 0.0))
+    {
+        e.fail(
+            key,
+            "a grid is 2 to 16 values above 0, strictly increasing (the map's rows or columns)",
+        );
+        return None;
+    }
+    Some(Some(v.to_vec()))
+}
+
+/// The grid a unit is mapped on: the plan's, else its configured map's, else 20–80 % of its
+/// maximum speed and 25–100 % of its peak torque.
+fn unit_grid(
+    pu: &hilrig_stand::PowerUnitParams,
+    speeds_rpm: Option<Vec<f64>>,
+    torques_nm: Option<Vec<f64>>,
+) -> (Vec<f64>, Vec<f64>) {
+    let rpm = 30.0 / std::f64::consts::PI;
+    let configured = pu.efficiency_map.as_ref();
+    let speeds = speeds_rpm.unwrap_or_else(|| match configured {
+        Some(m) => m.speeds_radps().iter().map(|w| w * rpm).collect(),
+        None => [0.2, 0.4, 0.6, 0.8]
+            .iter()
+            .map(|f| (f * pu.max_speed_radps * rpm).round())
+            .collect(),
+    });
+    let torques = torques_nm.unwrap_or_else(|| match configured {
+        Some(m) => m.torques_nm().to_vec(),
+        None => [0.25, 0.5, 0.75, 1.0]
+            .iter()
+            .map(|f| f * pu.peak_torque_nm)
+            .collect(),
+    });
+    (speeds, torques)
 }

@@ -6,7 +6,7 @@ mod kinds;
 mod motion;
 mod results;
 
-use crate::derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, dyno_step_names};
+use crate::derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, dyno_step_names, efficiency_map_names};
 use crate::program::{End, MAX_PER_STEP, MAX_STEPS, Plan, Profile, Step, StepKind, Target};
 use crate::raw::{RawPlan, RawStep};
 use hilrig_config::{ConfigError, ConfigErrors, Rig};
@@ -16,7 +16,8 @@ use hilrig_model::{Conditions, Vehicle};
 const KINDS: &str = "hold (a speed or pedals, for a duration or until a condition), ramp \
                      (a speed or grade from → to over a duration), drive (a cycle, with a trace \
                      rule), set (run-time parameters), coastdown (coasts both ways, a \
-                     road-load fit) and dyno_step (a speed-setpoint step on the stands)";
+                     road-load fit), dyno_step (a speed-setpoint step on the stands) and \
+                     efficiency_map (each unit's efficiency over a speed × torque grid)";
 
 /// Why `key` cannot change while the rig runs (`None`: it is no parameter hilrig knows of as
 /// fixed; see [`crate::Parameter`] for what can).
@@ -159,6 +160,7 @@ struct Kind {
     drive: Option<crate::program::DriveSpec>,
     coastdown: Option<crate::program::CoastdownSpec>,
     dyno: Option<crate::program::DynoStepSpec>,
+    map: Option<crate::program::EfficiencyMapSpec>,
 }
 
 impl Kind {
@@ -172,6 +174,7 @@ impl Kind {
             drive: None,
             coastdown: None,
             dyno: None,
+            map: None,
         }
     }
 }
@@ -193,6 +196,11 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, cx: &mut Context) ->
             duration_s.unwrap_or_else(|| kind.drive.as_ref().map_or(0.0, |d| d.cycle.duration_s())),
         ),
         StepKind::Set => End::After(0.0),
+        StepKind::EfficiencyMap => End::After(
+            kind.map
+                .as_ref()
+                .map_or(0.0, |m| m.points.len() as f64 * (m.settle_s + m.measure_s)),
+        ),
         StepKind::DynoStep => End::After(kind.dyno.as_ref().map_or(0.0, |d| d.settle_s + d.hold_s)),
         StepKind::Coastdown => End::Done {
             timeout_s: match raw.timeout_s {
@@ -230,6 +238,7 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, cx: &mut Context) ->
         derived: kind.derived,
         checks,
         dyno: kind.dyno,
+        map: kind.map,
         settings: kind.settings,
         drive: kind.drive,
         coastdown: kind.coastdown,
@@ -270,6 +279,14 @@ fn kind(
             derived: COASTDOWN_RESULTS.iter().map(|n| n.to_string()).collect(),
             ..Kind::new(StepKind::Coastdown, Target::Coastdown)
         },
+        "efficiency_map" => {
+            let spec = kinds::efficiency_map(e, key, raw, cx.rig)?;
+            Kind {
+                derived: efficiency_map_names(&spec),
+                map: Some(spec),
+                ..Kind::new(StepKind::EfficiencyMap, Target::DynoStep)
+            }
+        }
         "dyno_step" => {
             let spec = kinds::dyno_step(e, key, raw, cx.rig)?;
             Kind {
@@ -328,12 +345,13 @@ fn refuse_foreign_keys(e: &mut Errors, key: &str, raw: &RawStep) {
             "dyno_step",
         ),
         (
-            raw.duration_s.is_some() && matches!(kind, "set" | "coastdown" | "dyno_step"),
+            raw.duration_s.is_some()
+                && matches!(kind, "set" | "coastdown" | "dyno_step" | "efficiency_map"),
             "duration_s",
             "hold, ramp or drive",
         ),
         (
-            raw.until.is_some() && matches!(kind, "set" | "coastdown" | "drive" | "dyno_step"),
+            raw.until.is_some() && !matches!(kind, "hold"),
             "until",
             "hold",
         ),

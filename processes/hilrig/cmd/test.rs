@@ -84,6 +84,9 @@ pub fn run(args: TestArgs) -> Result<i32> {
             .with_context(|| format!("cannot write the JUnit file '{}'", path.display()))?;
         println!("  junit: {}", path.display());
     }
+    if let Some(t) = &summary.test {
+        write_maps(&plan, &rig.name, t, &options.out)?;
+    }
     println!("  test plan '{}': {verdict}", plan.name);
     println!("  summary: {}", options.out.join("summary.json").display());
     Ok(if code == exit::OK && verdict != "passed" {
@@ -91,6 +94,33 @@ pub fn run(args: TestArgs) -> Result<i32> {
     } else {
         code
     })
+}
+
+/// Writes each `efficiency_map` step's measured maps beside the summary
+/// (`efficiency-map.toml`, or `efficiency-map-step-N.toml` when the plan has several).
+fn write_maps(plan: &Plan, rig: &str, t: &TestReport, out: &Path) -> Result<()> {
+    let steps: Vec<usize> = (0..plan.steps.len())
+        .filter(|&i| plan.steps[i].map.is_some())
+        .collect();
+    for &i in &steps {
+        let Some(report) = t.steps.get(i) else {
+            continue;
+        };
+        let Some(text) = hilrig_plan::map_file(&plan.name, rig, i, &plan.steps[i], &report.results)
+        else {
+            continue;
+        };
+        let name = if steps.len() == 1 {
+            "efficiency-map.toml".to_string()
+        } else {
+            format!("efficiency-map-step-{}.toml", i + 1)
+        };
+        let path = out.join(name);
+        std::fs::write(&path, text)
+            .with_context(|| format!("cannot write the measured map '{}'", path.display()))?;
+        println!("  efficiency map: {}", path.display());
+    }
+    Ok(())
 }
 
 /// Plan file `path` for `hilrig plant --plan`: read and checked against `rig`, or (its

@@ -56,6 +56,8 @@ pub struct Step {
     pub dyno: Option<DynoStepSpec>,
     /// An `efficiency_map` step's grids and points.
     pub map: Option<EfficiencyMapSpec>,
+    /// The point of the sweep (or the repeat) it runs at, as `key = value` (empty outside).
+    pub point: Vec<(String, f64)>,
 }
 
 /// An `efficiency_map` step: each unit in turn on its stand, off the virtual vehicle, its

@@ -25,7 +25,7 @@ pub(crate) struct RawHeader {
 }
 
 /// One `[[step]]`.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawStep {
     pub(crate) name: Option<String>,
@@ -61,6 +61,14 @@ pub(crate) struct RawStep {
     pub(crate) unit_pedal: Option<f64>,
     /// `dyno_step`: the stands stepped (default: every speed-controlled stand).
     pub(crate) units: Option<Vec<String>>,
+    /// `sweep`: the points, a grid `{ KEY = [values…] }` (every combination) or a table
+    /// `[{ KEY = value, … }, …]`.
+    pub(crate) points: Option<RawPoints>,
+    /// `repeat`: how many times.
+    pub(crate) times: Option<u32>,
+    /// `sweep` and `repeat`: the steps repeated.
+    #[serde(default)]
+    pub(crate) step: Vec<RawStep>,
     /// `set`: parameter = value.
     pub(crate) set: Option<std::collections::BTreeMap<String, f64>>,
     #[serde(default)]
@@ -70,7 +78,7 @@ pub(crate) struct RawStep {
 }
 
 /// A value held, or a ramp `[from, to]`.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(untagged)]
 pub(crate) enum RawValueOrRamp {
     Value(f64),
@@ -78,7 +86,7 @@ pub(crate) enum RawValueOrRamp {
 }
 
 /// `compliance = "epa"` or `{ speed_kmh = …, time_s = …, max_excursion_s = …, … }`.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(untagged)]
 pub(crate) enum RawCompliance {
     Named(String),
@@ -86,7 +94,7 @@ pub(crate) enum RawCompliance {
 }
 
 /// An explicit trace rule.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawRule {
     /// Half-width in speed, km/h.
@@ -99,8 +107,16 @@ pub(crate) struct RawRule {
     pub(crate) max_excursions: Option<u32>,
 }
 
+/// A sweep's points.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum RawPoints {
+    Grid(std::collections::BTreeMap<String, Vec<f64>>),
+    Table(Vec<std::collections::BTreeMap<String, f64>>),
+}
+
 /// A check's target: a number, or the name of another result of the step.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(untagged)]
 pub(crate) enum RawTarget {
     Value(f64),
@@ -108,7 +124,7 @@ pub(crate) enum RawTarget {
 }
 
 /// `pedal = { accel = …, brake = … }`.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawPedal {
     pub(crate) accel: Option<f64>,
@@ -116,7 +132,7 @@ pub(crate) struct RawPedal {
 }
 
 /// `until = { channel = …, above = … }` (or `below`).
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawUntil {
     pub(crate) channel: String,
@@ -125,7 +141,7 @@ pub(crate) struct RawUntil {
 }
 
 /// `[[step.measure]]`.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawMeasure {
     pub(crate) name: String,
@@ -136,7 +152,7 @@ pub(crate) struct RawMeasure {
 }
 
 /// `[[step.check]]`.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawCheck {
     pub(crate) name: Option<String>,

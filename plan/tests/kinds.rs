@@ -281,3 +281,80 @@ fn a_coastdown_of_a_known_road_load_recovers_it_in_both_directions() {
     assert_eq!(r.passed, [Some(true)]);
     assert_eq!(seq.verdict(), Verdict::Passed);
 }
+
+#[test]
+fn a_sweep_unrolls_every_point_of_its_grid_and_a_repeat_its_count() {
+    let text = plan(
+        "[[step]]\nkind = \"sweep\"\npoints = { speed_kmh = [30.0, 60.0, 90.0], grade = [0.0, 0.04] }\n\
+         [[step.step]]\nname = \"hold\"\nkind = \"hold\"\nduration_s = 2.0\n\
+         [[step.step]]\nname = \"wet\"\nkind = \"set\"\nset = { friction_scale = 0.5 }\n\n\
+         [[step]]\nkind = \"repeat\"\ntimes = 3\n[[step.step]]\nname = \"brake\"\nkind = \"hold\"\n\
+         pedal = { brake = 0.2 }\nduration_s = 1.0\n",
+    );
+    let p = compile(&text, "plan.toml", &car()).unwrap();
+    assert_eq!(p.steps.len(), 2 * 3 * 2 + 3);
+    // Grid keys in alphabetical order, the first outermost: grade, then speed.
+    let holds: Vec<(f64, f64)> = p
+        .steps
+        .iter()
+        .filter(|s| s.name.starts_with("hold"))
+        .map(|s| match (s.target, s.grade) {
+            (
+                hilrig_plan::Target::Speed(hilrig_plan::Profile::Hold(v)),
+                hilrig_plan::Profile::Hold(g),
+            ) => (g, v * 3.6),
+            other => panic!("{other:?}"),
+        })
+        .collect();
+    let expected = [
+        (0.0, 30.0),
+        (0.0, 60.0),
+        (0.0, 90.0),
+        (0.04, 30.0),
+        (0.04, 60.0),
+        (0.04, 90.0),
+    ];
+    for ((g, v), (eg, ev)) in holds.iter().zip(expected) {
+        assert!((g - eg).abs() < 1e-12 && (v - ev).abs() < 1e-9, "{holds:?}");
+    }
+    assert_eq!(p.steps[0].name, "hold [grade=0, speed_kmh=30]");
+    assert_eq!(
+        p.steps[0].point,
+        [("grade".to_string(), 0.0), ("speed_kmh".to_string(), 30.0)]
+    );
+    assert_eq!(p.steps[12].name, "brake [repeat=1]");
+    assert_eq!(p.steps[14].point, [("repeat".to_string(), 3.0)]);
+}
+
+#[test]
+fn bad_sweeps_are_refused_with_the_reason() {
+    let hold = "[[step.step]]\nkind = \"hold\"\nspeed_kmh = 10.0\nduration_s = 1.0\n";
+    refused(
+        &format!("[[step]]\nkind = \"sweep\"\npoints = {{ colour = [1.0] }}\n{hold}"),
+        "step[0].step[0].points",
+        &["'colour'", "speed_kmh"],
+    );
+    refused(
+        &format!("[[step]]\nkind = \"sweep\"\n{hold}"),
+        "step[0].points",
+        &["needs its points"],
+    );
+    refused(
+        &format!(
+            "[[step]]\nkind = \"sweep\"\npoints = {{ speed_kmh = [{}] }}\n{hold}",
+            vec!["1.0"; 300].join(", ")
+        ),
+        "step[0]",
+        &["300 steps", "at most 256"],
+    );
+    refused(
+        "[[step]]\nkind = \"repeat\"\ntimes = 2\n[[step.step]]\nkind = \"repeat\"\ntimes = 2\n",
+        "step[0].step[0].kind",
+        &["inside another"],
+    );
+    refused(
+        "[[step]]\nkind = \"repeat\"\ntimes = 0\n[[step.step]]\nkind = \"hold\"\nspeed_kmh = 1.0\nduration_s = 1.0\n",
+        "step[0].times",
+        &["times = 1..256"],
+    );
+}

@@ -29,8 +29,12 @@ pub struct StepReport {
     pub index: usize,
     /// Its name.
     pub name: String,
-    /// `hold`, `ramp`, `drive`, `set` or `coastdown`.
+    /// `hold`, `ramp`, `drive`, `set`, `coastdown`, `dyno_step` or `efficiency_map`.
     pub kind: String,
+    /// The point of a sweep (or the `repeat` count of a repeat) the step ran at; absent
+    /// outside one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<BTreeMap<String, f64>>,
     /// Simulated time it began, s (`null`: it never began).
     pub start_s: Option<f64>,
     /// Simulated time it ended, s (`null`: it did not end).

@@ -5,6 +5,7 @@
 mod kinds;
 mod motion;
 mod results;
+mod sweep;
 
 use crate::derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, dyno_step_names, efficiency_map_names};
 use crate::program::{End, MAX_PER_STEP, MAX_STEPS, Plan, Profile, Step, StepKind, Target};
@@ -17,7 +18,8 @@ const KINDS: &str = "hold (a speed or pedals, for a duration or until a conditio
                      (a speed or grade from → to over a duration), drive (a cycle, with a trace \
                      rule), set (run-time parameters), coastdown (coasts both ways, a \
                      road-load fit), dyno_step (a speed-setpoint step on the stands) and \
-                     efficiency_map (each unit's efficiency over a speed × torque grid)";
+                     efficiency_map (each unit's efficiency over a speed × torque grid); sweep \
+                     and repeat run steps once per point or N times";
 
 /// Why `key` cannot change while the rig runs (`None`: it is no parameter hilrig knows of as
 /// fixed; see [`crate::Parameter`] for what can).
@@ -71,11 +73,29 @@ pub fn compile(text: &str, file: &str, rig: &Rig) -> Result<Plan, ConfigErrors> 
     let mut steps = Vec::with_capacity(raw.step.len());
     for (i, spanned) in raw.step.iter().enumerate() {
         errors.line = Some(hilrig_config::line_col(text, spanned.span().start).0);
-        let key = format!("step[{i}]");
-        if let Some(step) = step(&mut errors, &key, i, spanned.get_ref(), &mut context) {
-            steps.push(step);
+        for u in sweep::unroll(&mut errors, i, spanned.get_ref()) {
+            let position = steps.len();
+            if let Some(mut step) = step(&mut errors, &u.key, position, &u.step, &mut context) {
+                step.point = u.point;
+                steps.push(step);
+            }
         }
     }
+    if steps.len() > MAX_STEPS {
+        errors.line = None;
+        errors.fail(
+            "step",
+            format!(
+                "{} steps with the sweeps unrolled: a plan has at most {MAX_STEPS}",
+                steps.len()
+            ),
+        );
+    }
+    // A problem in a sweep's step is found at every point: say it once.
+    let mut seen = std::collections::BTreeSet::new();
+    errors
+        .found
+        .retain(|e| seen.insert((e.key.clone(), e.reason.clone())));
     if errors.found.is_empty() {
         Ok(Plan {
             name: raw.plan.name,
@@ -239,6 +259,7 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, cx: &mut Context) ->
         checks,
         dyno: kind.dyno,
         map: kind.map,
+        point: Vec::new(),
         settings: kind.settings,
         drive: kind.drive,
         coastdown: kind.coastdown,
@@ -319,6 +340,13 @@ fn refuse_foreign_keys(e: &mut Errors, key: &str, raw: &RawStep) {
             "drive",
         ),
         (raw.set.is_some() && kind != "set", "set", "set"),
+        (raw.points.is_some() && kind != "sweep", "points", "sweep"),
+        (raw.times.is_some() && kind != "repeat", "times", "repeat"),
+        (
+            !raw.step.is_empty() && !matches!(kind, "sweep" | "repeat"),
+            "step",
+            "sweep or repeat",
+        ),
         (
             raw.speed_rpm.is_some() && kind != "dyno_step",
             "speed_rpm",

@@ -194,6 +194,7 @@ pub(crate) fn test_report(seq: &Sequencer, end_state: RigState, aborted: bool) -
                 index,
                 name: step.name.clone(),
                 kind: step.kind.name().to_string(),
+                point: (!step.point.is_empty()).then(|| step.point.iter().cloned().collect()),
                 start_s: known(r.start_s),
                 end_s: known(r.end_s),
                 outcome: r.outcome.name().to_string(),

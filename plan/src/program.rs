@@ -424,10 +424,13 @@ pub struct Measure {
     pub stat: Stat,
     /// The window starts this long after the step began, s (time to settle).
     pub from_s: f64,
+    /// A percentile's sample store, values: the most ticks its window can hold (0 for the
+    /// other statistics, which keep sums).
+    pub capacity: usize,
 }
 
 /// One statistic of a channel over a window.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Stat {
     /// Arithmetic mean of the ticks' values (the ticks are equally spaced: the time mean).
     Mean,
@@ -441,10 +444,13 @@ pub enum Stat {
     Integral,
     /// The last tick's value.
     Final,
+    /// The p-th percentile of the ticks' values, p in 0..=100 (`p95`, `median` = `p50`):
+    /// exact, linear between the two nearest order statistics (h = (n − 1)·p/100).
+    Percentile(f64),
 }
 
 impl Stat {
-    /// Every statistic with its name in a plan.
+    /// The statistics with a fixed name (besides `pNN` and `median`).
     pub const ALL: [(Stat, &'static str); 6] = [
         (Stat::Mean, "mean"),
         (Stat::Min, "min"),
@@ -454,12 +460,17 @@ impl Stat {
         (Stat::Final, "final"),
     ];
 
-    /// Its name in a plan.
-    pub fn name(self) -> &'static str {
-        Stat::ALL
-            .iter()
-            .find(|(s, _)| *s == self)
-            .map_or("?", |(_, n)| n)
+    /// The statistic a plan's word names: one of [`Stat::ALL`], `median`, or `pNN` (0..=100,
+    /// decimals allowed: `p99.9`).
+    pub fn parse(word: &str) -> Option<Stat> {
+        if let Some((s, _)) = Stat::ALL.iter().find(|(_, n)| *n == word) {
+            return Some(*s);
+        }
+        if word == "median" {
+            return Some(Stat::Percentile(50.0));
+        }
+        let p: f64 = word.strip_prefix('p')?.parse().ok()?;
+        (0.0..=100.0).contains(&p).then_some(Stat::Percentile(p))
     }
 }
 

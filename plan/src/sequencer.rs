@@ -165,6 +165,8 @@ impl Accumulator {
             Stat::Rms => (self.sum_sq / n).sqrt(),
             Stat::Integral => self.integral,
             Stat::Final => self.last,
+            // Kept from the samples, not the sums (see `percentile`).
+            Stat::Percentile(_) => f64::NAN,
         }
     }
 }
@@ -203,6 +205,9 @@ pub struct Sequencer {
     current: usize,
     /// The current step's accumulators, one per measure (sized for the longest step).
     accumulators: Vec<Accumulator>,
+    /// The current step's percentile samples, one store per measure slot, each reserved for
+    /// the largest window that slot has in any step (so pushing never allocates).
+    samples: Vec<Vec<f64>>,
     results: Vec<StepResult>,
     /// The run-time parameters in force.
     conditions: Conditions,
@@ -260,6 +265,17 @@ impl Sequencer {
         Sequencer {
             conditions: plan.initial_conditions,
             accumulators: vec![Accumulator::new(); widest],
+            samples: (0..widest)
+                .map(|i| {
+                    let most = plan
+                        .steps
+                        .iter()
+                        .filter_map(|s| s.measures.get(i).map(|m| m.capacity))
+                        .max()
+                        .unwrap_or(0);
+                    Vec::with_capacity(most)
+                })
+                .collect(),
             results,
             cycles,
             compliance,
@@ -415,12 +431,20 @@ impl Sequencer {
             return None;
         }
         let elapsed_s = time_s - result.start_s;
-        for (m, acc) in step.measures.iter().zip(&mut self.accumulators) {
+        for ((m, acc), kept) in step
+            .measures
+            .iter()
+            .zip(&mut self.accumulators)
+            .zip(&mut self.samples)
+        {
             if elapsed_s >= m.from_s
                 && let Some(v) = value(m.channel)
                 && v.is_finite()
             {
                 acc.add(time_s, v);
+                if kept.len() < m.capacity {
+                    kept.push(v);
+                }
             }
         }
         let speed = value(Channel::Vehicle(VehicleChannel::SpeedMps));
@@ -488,7 +512,7 @@ impl Sequencer {
         end_step(
             step,
             result,
-            &mut self.accumulators,
+            (&mut self.accumulators, &mut self.samples),
             &derived,
             time_s,
             outcome,
@@ -530,21 +554,26 @@ struct Derived<'a> {
 fn end_step(
     step: &Step,
     result: &mut StepResult,
-    accumulators: &mut [Accumulator],
+    (accumulators, samples): (&mut [Accumulator], &mut [Vec<f64>]),
     derived: &Derived,
     time_s: f64,
     outcome: StepOutcome,
 ) {
     result.outcome = outcome;
     result.end_s = time_s;
-    for ((m, acc), v) in step
+    for (((m, acc), kept), v) in step
         .measures
         .iter()
         .zip(accumulators.iter_mut())
+        .zip(samples.iter_mut())
         .zip(&mut result.values)
     {
-        *v = acc.value(m.stat);
+        *v = match m.stat {
+            Stat::Percentile(p) => percentile(kept, p),
+            stat => acc.value(stat),
+        };
         *acc = Accumulator::new();
+        kept.clear();
     }
     let out = &mut result.values[step.measures.len()..];
     if let Some(c) = derived.compliance {
@@ -668,5 +697,21 @@ fn measure_map_point(
     {
         sums[i][0] += t * w;
         sums[i][1] += p;
+    }
+}
+
+/// The `p`-th percentile of `values` (reordered in place, no allocation): linear between the
+/// order statistics at ⌊h⌋ and ⌊h⌋ + 1, h = (n − 1)·p/100; NaN for no values.
+fn percentile(values: &mut [f64], p: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let h = (values.len() - 1) as f64 * p / 100.0;
+    let lo = h.floor() as usize;
+    let (_, x_lo, above) = values.select_nth_unstable_by(lo, f64::total_cmp);
+    let x_lo = *x_lo;
+    match above.iter().copied().min_by(f64::total_cmp) {
+        Some(x_hi) => x_lo + (h - lo as f64) * (x_hi - x_lo),
+        None => x_lo,
     }
 }

@@ -173,11 +173,11 @@ fn every_bad_plan_is_refused_naming_line_key_and_reason() {
     refused(
         &one_step(
             "kind = \"hold\"\nspeed_kmh = 50.0\nduration_s = 1.0\n[[step.measure]]\nname = \"x\"\n\
-             channel = \"plant.speed_mps\"\nstat = \"median\"\n[[step.check]]\nresult = \"x\"",
+             channel = \"plant.speed_mps\"\nstat = \"mode\"\n[[step.check]]\nresult = \"x\"",
         ),
         "step[0].measure[0].stat",
         4,
-        &["'median'", "mean", "rms"],
+        &["'mode'", "mean", "rms"],
     );
     refused(
         &one_step(

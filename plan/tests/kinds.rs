@@ -358,3 +358,34 @@ fn bad_sweeps_are_refused_with_the_reason() {
         &["times = 1..256"],
     );
 }
+
+#[test]
+fn a_percentile_is_exact_between_the_order_statistics() {
+    // The speed climbs 1 m/s per s: the window's ticks from t = 1 s are 1.000, 1.001, … 3.000
+    // (2001 of them), so the p-th percentile is 1.000 + h·0.001 with h = 2000·p/100.
+    let text = plan(
+        "[[step]]\nkind = \"hold\"\nspeed_kmh = 3.6\nduration_s = 3.0\n\
+         [[step.measure]]\nname = \"p95\"\nchannel = \"plant.speed_mps\"\nstat = \"p95\"\nfrom_s = 1.0\n\
+         [[step.measure]]\nname = \"median\"\nchannel = \"plant.speed_mps\"\nstat = \"median\"\nfrom_s = 1.0\n\
+         [[step.measure]]\nname = \"p0\"\nchannel = \"plant.speed_mps\"\nstat = \"p0\"\nfrom_s = 1.0\n",
+    );
+    let mut seq = Sequencer::new(compile(&text, "plan.toml", &car()).unwrap());
+    run(&mut seq, 10.0, |_, _| 1.0);
+    let v = &seq.results()[0].values;
+    let expected = |p: f64| 1.0 + 2000.0 * p / 100.0 * 0.001;
+    assert!((v[0] - expected(95.0)).abs() < 1e-9, "{v:?}");
+    assert!((v[1] - expected(50.0)).abs() < 1e-9, "{v:?}");
+    assert!((v[2] - 1.0).abs() < 1e-9, "{v:?}");
+    refused(
+        "[[step]]\nkind = \"hold\"\nspeed_kmh = 3.6\nduration_s = 3.0\n[[step.measure]]\n\
+         name = \"x\"\nchannel = \"plant.speed_mps\"\nstat = \"p101\"",
+        "step[0].measure[0].stat",
+        &["'p101'", "pNN"],
+    );
+    refused(
+        "[[step]]\nkind = \"hold\"\nspeed_kmh = 3.6\nduration_s = 9000.0\n[[step.measure]]\n\
+         name = \"x\"\nchannel = \"plant.speed_mps\"\nstat = \"p50\"",
+        "step[0].measure[0].stat",
+        &["keeps every tick"],
+    );
+}

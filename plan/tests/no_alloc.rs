@@ -52,6 +52,10 @@ duration_s = 2.0
   name = "slip"
   channel = "axle.front.slip"
   stat = "max"
+  [[step.measure]]
+  name = "speed p95"
+  channel = "plant.speed_mps"
+  stat = "p95"
   [[step.check]]
   result = "speed"
   low = 0.0

@@ -229,7 +229,12 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, cx: &mut Context) ->
             },
         },
     };
-    let measures = results::measures(e, key, &raw.measure, &cx.ids);
+    let longest_s = match end {
+        End::After(d) => d,
+        End::Until { timeout_s, .. } | End::Done { timeout_s } => timeout_s,
+    };
+    let window = (longest_s, cx.rig.period_s());
+    let measures = results::measures(e, key, &raw.measure, &cx.ids, window);
     let declared: Vec<&str> = raw.measure.iter().map(|m| m.name.as_str()).collect();
     let names: Vec<&str> = measures
         .iter()

@@ -6,8 +6,18 @@ use crate::program::{Bounds, Check, Measure, Severity, Stat};
 use crate::raw::{RawCheck, RawMeasure, RawTarget};
 use hilrig_config::parse_channel;
 
-/// `[[step.measure]]`: unique names, known channels and statistics.
-pub(super) fn measures(e: &mut Errors, key: &str, raw: &[RawMeasure], ids: &Ids) -> Vec<Measure> {
+/// Most ticks a percentile may keep (a window of 4000 s at 1 kHz, 32 MB).
+pub(super) const MAX_PERCENTILE_SAMPLES: usize = 4_000_000;
+
+/// `[[step.measure]]`: unique names, known channels and statistics; a percentile's store sized
+/// for the step's longest run `longest_s` at `period_s`.
+pub(super) fn measures(
+    e: &mut Errors,
+    key: &str,
+    raw: &[RawMeasure],
+    ids: &Ids,
+    (longest_s, period_s): (f64, f64),
+) -> Vec<Measure> {
     e.at_most(&format!("{key}.measure"), raw.len(), "measures");
     let mut out = Vec::with_capacity(raw.len());
     for (j, m) in raw.iter().enumerate() {
@@ -21,15 +31,16 @@ pub(super) fn measures(e: &mut Errors, key: &str, raw: &[RawMeasure], ids: &Ids)
         let channel = parse_channel(&m.channel, ids.axles, ids.units)
             .map_err(|reason| e.fail(&format!("{k}.channel"), reason))
             .ok();
-        let stat = Stat::ALL
-            .iter()
-            .find(|(_, n)| *n == m.stat)
-            .map(|(s, _)| *s);
+        let stat = Stat::parse(&m.stat);
         if stat.is_none() {
             let names: Vec<&str> = Stat::ALL.iter().map(|(_, n)| *n).collect();
             e.fail(
                 &format!("{k}.stat"),
-                format!("'{}' is not a statistic: {}", m.stat, names.join(", ")),
+                format!(
+                    "'{}' is not a statistic: {}, median, or pNN (a percentile, 0..100)",
+                    hilrig_config::quote::cut(&m.stat),
+                    names.join(", ")
+                ),
             );
         }
         let from_s = e.number(
@@ -39,6 +50,23 @@ pub(super) fn measures(e: &mut Errors, key: &str, raw: &[RawMeasure], ids: &Ids)
             1e6,
             "s",
         );
+        let capacity = match stat {
+            Some(Stat::Percentile(_)) => {
+                let ticks = ((longest_s - from_s.unwrap_or(0.0)).max(0.0) / period_s).ceil();
+                if ticks > MAX_PERCENTILE_SAMPLES as f64 {
+                    e.fail(
+                        &format!("{k}.stat"),
+                        format!(
+                            "a percentile keeps every tick of its window: this one's {ticks} \
+                             ticks exceed {MAX_PERCENTILE_SAMPLES}; shorten the step or open the \
+                             window later (from_s)"
+                        ),
+                    );
+                }
+                ticks as usize + 2
+            }
+            _ => 0,
+        };
         if let (Some(channel), Some(stat), Some(from_s)) = (channel, stat, from_s) {
             out.push(Measure {
                 name: m.name.clone(),
@@ -46,6 +74,7 @@ pub(super) fn measures(e: &mut Errors, key: &str, raw: &[RawMeasure], ids: &Ids)
                 channel_name: m.channel.clone(),
                 stat,
                 from_s,
+                capacity,
             });
         }
     }

@@ -573,3 +573,61 @@ fn efficiency_map_measures_the_configured_map_back_and_writes_one_that_loads_unc
     }
     sb.assert_no_ipc_leftovers();
 }
+
+/// A plan whose rig faults during it has no verdict of its own: `error`, the run's exit code
+/// (1, the fault), not 5; its JUnit file, as junitparser reads it, carries an error case.
+#[test]
+fn a_rig_fault_during_a_plan_is_an_error_verdict_with_the_runs_exit_code() {
+    let sb = Sandbox::new("plan-error");
+    let limited = car_config("lockstep", "builtin:hilrig-default", 30.0)
+        + "\n[[limit]]\nchannel = \"plant.speed_mps\"\nshutdown_high = 6.0\ndelay_s = 0.05\n\
+           reaction = \"controlled_stop\"\n";
+    sb.write("limited.toml", &limited);
+    let text = plan(9.9, 10.1).replace("rig = \"builtin:awd-car\"", "rig = \"limited.toml\"");
+    let (code, s) = test_run_with(&sb, &text, "out", &["--junit", "junit.xml"]);
+    assert_eq!(code, Some(1), "{s:#}");
+    assert_eq!(s["test"]["verdict"], "error", "{s:#}");
+    let steps = s["test"]["steps"].as_array().unwrap();
+    assert_ne!(steps[1]["outcome"], "completed", "{s:#}");
+    if python_module_available(
+        "junitparser",
+        "HILRIG_REQUIRE_JUNITPARSER",
+        "plan-error junit",
+    ) {
+        let cases = junit_cases(&sb.dir.join("junit.xml"));
+        assert!(cases.iter().any(|c| c.starts_with("FAIL")), "{cases:#?}");
+    }
+    sb.assert_no_ipc_leftovers();
+}
+
+/// A plan in realtime: the same steps at the wall clock's pace, a verdict, and no allocation
+/// on the hard-timed path.
+#[test]
+fn a_plan_runs_in_realtime_with_its_verdict() {
+    let sb = Sandbox::new("plan-realtime");
+    sb.write(
+        "rt.toml",
+        &car_config("realtime", "builtin:hilrig-default", 60.0),
+    );
+    let text = plan(9.5, 10.5).replace("rig = \"builtin:awd-car\"", "rig = \"rt.toml\"");
+    let path = sb.write("plan.toml", &text);
+    let args = [
+        "test",
+        path.to_str().unwrap(),
+        "--mode",
+        "realtime",
+        "--out",
+        "out",
+        "--no-log",
+    ];
+    let run = sb.run(&args, Duration::from_secs(60));
+    assert_eq!(run.status.code(), Some(0), "{}", describe(&run));
+    let s = read_json(&sb.dir.join("out/summary.json"));
+    assert_eq!(s["test"]["verdict"], "passed", "{s:#}");
+    assert_eq!(s["timing"]["hot_path_allocations"], 0, "{s:#}");
+    // 6 s of steps, paced by the wall clock.
+    let simulated = s["sim_time_s"].as_f64().unwrap_or(f64::NAN);
+    assert!((5.9..6.1).contains(&simulated), "{s:#}");
+    assert!(s["wall_time_s"].as_f64().unwrap() >= 5.9, "{s:#}");
+    sb.assert_no_ipc_leftovers();
+}

@@ -253,6 +253,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         }
     }
     out.push(Plot {
+        bands: Vec::new(),
         id: "dc-link-voltage".into(),
         title: "DC link voltage and its limits".into(),
         x_label: x_label.clone(),
@@ -294,6 +295,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         false,
     ));
     out.push(Plot {
+        bands: Vec::new(),
         id: "dc-power".into(),
         title: "DC circuit powers: genset, storage, brake resistor and the units".into(),
         x_label: x_label.clone(),
@@ -303,6 +305,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
 
     if storage {
         out.push(Plot {
+            bands: Vec::new(),
             id: "storage-soc".into(),
             title: "Storage state of charge".into(),
             x_label: x_label.clone(),
@@ -326,6 +329,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         })
         .collect();
     out.push(Plot {
+        bands: Vec::new(),
         id: "unit-electrical-power".into(),
         title: "Electrical power of each unit (positive drawn from the DC link)".into(),
         x_label: x_label.clone(),
@@ -334,6 +338,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
     });
 
     out.push(Plot {
+        bands: Vec::new(),
         id: "power-flow-scale".into(),
         title: "Power-flow controller: share of their demand the units may draw or return".into(),
         x_label,

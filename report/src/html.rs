@@ -11,7 +11,8 @@
 use crate::energy::{self, EnergyMetrics};
 use crate::metrics::Metrics;
 use crate::recording::{FileEnd, Recording, Table};
-use crate::svg::{self, Plot, Series, escape};
+use crate::steps::step_spans;
+use crate::svg::{self, Band, Plot, Series, escape};
 use hilrig_ipc_schema::recording::{fields, topic};
 use std::fmt::Write;
 
@@ -40,8 +41,27 @@ fn scaled(v: Vec<f64>, k: f64) -> Vec<f64> {
     v.into_iter().map(|x| x * k).collect()
 }
 
-/// The plots of a recording. Per-axle plots appear for the axles that have the data.
+/// The plots of a recording, a test plan's steps shaded on every time axis. Per-axle plots
+/// appear for the axles that have the data.
 pub fn plots(rec: &Recording) -> Vec<Plot> {
+    let bands: Vec<Band> = step_spans(rec)
+        .into_iter()
+        .map(|s| Band {
+            from_x: s.start_s,
+            to_x: s.end_s,
+            label: (s.index + 1).to_string(),
+            title: s.text,
+        })
+        .collect();
+    let mut out = plain_plots(rec);
+    for p in out.iter_mut().filter(|p| p.x_label.starts_with("time")) {
+        p.bands = bands.clone();
+    }
+    out
+}
+
+/// The plots without the plan's bands.
+fn plain_plots(rec: &Recording) -> Vec<Plot> {
     let (state_f, cmd_f, fb_f) = (
         fields::PLANT_STATE,
         fields::AXLE_COMMAND,
@@ -55,6 +75,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
 
     // The target is the cycle's value at the start of each tick: plot it there.
     out.push(Plot {
+        bands: Vec::new(),
         id: "speed".into(),
         title: "Vehicle speed and the cycle's target".into(),
         x_label: x_label.clone(),
@@ -88,6 +109,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         }
     }
     out.push(Plot {
+        bands: Vec::new(),
         id: "speed-error".into(),
         title: "Speed error: vehicle − cycle target".into(),
         x_label: x_label.clone(),
@@ -114,6 +136,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         let fb = rec.table(&topic::axle_feedback(axle));
         let cmd = rec.table(&topic::axle_command(axle));
         out.push(Plot {
+            bands: Vec::new(),
             id: format!("shaft-speed-{axle}"),
             title: format!("Axle {axle}: shaft speed and its setpoint"),
             x_label: x_label.clone(),
@@ -136,6 +159,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
     }
     if !driven.is_empty() {
         out.push(Plot {
+            bands: Vec::new(),
             id: "shaft-torque".into(),
             title: "Shaft torque (measured at the sensor, positive driving)".into(),
             x_label: x_label.clone(),
@@ -180,6 +204,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
     };
     if !axles.is_empty() {
         out.push(Plot {
+            bands: Vec::new(),
             id: "wheel-slip".into(),
             title: "Wheel slip (longitudinal)".into(),
             x_label: x_label.clone(),
@@ -187,6 +212,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
             series: per_axle(cmd_f.slip.name, 1.0),
         });
         out.push(Plot {
+            bands: Vec::new(),
             id: "normal-load".into(),
             title: "Normal load per axle (both wheels)".into(),
             x_label: x_label.clone(),
@@ -195,6 +221,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         });
     }
     out.push(Plot {
+        bands: Vec::new(),
         id: "pedals".into(),
         title: "Driver: accelerator pedal and brake".into(),
         x_label: x_label.clone(),
@@ -215,6 +242,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         ],
     });
     out.push(Plot {
+        bands: Vec::new(),
         id: "loop-timing".into(),
         title: "Loop timing: missed periods and late unit answers (running totals)".into(),
         x_label: x_label.clone(),
@@ -239,6 +267,7 @@ pub fn plots(rec: &Recording) -> Vec<Plot> {
         let timing_f = fields::PLANT_TIMING;
         let t = times(timing);
         out.push(Plot {
+            bands: Vec::new(),
             id: "loop-timing-maxima".into(),
             title: "Loop timing: largest wake lateness, compute time and round trip so far".into(),
             x_label,
@@ -327,6 +356,8 @@ pub fn utc_text(unix_s: f64) -> String {
 }
 
 const STYLE: &str = "
+rect.band{fill:#e8eef8}rect.band.odd{fill:#f3f6fb}text.band-label{font-size:10px;fill:#5a6478}
+table.steps tr.bad td{color:#a4262c}
 body{font-family:system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;margin:0;
  padding:1.5rem 2rem;color:#1d2330;background:#fafbfc;max-width:1100px}
 h1{font-size:1.5rem;margin:0 0 .3rem}h2{font-size:1.15rem;margin:1.8rem 0 .6rem;
@@ -389,6 +420,54 @@ fn row(html: &mut String, name: &str, value: &str) {
 
 /// The "Energy: DC circuit" section of a rig with `[energy]` equipment: the balance of the
 /// last `/plant/energy` sample, then the circuit's plots.
+/// The `[plan] name` of a plan's text.
+fn plan_name(text: &str) -> Option<String> {
+    let plan: toml::Table = toml::from_str(text).ok()?;
+    Some(plan.get("plan")?.get("name")?.as_str()?.to_string())
+}
+
+/// A test plan's steps, numbered as the plots' bands: when each ran and how it ended.
+fn plan_section(h: &mut String, rec: &Recording) {
+    let spans = step_spans(rec);
+    if spans.is_empty() {
+        return;
+    }
+    let failed: u32 = spans.iter().map(|s| s.failed_checks).sum();
+    let plan = rec
+        .info
+        .plan_text
+        .as_deref()
+        .and_then(plan_name)
+        .unwrap_or_else(|| "test plan".to_string());
+    let _ = write!(
+        h,
+        "<h2 id=\"plan\">Test plan</h2><p>{} — {} steps ended, {} failed <code>fail</code> \
+         check(s). The plots shade each step; the verdict and every check's value and bounds are \
+         in <code>summary.json</code> beside the recording.</p><table class=\"steps\"><tr>\
+         <th>step</th><th>from [s]</th><th>to [s]</th><th>how it ended</th></tr>",
+        escape(&plan),
+        spans.len(),
+        failed
+    );
+    for s in &spans {
+        let _ = write!(
+            h,
+            "<tr{}><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td>\
+             <td>{}</td></tr>",
+            if s.failed_checks > 0 {
+                " class=\"bad\""
+            } else {
+                ""
+            },
+            s.index + 1,
+            secs(s.start_s),
+            secs(s.end_s),
+            escape(&s.text)
+        );
+    }
+    h.push_str("</table>");
+}
+
 fn energy_section(h: &mut String, e: &EnergyMetrics, plots: Vec<Plot>) {
     h.push_str("<h2 id=\"dc-energy\">Energy: DC circuit</h2><table class=\"dc-energy\">");
     row(
@@ -683,6 +762,8 @@ pub fn render(rec: &Recording, m: &Metrics) -> String {
         }
         h.push_str("</table>");
     }
+
+    plan_section(&mut h, rec);
 
     // plots
     h.push_str("<h2 id=\"plots\">Plots</h2>");

@@ -20,6 +20,7 @@ pub mod energy;
 pub mod html;
 pub mod metrics;
 pub mod recording;
+pub mod steps;
 pub mod svg;
 #[doc(hidden)]
 pub mod testing;

@@ -57,6 +57,22 @@ pub struct Plot {
     pub y_label: String,
     /// The lines.
     pub series: Vec<Series>,
+    /// Shaded spans of x with a label (a test plan's steps on a time axis), drawn under the
+    /// lines; empty for none.
+    pub bands: Vec<Band>,
+}
+
+/// A span of a plot's x axis, shaded, with a short label at its top (a plan step).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Band {
+    /// Start, in x units.
+    pub from_x: f64,
+    /// End, in x units.
+    pub to_x: f64,
+    /// Label (the step's number).
+    pub label: String,
+    /// Tooltip (the step's account).
+    pub title: String,
 }
 
 /// Min/max decimation: the finite points of `(x, y)` reduced to at most two per bucket, the
@@ -181,6 +197,35 @@ fn fmt_tick(v: f64, decimals: usize) -> String {
     format!("{v:.decimals$}")
 }
 
+/// The bands within the x range, every other one shaded, each labelled at its top.
+fn draw_bands(
+    s: &mut String,
+    bands: &[Band],
+    (x_lo, x_hi): (f64, f64),
+    px: &dyn Fn(f64) -> f64,
+    inner_h: f64,
+) {
+    for (i, b) in bands.iter().enumerate() {
+        let (from, to) = (b.from_x.max(x_lo), b.to_x.min(x_hi));
+        if to.partial_cmp(&from) != Some(std::cmp::Ordering::Greater) {
+            continue;
+        }
+        let (x0, x1) = (px(from), px(to));
+        let _ = write!(
+            s,
+            "<g class=\"band\"><title>{title}</title><rect class=\"band{odd}\" x=\"{x0:.1}\" \
+             y=\"{TOP}\" width=\"{w:.1}\" height=\"{inner_h}\"/><text class=\"band-label\" \
+             x=\"{xl:.1}\" y=\"{yl:.1}\" text-anchor=\"middle\">{label}</text></g>",
+            title = escape(&b.title),
+            odd = if i % 2 == 1 { " odd" } else { "" },
+            w = x1 - x0,
+            xl = 0.5 * (x0 + x1),
+            yl = TOP + 11.0,
+            label = escape(&b.label),
+        );
+    }
+}
+
 /// The plot as an `<svg>` element (no XML prolog: it is meant to sit inside HTML).
 pub fn render(plot: &Plot) -> String {
     let inner_w = WIDTH - LEFT - RIGHT;
@@ -278,6 +323,7 @@ pub fn render(plot: &Plot) -> String {
         escape(&plot.y_label),
         y = TOP + inner_h / 2.0,
     );
+    draw_bands(&mut s, &plot.bands, (x_lo, x_hi), &px, inner_h);
     // series
     for (i, (series, segments)) in plot.series.iter().zip(&decimated).enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
@@ -409,6 +455,7 @@ mod tests {
     #[test]
     fn plot_has_a_path_per_series_labels_and_escaped_text() {
         let plot = Plot {
+            bands: Vec::new(),
             id: "p".into(),
             title: "A <b> & c".into(),
             x_label: "time [s]".into(),

@@ -268,8 +268,23 @@ fn a_lockstep_plan_run_with_set_steps_repeats_bit_for_bit_and_replays() {
             ("wind_mps".to_string(), -4.0)
         ]
     );
-    // The recording carries the plan: replay runs the same steps and finds every value equal.
+    // The report shades the plan's three steps on every time plot and lists them.
     let run = sb.dir.join("one/run.mcap");
+    let report = sb.run(
+        &["report", run.to_str().unwrap(), "--out", "report"],
+        Duration::from_secs(60),
+    );
+    assert_eq!(report.status.code(), Some(0), "{}", describe(&report));
+    let html = std::fs::read_to_string(sb.dir.join("report/report.html")).unwrap();
+    assert!(html.contains("<h2 id=\"plan\">Test plan</h2><p>hold 36 — 3 steps ended"));
+    assert!(html.contains("step 2/3 &#39;wet, loaded, windy&#39; completed"));
+    let plots = html.matches("<svg ").count();
+    let labels = html.matches("class=\"band-label\"").count();
+    assert!(
+        plots >= 3 && labels >= 3 * plots - 3,
+        "{plots} plots, {labels} band labels"
+    );
+    // The recording carries the plan: replay runs the same steps and finds every value equal.
     let same = sb.run(&["replay", run.to_str().unwrap()], Duration::from_secs(120));
     assert_eq!(same.status.code(), Some(0), "{}", describe(&same));
     sb.assert_no_ipc_leftovers();

@@ -271,7 +271,7 @@ impl Summary {
     /// A few lines for people.
     pub fn human(&self) -> String {
         let mut out = format!(
-            "rig {} ({}): {} — {}\n  {} ticks, {:.1} s simulated in {:.1} s wall, {:.2} km travelled, final speed {:.1} km/h\n  speed error vs cycle: mean {:.2} km/h, rms {:.2} km/h, max {:.2} km/h\n  deadline misses {}, late unit answers {}\n",
+            "rig {} ({}): {} — {}\n  {} ticks, {:.1} s simulated in {:.1} s wall, {:.2} km travelled, final speed {:.1} km/h\n",
             self.rig,
             self.mode,
             self.outcome,
@@ -282,12 +282,20 @@ impl Summary {
             self.distance_m / 1000.0,
             // Rounded to the printed precision first, so −0.03 km/h prints as 0.0, not −0.0.
             (self.final_speed_kmh * 10.0).round() / 10.0 + 0.0,
-            self.speed_error_kmh.mean_abs,
-            self.speed_error_kmh.rms,
-            self.speed_error_kmh.max_abs,
-            self.deadline_misses,
-            self.late_feedback,
         );
+        // A test plan drives the vehicle instead of the config's cycle: no error against it.
+        if self.test.is_none() {
+            out.push_str(&format!(
+                "  speed error vs cycle: mean {:.2} km/h, rms {:.2} km/h, max {:.2} km/h\n",
+                self.speed_error_kmh.mean_abs,
+                self.speed_error_kmh.rms,
+                self.speed_error_kmh.max_abs,
+            ));
+        }
+        out.push_str(&format!(
+            "  deadline misses {}, late unit answers {}\n",
+            self.deadline_misses, self.late_feedback,
+        ));
         if let Some(ms) = self.timing.cpu_stolen_ms.filter(|&ms| ms > 0)
             && self.mode == "realtime"
         {

@@ -458,13 +458,20 @@ fn dyno_response_passes_on_the_cars_stands_and_fails_on_a_slow_one() {
             "--no-log",
         ];
         let run = sb.run(&args, Duration::from_secs(120));
-        (
-            run.status.code(),
-            read_json(&sb.dir.join(out).join("summary.json")),
-        )
+        let said = String::from_utf8_lossy(&run.stderr).to_string();
+        let summary = read_json(&sb.dir.join(out).join("summary.json"));
+        (run.status.code(), summary, said)
     };
-    let (code, s) = dyno("builtin:awd-car", "good");
+    let (code, s, said) = dyno("builtin:awd-car", "good");
     assert_eq!(code, Some(0), "{s:#}");
+    // Each step's end is on the terminal as it comes, with its checks.
+    for (i, name) in ["1000 to 1500 rpm", "1500 to 1000 rpm", "4000 to 4500 rpm"]
+        .iter()
+        .enumerate()
+    {
+        let line = format!("step {}/4 '{name}' completed: 1/1 checks passed", i + 1);
+        assert!(said.contains(&line), "{line} not in:\n{said}");
+    }
     for step in s["test"]["steps"].as_array().unwrap() {
         let settled = step["results"]["settling_time_s"].as_f64().unwrap();
         assert!(settled > 0.0 && settled <= 0.1, "{step:#}");
@@ -474,7 +481,7 @@ fn dyno_response_passes_on_the_cars_stands_and_fails_on_a_slow_one() {
         "inertia_kgm2 = 0.06\n\n[unit.dyno]\nspeed_bandwidth_radps = 5.0",
     );
     sb.write("slow.toml", &slow);
-    let (code, s) = dyno("slow.toml", "slow");
+    let (code, s, _) = dyno("slow.toml", "slow");
     assert_eq!(code, Some(5), "{s:#}");
     let steps = s["test"]["steps"].as_array().unwrap();
     assert_eq!(steps[0]["name"], "1000 to 1500 rpm");

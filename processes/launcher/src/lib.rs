@@ -11,6 +11,7 @@
 
 #![warn(missing_docs)]
 
+mod plan_log;
 mod progress;
 mod recorded;
 mod summary;
@@ -426,6 +427,10 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
     }
     let plant_index = procs.iter().position(|p| p.role == "plant").unwrap_or(0);
     let mut progress = progress::Progress::start(rig, mode);
+    let mut plan_log = options
+        .plan
+        .as_ref()
+        .and_then(|_| plan_log::PlanLog::start(rig));
 
     // Supervise.
     let mut aborted_by: Option<i32> = None;
@@ -487,9 +492,20 @@ pub fn run(rig: &Rig, options: &RunOptions) -> Result<(Summary, i32)> {
         if let Some(p) = &mut progress {
             p.update();
         }
+        for line in plan_log
+            .as_mut()
+            .map(plan_log::PlanLog::lines)
+            .unwrap_or_default()
+        {
+            match &progress {
+                Some(p) => p.println(&line),
+                None => eprintln!("{line}"),
+            }
+        }
         std::thread::sleep(Duration::from_millis(5));
     }
-    // Its IPC port goes before the domain is tidied up below.
+    // Their IPC ports go before the domain is tidied up below.
+    drop(plan_log);
     if let Some(p) = progress.take() {
         p.finish();
     }

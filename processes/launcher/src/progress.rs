@@ -118,6 +118,11 @@ impl Progress {
         }
     }
 
+    /// Prints `line` above the live line.
+    pub(crate) fn println(&self, line: &str) {
+        self.bar.println(line);
+    }
+
     /// Clears the line, leaving the terminal to the run's summary.
     pub(crate) fn finish(self) {
         self.bar.finish_and_clear();

@@ -177,6 +177,9 @@ fn every_channel_resolves() {
         ("dyno_torque_nm", UnitChannel::DynoTorqueNm),
         ("pu_torque_nm", UnitChannel::PuTorqueNm),
         ("speed_error_radps", UnitChannel::SpeedErrorRadps),
+        ("electrical_power_w", UnitChannel::ElectricalPowerW),
+        ("shaft_power_w", UnitChannel::ShaftPowerW),
+        ("efficiency", UnitChannel::Efficiency),
     ];
     for (i, id) in units.iter().enumerate() {
         for (name, field) in unit {

@@ -411,6 +411,8 @@ fn hilrig_set_during_a_realtime_run_is_recorded_and_the_run_replays_bit_for_bit(
     assert!(String::from_utf8_lossy(&fixed.stderr).contains("cannot change while the rig runs"));
     let out = wait_output(run, Duration::from_secs(60), "hilrig run");
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let summary = read_json(&sb.dir.join("out/summary.json"));
+    assert_eq!(summary["timing"]["hot_path_allocations"], 0, "{summary:#}");
 
     let mcap = sb.dir.join("out/run.mcap");
     let events = by_topic(&mcap_messages(&mcap));

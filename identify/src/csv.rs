@@ -15,6 +15,7 @@
 //! | time (required) | `time`, `t`, `time_s`, `cycSecs`, `seconds`, `secs`, `time_ms` | `[s]`, `[ms]` |
 //! | vehicle speed (required) | `speed_kmh`, `speed_kph`, `kmh`, `kph`, `km/h`; `speed_mps`, `mps`, `m/s`, `cycMps`; `speed_mph`, `mph`; or `speed`, `velocity`, `v`, `vehicle_speed` with a unit | `[km/h]`, `[kph]`, `[m/s]`, `[mps]`, `[mph]` |
 //! | grade (optional) | `grade`, `slope`, `cycGrade` (rise/run, `[%]` for percent); `grade_pct` | `[-]`, `[%]` |
+//! | brake pedal (optional) | `brake`, `brake_pedal` (0..1, `[%]` for percent): the duplicate brakes as the record did | `[-]`, `[%]` |
 //! | shaft speed of axle A (optional) | `shaft_speed_A` with a unit, or `shaft_speed_A_radps`, `shaft_speed_A_rpm` | `[rad/s]`, `[rpm]`, `[1/min]` |
 //! | shaft torque of axle A (optional, comparison only) | `shaft_torque_A` with a unit, or `shaft_torque_A_nm` | `[N·m]`, `[Nm]`, `[N*m]`, `[kN·m]` |
 //!
@@ -38,6 +39,7 @@ enum Role {
     Time,
     Speed,
     Grade,
+    Brake,
     ShaftSpeed(String),
     ShaftTorque(String),
 }
@@ -199,6 +201,7 @@ impl Record {
             time_s,
             speed_mps: take(&speed_col.role).unwrap_or_default(),
             grade: take(&Role::Grade),
+            brake: take(&Role::Brake),
             axles,
         };
         record.validate()?;
@@ -343,6 +346,16 @@ fn classify(name: &str, lower: &str, unit: &str) -> Result<Option<(Role, f64)>, 
         }
         "grade_pct" | "grade_percent" => return Ok(Some((Role::Grade, 0.01))),
         _ => {}
+    }
+    // Brake pedal.
+    if matches!(lower_dashed.as_str(), "brake" | "brake_pedal") {
+        return match unit {
+            "" | "-" | "0..1" => Ok(Some((Role::Brake, 1.0))),
+            "%" => Ok(Some((Role::Brake, 0.01))),
+            other => Err(format!(
+                "unknown brake unit {other:?}: use [-] (0..1) or [%]"
+            )),
+        };
     }
     // Per-axle shaft speed and torque: the prefix is ASCII, so byte offsets in `lower` and
     // `name` agree and the id keeps its case.

@@ -48,8 +48,8 @@ pub use method::{
     RECORD_STEPS_PER_WINDOW, Tracking, identify, inverse_dynamics,
 };
 pub use output::{
-    AxleIdentification, AxleSummary, EnergySummary, Identification, ShaftSpeedTracking,
-    SpeedTracking, Summary, TorqueError,
+    AxleIdentification, AxleSummary, BRAKES_FROM_RECORD, BRAKES_UNKNOWN, EnergySummary,
+    Identification, Phase, STANDSTILL_MPS, ShaftSpeedTracking, SpeedTracking, Summary, TorqueError,
 };
 pub use record::{AxleRecord, GAP_FACTOR, GAP_MAX_S, Record};
 pub use recording::{ShaftSpeedSource, load_rig, rig_from_recording};

@@ -5,10 +5,15 @@
 //!
 //! A [`hilrig_model::Vehicle`] with the rig's parameters — the virtual duplicate — is stepped
 //! over the record with step Δ (`1/rate_hz`), on the rig's route. Its axles are coupled as on a
-//! rig in speed mode (unit torque in, [`hilrig_model::AxleCoupling::ShaftTorque`]); no friction
-//! brake is applied, so braking is done by the shaft torques: **the identified torque is the
-//! total driveline torque demand, braking included** (on a vehicle that braked with its friction
-//! brakes, the negative part is what units *and* brakes together did, referred to the shaft).
+//! rig in speed mode (unit torque in, [`hilrig_model::AxleCoupling::ShaftTorque`]). When the
+//! record has the brake pedal ([`crate::Record::brake`]) the duplicate brakes as the record
+//! braked: each axle's friction brake at the pedal's share after the rig's `regen_share` (that
+//! share is a torque request the units answered, so it stays in their torque, as in the
+//! plant), through the model's own brake (sliding at its capacity, holding at a standstill),
+//! and each unit's feed-forward adds its own wheel's brake torque. Without the pedal no friction
+//! brake is applied, so braking is done by the shaft torques: **the identified torque is then
+//! the total driveline torque demand, braking included** (the negative part is what units *and*
+//! brakes together did, referred to the shaft).
 //! Each step the unit torques come from controllers that make the duplicate follow the record;
 //! what the duplicate then computes — shaft torque and power, slip, normal loads — is the
 //! identification.
@@ -76,7 +81,8 @@
 use crate::Record;
 use crate::error::IdentifyError;
 use crate::output::{
-    AxleIdentification, Identification, ShaftSpeedTracking, SpeedTracking, torque_error, tracking,
+    AxleIdentification, Identification, Phase, STANDSTILL_MPS, ShaftSpeedTracking, SpeedTracking,
+    torque_error, tracking,
 };
 use hilrig_config::Rig;
 use hilrig_model::{AxleInput, GRAVITY_MPS2, MAX_AXLES, Vehicle};
@@ -211,9 +217,32 @@ struct AxleK {
     eta_overrun: f64,
     unit_inertia_kgm2: f64,
     share: f64,
+    /// Friction brake torque at the wheel for brake = 1, N·m.
+    brake_max_nm: f64,
+    /// The axle's rotating inertia at the wheel, wheel and rotor, J + G²·J_unit, kg·m².
+    wheel_inertia_kgm2: f64,
 }
 
 impl AxleK {
+    /// The wheel torque this axle's unit must add against its friction brake `brake` (0..1)
+    /// with the wheel turning at `omega_radps` (the record's): the brake's full torque against
+    /// the motion (the model's brake slides at its capacity), none while the brake can hold the
+    /// wheel — while stopping it within one step `step_s` takes no more than its capacity,
+    /// |ω| ≤ T_b·Δ/J_eff, the model's implicit brake's own rule: it then holds what it must,
+    /// the units add nothing.
+    fn brake_nm(&self, brake: f64, omega_radps: f64, step_s: f64) -> f64 {
+        if self.holds(brake, omega_radps, step_s) {
+            return 0.0;
+        }
+        brake * self.brake_max_nm * omega_radps.signum()
+    }
+
+    /// Whether a friction brake `brake` (> 0) holds the wheel turning at `omega_radps`.
+    fn holds(&self, brake: f64, omega_radps: f64, step_s: f64) -> bool {
+        brake > 0.0
+            && omega_radps.abs() * self.wheel_inertia_kgm2 <= brake * self.brake_max_nm * step_s
+    }
+
     /// Unit torque for wheel torque `t_wheel_nm` with the wheel turning at `omega_radps`, N·m:
     /// through the gear as the model's gear takes it (η by the direction of power).
     fn unit_torque_nm(&self, t_wheel_nm: f64, omega_radps: f64) -> f64 {
@@ -239,6 +268,9 @@ struct Setup {
     mid_speed_mps: Vec<f64>,
     /// Grade at each grid point (record, or 0), for the model's step.
     grade: Vec<f64>,
+    /// Per step: the friction brake (0..1) the record's brake pedal gave, after the rig's
+    /// `regen_share` went to the units (all 0 when the record has no brake).
+    friction_brake: Vec<f64>,
 }
 
 fn setup(rig: &Rig, record: &Record, options: &IdentifyOptions) -> Result<Setup, IdentifyError> {
@@ -320,6 +352,8 @@ fn setup(rig: &Rig, record: &Record, options: &IdentifyOptions) -> Result<Setup,
             eta_overrun: a.gear_efficiency_overrun,
             unit_inertia_kgm2: a.unit_inertia_kgm2,
             share: w / total,
+            brake_max_nm: a.brake_torque_max_nm,
+            wheel_inertia_kgm2: a.effective_inertia_kgm2(),
         })
         .collect();
 
@@ -359,7 +393,14 @@ fn setup(rig: &Rig, record: &Record, options: &IdentifyOptions) -> Result<Setup,
         accel_mps2.push(a);
         mid_speed_mps.push(v);
     }
+    // The pedal over step k is the one logged at its end (sample k + 1).
+    let friction_share = 1.0 - rig.driver.regen_share;
+    let friction_brake: Vec<f64> = match &grid.brake {
+        Some(b) => b[1..].iter().map(|x| x * friction_share).collect(),
+        None => vec![0.0; steps],
+    };
     Ok(Setup {
+        friction_brake,
         step_s,
         grid,
         axles,
@@ -473,9 +514,11 @@ fn inverse_from(s: &Setup) -> Vec<Vec<f64>> {
                 .iter()
                 .zip(&s.accel_mps2)
                 .zip(&s.mid_speed_mps)
-                .map(|((f, acc), v)| {
+                .zip(&s.friction_brake)
+                .map(|(((f, acc), v), brake)| {
                     let omega = v / a.radius_m;
-                    let unit = a.unit_torque_nm(a.share * f * a.radius_m, omega);
+                    let wheel_nm = a.share * f * a.radius_m + a.brake_nm(*brake, omega, s.step_s);
+                    let unit = a.unit_torque_nm(wheel_nm, omega);
                     unit - a.unit_inertia_kgm2 * a.gear_ratio * acc / a.radius_m
                 })
                 .collect()
@@ -576,8 +619,22 @@ pub fn identify(
         for i in 0..n {
             let a = &s.axles[i];
             let omega = before.axles[i].omega_radps;
-            let mut t = a.unit_torque_nm(a.share * force_n * a.radius_m, omega);
-            if tracked[i]
+            let brake = s.friction_brake[k];
+            // The wheel's motion as the record has it: its shaft speed, else the body's.
+            let record_omega = shaft_record(i).map_or(s.mid_speed_mps[k] / a.radius_m, |w| {
+                0.5 * (w[k] + w[k + 1]) / a.gear_ratio
+            });
+            let wheel_nm = a.share * force_n * a.radius_m + a.brake_nm(brake, record_omega, dt);
+            let mut t = a.unit_torque_nm(wheel_nm, omega);
+            // A wheel the record's brake holds: the driver is on the brake, not the pedal, and
+            // regeneration fades out at a standstill, so the unit gives nothing; what its
+            // torque would be is not observable (the brake takes it). The tracking starts
+            // afresh when the wheel turns again.
+            let held = a.holds(brake, record_omega, dt);
+            if held {
+                t = 0.0;
+                shaft_integral_rad[i] = 0.0;
+            } else if tracked[i]
                 && let Some(w) = shaft_record(i)
             {
                 let e = w[k] - before.axles[i].shaft_speed_radps;
@@ -591,7 +648,7 @@ pub fn identify(
                 shaft_torque_nm: t,
                 shaft_accel_radps2: 0.0,
                 shaft_speed_radps: f64::NAN,
-                brake: 0.0,
+                brake,
             };
         }
         vehicle.step_on_route(dt, &rig.route, s.grade[k], &inputs[..n]);
@@ -650,6 +707,7 @@ pub fn identify(
     }
     let record_speed = grid.speed_mps[1..].to_vec();
     let (e, sig, max) = tracking(&record_speed, &model_speed);
+    let phase = phases(&s, &out);
     Ok(Identification {
         origin: record.origin.clone(),
         tracking: mode,
@@ -666,7 +724,27 @@ pub fn identify(
         },
         model_energy: vehicle.state().energy,
         model_kinetic_energy_change_j: vehicle.kinetic_energy_j() - ke_start_j,
+        brakes_from_record: grid.brake.is_some(),
+        phase,
     })
+}
+
+/// What the vehicle was doing over each step: at a standstill by the record's speed; braking
+/// by the record's brake pedal, or without it by the identified torques' sum.
+fn phases(s: &Setup, axles: &[AxleIdentification]) -> Vec<Phase> {
+    (0..s.demand_n.len())
+        .map(|k| {
+            let brake = s.grid.brake.as_ref().map(|b| b[k + 1]);
+            let torque_nm: f64 = axles.iter().map(|a| a.shaft_torque_nm[k]).sum();
+            if s.grid.speed_mps[k + 1].abs() < STANDSTILL_MPS {
+                Phase::Standstill
+            } else if brake.map_or(torque_nm < 0.0, |b| b > 0.0) {
+                Phase::Braking
+            } else {
+                Phase::Driving
+            }
+        })
+        .collect()
 }
 
 fn pct(error: f64, signal: f64) -> f64 {
@@ -709,6 +787,27 @@ mod tests {
     }
 
     #[test]
+    fn a_brake_slides_at_its_capacity_and_holds_a_wheel_it_can_stop_within_a_step() {
+        let a = AxleK {
+            radius_m: 0.3,
+            gear_ratio: 10.0,
+            eta_drive: 0.9,
+            eta_overrun: 0.8,
+            unit_inertia_kgm2: 0.0,
+            share: 1.0,
+            brake_max_nm: 2000.0,
+            wheel_inertia_kgm2: 2.0,
+        };
+        // Half the pedal: 1000 N·m; in 1 ms it stops 2 kg·m² turning at up to 0.5 rad/s.
+        assert_eq!(a.brake_nm(0.5, 10.0, 1e-3), 1000.0);
+        assert_eq!(a.brake_nm(0.5, -10.0, 1e-3), -1000.0);
+        assert_eq!(a.brake_nm(0.5, 0.5, 1e-3), 0.0);
+        assert_eq!(a.brake_nm(0.5, 0.51, 1e-3), 1000.0);
+        assert_eq!(a.brake_nm(0.0, 10.0, 1e-3), 0.0);
+        assert!(!a.holds(0.0, 0.0, 1e-3), "no pedal, nothing held");
+    }
+
+    #[test]
     fn gear_direction_follows_the_power() {
         let a = AxleK {
             radius_m: 0.3,
@@ -717,6 +816,8 @@ mod tests {
             eta_overrun: 0.8,
             unit_inertia_kgm2: 0.0,
             share: 1.0,
+            brake_max_nm: 2000.0,
+            wheel_inertia_kgm2: 2.0,
         };
         assert!((a.unit_torque_nm(900.0, 10.0) - 100.0).abs() < 1e-12);
         assert!((a.unit_torque_nm(-1000.0, 10.0) + 80.0).abs() < 1e-12);

@@ -120,7 +120,39 @@ pub struct Identification {
     pub model_energy: hilrig_model::Energy,
     /// The model's kinetic energy at the end minus at the start, J (rotor inertias included).
     pub model_kinetic_energy_change_j: f64,
+    /// Whether the record had the brake pedal, so the duplicate braked as the record did.
+    pub brakes_from_record: bool,
+    /// What the vehicle was doing over each step (for the errors by phase).
+    pub phase: Vec<Phase>,
 }
+
+/// What the vehicle was doing over a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Moving, off the brake (or, without the pedal in the record, with the units driving).
+    Driving,
+    /// Moving with the brake pedal pressed (or, without it, with the units' torque negative).
+    Braking,
+    /// Below [`STANDSTILL_MPS`].
+    Standstill,
+}
+
+impl Phase {
+    /// Every phase with its name in `identify.json`.
+    pub const ALL: [(Phase, &'static str); 3] = [
+        (Phase::Driving, "driving"),
+        (Phase::Braking, "braking"),
+        (Phase::Standstill, "standstill"),
+    ];
+}
+
+/// Below this record speed, m/s, a step is a standstill.
+pub const STANDSTILL_MPS: f64 = 0.1;
+
+/// `identify.json` `brakes` when the record had the brake pedal.
+pub const BRAKES_FROM_RECORD: &str = "from record";
+/// `identify.json` `brakes` when it had not.
+pub const BRAKES_UNKNOWN: &str = "unknown: identified torque includes friction braking";
 
 /// The JSON summary ([`Identification::summary`]): the figures, no time series.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -137,6 +169,8 @@ pub struct Summary {
     pub duration_s: f64,
     /// Vehicle speed tracking.
     pub speed_tracking: SpeedTracking,
+    /// [`BRAKES_FROM_RECORD`] or [`BRAKES_UNKNOWN`].
+    pub brakes: &'static str,
     /// Per axle.
     pub axles: Vec<AxleSummary>,
     /// Model energy ledger, J.
@@ -160,6 +194,9 @@ pub struct AxleSummary {
     pub shaft_speed_tracking: Option<ShaftSpeedTracking>,
     /// Identified vs true torque, if the record has it.
     pub torque_error: Option<TorqueError>,
+    /// The same by phase (`driving`, `braking`, `standstill`; a phase with no step is absent),
+    /// so the next limitation shows itself.
+    pub torque_error_by_phase: Option<std::collections::BTreeMap<&'static str, TorqueError>>,
     /// Inverse dynamics vs true torque, if the record has it.
     pub inverse_torque_error: Option<TorqueError>,
 }
@@ -179,7 +216,8 @@ pub struct EnergySummary {
     pub tyre_slip_j: f64,
     /// Gear losses, J.
     pub gear_loss_j: f64,
-    /// Friction brakes (0: the duplicate brakes with its units), J.
+    /// Friction brakes, J (0 for a record without the brake pedal: the duplicate then brakes
+    /// with its units).
     pub brake_j: f64,
 }
 
@@ -207,9 +245,18 @@ impl Identification {
                     shaft_energy_j: a.shaft_energy_j(self.step_s),
                     shaft_speed_tracking: a.shaft_speed_tracking,
                     torque_error: a.torque_error,
+                    torque_error_by_phase: a
+                        .true_shaft_torque_nm
+                        .as_ref()
+                        .map(|t| by_phase(&a.shaft_torque_nm, t, &self.phase, a.peak_torque_nm)),
                     inverse_torque_error: a.inverse_torque_error,
                 })
                 .collect(),
+            brakes: if self.brakes_from_record {
+                BRAKES_FROM_RECORD
+            } else {
+                BRAKES_UNKNOWN
+            },
             model_energy_j: EnergySummary {
                 shaft_j: self.model_energy.shaft_j,
                 kinetic_change_j: self.model_kinetic_energy_change_j,
@@ -320,6 +367,28 @@ pub(crate) fn torque_error(estimate: &[f64], truth: &[f64], peak_nm: Option<f64>
         mean_error_nm: sum / n,
         max_abs_error_nm: max,
     }
+}
+
+/// The torque error over each phase's steps.
+fn by_phase(
+    estimate: &[f64],
+    truth: &[f64],
+    phase: &[Phase],
+    peak_nm: Option<f64>,
+) -> std::collections::BTreeMap<&'static str, TorqueError> {
+    Phase::ALL
+        .iter()
+        .filter_map(|(p, name)| {
+            let (e, t): (Vec<f64>, Vec<f64>) = estimate
+                .iter()
+                .zip(truth)
+                .zip(phase)
+                .filter(|(_, q)| *q == p)
+                .map(|((e, t), _)| (*e, *t))
+                .unzip();
+            (!e.is_empty()).then(|| (*name, torque_error(&e, &t, peak_nm)))
+        })
+        .collect()
 }
 
 /// (RMS of record − model, RMS of record, max |record − model|).

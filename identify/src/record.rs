@@ -44,6 +44,11 @@ pub struct Record {
     /// Road grade under the vehicle, rise/run, positive uphill; `None` = flat (or the rig's
     /// route profile, which replaces it when the route has one).
     pub grade: Option<Vec<f64>>,
+    /// The brake pedal, 0..1, over the interval that ends at each sample (a hilrig recording's
+    /// `/plant/state` `brake`; a CSV's `brake` column): the duplicate brakes as the record
+    /// braked, through the rig's brake model, with the rig's `regen_share` of it on the units.
+    /// `None`: not known — the identified torque then includes the friction braking.
+    pub brake: Option<Vec<f64>>,
     /// Per-axle signals, any order, matched to the rig's axles by id; axles not listed have
     /// no measurement.
     pub axles: Vec<AxleRecord>,
@@ -57,6 +62,7 @@ impl Record {
             time_s,
             speed_mps,
             grade: None,
+            brake: None,
             axles: Vec::new(),
         }
     }
@@ -130,6 +136,18 @@ impl Record {
         if let Some(g) = &self.grade {
             signals.push(("grade".into(), g));
         }
+        if let Some(b) = &self.brake {
+            if let Some(i) = b.iter().position(|v| !(0.0..=1.0).contains(v)) {
+                return Err(self.signal_error(
+                    "brake",
+                    format!(
+                        "sample {i} (t = {} s) is {}: a brake pedal is 0..1",
+                        self.time_s[i], b[i]
+                    ),
+                ));
+            }
+            signals.push(("brake".into(), b));
+        }
         for (k, a) in self.axles.iter().enumerate() {
             if self.axles[..k].iter().any(|b| b.id == a.id) {
                 return Err(
@@ -188,6 +206,7 @@ impl Record {
             origin: self.origin.clone(),
             speed_mps: at(&self.speed_mps),
             grade: self.grade.as_deref().map(at),
+            brake: self.brake.as_deref().map(at),
             axles: self
                 .axles
                 .iter()

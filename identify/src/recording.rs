@@ -24,8 +24,15 @@
 //! model's by ≈ 0.19 rad/s RMS, and the identified torque errs by 1.4 % of peak with the
 //! measured shaft speeds, 0.6 % from the speed alone, 0.3 % with the model's shaft speeds
 //! ([`ShaftSpeedSource::PlantModel`]: `/axle/<id>/command` `shaft_speed_setpoint_radps`, the
-//! speed the plant commanded, logged with the state). [`Record::from_recording`] takes the
-//! measured ones (what a record of a real vehicle would hold).
+//! speed the plant commanded, logged with the state). Over the built-in rigs' default 190 s
+//! cycles the stands' tracking error is small, 0.025–0.031 rad/s RMS on every axle, but what
+//! the duplicate makes of it grows with the vehicle's inertia at each shaft,
+//! J_i = m_eff·r²/(G²·n) (its shaft-speed loop adds J_i·kp·e): 1.3 kg·m² on the car, 87 kg·m²
+//! on the 6×6 truck (24 t, G = 5, three axles), so tracking the measured speeds costs the car
+//! 0.16 % of peak and the truck 2 %, the commanded ones 0.09 % and 0.2 %. The commanded speed
+//! is the virtual wheel's, exactly what the duplicate models, so [`Record::from_recording`]
+//! takes it by default; the measured one stays available (`--shaft-speeds measured`) for the
+//! stand's own view.
 
 use crate::error::IdentifyError;
 use crate::record::{AxleRecord, Record, interpolate};
@@ -42,10 +49,10 @@ impl Record {
     }
 
     /// The record of a hilrig recording (module doc: which fields, at which times), with the
-    /// stands' measured shaft speeds ([`ShaftSpeedSource::Measured`]). Axles without a unit
+    /// plant's commanded shaft speeds ([`ShaftSpeedSource::PlantModel`]). Axles without a unit
     /// (no feedback topic) have no signals. Errors name the file, topic and field.
     pub fn from_recording(rec: &Recording) -> Result<Record, IdentifyError> {
-        Record::from_recording_with(rec, ShaftSpeedSource::Measured)
+        Record::from_recording_with(rec, ShaftSpeedSource::PlantModel)
     }
 
     /// As [`Record::from_recording`], with the shaft speeds from `source`.
@@ -74,10 +81,12 @@ impl Record {
             )
         })?;
         let grade = state.numbers(f.grade.name);
+        let brake = state.numbers(f.brake.name);
         let times = state.times_s();
         let mut time_s = Vec::with_capacity(times.len());
         let mut speed_mps = Vec::with_capacity(times.len());
         let mut grade_v = Vec::with_capacity(times.len());
+        let mut brake_v = Vec::with_capacity(times.len());
         for (i, &t) in times.iter().enumerate() {
             if let Some(&prev) = time_s.last() {
                 if t == prev {
@@ -99,6 +108,7 @@ impl Record {
             time_s.push(t);
             speed_mps.push(speed[i]);
             grade_v.push(grade.map_or(0.0, |g| if g[i].is_finite() { g[i] } else { 0.0 }));
+            brake_v.push(brake.map_or(0.0, |b| if b[i].is_finite() { b[i] } else { 0.0 }));
         }
         let period_s = rec.period_s().ok_or_else(|| {
             missing(
@@ -137,6 +147,7 @@ impl Record {
             time_s,
             speed_mps,
             grade: grade.map(|_| grade_v),
+            brake: brake.map(|_| brake_v),
             axles,
         };
         record.validate()?;
@@ -148,11 +159,11 @@ impl Record {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ShaftSpeedSource {
     /// The stands' measurement: `/axle/<id>/feedback` `shaft_speed_radps`.
-    #[default]
     Measured,
     /// The plant model's shaft speed, the stands' setpoint: `/axle/<id>/command`
     /// `shaft_speed_setpoint_radps` at its log time (consistent with the recorded vehicle
-    /// speed, which is the model's too).
+    /// speed, which is the model's too). The default (module doc: why).
+    #[default]
     PlantModel,
 }
 

@@ -382,9 +382,9 @@ pub struct IdentifyArgs {
     /// What the duplicate tracks.
     #[arg(long, value_parser = one_of(TRACKINGS), default_value = "auto")]
     pub tracking: Tracking,
-    /// From a hilrig recording: the shaft speeds the stands measured, or the ones the plant
-    /// commanded.
-    #[arg(long, value_parser = one_of(SHAFT_SPEED_SOURCES), default_value = "measured")]
+    /// From a hilrig recording: the shaft speeds the plant commanded (its virtual wheels',
+    /// what the duplicate models), or the ones the stands measured (with their tracking error).
+    #[arg(long, value_parser = one_of(SHAFT_SPEED_SOURCES), default_value = "commanded")]
     pub shaft_speeds: ShaftSpeedSource,
     /// Torque split for speed-only tracking: one share per axle in config order, e.g.
     /// `0.46,0.54` (default: by each axle's unit peak torque).

@@ -113,6 +113,7 @@ pub fn simulate(
         time_s,
         speed_mps: speed,
         grade: None,
+        brake: None,
         axles: (0..n)
             .map(|i| AxleRecord {
                 id: rig.axles[i].id.clone(),

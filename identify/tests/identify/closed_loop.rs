@@ -305,6 +305,7 @@ fn a_10_hz_record_meets_the_same_tolerance() {
         time_s: pick(&truth.time_s),
         speed_mps: pick(&truth.speed_mps),
         grade: None,
+        brake: None,
         axles: truth
             .axles
             .iter()

@@ -81,6 +81,17 @@ fn print_summary(id: &Identification, csv: &std::path::Path) {
         "hilrig: identified {} ({} tracking, {:.1} s): speed tracked to {:.3} % rms",
         s.origin, s.tracking, s.duration_s, s.speed_tracking.rms_error_pct
     );
+    if s.brakes == hilrig_identify::BRAKES_UNKNOWN {
+        println!(
+            "  warning: the record has no brake pedal: the identified torque includes the \
+             friction braking (give a `brake` column, 0..1)"
+        );
+    } else {
+        println!(
+            "  brakes: {} (the duplicate braked as the record did)",
+            s.brakes
+        );
+    }
     for a in &s.axles {
         let error = a
             .torque_error

@@ -57,7 +57,7 @@ pub use derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, DYNO_STEP_RESULTS, map_cell_
 pub use map_file::map_file;
 pub use program::{
     Bounds, Check, CoastdownSpec, Condition, DriveSpec, DynoStepSpec, EfficiencyMapSpec, End,
-    MAX_PER_STEP, MAX_STEPS, MapPoint, Measure, Parameter, Plan, Profile, Setting, Severity, Stat,
-    Step, StepKind, Target, UnitSweep,
+    MAX_PER_STEP, MAX_STEPS, MapPoint, Measure, OnFault, Parameter, Plan, Profile, Setting,
+    Severity, Stat, Step, StepKind, Target, UnitSweep,
 };
 pub use sequencer::{Directive, Drive, DynoSetpoint, Sequencer, StepOutcome, StepResult, Verdict};

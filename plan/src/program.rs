@@ -24,6 +24,9 @@ pub struct Plan {
     pub steps: Vec<Step>,
     /// The run-time parameters when the plan starts: the rig's configuration.
     pub initial_conditions: Conditions,
+    /// A recovery's controlled stop: its deceleration, m/s² (`[safety] stop_decel_mps2`), and
+    /// the speed it counts as stopped below, m/s (`[run] stop_below_kmh`).
+    pub stop: (f64, f64),
 }
 
 /// One step: what the vehicle is brought to, when the step ends, what is measured and checked.
@@ -58,6 +61,20 @@ pub struct Step {
     pub map: Option<EfficiencyMapSpec>,
     /// The point of the sweep (or the repeat) it runs at, as `key = value` (empty outside).
     pub point: Vec<(String, f64)>,
+    /// What a `[[limit]]` with reaction `controlled_stop` tripping during the step does:
+    /// `None` ends the plan (`abort`, the default).
+    pub on_fault: Option<OnFault>,
+}
+
+/// A step's recovery: the step is marked faulted, the rig brought to a standstill as a
+/// controlled stop does (no torque asked of any unit, the brakes along the stop ramp), the
+/// limit re-armed, and the plan goes on at step `goto`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OnFault {
+    /// The step it goes on at (index into [`Plan::steps`]).
+    pub goto: usize,
+    /// How many times this step may recover in one run; one more fault ends the plan.
+    pub retries: u32,
 }
 
 /// An `efficiency_map` step: each unit in turn on its stand, off the virtual vehicle, its

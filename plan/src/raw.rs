@@ -69,6 +69,8 @@ pub(crate) struct RawStep {
     /// `sweep` and `repeat`: the steps repeated.
     #[serde(default)]
     pub(crate) step: Vec<RawStep>,
+    /// `"abort"` or `{ goto = "STEP", retries = N }`.
+    pub(crate) on_fault: Option<RawOnFault>,
     /// `set`: parameter = value.
     pub(crate) set: Option<std::collections::BTreeMap<String, f64>>,
     #[serde(default)]
@@ -105,6 +107,22 @@ pub(crate) struct RawRule {
     pub(crate) max_excursion_s: Option<f64>,
     /// Most excursions tolerated (default: any number).
     pub(crate) max_excursions: Option<u32>,
+}
+
+/// `on_fault`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum RawOnFault {
+    Word(String),
+    Goto(RawGoto),
+}
+
+/// `on_fault = { goto = …, retries = … }`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawGoto {
+    pub(crate) goto: String,
+    pub(crate) retries: Option<u32>,
 }
 
 /// A sweep's points.

@@ -29,6 +29,20 @@ pub struct Directive {
     pub conditions: Conditions,
     /// A `dyno_step`: the shaft speed setpoint the stands get instead of their wheel's.
     pub dyno: Option<DynoSetpoint>,
+    /// A recovery (`on_fault`): the controlled stop to brake along instead of driving.
+    pub stop: Option<StopSpec>,
+}
+
+/// A controlled stop's speed ramp, as the plant's own: from `from_speed_mps` at
+/// `started_time_s`, down at `decel_mps2`, no torque asked of any unit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StopSpec {
+    /// Simulated time it began, s.
+    pub started_time_s: f64,
+    /// Vehicle speed then, m/s (≥ 0).
+    pub from_speed_mps: f64,
+    /// Deceleration, m/s² (> 0).
+    pub decel_mps2: f64,
 }
 
 /// The shaft speed a `dyno_step` commands to some stands, in place of the speed their virtual
@@ -74,6 +88,8 @@ pub enum StepOutcome {
     Completed,
     /// Its condition was not met within its timeout.
     TimedOut,
+    /// A limit tripped during it and its `on_fault` took the plan to another step.
+    Faulted,
 }
 
 impl StepOutcome {
@@ -84,6 +100,7 @@ impl StepOutcome {
             StepOutcome::Running => "running",
             StepOutcome::Completed => "completed",
             StepOutcome::TimedOut => "timed_out",
+            StepOutcome::Faulted => "faulted",
         }
     }
 }
@@ -222,6 +239,10 @@ pub struct Sequencer {
     responses: [StepResponse; MAX_UNITS],
     /// An `efficiency_map`'s sums per point: Σ T_unit·ω, Σ P_dc (sized for the largest).
     map_sums: Vec<[f64; 2]>,
+    /// A recovery under way: its stop, and the step the plan goes on at.
+    recovery: Option<(StopSpec, usize)>,
+    /// Recoveries each step has made.
+    recoveries: Vec<u32>,
 }
 
 impl Sequencer {
@@ -282,6 +303,8 @@ impl Sequencer {
             current: 0,
             coast: Coast::default(),
             responses: [StepResponse::new(0.0, 1.0, 0.0); MAX_UNITS],
+            recovery: None,
+            recoveries: vec![0; plan.steps.len()],
             map_sums: vec![
                 [0.0; 2];
                 plan.steps
@@ -330,6 +353,19 @@ impl Sequencer {
     /// What the driver does at `time_s` (simulated, s); `None` once the plan is done. The
     /// first call of a step begins it at `time_s` (a `set` step's changes take effect then).
     pub fn target(&mut self, time_s: f64) -> Option<Directive> {
+        if let Some((stop, _)) = self.recovery {
+            return Some(Directive {
+                step: self.current,
+                drive: Drive::Pedals {
+                    accel: 0.0,
+                    brake: 0.0,
+                },
+                grade: self.last.1,
+                conditions: self.conditions,
+                dyno: None,
+                stop: Some(stop),
+            });
+        }
         let index = self.current;
         let step = self.plan.steps.get(index)?;
         let result = &mut self.results[index];
@@ -412,6 +448,7 @@ impl Sequencer {
             grade,
             conditions: self.conditions,
             dyno: dyno.or(mapped),
+            stop: None,
         })
     }
 
@@ -424,6 +461,10 @@ impl Sequencer {
         time_s: f64,
         value: impl Fn(Channel) -> Option<f64>,
     ) -> Option<usize> {
+        if self.recovery.is_some() {
+            self.follow_recovery(value(Channel::Vehicle(VehicleChannel::SpeedMps)));
+            return None;
+        }
         let index = self.current;
         let step = self.plan.steps.get(index)?;
         let result = &mut self.results[index];
@@ -521,11 +562,83 @@ impl Sequencer {
         Some(index)
     }
 
+    /// A `[[limit]]` with reaction `controlled_stop` tripped at `time_s` (simulated, s, after
+    /// the tick's step) with the vehicle at `speed_mps`: when the current step has an
+    /// `on_fault` with a retry left, it ends as [`StepOutcome::Faulted`] and a recovery begins
+    /// (a controlled stop, then its `goto`); true then. False: the plan has no answer (the
+    /// plant's own reaction runs).
+    pub fn fault(&mut self, time_s: f64, speed_mps: f64) -> bool {
+        let index = self.current;
+        let Some(step) = self.plan.steps.get(index) else {
+            return false;
+        };
+        let Some(on_fault) = step.on_fault else {
+            return false;
+        };
+        if self.recovery.is_some()
+            || self.results[index].outcome != StepOutcome::Running
+            || self.recoveries[index] >= on_fault.retries
+        {
+            return false;
+        }
+        self.recoveries[index] += 1;
+        let derived = Derived {
+            compliance: None,
+            coast: None,
+            coastdown: None,
+            responses: None,
+            map: None,
+        };
+        let result = &mut self.results[index];
+        end_step(
+            step,
+            result,
+            (&mut self.accumulators, &mut self.samples),
+            &derived,
+            time_s,
+            StepOutcome::Faulted,
+        );
+        let (decel_mps2, _) = self.plan.stop;
+        let stop = StopSpec {
+            started_time_s: time_s,
+            from_speed_mps: speed_mps.max(0.0),
+            decel_mps2,
+        };
+        self.recovery = Some((stop, on_fault.goto));
+        true
+    }
+
+    /// Whether a recovery's controlled stop is under way.
+    pub fn recovering(&self) -> bool {
+        self.recovery.is_some()
+    }
+
+    /// A recovery's tick: once the vehicle is slower than the stop speed, the plan goes on at
+    /// the recovery's step, which (and every step after it) runs afresh.
+    fn follow_recovery(&mut self, speed: Option<f64>) {
+        let (Some((_, goto)), Some(v)) = (self.recovery, speed) else {
+            return;
+        };
+        if v.abs() >= self.plan.stop.1 {
+            return;
+        }
+        self.recovery = None;
+        self.current = goto;
+        for r in &mut self.results[goto..] {
+            r.outcome = StepOutcome::Pending;
+            r.start_s = f64::NAN;
+            r.end_s = f64::NAN;
+            r.values.iter_mut().for_each(|v| *v = f64::NAN);
+            r.passed.iter_mut().for_each(|p| *p = None);
+            r.limits.iter_mut().for_each(|l| *l = (f64::NAN, f64::NAN));
+        }
+    }
+
     /// The verdict over the steps that ended (a plan whose every step has ended has its final
     /// verdict).
     pub fn verdict(&self) -> Verdict {
         let failed = self.plan.steps.iter().zip(&self.results).any(|(step, r)| {
-            r.outcome == StepOutcome::TimedOut
+            matches!(r.outcome, StepOutcome::TimedOut | StepOutcome::Faulted)
                 || step
                     .checks
                     .iter()

@@ -83,6 +83,17 @@ fn bad_set_drive_and_coastdown_steps_are_refused_with_the_reason() {
         "step[0].units",
         &["no unit 'middle'"],
     );
+    refused(
+        "[[step]]\nname = \"a\"\nkind = \"hold\"\nspeed_kmh = 10.0\nduration_s = 1.0\n\
+         on_fault = { goto = \"nowhere\" }",
+        "step[0].on_fault.goto",
+        &["a goto to no step", "'nowhere'", "a"],
+    );
+    refused(
+        "[[step]]\nkind = \"hold\"\nspeed_kmh = 10.0\nduration_s = 1.0\non_fault = \"retry\"",
+        "step[0].on_fault",
+        &["'retry'", "abort"],
+    );
     let mining = load("builtin:mining-dump-truck").unwrap();
     let errors = compile(
         &plan("[[step]]\nkind = \"efficiency_map\"\n"),
@@ -387,5 +398,42 @@ fn a_percentile_is_exact_between_the_order_statistics() {
          name = \"x\"\nchannel = \"plant.speed_mps\"\nstat = \"p50\"",
         "step[0].measure[0].stat",
         &["keeps every tick"],
+    );
+}
+
+#[test]
+fn a_fault_with_on_fault_stops_then_goes_on_at_its_step_and_a_spent_one_does_not() {
+    let text = plan(
+        "[[step]]\nname = \"a\"\nkind = \"hold\"\nspeed_kmh = 36.0\nduration_s = 5.0\n\
+         on_fault = { goto = \"b\" }\n\n[[step]]\nname = \"b\"\nkind = \"hold\"\n\
+         speed_kmh = 18.0\nduration_s = 1.0\n",
+    );
+    let mut seq = Sequencer::new(compile(&text, "plan.toml", &car()).unwrap());
+    let d = seq.target(0.0).unwrap();
+    assert!(d.stop.is_none());
+    assert!(seq.fault(1.0, 10.0), "step a has an on_fault");
+    assert_eq!(seq.results()[0].outcome, StepOutcome::Faulted);
+    // The recovery: a controlled stop from 10 m/s at the rig's deceleration.
+    let d = seq.target(1.001).unwrap();
+    let stop = d.stop.expect("a stop ramp");
+    assert_eq!((stop.started_time_s, stop.from_speed_mps), (1.0, 10.0));
+    assert_eq!(stop.decel_mps2, car().safety.stop_decel_mps2);
+    assert!(
+        !seq.fault(1.002, 9.0),
+        "no second recovery while one is under way"
+    );
+    seq.observe(1.001, |_| Some(5.0));
+    assert!(seq.recovering());
+    seq.observe(5.0, |_| Some(0.0));
+    assert!(!seq.recovering());
+    let d = seq.target(5.001).unwrap();
+    assert_eq!(d.step, 1, "it goes on at b");
+    assert!(d.stop.is_none());
+    // b has no on_fault: the plant's own reaction.
+    assert!(!seq.fault(5.5, 5.0));
+    assert_eq!(
+        seq.verdict(),
+        Verdict::Failed,
+        "a faulted step fails the plan"
     );
 }

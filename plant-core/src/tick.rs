@@ -296,6 +296,12 @@ impl PlantCore {
             (None, None) => (None, 0.0),
         };
         let speed_mps = self.vehicle.state().speed_mps;
+        // A plan's recovery brings the rig to a standstill as a controlled stop does.
+        let stop = stop.or(plan.and_then(|d| d.stop).map(|s| StopRamp {
+            started_time_s: s.started_time_s,
+            from_speed_mps: s.from_speed_mps,
+            decel_mps2: s.decel_mps2,
+        }));
         let stop_target = stop.map(|ramp| ramp.target(time_s, cycle_grade));
         let pedals = match (stop_target, target, plan, self.pedal_profile.as_mut()) {
             (Some(ramp), _, _, _) => Pedals {

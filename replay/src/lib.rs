@@ -190,6 +190,29 @@ fn recorded_settings(rec: &Recording) -> Vec<(u64, Parameter, f64)> {
         .collect()
 }
 
+/// The ticks at which a `[[limit]]` with reaction `controlled_stop` tripped (`/rig/events`
+/// kind `LIMIT_SHUTDOWN`): where a plan's `on_fault` may have begun a recovery.
+fn recorded_recoveries(rec: &Recording) -> Vec<u64> {
+    let Some(t) = rec.table(topic::RIG_EVENTS) else {
+        return Vec::new();
+    };
+    let f = fields::RIG_EVENT;
+    let (Some(ticks), Some(kinds), Some(reactions)) = (
+        t.numbers(f.tick.name),
+        t.numbers(f.kind.name),
+        t.numbers(f.reaction.name),
+    ) else {
+        return Vec::new();
+    };
+    (0..t.len())
+        .filter(|&i| {
+            kinds[i] == f64::from(event_kind::LIMIT_SHUTDOWN)
+                && reactions[i] == f64::from(hilrig_ipc_schema::reaction::CONTROLLED_STOP)
+        })
+        .map(|i| ticks[i] as u64)
+        .collect()
+}
+
 /// The test plan the recording's run followed (none for a run without one), checked against
 /// `rig` as the plant checked it.
 fn recorded_plan(rec: &Recording, rig: &Rig) -> Result<Option<Sequencer>, ReplayError> {
@@ -347,6 +370,7 @@ pub fn replay_with(
 
     let mut core = PlantCore::new(&rig).map_err(|e| ReplayError(format!("{e:#}")))?;
     let settings = recorded_settings(&rec);
+    let recoveries = recorded_recoveries(&rec);
     let mut conditions = core.conditions();
     // A test plan's run: the same steps drive the duplicate, tick by tick as in the plant.
     let mut plan = recorded_plan(&rec, &rig)?;
@@ -415,6 +439,11 @@ pub fn replay_with(
         });
         if let Some(p) = plan.as_mut().filter(|_| rig_state == RigState::Running) {
             let state = core.state();
+            // A limit the plan answered (`on_fault`): tripped after this tick's step, as the
+            // plant's stage *watch limits* saw it, before stage *plan*.
+            if recoveries.contains(&tick) {
+                p.fault(state.time_s, state.speed_mps);
+            }
             p.observe(state.time_s, |c| {
                 channel_value(c, state, |ui| last_answers.get(ui).copied().flatten())
             });

@@ -655,3 +655,54 @@ fn a_plan_runs_in_realtime_with_its_verdict() {
     assert!(s["wall_time_s"].as_f64().unwrap() >= 5.9, "{s:#}");
     sb.assert_no_ipc_leftovers();
 }
+
+/// `on_fault`: a `controlled_stop` limit trips during a step that has one; the step is marked
+/// faulted, the rig brought to a standstill with no torque asked, the limit re-armed and the
+/// plan goes on at its `goto`: the rig completes, the verdict fails (exit 5), the run replays
+/// bit for bit. With its retries spent the next trip gets the plant's own reaction.
+#[test]
+fn a_limit_with_on_fault_stops_the_rig_and_the_plan_goes_on_at_its_step() {
+    let sb = Sandbox::new("plan-on-fault");
+    let limited = car_config("lockstep", "builtin:hilrig-default", 60.0).replace(
+        "[run]\n",
+        "[[limit]]\nchannel = \"plant.speed_mps\"\nshutdown_high = 10.0\ndelay_s = 0.05\n\
+         reaction = \"controlled_stop\"\n\n[run]\n",
+    );
+    sb.write("lim.toml", &limited);
+    let plan = |goto: &str| {
+        format!(
+            "[plan]\nname = \"recover\"\nrig = \"lim.toml\"\n\n[[step]]\nname = \"too fast\"\n\
+             kind = \"ramp\"\nspeed_kmh = [0.0, 60.0]\nduration_s = 10.0\n\
+             on_fault = {{ goto = \"{goto}\", retries = 1 }}\n\n[[step]]\nname = \"gently\"\n\
+             kind = \"ramp\"\nspeed_kmh = [0.0, 20.0]\nduration_s = 5.0\n"
+        )
+    };
+    let (code, s) = test_run(&sb, &plan("gently"), "recovered");
+    assert_eq!(code, Some(5), "{s:#}");
+    assert_eq!(s["outcome"], "completed", "{s:#}");
+    assert!(s["first_fault"].is_null(), "{s:#}");
+    assert_eq!(s["limits"][0]["tripped"], true);
+    let steps = s["test"]["steps"].as_array().unwrap();
+    assert_eq!(
+        (steps[0]["outcome"].as_str(), steps[1]["outcome"].as_str()),
+        (Some("faulted"), Some("completed"))
+    );
+    assert_eq!(s["test"]["verdict"], "failed");
+    // The recovery stopped the car before the next step began.
+    let run = sb.dir.join("recovered/run.mcap");
+    let states = topic_json(&mcap_messages(&run), "/plant/state");
+    let start_s = steps[1]["start_s"].as_f64().unwrap();
+    let at_start = states
+        .iter()
+        .find(|st| st["time_s"].as_f64().unwrap() >= start_s)
+        .unwrap();
+    assert!(at_start["speed_mps"].as_f64().unwrap() < 0.2, "{at_start}");
+    let replay = sb.run(&["replay", run.to_str().unwrap()], Duration::from_secs(120));
+    assert_eq!(replay.status.code(), Some(0), "{}", describe(&replay));
+
+    // Back to itself with one retry: the second trip is the plant's controlled stop.
+    let (code, s) = test_run(&sb, &plan("too fast"), "spent");
+    assert_eq!(code, Some(1), "{s:#}");
+    assert_eq!(s["test"]["verdict"], "error", "{s:#}");
+    sb.assert_no_ipc_leftovers();
+}

@@ -30,6 +30,59 @@ pub fn why_fixed(key: &str) -> Option<&'static str> {
         .map(|(_, why)| *why)
 }
 
+/// Most recoveries one step may make (`on_fault` `retries`).
+const MAX_RETRIES: u32 = 10;
+
+/// A step's `on_fault`: `abort`, or a `goto` to a step of the plan (by name) with its retries.
+fn on_fault(
+    e: &mut Errors,
+    key: &str,
+    raw: &crate::raw::RawOnFault,
+    steps: &[Step],
+) -> Option<crate::program::OnFault> {
+    use crate::raw::RawOnFault;
+    let k = format!("{key}.on_fault");
+    match raw {
+        RawOnFault::Word(w) if w == "abort" => None,
+        RawOnFault::Word(w) => {
+            e.fail(
+                &k,
+                format!(
+                    "'{}' is no fault handling: \"abort\" or {{ goto = \"STEP\", retries = N }}",
+                    hilrig_config::quote::cut(w)
+                ),
+            );
+            None
+        }
+        RawOnFault::Goto(g) => {
+            let goto = steps.iter().position(|s| s.name == g.goto);
+            if goto.is_none() {
+                let names: Vec<&str> = steps.iter().map(|s| s.name.as_str()).collect();
+                e.fail(
+                    &format!("{k}.goto"),
+                    format!(
+                        "a goto to no step: '{}' (the steps: {})",
+                        hilrig_config::quote::cut(&g.goto),
+                        hilrig_config::quote::cut(&names.join(", "))
+                    ),
+                );
+            }
+            let retries = g.retries.unwrap_or(1);
+            if !(1..=MAX_RETRIES).contains(&retries) {
+                e.fail(
+                    &format!("{k}.retries"),
+                    format!("{retries}: a step recovers 1..={MAX_RETRIES} times"),
+                );
+                return None;
+            }
+            Some(crate::program::OnFault {
+                goto: goto?,
+                retries,
+            })
+        }
+    }
+}
+
 /// The longest a coastdown may take when its step gives no `timeout_s`, s.
 const COASTDOWN_TIMEOUT_S: f64 = 1800.0;
 
@@ -71,15 +124,21 @@ pub fn compile(text: &str, file: &str, rig: &Rig) -> Result<Plan, ConfigErrors> 
         conditions: initial_conditions,
     };
     let mut steps = Vec::with_capacity(raw.step.len());
+    let mut faults = Vec::new();
     for (i, spanned) in raw.step.iter().enumerate() {
         errors.line = Some(hilrig_config::line_col(text, spanned.span().start).0);
         for u in sweep::unroll(&mut errors, i, spanned.get_ref()) {
             let position = steps.len();
             if let Some(mut step) = step(&mut errors, &u.key, position, &u.step, &mut context) {
                 step.point = u.point;
+                faults.push((errors.line, u.key.clone(), u.step.on_fault.clone()));
                 steps.push(step);
             }
         }
+    }
+    for (i, (line, key, raw)) in faults.into_iter().enumerate() {
+        errors.line = line;
+        steps[i].on_fault = raw.and_then(|r| on_fault(&mut errors, &key, &r, &steps));
     }
     if steps.len() > MAX_STEPS {
         errors.line = None;
@@ -103,6 +162,7 @@ pub fn compile(text: &str, file: &str, rig: &Rig) -> Result<Plan, ConfigErrors> 
             description: raw.plan.description,
             steps,
             initial_conditions,
+            stop: (rig.safety.stop_decel_mps2, rig.run.stop_below_mps.max(0.01)),
         })
     } else {
         Err(ConfigErrors(errors.found))
@@ -265,6 +325,7 @@ fn step(e: &mut Errors, key: &str, i: usize, raw: &RawStep, cx: &mut Context) ->
         dyno: kind.dyno,
         map: kind.map,
         point: Vec::new(),
+        on_fault: None,
         settings: kind.settings,
         drive: kind.drive,
         coastdown: kind.coastdown,

@@ -179,7 +179,7 @@ impl PlantLoop<'_> {
             .map(|w| LimitReport {
                 channel: w.limit.name.clone(),
                 warnings: w.warnings,
-                tripped: w.tripped,
+                tripped: w.trips > 0,
             })
             .collect();
         report.deadline_misses = self.timing.deadline_misses;

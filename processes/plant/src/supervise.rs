@@ -168,6 +168,10 @@ pub(crate) struct LimitWatch {
     pub(crate) tripped: bool,
     /// Warn-band entries over the run.
     pub(crate) warnings: u64,
+    /// A test plan's recovery answered its trip: re-armed once the recovery is over.
+    pub(crate) rearm_after_recovery: bool,
+    /// Times the shutdown level tripped over the run (more than one only with recoveries).
+    pub(crate) trips: u64,
 }
 
 impl LimitWatch {
@@ -179,7 +183,16 @@ impl LimitWatch {
             warning: false,
             tripped: false,
             warnings: 0,
+            rearm_after_recovery: false,
+            trips: 0,
         }
+    }
+
+    /// Arms the shutdown level again after a test plan recovered from its trip (`on_fault`):
+    /// it trips anew once the channel stays beyond it for the delay again.
+    pub(crate) fn rearm(&mut self) {
+        self.tripped = false;
+        self.beyond_ticks = 0;
     }
 
     /// Feeds this tick's value. A non-finite value counts as beyond every level (the safe
@@ -205,6 +218,7 @@ impl LimitWatch {
             self.beyond_ticks += 1;
             if !self.tripped && self.beyond_ticks >= self.delay_ticks {
                 self.tripped = true;
+                self.trips += 1;
                 return Some(LimitOutcome::Shutdown { value, threshold });
             }
         } else {

@@ -6,12 +6,13 @@
 //! so the stage allocates nothing; the directive depends only on the plan and simulated time,
 //! so lockstep runs of a plan repeat bit for bit.
 
+use crate::state_machine::Cause;
 use crate::supervise::Reason;
 use crate::tick_loop::PlantLoop;
 use hilrig_ipc_schema::{FixedStr, RigEvent, RigState, event_kind, reaction};
 use hilrig_model::Conditions;
 use hilrig_plan::compliance::TraceCompliance;
-use hilrig_plan::{Directive, Parameter, Sequencer, Severity, Verdict};
+use hilrig_plan::{Directive, Parameter, Sequencer, Severity, StepOutcome, Verdict};
 use hilrig_plant_core::channels::channel_value;
 use hilrig_results::{CheckReport, ExcursionReport, StepReport, TestReport};
 use std::collections::BTreeMap;
@@ -139,6 +140,51 @@ impl PlantLoop<'_> {
             reason,
         );
         self.ports.send_event(event);
+    }
+
+    /// A `controlled_stop` limit tripped (`cause`): when the plan's current step has an
+    /// `on_fault`, the step is marked faulted and the plan brings the rig to a standstill and
+    /// goes on at its `goto`; the trip is recorded as what it was, with what the plan does in
+    /// its reason. True then; false: the plant's own reaction runs. No allocation.
+    pub(crate) fn recover(&mut self, cause: &Cause, reason: &mut Reason) -> bool {
+        if self.sm.state != RigState::Running {
+            return false;
+        }
+        let state = self.core.state();
+        let (time_s, speed_mps) = (state.time_s, state.speed_mps);
+        let Some(seq) = self.plan.as_mut() else {
+            return false;
+        };
+        let index = seq
+            .results()
+            .iter()
+            .position(|r| r.outcome == StepOutcome::Running);
+        if !seq.fault(time_s, speed_mps) {
+            return false;
+        }
+        if let Some(step) = index.and_then(|i| seq.plan().steps.get(i))
+            && let Some(on_fault) = step.on_fault
+        {
+            let _ = write!(
+                reason,
+                "; the plan's on_fault: controlled stop, then step '{}'",
+                seq.plan().steps[on_fault.goto].name
+            );
+        }
+        let mut event = self.info_event(
+            cause.kind,
+            cause.channel,
+            cause.value,
+            cause.threshold,
+            *reason,
+        );
+        event.reaction = reaction::CONTROLLED_STOP;
+        event.unit_index = cause.unit_index.map_or(u32::MAX, |u| u as u32);
+        self.ports.send_event(event);
+        if let Some(i) = index {
+            self.record_step_end(i);
+        }
+        true
     }
 
     /// An event that only informs (no reaction, no unit).

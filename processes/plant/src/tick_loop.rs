@@ -171,6 +171,7 @@ impl<'r> PlantLoop<'r> {
             self.publish(&out);
             self.watch_limits();
             self.follow_plan();
+            self.rearm_recovered_limits();
             self.tick += 1;
             self.at_tick_end = self.counters();
             if self.run_is_over() {
@@ -442,9 +443,31 @@ impl<'r> PlantLoop<'r> {
             if let hilrig_config::Channel::Unit { unit, .. } = watch.limit.channel {
                 cause.unit_index = Some(unit);
             }
+            if kind == event_kind::LIMIT_SHUTDOWN
+                && reaction == Reaction::ControlledStop
+                && self.recover(&cause, &mut reason)
+            {
+                watch.rearm_after_recovery = true;
+                continue;
+            }
             self.react(cause, reaction, reason);
         }
         self.limits = limits;
+    }
+
+    /// Re-arms the limits whose trip a plan's recovery answered, once the recovery is over.
+    pub(crate) fn rearm_recovered_limits(&mut self) {
+        if self
+            .plan
+            .as_ref()
+            .is_some_and(hilrig_plan::Sequencer::recovering)
+        {
+            return;
+        }
+        for w in self.limits.iter_mut().filter(|w| w.rearm_after_recovery) {
+            w.rearm_after_recovery = false;
+            w.rearm();
+        }
     }
 
     /// Stage *end of run*, after the tick: a controlled stop at standstill (or timed out), the

@@ -350,6 +350,14 @@ pub enum Target {
     Previous,
     /// The brakes held while the stands step ([`Step::dyno`]).
     DynoStep,
+    /// One unit asked for a torque (the pedal its characteristic needs for it at its speed),
+    /// every other unit for none; the vehicle rolls as that torque and the road make it.
+    UnitTorque {
+        /// The unit's index in the rig.
+        unit: usize,
+        /// The torque asked, N·m at its shaft (≥ 0, at most its peak).
+        torque_nm: f64,
+    },
 }
 
 /// A value over a step: constant, or linear from → to over the step's duration.

@@ -36,6 +36,8 @@ pub(crate) struct RawStep {
     pub(crate) grade: Option<RawValueOrRamp>,
     /// `hold`: pedal positions held instead of a speed.
     pub(crate) pedal: Option<RawPedal>,
+    /// `hold`: one unit's torque request held instead of a speed or pedals.
+    pub(crate) unit_torque: Option<RawUnitTorque>,
     pub(crate) duration_s: Option<f64>,
     pub(crate) until: Option<RawUntil>,
     pub(crate) timeout_s: Option<f64>,
@@ -147,6 +149,14 @@ pub(crate) enum RawTarget {
 pub(crate) struct RawPedal {
     pub(crate) accel: Option<f64>,
     pub(crate) brake: Option<f64>,
+}
+
+/// `unit_torque = { unit = …, torque_nm = … }`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawUnitTorque {
+    pub(crate) unit: String,
+    pub(crate) torque_nm: f64,
 }
 
 /// `until = { channel = …, above = … }` (or `below`).

@@ -31,6 +31,8 @@ pub struct Directive {
     pub dyno: Option<DynoSetpoint>,
     /// A recovery (`on_fault`): the controlled stop to brake along instead of driving.
     pub stop: Option<StopSpec>,
+    /// A hold of one unit's torque: (unit index, torque N·m); every other unit asked for none.
+    pub unit_torque: Option<(usize, f64)>,
 }
 
 /// A controlled stop's speed ramp, as the plant's own: from `from_speed_mps` at
@@ -364,6 +366,7 @@ impl Sequencer {
                 conditions: self.conditions,
                 dyno: None,
                 stop: Some(stop),
+                unit_torque: None,
             });
         }
         let index = self.current;
@@ -423,6 +426,13 @@ impl Sequencer {
                 },
                 0.0,
             ),
+            Target::UnitTorque { .. } => (
+                Drive::Pedals {
+                    accel: 0.0,
+                    brake: 0.0,
+                },
+                step.grade.at(elapsed_s).0,
+            ),
         };
         let mapped = step.map.as_ref().and_then(|m| {
             let (i, _) = m.point_at(elapsed_s)?;
@@ -449,6 +459,10 @@ impl Sequencer {
             conditions: self.conditions,
             dyno: dyno.or(mapped),
             stop: None,
+            unit_torque: match step.target {
+                Target::UnitTorque { unit, torque_nm } => Some((unit, torque_nm)),
+                _ => None,
+            },
         })
     }
 

@@ -94,6 +94,22 @@ fn bad_set_drive_and_coastdown_steps_are_refused_with_the_reason() {
         "step[0].on_fault",
         &["'retry'", "abort"],
     );
+    let hold = "[[step]]\nkind = \"hold\"\nduration_s = 1.0\n";
+    refused(
+        &format!("{hold}unit_torque = {{ unit = \"middle\", torque_nm = 10.0 }}"),
+        "step[0].unit_torque.unit",
+        &["no unit 'middle'"],
+    );
+    refused(
+        &format!("{hold}unit_torque = {{ unit = \"rear\", torque_nm = 400.0 }}"),
+        "step[0].unit_torque.torque_nm",
+        &["400", "peak"],
+    );
+    refused(
+        &format!("{hold}speed_kmh = 5.0\nunit_torque = {{ unit = \"rear\", torque_nm = 10.0 }}"),
+        "step[0].unit_torque",
+        &["one of them"],
+    );
     let mining = load("builtin:mining-dump-truck").unwrap();
     let errors = compile(
         &plan("[[step]]\nkind = \"efficiency_map\"\n"),

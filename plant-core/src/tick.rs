@@ -385,6 +385,9 @@ impl PlantCore {
         if let Some(dyno) = plan.and_then(|d| d.dyno) {
             step_dynos(&mut commands[..axle_count], dyno);
         }
+        if let Some((unit, torque_nm)) = plan.and_then(|d| d.unit_torque) {
+            ask_one_unit(&mut commands[..axle_count], &self.units, unit, torque_nm);
+        }
         let energy = self.energy.as_mut().map(|circuit| {
             circuit.step(
                 &self.units,
@@ -452,6 +455,25 @@ fn step_dynos(commands: &mut [AxleCommand], dyno: hilrig_plan::DynoSetpoint) {
             c.pedal = dyno.pedal;
             c.regen = 0.0;
         }
+    }
+}
+
+/// A plan's hold of one unit's torque: that unit's axle gets the pedal its characteristic
+/// needs for `torque_nm` at its shaft speed, every other axle none (no regeneration either).
+fn ask_one_unit(commands: &mut [AxleCommand], units: &[UnitSlot], unit: usize, torque_nm: f64) {
+    for c in commands.iter_mut() {
+        c.pedal = 0.0;
+        c.regen = 0.0;
+    }
+    let Some(slot) = units.get(unit) else { return };
+    let Some(c) = commands.get_mut(slot.axle) else {
+        return;
+    };
+    let envelope_nm = slot
+        .power_unit
+        .torque_limit_nm(c.shaft_speed_setpoint_radps);
+    if envelope_nm > 0.0 {
+        c.pedal = (torque_nm / envelope_nm).clamp(0.0, 1.0);
     }
 }
 

@@ -706,3 +706,25 @@ fn a_limit_with_on_fault_stops_the_rig_and_the_plan_goes_on_at_its_step() {
     assert_eq!(s["test"]["verdict"], "error", "{s:#}");
     sb.assert_no_ipc_leftovers();
 }
+
+/// A hold of one unit's torque: the rear stand's unit gives what was asked (below base speed the
+/// pedal is the torque over the peak), the front one nothing, and the run replays bit for bit.
+#[test]
+fn a_hold_of_one_units_torque_gets_it_from_that_unit_alone() {
+    let sb = Sandbox::new("plan-unit-torque");
+    let text = "[plan]\nname = \"rear alone\"\nrig = \"builtin:awd-car\"\n\n[[step]]\n\
+                kind = \"hold\"\nunit_torque = { unit = \"rear\", torque_nm = 100.0 }\n\
+                duration_s = 3.0\n  [[step.measure]]\n  name = \"rear\"\n\
+                channel = \"unit.rear.pu_torque_nm\"\n  stat = \"mean\"\n  from_s = 0.5\n\
+                [[step.measure]]\n  name = \"front\"\n  channel = \"unit.front.pu_torque_nm\"\n\
+                stat = \"max\"\n  from_s = 0.5\n";
+    let (code, s) = test_run(&sb, text, "out");
+    assert_eq!(code, Some(0), "{s:#}");
+    let r = &s["test"]["steps"][0]["results"];
+    assert!((r["rear"].as_f64().unwrap() - 100.0).abs() < 0.1, "{r}");
+    assert_eq!(r["front"].as_f64().unwrap(), 0.0, "{r}");
+    let run = sb.dir.join("out/run.mcap");
+    let replay = sb.run(&["replay", run.to_str().unwrap()], Duration::from_secs(60));
+    assert_eq!(replay.status.code(), Some(0), "{}", describe(&replay));
+    sb.assert_no_ipc_leftovers();
+}

@@ -506,3 +506,40 @@ fn unit_grid(
     });
     (speeds, torques)
 }
+
+/// A `hold` of one unit's torque request: `unit_torque = { unit = ID, torque_nm = N·M }`, at
+/// most the unit's peak torque (regeneration is asked by the brake pedal, not here).
+pub(super) fn unit_torque(
+    e: &mut Errors,
+    key: &str,
+    raw: &RawStep,
+    rig: &Rig,
+) -> Option<crate::program::Target> {
+    let u = raw.unit_torque.as_ref()?;
+    if raw.speed_kmh.is_some() || raw.pedal.is_some() {
+        e.fail(
+            &format!("{key}.unit_torque"),
+            "a hold holds a speed, pedals or one unit's torque: one of them",
+        );
+        return None;
+    }
+    let Some(unit) = rig.units.iter().position(|x| x.id == u.unit) else {
+        e.fail(
+            &format!("{key}.unit_torque.unit"),
+            format!(
+                "the rig has no unit '{}'",
+                hilrig_config::quote::cut(&u.unit)
+            ),
+        );
+        return None;
+    };
+    let peak_nm = rig.units[unit].peak_torque_nm();
+    let torque_nm = e.number(
+        &format!("{key}.unit_torque.torque_nm"),
+        u.torque_nm,
+        0.0,
+        peak_nm,
+        "N·m (0 to the unit's peak)",
+    )?;
+    Some(crate::program::Target::UnitTorque { unit, torque_nm })
+}

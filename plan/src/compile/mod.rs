@@ -341,6 +341,10 @@ fn kind(
     cx: &mut Context,
 ) -> Option<Kind> {
     Some(match raw.kind.as_str() {
+        "hold" if raw.unit_torque.is_some() => Kind {
+            grade: Profile::Hold(motion::held_grade(e, key, raw)?),
+            ..Kind::new(StepKind::Hold, kinds::unit_torque(e, key, raw, cx.rig)?)
+        },
         "hold" | "ramp" => {
             let (kind, (target, grade)) = if raw.kind == "hold" {
                 (StepKind::Hold, motion::hold(e, key, raw)?)
@@ -406,6 +410,11 @@ fn refuse_foreign_keys(e: &mut Errors, key: &str, raw: &RawStep) {
             "drive",
         ),
         (raw.set.is_some() && kind != "set", "set", "set"),
+        (
+            raw.unit_torque.is_some() && kind != "hold",
+            "unit_torque",
+            "hold",
+        ),
         (raw.points.is_some() && kind != "sweep", "points", "sweep"),
         (raw.times.is_some() && kind != "repeat", "times", "repeat"),
         (

@@ -6,19 +6,24 @@ use crate::program::{Condition, End, Profile, Target};
 use crate::raw::{RawStep, RawUntil, RawValueOrRamp};
 use hilrig_config::parse_channel;
 
-/// A `hold`: a speed or pedals, a constant grade.
-pub(super) fn hold(e: &mut Errors, key: &str, raw: &RawStep) -> Option<(Target, Profile)> {
-    let grade = match &raw.grade {
-        None => 0.0,
-        Some(RawValueOrRamp::Value(g)) => e.number(&format!("{key}.grade"), *g, -0.5, 0.5, "")?,
+/// A hold's grade: one number (default 0, level).
+pub(super) fn held_grade(e: &mut Errors, key: &str, raw: &RawStep) -> Option<f64> {
+    match &raw.grade {
+        None => Some(0.0),
+        Some(RawValueOrRamp::Value(g)) => e.number(&format!("{key}.grade"), *g, -0.5, 0.5, ""),
         Some(RawValueOrRamp::Ramp(_)) => {
             e.fail(
                 &format!("{key}.grade"),
                 "a hold holds one grade: write a number, or use kind = \"ramp\"",
             );
-            return None;
+            None
         }
-    };
+    }
+}
+
+/// A `hold`: a speed or pedals, a constant grade.
+pub(super) fn hold(e: &mut Errors, key: &str, raw: &RawStep) -> Option<(Target, Profile)> {
+    let grade = held_grade(e, key, raw)?;
     let target = match (&raw.speed_kmh, &raw.pedal) {
         (Some(RawValueOrRamp::Value(v)), None) => {
             let v = e.number(&format!("{key}.speed_kmh"), *v, 0.0, 400.0, "km/h")?;
@@ -65,7 +70,8 @@ pub(super) fn hold(e: &mut Errors, key: &str, raw: &RawStep) -> Option<(Target, 
         (None, None) => {
             e.fail(
                 &format!("{key}.speed_kmh"),
-                "a hold needs what to hold: speed_kmh = KM/H, or pedal = { accel = 0..1 }",
+                "a hold needs what to hold: speed_kmh = KM/H, pedal = { accel = 0..1 }, or \
+                 unit_torque = { unit = ID, torque_nm = N·M }",
             );
             return None;
         }

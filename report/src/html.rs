@@ -466,6 +466,60 @@ fn plan_section(h: &mut String, rec: &Recording) {
         );
     }
     h.push_str("</table>");
+    checks_table(h, rec);
+}
+
+/// Every check of the plan with its value and bounds, from the run's `summary.json` beside the
+/// recording (where `hilrig test` writes both); nothing when it is not there, or is of another
+/// rig or plan.
+fn checks_table(h: &mut String, rec: &Recording) {
+    use hilrig_results::{ResultFile, Summary};
+    let Some(dir) = rec.path.parent() else { return };
+    let Ok(summary) = Summary::read(&dir.join(Summary::FILE_NAME)) else {
+        return;
+    };
+    let same_rig = rec.info.rig.as_deref() == Some(summary.rig.as_str());
+    let plan = rec.info.plan_text.as_deref().and_then(plan_name);
+    let Some(test) = summary
+        .test
+        .filter(|t| same_rig && plan.as_deref() == Some(t.plan.as_str()))
+    else {
+        return;
+    };
+    let _ = write!(
+        h,
+        "<h3 id=\"checks\">Checks — verdict <b>{}</b></h3><table class=\"steps\"><tr>\
+         <th>step</th><th>check</th><th>value</th><th>low</th><th>high</th><th>severity</th>\
+         <th>passed</th></tr>",
+        escape(&test.verdict)
+    );
+    let num = |v: Option<f64>| v.map_or("—".to_string(), |x| fmt_sig(x, 6));
+    for step in &test.steps {
+        for c in &step.checks {
+            let passed = match c.passed {
+                Some(true) => "yes",
+                Some(false) => "no",
+                None => "—",
+            };
+            let _ = write!(
+                h,
+                "<tr{}><td class=\"n\">{}</td><td>{}</td><td class=\"n\">{}</td>\
+                 <td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td><td>{passed}</td></tr>",
+                if c.passed == Some(false) {
+                    " class=\"bad\""
+                } else {
+                    ""
+                },
+                step.index + 1,
+                escape(&c.name),
+                num(c.value),
+                num(c.low),
+                num(c.high),
+                escape(&c.severity),
+            );
+        }
+    }
+    h.push_str("</table>");
 }
 
 fn energy_section(h: &mut String, e: &EnergyMetrics, plots: Vec<Plot>) {

@@ -278,6 +278,12 @@ fn a_lockstep_plan_run_with_set_steps_repeats_bit_for_bit_and_replays() {
     let html = std::fs::read_to_string(sb.dir.join("report/report.html")).unwrap();
     assert!(html.contains("<h2 id=\"plan\">Test plan</h2><p>hold 36 — 3 steps ended"));
     assert!(html.contains("step 2/3 &#39;wet, loaded, windy&#39; completed"));
+    // The checks with their values and bounds, from the summary beside the recording.
+    assert!(html.contains("<h3 id=\"checks\">Checks — verdict <b>passed</b></h3>"));
+    assert!(
+        html.contains("<td>speed</td>"),
+        "the hold's check is listed"
+    );
     let plots = html.matches("<svg ").count();
     let labels = html.matches("class=\"band-label\"").count();
     assert!(

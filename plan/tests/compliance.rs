@@ -3,31 +3,8 @@
 //! sides, and the bookkeeping (kept, counted, NaN ignored, nothing allocated per sample).
 
 use hilrig_plan::compliance::{Excursion, MAX_KEPT_EXCURSIONS, TraceCompliance, TraceRule};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-/// Counts this thread's allocations only, so tests running alongside do not disturb the count.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        // SAFETY: the caller's layout, passed on.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: a pointer System gave for this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
+mod common;
 
 const KMH: f64 = 1.0 / 3.6;
 /// Sample period, s (1 kHz).
@@ -448,7 +425,7 @@ fn observing_allocates_nothing() {
         .map(|k| (0.1 * k as f64, 0.1 * k as f64 + 0.05))
         .collect();
     let mut check = TraceCompliance::new(TraceRule::WLTP, constant(10.0));
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = common::allocations();
     for i in 0..12_000 {
         let t = t_s(i);
         let inside = windows.iter().any(|&(from, to)| t >= from && t < to);
@@ -456,7 +433,7 @@ fn observing_allocates_nothing() {
         let _ = check.band(t);
     }
     check.finish(12.0);
-    assert_eq!(ALLOCATIONS.with(Cell::get), before);
+    assert_eq!(common::allocations(), before);
     // The drive really did keep and drop excursions.
     assert_eq!(check.excursion_count(), 100);
     assert_eq!(check.excursions().len(), MAX_KEPT_EXCURSIONS);

@@ -3,31 +3,8 @@
 //! in a pair's mean, the singular cases, and nothing allocated per sample.
 
 use hilrig_plan::fit::{RoadLoad, RoadLoadFit};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-/// Counts this thread's allocations only, so tests running alongside do not disturb the count.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        // SAFETY: the caller's layout, passed on.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: a pointer System gave for this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
+mod common;
 
 /// 1 lbf in N and 1 mph in m/s, exact, written out here (not taken from the crate under test).
 const N_PER_LBF: f64 = 4.448_221_615_260_5;
@@ -311,12 +288,12 @@ fn the_order_of_the_samples_does_not_matter() {
 #[test]
 fn adding_and_solving_allocate_nothing() {
     let mut fit = RoadLoadFit::new();
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = common::allocations();
     for v in speeds(10_000) {
         fit.add(v, force(CAR, v));
     }
     fit.add(f64::NAN, 1.0);
     let load = fit.solve();
-    assert_eq!(ALLOCATIONS.with(Cell::get), before);
+    assert_eq!(common::allocations(), before);
     assert!(load.is_some());
 }

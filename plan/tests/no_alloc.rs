@@ -1,31 +1,10 @@
 //! Running a plan allocates nothing: every table is sized when the sequencer is made, so the
 //! plant's hard-timed path stays free of allocation with a plan on it. Counted with a global
-//! allocator of this test binary's own.
+//! allocator of this test binary's own (`tests/common`).
 
 use hilrig_config::load;
 use hilrig_plan::{Sequencer, compile};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: the caller's layout, passed on.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: a pointer System gave for this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
+mod common;
 
 const PLAN: &str = r#"
 [plan]
@@ -79,7 +58,7 @@ compliance = "wltp"
 fn a_whole_plan_runs_without_one_allocation() {
     let rig = load("builtin:awd-car").unwrap();
     let mut seq = Sequencer::new(compile(PLAN, "plan.toml", &rig).unwrap());
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = common::allocations();
     assert!(before > 0, "the counter counts (compiling allocated)");
     let mut k = 0u64;
     while !seq.finished() && k < 100_000 {
@@ -89,7 +68,7 @@ fn a_whole_plan_runs_without_one_allocation() {
         let _ = seq.observe(t + 1e-3, |_| Some(speed));
         k += 1;
     }
-    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let during = common::allocations() - before;
     assert!(seq.finished(), "the plan ends");
     assert_eq!(during, 0, "{during} allocations in {k} ticks");
     // The drive's trace (the speed above, 0 by then) leaves the band: its excursions are

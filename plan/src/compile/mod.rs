@@ -11,7 +11,7 @@ use crate::derived::{COASTDOWN_RESULTS, DRIVE_RESULTS, dyno_step_names, efficien
 use crate::program::{End, MAX_PER_STEP, MAX_STEPS, Plan, Profile, Step, StepKind, Target};
 use crate::raw::{RawPlan, RawStep};
 use hilrig_config::{ConfigError, ConfigErrors, Rig};
-use hilrig_model::{Conditions, Vehicle};
+use hilrig_model::Conditions;
 
 /// The kinds of step this build runs, with what each is for (in the refusal of another kind).
 const KINDS: &str = "hold (a speed or pedals, for a duration or until a condition), ramp \
@@ -117,7 +117,7 @@ pub fn compile(text: &str, file: &str, rig: &Rig) -> Result<Plan, ConfigErrors> 
             format!("{} steps: a plan has at most {MAX_STEPS}", raw.step.len()),
         );
     }
-    let initial_conditions = configured_conditions(rig);
+    let initial_conditions = Conditions::configured(&rig.vehicle.road_load);
     let mut context = Context {
         ids,
         rig,
@@ -167,18 +167,6 @@ pub fn compile(text: &str, file: &str, rig: &Rig) -> Result<Plan, ConfigErrors> 
     } else {
         Err(ConfigErrors(errors.found))
     }
-}
-
-/// The run-time parameters a rig starts with: its configuration's.
-fn configured_conditions(rig: &Rig) -> Conditions {
-    Vehicle::new(rig.vehicle.clone(), 0.0).map_or(
-        Conditions {
-            friction_scale: 1.0,
-            road_load_scale: 1.0,
-            wind_mps: 0.0,
-        },
-        |v| v.conditions(),
-    )
 }
 
 /// What the steps are compiled against: the rig, and the run-time parameters in force at
